@@ -1,0 +1,37 @@
+# gsph: the two commands are `make run` and `make test` (both install first).
+PY      := /usr/bin/python3
+VENV    := .venv
+STAMP   := $(VENV)/.installed
+APT_PKGS := petsc-dev python3-petsc4py python3-mpi4py python3-h5py-mpi \
+            python3-numpy python3-scipy python3-matplotlib python3-venv \
+            python3-pytest openmpi-bin
+export OMPI_ALLOW_RUN_AS_ROOT := 1
+export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM := 1
+export OMPI_MCA_rmaps_base_oversubscribe := 1
+
+.PHONY: install run test bench clean
+
+install: $(STAMP)
+
+# System stack from Debian (PETSc 3.18 + petsc4py + OpenMPI + parallel h5py);
+# a venv on top with --system-site-packages for numba, numpy pinned to
+# Debian's (petsc4py is compiled against it).  Idempotent.
+$(STAMP): setup.py constraints.txt
+	@if ! $(PY) -c "import petsc4py.PETSc, mpi4py, h5py, scipy, matplotlib, pytest" 2>/dev/null; then \
+	  apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends $(APT_PKGS); fi
+	@test -x $(VENV)/bin/python || $(PY) -m venv --system-site-packages $(VENV)
+	$(VENV)/bin/pip install -q -c constraints.txt numba
+	$(VENV)/bin/pip install -q -c constraints.txt --no-deps --no-build-isolation -e .
+	@touch $(STAMP)
+
+run: install
+	$(VENV)/bin/gsph -gsph_case dam_break -gsph_output_dir out/dam_break
+
+test: install
+	$(VENV)/bin/python -m pytest -q tests
+
+bench: install
+	$(VENV)/bin/python benchmarks/bench_dam_break.py
+
+clean:
+	rm -rf out .pytest_cache

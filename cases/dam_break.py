@@ -1,0 +1,83 @@
+"""2D dam break (Martin & Moyce 1952 geometry): a water column of width a and
+height 2a at the left wall of an open tank, released at t = 0.
+
+Tank: length ``-gsph_dam_break_tank_length`` (default 8a) and wall height
+``-gsph_dam_break_tank_height`` (default 4a).  Outputs ``front.csv``
+(``t, x_front``: the largest x of any fluid particle measured from the left
+wall) and, in summary.json, ``a``, the final front and ``wall_crossings``
+(fluid particles found beyond a wall at any step; must stay 0).
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from gsph import fluid, options
+from gsph.case import CaseSetup, lattice, wall_gap
+from gsph.output import write_csv
+from gsph.walls import tank
+
+P = "gsph_dam_break_"
+GRP = "case dam_break"
+options.declare(P + "a", float, 0.05715, "column width a [m] (height 2a)", group=GRP, positive=True)
+options.declare(P + "tank_length", float, -1.0, "tank length [m] (<=0: 8a)", group=GRP)
+options.declare(P + "tank_height", float, -1.0, "tank wall height [m] (<=0: 4a)", group=GRP)
+options.declare(P + "nx", int, 20, "particles across the column width (times -gsph_resolution)",
+                group=GRP, positive=True)
+options.declare(P + "end_time", float, 0.3, "final time [s]", group=GRP, positive=True)
+options.declare(P + "output_every", float, 0.02, "output interval [s]", group=GRP, positive=True)
+options.declare(P + "rho0", float, 1000.0, "water density [kg/m^3]", group=GRP, positive=True)
+options.declare(P + "mu", float, 1e-3, "dynamic viscosity [kg/(m s)]", group=GRP, nonnegative=True)
+
+G = 9.81
+
+
+def setup(opts: dict) -> CaseSetup:
+    a = options.get(P + "a")
+    L = options.get(P + "tank_length")
+    L = 8.0 * a if L <= 0 else L
+    Ht = options.get(P + "tank_height")
+    Ht = 4.0 * a if Ht <= 0 else Ht
+    if L < a or Ht < 2 * a:
+        raise options.OptionError(f"-{P}tank_length/-{P}tank_height: the tank "
+                                  f"({L} x {Ht} m) must hold the a x 2a column (a = {a})")
+    nx = int(round(options.get(P + "nx") * opts["resolution"]))
+    if nx < 1:
+        raise options.OptionError(f"-{P}nx x -gsph_resolution gives {nx} particles")
+    dx = a / nx
+    rho0 = options.get(P + "rho0")
+    mu = options.get(P + "mu") if opts["viscosity"] < 0 else opts["viscosity"]
+    H = 2.0 * a
+    c0 = opts["c0"] if opts["c0"] > 0 else 10.0 * np.sqrt(2.0 * G * H)
+    kappa = fluid.tait_kappa(rho0, c0, opts["gamma"])
+    gap = wall_gap(opts, dx)     # first particle centres at r0 from the walls
+    x = lattice(gap - 0.5 * dx, gap - 0.5 * dx + a, gap - 0.5 * dx, gap - 0.5 * dx + H, dx)
+    rho = fluid.hydrostatic_density(x[:, 1], gap - 0.5 * dx + H, rho0, kappa,
+                                    opts["gamma"], G)
+    mass = rho * dx * dx
+    wx, wn = tank(L, Ht, dx * opts["wall_spacing_ratio"])
+    front: list[tuple[float, float]] = [(0.0, float(x[:, 0].max()))]
+    state = {"crossings": 0}
+
+    def on_step(sim):
+        xf, _, _ = sim.unpack(sim.Y)
+        front.append((sim.ts.getTime(), float(xf[:, 0].max())))
+        out = (xf[:, 0] < 0.0) | (xf[:, 0] > L) | (xf[:, 1] < 0.0)
+        state["crossings"] = max(state["crossings"], int(out.sum()))
+
+    def on_output(sim):
+        write_csv(os.path.join(sim.output_dir, "front.csv"), ["t", "x_front"], front)
+
+    def summary(sim):
+        return {"a": a, "tank_length": L, "tank_height": Ht,
+                "x_front_final": front[-1][1],
+                "wall_crossings": state["crossings"]}
+
+    return CaseSetup(name="dam_break", dx=dx, rho0=rho0, c0=c0, mu=mu,
+                     gravity=(0.0, -G), end_time=options.get(P + "end_time"),
+                     output_every=options.get(P + "output_every"),
+                     fluid_position=x, fluid_velocity=np.zeros_like(x),
+                     fluid_density=rho, fluid_mass=mass, wall_position=wx,
+                     wall_normal=wn, height_scale=H, on_step=on_step,
+                     on_output=on_output, summary=summary, info={"a": a})

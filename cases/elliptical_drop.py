@@ -1,0 +1,71 @@
+"""Elliptical drop (Monaghan 1994; no walls, no gravity, inviscid): a
+circular drop of radius 1, rho0 = 1, initial velocity u = -100 x,
+v = 100 y.  The exact semi-axes follow ``dA/dt = A^2 (a^4 - 1)/(a^4 + 1)``,
+``da/dt = -a A``, ``A(0) = 100``, ``a(0) = 1``; the semi-major axis (along
+y) is ``1/a``.
+
+summary.json: ``semi_major_axis`` (the largest |y| of the particles over its
+initial value, times the radius) and ``semi_major_axis_exact``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from gsph import options
+from gsph.case import CaseSetup, lattice
+
+P = "gsph_elliptical_drop_"
+options.declare(P + "dx", float, 0.025, "particle spacing [m] (divided by -gsph_resolution)",
+                group="case elliptical_drop", positive=True)
+options.declare(P + "end_time", float, 0.0076, "final time [s]", group="case elliptical_drop", positive=True)
+options.declare(P + "output_every", float, 0.0019, "output interval [s]",
+                group="case elliptical_drop", positive=True)
+options.declare(P + "c0", float, 1400.0, "sound speed [m/s] (as PySPH's example)",
+                group="case elliptical_drop", positive=True)
+
+
+def exact_semi_major_axis(t: float, A0: float = 100.0, n: int = 20000) -> float:
+    """RK4 integration of the Monaghan ODE for (A, a); returns 1/a(t)."""
+    def f(y):
+        A, a = y
+        a4 = a ** 4
+        return np.array([A * A * (a4 - 1.0) / (a4 + 1.0), -a * A])
+    y = np.array([A0, 1.0])
+    dt = t / n
+    for _ in range(n):
+        k1 = f(y)
+        k2 = f(y + 0.5 * dt * k1)
+        k3 = f(y + 0.5 * dt * k2)
+        k4 = f(y + dt * k3)
+        y = y + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return 1.0 / y[1]
+
+
+def setup(opts: dict) -> CaseSetup:
+    dx = options.get(P + "dx") / opts["resolution"]
+    R = 1.0
+    x = lattice(-R, R, -R, R, dx)
+    x = x[(x ** 2).sum(1) <= R * R]
+    if len(x) < 1:
+        raise options.OptionError(f"-{P}dx {dx}: no particle inside the drop")
+    rho0 = 1.0
+    mass = np.full(len(x), rho0 * dx * dx)
+    vel = np.column_stack([-100.0 * x[:, 0], 100.0 * x[:, 1]])
+    c0 = opts["c0"] if opts["c0"] > 0 else options.get(P + "c0")
+    y0 = float(np.abs(x[:, 1]).max())
+
+    def summary(sim):
+        xf, _, _ = sim.unpack(sim.Y)
+        t = sim.ts.getTime()
+        b = float(np.abs(xf[:, 1]).max()) / y0 * R
+        ex = exact_semi_major_axis(t)
+        return {"semi_major_axis": b, "semi_major_axis_exact": ex,
+                "semi_major_axis_error": abs(b - ex) / ex}
+
+    return CaseSetup(name="elliptical_drop", dx=dx, rho0=rho0, c0=c0,
+                     mu=0.0 if opts["viscosity"] < 0 else opts["viscosity"],
+                     gravity=(0.0, 0.0), end_time=options.get(P + "end_time"),
+                     output_every=options.get(P + "output_every"),
+                     fluid_position=x, fluid_velocity=vel,
+                     fluid_density=np.full(len(x), rho0), fluid_mass=mass,
+                     height_scale=R, summary=summary)

@@ -1,0 +1,84 @@
+"""Hydrostatic tank: water at rest in an open tank (walls left, right and
+bottom), initialised with the hydrostatic density (65).
+
+Checks (summary.json): ``max_speed`` (should stay below 1 % of sqrt(g H)),
+``bottom_pressure`` -- the pressure interpolated with the shape functions at
+points on the bottom of the water block (middle half of the tank) -- against
+``bottom_pressure_exact = rho0 g H``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from gsph import fluid, options
+from gsph.case import CaseSetup, lattice, wall_gap
+from gsph.walls import tank
+
+P = "gsph_hydrostatic_"
+options.declare(P + "width", float, 1.0, "tank width [m]", group="case hydrostatic", positive=True)
+options.declare(P + "depth", float, 0.5, "water depth H [m]", group="case hydrostatic", positive=True)
+options.declare(P + "ny", int, 25, "particles across the depth (times -gsph_resolution)",
+                group="case hydrostatic", positive=True)
+options.declare(P + "end_time", float, 1.0, "final time [s]", group="case hydrostatic", positive=True)
+options.declare(P + "output_every", float, 0.1, "output interval [s]", group="case hydrostatic", positive=True)
+options.declare(P + "rho0", float, 1000.0, "water density [kg/m^3]", group="case hydrostatic", positive=True)
+options.declare(P + "mu", float, 1e-3, "dynamic viscosity [kg/(m s)]", group="case hydrostatic", nonnegative=True)
+
+G = 9.81
+
+
+def setup(opts: dict) -> CaseSetup:
+    W = options.get(P + "width")
+    H = options.get(P + "depth")
+    ny = int(round(options.get(P + "ny") * opts["resolution"]))
+    rho0 = options.get(P + "rho0")
+    mu = options.get(P + "mu") if opts["viscosity"] < 0 else opts["viscosity"]
+    if ny < 1:
+        raise options.OptionError(f"-{P}ny x -gsph_resolution gives {ny} particles")
+    dx = H / ny
+    c0 = opts["c0"] if opts["c0"] > 0 else 10.0 * np.sqrt(G * H)
+    kappa = fluid.tait_kappa(rho0, c0, opts["gamma"])
+    # first particle centres at r0 from the walls: the Lennard-Jones force
+    # (113) vanishes at r0, so the initial state starts near equilibrium
+    gap = wall_gap(opts, dx)
+    x = lattice(gap - 0.5 * dx, W - gap + 0.5 * dx, gap - 0.5 * dx, gap - 0.5 * dx + H, dx)
+    y_bottom = gap - 0.5 * dx          # bottom of the water block
+    rho = fluid.hydrostatic_density(x[:, 1], y_bottom + H, rho0, kappa, opts["gamma"], G)
+    mass = rho * dx * dx
+    wx, wn = tank(W, 1.2 * H, dx * opts["wall_spacing_ratio"])
+    state = {"max_speed": 0.0}
+
+    def on_step(sim):
+        ev = sim.last
+        state["max_speed"] = float(np.sqrt((ev.move_velocity ** 2).sum(1)).max())
+
+    def summary(sim):
+        from gsph import forces
+        from gsph.neighbors import neighbor_lists
+        from gsph.shape import shape_functions
+        xf, v, r = sim.unpack(sim.Y)
+        xb = np.column_stack([np.linspace(0.25 * W, 0.75 * W, 21), np.full(21, y_bottom)])
+        ip, ind = neighbor_lists(xb, xf, sim.cutoff, sim.box)
+        sf = shape_functions(xb, xf, sim.mass / r, ip, ind, sim.h, sim.kernel_id,
+                             "mls", sim.opts["weight"], 1e12)
+        p = fluid.tait_pressure(r, rho0, sim.kappa, sim.gamma)
+        pb = forces.interpolate(sf.indptr, sf.indices, sf.N, p[:, None])[:, 0]
+        vel = forces.particle_rates(*_rows(sim, xf, r), v, r)[0]
+        return {"bottom_pressure": float(pb.mean()),
+                "bottom_pressure_exact": rho0 * G * H,
+                "max_speed": float(np.sqrt((vel ** 2).sum(1)).max()),
+                "max_speed_last_step": state["max_speed"],
+                "sqrt_gH": float(np.sqrt(G * H)), "depth": H, "width": W}
+
+    return CaseSetup(name="hydrostatic", dx=dx, rho0=rho0, c0=c0, mu=mu,
+                     gravity=(0.0, -G), end_time=options.get(P + "end_time"),
+                     output_every=options.get(P + "output_every"),
+                     fluid_position=x, fluid_velocity=np.zeros_like(x),
+                     fluid_density=rho, fluid_mass=mass, wall_position=wx,
+                     wall_normal=wn, height_scale=H, on_step=on_step,
+                     summary=summary)
+
+
+def _rows(sim, x, rho):
+    sf = sim.particle_shape_functions(x, rho)
+    return sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy

@@ -1,0 +1,56 @@
+"""What a case hands to the solver: geometry, initial fields, parameters and
+its own figures for ``summary.json``.  Case modules live in ``cases/``."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+
+@dataclass
+class CaseSetup:
+    name: str
+    dx: float                      # fluid particle spacing
+    rho0: float                    # reference density (64)
+    c0: float                      # numerical sound speed
+    mu: float                      # dynamic viscosity
+    gravity: tuple[float, float]   # body force per unit mass (68)
+    end_time: float
+    output_every: float
+    fluid_position: np.ndarray     # (n, 2)
+    fluid_velocity: np.ndarray     # (n, 2): the initial *interpolated* velocity v^0 (99)
+    fluid_density: np.ndarray      # (n,)
+    fluid_mass: np.ndarray         # (n,)
+    wall_position: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    wall_normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    height_scale: float = 1.0      # a fluid height for defaults (wall constant)
+    #: called after every step with the simulation; may record figures
+    on_step: Callable[[Any], None] | None = None
+    #: returns the case's own figures for summary.json
+    summary: Callable[[Any], dict] | None = None
+    #: called when outputs are written (e.g. to flush a CSV)
+    on_output: Callable[[Any], None] | None = None
+    info: dict = field(default_factory=dict)
+
+    @property
+    def dim(self) -> int:
+        return 2
+
+
+def lattice(x0, x1, y0, y1, dx):
+    """Square lattice of spacing dx filling [x0,x1] x [y0,y1], points at
+    half a spacing from the edges."""
+    nx = max(1, int(round((x1 - x0) / dx)))
+    ny = max(1, int(round((y1 - y0) / dx)))
+    xs = x0 + (np.arange(nx) + 0.5) * dx
+    ys = y0 + (np.arange(ny) + 0.5) * dx
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    return np.column_stack([X.ravel(), Y.ravel()])
+
+
+def wall_gap(opts: dict, dx: float) -> float:
+    """Distance from a wall to the first fluid particle centres: the
+    Lennard-Jones cut-off r0 = wall_r0 * h (113), where the wall force is
+    zero, but at least half a spacing."""
+    return max(0.5 * dx, opts["wall_r0"] * opts["hdx"] * dx)

@@ -1,0 +1,38 @@
+"""Fluid constitutive model (60)-(65): Tait equation of state, hydrostatic
+initialisation and the Newtonian stress with the deviatoric rate of
+deformation.  The stress loop itself is fused into the force loop of
+:mod:`gsph.forces` (compiled); the functions here are its reference form.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def tait_kappa(rho0: float, c0: float, gamma: float) -> float:
+    """kappa = rho0 c0^2 / gamma, so that c0^2 = dp/drho at rho0 (64)."""
+    return rho0 * c0 * c0 / gamma
+
+
+def tait_pressure(rho, rho0, kappa, gamma):
+    """Tait EOS (64): p = kappa [(rho/rho0)^gamma - 1]."""
+    return kappa * ((np.asarray(rho) / rho0) ** gamma - 1.0)
+
+
+def hydrostatic_density(z, H, rho0, kappa, gamma, g):
+    """Hydrostatic initialisation (65):
+    rho = rho0 (1 + rho0 g (H - z)/kappa)^(1/gamma), which with (64) gives
+    exactly p = rho0 g (H - z)."""
+    return rho0 * (1.0 + rho0 * g * (H - np.asarray(z)) / kappa) ** (1.0 / gamma)
+
+
+def newtonian_stress(grad_v, p, mu):
+    """Newtonian stress (60)-(62) from a velocity gradient ``grad_v[a, b] =
+    d v_a / d x_b`` (shape (..., d, d)): sigma = -p I + 2 mu d', with
+    d = (L + L^T)/2 and d' = d - tr(d)/dim I."""
+    L = np.asarray(grad_v)
+    dim = L.shape[-1]
+    d = 0.5 * (L + np.swapaxes(L, -1, -2))
+    tr = np.trace(d, axis1=-2, axis2=-1)
+    eye = np.eye(dim)
+    dev = d - (tr / dim)[..., None, None] * eye
+    return -np.asarray(p)[..., None, None] * eye + 2.0 * np.asarray(mu)[..., None, None] * dev

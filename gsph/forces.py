@@ -1,0 +1,162 @@
+"""Discrete Galerkin forces, continuity and interpolation (compiled loops).
+
+- :func:`galerkin_forces`: at each quadrature point ``k`` the velocity
+  gradient from the nodal parameters (31)/(62)
+  ``L_k = sum_j v_j (x) grad N_j(x_k)``, the Tait pressure (64), the Newtonian
+  stress (60)-(62) ``sigma_k = -p_k I + 2 mu d'_k``, then
+  internal force (67) ``f_i -= sigma_k grad N_i(x_k) W_k``,
+  body force (68) ``f_i += N_i(x_k) rho_k g W_k``,
+  and the row-sum lumped mass (56) ``M_i += rho_k N_i(x_k) W_k``.
+- :func:`particle_rates`: interpolated velocity (72)/(75)
+  ``v^_i = sum_j N_j(x_i) v_j`` and continuity by collocation (70)
+  ``drho_i/dt = -rho_i sum_j v_j . grad N_j(x_i)``.
+- :func:`xsph_velocity`: XSPH (84), for comparison only.
+- :func:`wall_forces` and :func:`distribute`: normal Lennard-Jones boundary
+  forces (111)-(113) on fluid particles near wall particles, then spread to
+  the neighbours ``i`` of each such particle ``j`` through ``N_i(x_j)``
+  (94)/(98).
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .kernels import kernel
+
+
+@numba.njit(cache=True, fastmath=True)
+def galerkin_forces(indptr, indices, N, dNx, dNy, wq, rhoq, v, rho0, kappa,
+                    gamma, mu, gx, gy, n_nodes):
+    """Internal (67) and body (68) forces, row-sum lumped mass (56) and the
+    quadrature-point pressure, for one set of quadrature points (rows)."""
+    nq = indptr.shape[0] - 1
+    f = np.zeros((n_nodes, 2))
+    lumped = np.zeros(n_nodes)
+    pq = np.empty(nq)
+    for k in range(nq):
+        a = indptr[k]
+        b = indptr[k + 1]
+        # velocity gradient L_ab = d v_a / d x_b (31)/(62)
+        l00 = l01 = l10 = l11 = 0.0
+        for p in range(a, b):
+            j = indices[p]
+            l00 += v[j, 0] * dNx[p]
+            l01 += v[j, 0] * dNy[p]
+            l10 += v[j, 1] * dNx[p]
+            l11 += v[j, 1] * dNy[p]
+        rk = rhoq[k]
+        pk = kappa * ((rk / rho0) ** gamma - 1.0)          # (64)
+        pq[k] = pk
+        # deviatoric rate of deformation d' = d - tr(d)/2 I (61)
+        tr2 = 0.5 * (l00 + l11)
+        s00 = -pk + 2.0 * mu * (l00 - tr2)                  # (60)
+        s11 = -pk + 2.0 * mu * (l11 - tr2)
+        s01 = mu * (l01 + l10)
+        wk = wq[k]
+        bx = rk * gx * wk
+        by = rk * gy * wk
+        rw = rk * wk
+        for p in range(a, b):
+            i = indices[p]
+            f[i, 0] += -(s00 * dNx[p] + s01 * dNy[p]) * wk + N[p] * bx
+            f[i, 1] += -(s01 * dNx[p] + s11 * dNy[p]) * wk + N[p] * by
+            lumped[i] += rw * N[p]
+    return f, lumped, pq
+
+
+@numba.njit(cache=True, fastmath=True)
+def particle_rates(indptr, indices, N, dNx, dNy, v, rho):
+    """Interpolated velocity (75) and density rate (70) at the particles."""
+    n = indptr.shape[0] - 1
+    vhat = np.zeros((n, 2))
+    drho = np.zeros(n)
+    for i in range(n):
+        s0 = s1 = div = 0.0
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            s0 += N[p] * v[j, 0]
+            s1 += N[p] * v[j, 1]
+            div += v[j, 0] * dNx[p] + v[j, 1] * dNy[p]
+        vhat[i, 0] = s0
+        vhat[i, 1] = s1
+        drho[i] = -rho[i] * div
+    return vhat, drho
+
+
+@numba.njit(cache=True, fastmath=True)
+def interpolate(indptr, indices, N, u):
+    """u(x_q) = sum_j N_j(x_q) u_j for a field u of shape (n, m)."""
+    nq = indptr.shape[0] - 1
+    m = u.shape[1]
+    out = np.zeros((nq, m))
+    for q in range(nq):
+        for p in range(indptr[q], indptr[q + 1]):
+            j = indices[p]
+            for c in range(m):
+                out[q, c] += N[p] * u[j, c]
+    return out
+
+
+@numba.njit(cache=True, fastmath=True)
+def xsph_velocity(indptr, indices, x, v, rho, mass, h, kid, eps):
+    """XSPH (84): v_i + eps sum_j 2 M_j/(rho_i+rho_j) (v_j - v_i) W_j(x_i)."""
+    n = indptr.shape[0] - 1
+    out = np.empty((n, 2))
+    for i in range(n):
+        s0 = s1 = 0.0
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            w, _, _ = kernel(kid, x[i, 0] - x[j, 0], x[i, 1] - x[j, 1], h)
+            c = 2.0 * mass[j] / (rho[i] + rho[j]) * w
+            s0 += c * (v[j, 0] - v[i, 0])
+            s1 += c * (v[j, 1] - v[i, 1])
+        out[i, 0] = v[i, 0] + eps * s0
+        out[i, 1] = v[i, 1] + eps * s1
+    return out
+
+
+@numba.njit(cache=True, fastmath=True)
+def wall_forces(indptr, indices, xf, vf, mass, xw, nw, vw, r0, A, switch):
+    """Boundary forces (111)-(113) on each fluid particle j from the wall
+    particles k within r0 (CSR rows: fluid, columns: wall):
+    ``F_jk = M_j f1 f2``, ``f1 = [ (v_j - v_k^B) . n_k < 0 ]`` (112),
+    ``f2 = (A/r) [(r0/r)^4 - (r0/r)^2] n_k`` (113).  ``A`` is per unit
+    mass (m^2/s^2), as Monaghan's constant D, so ``F_j`` is a force."""
+    n = indptr.shape[0] - 1
+    F = np.zeros((n, 2))
+    count = 0
+    for j in range(n):
+        for p in range(indptr[j], indptr[j + 1]):
+            k = indices[p]
+            d0 = xf[j, 0] - xw[k, 0]
+            d1 = xf[j, 1] - xw[k, 1]
+            r = math.sqrt(d0 * d0 + d1 * d1)
+            if r >= r0 or r <= 0.0:
+                continue
+            if switch:
+                dvn = (vf[j, 0] - vw[k, 0]) * nw[k, 0] + (vf[j, 1] - vw[k, 1]) * nw[k, 1]
+                if dvn >= 0.0:
+                    continue
+            q2 = (r0 / r) * (r0 / r)
+            mag = mass[j] * A / r * (q2 * q2 - q2)
+            F[j, 0] += mag * nw[k, 0]
+            F[j, 1] += mag * nw[k, 1]
+            count += 1
+    return F, count
+
+
+@numba.njit(cache=True, fastmath=True)
+def distribute(indptr, indices, N, F, f):
+    """Add F_j N_i(x_j) to f_i for every neighbour i of each point j (94)."""
+    n = indptr.shape[0] - 1
+    for j in range(n):
+        fx = F[j, 0]
+        fy = F[j, 1]
+        if fx == 0.0 and fy == 0.0:
+            continue
+        for p in range(indptr[j], indptr[j + 1]):
+            i = indices[p]
+            f[i, 0] += N[p] * fx
+            f[i, 1] += N[p] * fy

@@ -1,0 +1,97 @@
+"""Time stepping through PETSc TS.
+
+The state Vec packs the fluid unknowns ``Y = [x (n*dim), v (n*dim), rho (n)]``
+and the right-hand side is ``dx/dt = v^`` (75)-(76) (or v, or XSPH),
+``dv/dt = a`` from ``M a = F`` (35), ``drho/dt`` from (70).
+
+Default scheme: :class:`PredictorCorrector`, a TS of type ``python`` running
+the paper's predictor-corrector (108)-(110) with the economy
+``a^k ~ a^(k-1/2)``: the rates of the previous corrector serve the
+predictor, so one step costs one RHS evaluation::
+
+    Y^P     = Y^k + dt/2 F^(k-1/2)
+    F^(k+1/2) = F(t + dt/2, Y^P)
+    Y^(k+1) = 2 Y^C - Y^k = Y^k + dt F^(k+1/2)
+
+(the explicit midpoint rule).  Any explicit ``-ts_type`` (``rk -ts_rk_type
+2b`` is the same midpoint rule without the economy, ``euler``, ``ssp``...)
+runs instead when given on the command line.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from petsc4py import PETSc
+
+
+class PredictorCorrector:
+    """Context of a ``TS.Type.PYTHON`` stepping (108)-(110).
+
+    ``rates`` holds F^(k-1/2), the integrator history (restart needs it)."""
+
+    def __init__(self):
+        self.rates: PETSc.Vec | None = None
+        self.work: PETSc.Vec | None = None
+        self.evaluations = 0
+
+    def reset(self, ts=None):
+        for v in (self.rates, self.work):
+            if v is not None:
+                v.destroy()
+        self.rates = self.work = None
+
+    def step(self, ts: PETSc.TS) -> None:
+        t = ts.getTime()
+        dt = ts.getTimeStep()
+        Y = ts.getSolution()
+        if self.rates is None:
+            self.rates = Y.duplicate()
+            self.work = Y.duplicate()
+            ts.computeRHSFunction(t, Y, self.rates)     # F^0 starts the scheme
+            self.evaluations += 1
+        # predictor (108): half step with the previous midpoint rates
+        Y.copy(self.work)
+        self.work.axpy(0.5 * dt, self.rates)
+        # corrector (109): rates at the predicted state, kept for next step
+        ts.computeRHSFunction(t + 0.5 * dt, self.work, self.rates)
+        self.evaluations += 1
+        # update (110): Y^(k+1) = 2 Y^C - Y^k = Y^k + dt F(P)
+        Y.axpy(dt, self.rates)
+        ts.setTime(t + dt)    # a python TS does not advance time itself
+
+
+def stable_dt(h: float, c0: float, vmax: float, amax: float, mu: float,
+              rho_min: float, c_cfl: float, c_visc: float, c_force: float) -> float:
+    """Explicit limits (section 8): CFL ``C h/(c0 + max|v|)``, viscous
+    ``C rho h^2/mu`` and force ``C sqrt(h/max|a|)``."""
+    dt = c_cfl * h / (c0 + vmax)
+    if mu > 0.0:
+        dt = min(dt, c_visc * rho_min * h * h / mu)
+    if amax > 0.0 and math.isfinite(amax):
+        dt = min(dt, c_force * math.sqrt(h / amax))
+    return dt
+
+
+def create_ts(comm, rhs, Y: PETSc.Vec, t_end: float, dt0: float,
+              prestep, poststep) -> tuple[PETSc.TS, PredictorCorrector]:
+    """Create and configure the TS (``setFromOptions`` called once here)."""
+    ts = PETSc.TS().create(comm=comm)
+    ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)
+    F = Y.duplicate()
+    ts.setRHSFunction(rhs, F)
+    ctx = PredictorCorrector()
+    ts.setType(PETSc.TS.Type.PYTHON)
+    ts.setPythonContext(ctx)
+    ts.setTime(0.0)
+    ts.setTimeStep(dt0)
+    ts.setMaxTime(t_end)
+    ts.setMaxSteps(10 ** 9)
+    ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)
+    opts = PETSc.Options()
+    if not opts.hasName("ts_adapt_type"):
+        opts.setValue("ts_adapt_type", "none")   # the CFL dt is ours
+    ts.setPreStep(prestep)
+    ts.setPostStep(poststep)
+    ts.setFromOptions()
+    return ts, ctx

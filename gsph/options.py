@@ -1,0 +1,209 @@
+"""One declaration table for every ``-gsph_*`` option.
+
+The PETSc options database is the only options system of gsph.  petsc4py has
+no ``PetscOptionsBegin``, so each option is declared here once (name, type,
+default, choices, help); :func:`read` takes the values out of
+``PETSc.Options`` and validates them, :func:`print_help` lists them under
+``-help``.  Case modules declare their own parameters with :func:`declare`
+under the prefix ``-gsph_<case>_``.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+from petsc4py import PETSc
+
+
+class OptionError(ValueError):
+    """A bad value for a command-line option (the message names it)."""
+
+
+@dataclass
+class Option:
+    name: str                      # without the leading '-'
+    type: type                     # float, int, bool, str
+    default: Any
+    help: str
+    choices: Sequence[str] | None = None
+    group: str = "general"
+    positive: bool = False         # must be > 0 (lengths, times, counts)
+    nonnegative: bool = False
+
+
+_TABLE: dict[str, Option] = {}
+
+
+def declare(name: str, type_: type, default: Any, help: str, *,
+            choices: Sequence[str] | None = None, group: str = "general",
+            positive: bool = False, nonnegative: bool = False) -> Option:
+    """Declare an option (idempotent for identical redeclarations)."""
+    opt = Option(name, type_, default, help, tuple(choices) if choices else None,
+                 group, positive, nonnegative)
+    _TABLE[name] = opt
+    return opt
+
+
+def table() -> dict[str, Option]:
+    return dict(_TABLE)
+
+
+# --------------------------------------------------------------------------
+# The solver's own options.  Every number the paper fixes is a named default.
+# --------------------------------------------------------------------------
+G = "method"
+declare("gsph_case", str, "dam_break", "case to run (module in cases/)",
+        choices=("dam_break", "hydrostatic", "elliptical_drop"), group="run")
+declare("gsph_output_dir", str, "", "directory for HDF5/XDMF/CSV/PNG output "
+        "(default out/<case>)", group="run")
+declare("gsph_output_every", float, -1.0, "simulated seconds between HDF5 "
+        "outputs (<=0: the case's default)", group="run")
+declare("gsph_resolution", float, 1.0, "scale factor on the case's particle "
+        "density per direction (2 = half the spacing)", group="run", positive=True)
+declare("gsph_monitor_every", float, 2.0, "wall-clock seconds between progress "
+        "lines (0 = every step, <0 = never)", group="run")
+declare("gsph_png", bool, True, "write a PNG of the last frame coloured by "
+        "pressure", group="run")
+
+declare("gsph_kernel", str, "cubic", "kernel: cubic spline (18), tensor-product "
+        "cubic (19), Wendland C2", choices=("cubic", "cubic_tensor", "wendland2"),
+        group=G)
+declare("gsph_hdx", float, 1.3, "smoothing length h over particle spacing",
+        group=G, positive=True)
+declare("gsph_shape", str, "mls", "shape functions: SPH (1), Shepard, linear MLS "
+        "(14)-(15)", choices=("sph", "shepard", "mls"), group=G)
+declare("gsph_weight", str, "rkpm", "MLS weights: rkpm = W*V (11), mls = W (12)",
+        choices=("rkpm", "mls"), group=G)
+declare("gsph_mls_cond_max", float, 1e6, "per-point fallback to Shepard when the "
+        "1-norm condition number of the scaled moment matrix exceeds this",
+        group=G, positive=True)
+declare("gsph_quadrature", str, "nodal", "quadrature of the weak form: nodal "
+        "(41)-(44)", choices=("nodal",), group=G)
+declare("gsph_mass", str, "consistent", "mass matrix: consistent (42) solved by "
+        "KSP (prefix mass_), lumped row sum (56), physical (58)",
+        choices=("consistent", "lumped", "physical"), group=G)
+declare("gsph_move", str, "interpolated", "particle motion: interpolated "
+        "velocity (75)-(76), nodal parameters, or XSPH (84)",
+        choices=("interpolated", "nodal", "xsph"), group=G)
+declare("gsph_xsph_eps", float, 0.5, "XSPH epsilon in (84)", group=G,
+        nonnegative=True)
+
+G = "fluid"
+declare("gsph_gamma", float, 7.0, "Tait exponent gamma (64)", group=G, positive=True)
+declare("gsph_c0", float, -1.0, "numerical sound speed c0 in m/s (<=0: the "
+        "case's default, 10x its expected max speed)", group=G)
+declare("gsph_viscosity", float, -1.0, "dynamic viscosity mu in kg/(m s) "
+        "(<0: the case's default)", group=G)
+
+G = "walls"
+declare("gsph_wall_spacing_ratio", float, 1.0 / 3.0, "wall particle spacing over "
+        "fluid spacing (paper: 1/3)", group=G, positive=True)
+declare("gsph_wall_r0", float, 0.7, "Lennard-Jones cut-off r0 over h (113); "
+        "paper: 0.7", group=G, positive=True)
+declare("gsph_wall_strength", float, -1.0, "Lennard-Jones constant A of (113) in "
+        "m^2/s^2 (force per unit fluid mass times r); <=0: 0.1 c0^2", group=G)
+declare("gsph_wall_distribute", bool, True, "spread each boundary force to the "
+        "neighbours i through N_i(x_j) (94); false: apply it to j alone",
+        group=G)
+declare("gsph_wall_switch", bool, True, "apply the boundary force only while "
+        "the particle approaches the wall, f1 of (112)", group=G)
+
+G = "time"
+declare("gsph_cfl", float, 0.125, "CFL constant: dt <= C h/(c0 + max|v|)",
+        group=G, positive=True)
+declare("gsph_cfl_viscous", float, 0.125, "viscous limit: dt <= C rho h^2/mu",
+        group=G, positive=True)
+declare("gsph_cfl_force", float, 0.25, "force limit: dt <= C sqrt(h/max|a|)",
+        group=G, positive=True)
+declare("gsph_dt", float, -1.0, "fixed time step (<=0: adaptive from the three "
+        "limits)", group=G)
+declare("gsph_dt_min", float, 1e-12, "stop when the adaptive dt falls below this",
+        group=G, positive=True)
+
+
+def _parse_bool(raw: str) -> bool:
+    low = raw.strip().lower()
+    if low in ("", "1", "true", "yes", "on"):
+        return True
+    if low in ("0", "false", "no", "off"):
+        return False
+    raise ValueError(raw)
+
+
+def _convert(opt: Option, raw: str) -> Any:
+    if opt.type is bool:
+        return _parse_bool(raw)
+    if opt.type is int:
+        return int(raw)
+    if opt.type is float:
+        return float(raw)
+    return raw
+
+
+def get(name: str, options: PETSc.Options | None = None) -> Any:
+    """Read and validate one declared option."""
+    opt = _TABLE[name]
+    db = options if options is not None else PETSc.Options()
+    if db.hasName(name):
+        raw = db.getString(name, "")
+        try:
+            value = _convert(opt, raw)
+        except ValueError:
+            raise OptionError(f"-{name} {raw!r}: expected a {opt.type.__name__}"
+                              ) from None
+    else:
+        value = opt.default
+    if opt.choices is not None and value not in opt.choices:
+        raise OptionError(f"-{name} {value!r}: unknown value; valid choices: "
+                          + ", ".join(opt.choices))
+    if opt.type in (int, float):
+        if not math.isfinite(value):
+            raise OptionError(f"-{name} {value!r}: must be a finite number")
+        if opt.positive and value <= 0:
+            raise OptionError(f"-{name} {value!r}: must be > 0")
+        if opt.nonnegative and value < 0:
+            raise OptionError(f"-{name} {value!r}: must be >= 0")
+    return value
+
+
+def read(names: Sequence[str] | None = None) -> dict[str, Any]:
+    """Read every declared option (or ``names``) into a dict keyed without
+    the ``gsph_`` prefix."""
+    keys = names if names is not None else list(_TABLE)
+    out = {}
+    for k in keys:
+        short = k[5:] if k.startswith("gsph_") else k
+        out[short] = get(k)
+    return out
+
+
+def set_default(name: str, value: Any) -> None:
+    """Put ``value`` in the database unless the user gave the option."""
+    db = PETSc.Options()
+    if not db.hasName(name):
+        db.setValue(name, value)
+
+
+def print_help(file=None) -> None:
+    """List every declared option with type, default, choices and help."""
+    f = file or sys.stdout
+    groups: dict[str, list[Option]] = {}
+    for opt in _TABLE.values():
+        groups.setdefault(opt.group, []).append(opt)
+    print("gsph options (PETSc options database; -help also lists PETSc's own)",
+          file=f)
+    for g, opts in groups.items():
+        print(f"\n  {g}:", file=f)
+        for o in opts:
+            default = o.default if o.type is not bool else str(o.default).lower()
+            line = f"  -{o.name} <{default}> ({o.type.__name__})"
+            if o.choices:
+                line += " choices: " + "|".join(o.choices)
+            print(line, file=f)
+            print(f"        {o.help}", file=f)
+    print("\n  solvers: -mass_ksp_* / -mass_pc_* (consistent mass solve), "
+          "-init_ksp_* / -init_pc_* (initial velocity parameters (99)), "
+          "-ts_* (time stepping; default a TS python type running the "
+          "predictor-corrector (108)-(110))", file=f)

@@ -1,0 +1,141 @@
+"""Output: one HDF5 file of all particle fields per output time, an XDMF
+sidecar that ParaView opens as a time series, ``summary.json`` and a PNG of
+the last frame.
+
+HDF5 layout (stable; users' scripts read it): one dataset per field at the
+root, one row per particle ordered by global id -- ``id``, ``position``
+(n x dim), ``velocity`` (interpolated v^), ``nodal_velocity`` (v),
+``density``, ``pressure``, ``mass``, ``volume``, ``fluid``, ``kind``
+(0 fluid, 1 wall), ``normal`` -- and root attributes ``time``, ``step``,
+``dt`` (plus ``case``, ``dim``, ``format``).  Files are written to a
+temporary name and renamed, so a killed run never leaves a truncated file.
+"""
+from __future__ import annotations
+
+import json
+import os
+from typing import Any
+
+import h5py
+import numpy as np
+
+FORMAT = "gsph-particles-1"
+OUTPUT_FIELDS = ("id", "position", "velocity", "nodal_velocity", "density",
+                 "pressure", "mass", "volume", "fluid", "kind", "normal")
+
+
+def _atomic_path(path: str) -> str:
+    d, b = os.path.split(path)
+    return os.path.join(d, f".{b}.tmp")
+
+
+def write_particles(path: str, fields: dict[str, np.ndarray],
+                    attrs: dict[str, Any]) -> None:
+    """Write one output file (serial).  ``fields`` must hold every name of
+    :data:`OUTPUT_FIELDS`; rows are sorted by ``id``."""
+    order = np.argsort(fields["id"], kind="stable")
+    tmp = _atomic_path(path)
+    with h5py.File(tmp, "w") as f:
+        for name in OUTPUT_FIELDS:
+            f.create_dataset(name, data=np.asarray(fields[name])[order])
+        for k, v in attrs.items():
+            f.attrs[k] = v
+        f.attrs["format"] = FORMAT
+    os.replace(tmp, path)
+
+
+def read_particles(path: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Read a file written by :func:`write_particles`."""
+    with h5py.File(path, "r") as f:
+        data = {k: f[k][...] for k in f.keys()}
+        attrs = dict(f.attrs)
+    return data, attrs
+
+
+def write_xdmf(path: str, frames: list[tuple[float, str, int]], dim: int) -> None:
+    """XDMF 3 temporal collection; ``frames`` are (time, h5 basename, n)."""
+    geo = "XY" if dim == 2 else "XYZ"
+    out = ['<?xml version="1.0" ?>',
+           '<Xdmf Version="3.0">', ' <Domain>',
+           '  <Grid Name="particles" GridType="Collection" CollectionType="Temporal">']
+    scal = ("density", "pressure", "mass", "volume", "fluid", "kind", "id")
+    vec = ("velocity", "nodal_velocity")
+    for t, h5, n in frames:
+        out.append(f'   <Grid Name="t{t:.9g}" GridType="Uniform">')
+        out.append(f'    <Time Value="{t:.12g}"/>')
+        out.append(f'    <Topology TopologyType="Polyvertex" NumberOfElements="{n}"/>')
+        out.append(f'    <Geometry GeometryType="{geo}">')
+        out.append(f'     <DataItem Dimensions="{n} {dim}" NumberType="Float" '
+                   f'Precision="8" Format="HDF">{h5}:/position</DataItem>')
+        out.append('    </Geometry>')
+        for name in scal:
+            nt = "Int" if name in ("fluid", "kind", "id") else "Float"
+            prec = 4 if nt == "Int" else 8
+            out.append(f'    <Attribute Name="{name}" AttributeType="Scalar" Center="Node">')
+            out.append(f'     <DataItem Dimensions="{n}" NumberType="{nt}" '
+                       f'Precision="{prec}" Format="HDF">{h5}:/{name}</DataItem>')
+            out.append('    </Attribute>')
+        for name in vec:
+            out.append(f'    <Attribute Name="{name}" AttributeType="Vector" Center="Node">')
+            out.append(f'     <DataItem Dimensions="{n} {dim}" NumberType="Float" '
+                       f'Precision="8" Format="HDF">{h5}:/{name}</DataItem>')
+            out.append('    </Attribute>')
+        out.append('   </Grid>')
+    out += ['  </Grid>', ' </Domain>', '</Xdmf>', '']
+    tmp = _atomic_path(path)
+    with open(tmp, "w") as f:
+        f.write("\n".join(out))
+    os.replace(tmp, path)
+
+
+def write_json(path: str, data: dict[str, Any]) -> None:
+    tmp = _atomic_path(path)
+    with open(tmp, "w") as f:
+        json.dump(data, f, indent=2, sort_keys=True, default=_jsonable)
+        f.write("\n")
+    os.replace(tmp, path)
+
+
+def _jsonable(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))
+
+
+def write_csv(path: str, header: list[str], rows) -> None:
+    tmp = _atomic_path(path)
+    with open(tmp, "w") as f:
+        f.write(",".join(header) + "\n")
+        for r in rows:
+            f.write(",".join(f"{v:.10g}" for v in r) + "\n")
+    os.replace(tmp, path)
+
+
+def write_png(path: str, fields: dict[str, np.ndarray], time: float,
+              title: str = "") -> None:
+    """Scatter plot of the fluid coloured by pressure, walls in black."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x = fields["position"]
+    kind = fields["kind"]
+    fl = kind == 0
+    fig, ax = plt.subplots(figsize=(8, 5), dpi=100)
+    n = max(1, int(fl.sum()))
+    size = max(0.5, min(20.0, 2.0e4 / n))
+    sc = ax.scatter(x[fl, 0], x[fl, 1], c=fields["pressure"][fl], s=size,
+                    cmap="viridis", linewidths=0)
+    ax.scatter(x[~fl, 0], x[~fl, 1], c="k", s=max(0.2, size / 4), linewidths=0)
+    fig.colorbar(sc, ax=ax, label="pressure [Pa]")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{title}  t = {time:.4g} s")
+    fig.tight_layout()
+    tmp = _atomic_path(path) + ".png"
+    fig.savefig(tmp)
+    plt.close(fig)
+    os.replace(tmp, path)

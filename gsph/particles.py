@@ -1,0 +1,116 @@
+"""Particles in a PETSc DMSwarm.
+
+Fields (per particle, block size in brackets):
+
+==================  ===  ======================================================
+``position``        dim  x_j
+``nodal_velocity``  dim  the velocity parameters v_j (the unknowns)
+``velocity``        dim  the interpolated velocity v^_j = sum_i N_i(x_j) v_i (75)
+``density``         1    rho_j
+``mass``            1    physical mass M_j (constant)
+``volume``          1    V_j = M_j / rho_j
+``pressure``        1    p_j from the Tait EOS (64)
+``normal``          dim  unit wall normal (wall particles; zero for fluid)
+``fluid``           1    fluid id (material table index)
+``kind``            1    0 fluid, 1 wall
+``id``              1    stable global id
+==================  ===  ======================================================
+
+The swarm is the owner of the particle state between time steps; during a
+step the integrator works on a packed PETSc Vec of the fluid unknowns and
+writes back in its post-step.
+"""
+from __future__ import annotations
+
+from contextlib import contextmanager
+
+import numpy as np
+from petsc4py import PETSc
+
+from .compat import restore_field, swarm_field
+
+FLUID, WALL = 0, 1
+
+#: name -> (block size or 'dim', PETSc dtype)
+FIELDS = {
+    "position": ("dim", PETSc.RealType),
+    "nodal_velocity": ("dim", PETSc.RealType),
+    "velocity": ("dim", PETSc.RealType),
+    "density": (1, PETSc.RealType),
+    "mass": (1, PETSc.RealType),
+    "volume": (1, PETSc.RealType),
+    "pressure": (1, PETSc.RealType),
+    "normal": ("dim", PETSc.RealType),
+    "fluid": (1, PETSc.IntType),
+    "kind": (1, PETSc.IntType),
+    "id": (1, PETSc.IntType),
+}
+
+
+class Particles:
+    """A DMSwarm holding fluid and wall particles.  Collective on ``comm``."""
+
+    def __init__(self, dim: int, comm=PETSc.COMM_WORLD):
+        self.dim = dim
+        self.comm = comm
+        self.swarm = PETSc.DMSwarm().create(comm=comm)
+        self.swarm.setDimension(dim)
+        self.swarm.setType(PETSc.DMSwarm.Type.BASIC)
+        for name, (bs, dtype) in FIELDS.items():
+            self.swarm.registerField(name, dim if bs == "dim" else bs, dtype=dtype)
+        self.swarm.finalizeFieldRegister()
+        self.swarm.setLocalSizes(0, 0)
+
+    def block_size(self, name: str) -> int:
+        bs = FIELDS[name][0]
+        return self.dim if bs == "dim" else bs
+
+    @property
+    def n_local(self) -> int:
+        return self.swarm.getLocalSize()
+
+    @contextmanager
+    def fields(self, *names: str):
+        """Context manager giving (n, bs) views of fields; restores them."""
+        got = []
+        try:
+            views = []
+            for name in names:
+                views.append(swarm_field(self.swarm, name, self.block_size(name)))
+                got.append(name)
+            yield views if len(views) > 1 else views[0]
+        finally:
+            for name in reversed(got):
+                restore_field(self.swarm, name)
+
+    def get(self, name: str) -> np.ndarray:
+        """A copy of one field, shape (n,) for scalars or (n, bs)."""
+        with self.fields(name) as v:
+            out = np.array(v)
+        return out[:, 0] if out.shape[1] == 1 else out
+
+    def set(self, name: str, values, where=None) -> None:
+        with self.fields(name) as v:
+            vals = np.asarray(values)
+            if vals.ndim == 1 and v.shape[1] == 1:
+                vals = vals[:, None]
+            if where is None:
+                v[...] = vals
+            else:
+                v[where] = vals
+
+    def fill(self, data: dict[str, np.ndarray]) -> None:
+        """Resize the swarm to len(data['position']) and set the given
+        fields (others are zero); ids are 0..n-1 unless given."""
+        n = len(data["position"])
+        self.swarm.setLocalSizes(n, 0)
+        for name in FIELDS:
+            if name in data:
+                self.set(name, data[name])
+            elif name == "id":
+                self.set("id", np.arange(n))
+            else:
+                self.set(name, 0)
+
+    def destroy(self) -> None:
+        self.swarm.destroy()

@@ -1,0 +1,1 @@
+"""Command-line drivers of gsph (installed as console scripts)."""
