@@ -24,8 +24,10 @@ $(STAMP): setup.py constraints.txt
 	$(VENV)/bin/pip install -q -c constraints.txt --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 
+# Shepard functions: the linear-MLS dam break is still unstable at the front
+# toe (README, known problems); drop the option to run the MLS default.
 run: install
-	$(VENV)/bin/gsph -gsph_case dam_break -gsph_output_dir out/dam_break
+	$(VENV)/bin/gsph -gsph_case dam_break -gsph_shape shepard -gsph_output_dir out/dam_break
 
 test: install
 	$(VENV)/bin/python -m pytest -q tests

@@ -96,7 +96,7 @@ class ConsistentMass:
         self.ksp.setOptionsPrefix("mass_")
         self.ksp.setType(PETSc.KSP.Type.CG)
         self.ksp.getPC().setType(PETSc.PC.Type.JACOBI)
-        self.ksp.setTolerances(rtol=1e-12, atol=1e-300, max_it=10000)
+        self.ksp.setTolerances(rtol=1e-12, atol=1e-300, divtol=1e300, max_it=10000)
         self.ksp.setInitialGuessNonzero(True)
         self.ksp.setFromOptions()
         if self.ksp.getType() == PETSc.KSP.Type.PREONLY:   # direct solve

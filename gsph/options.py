@@ -81,7 +81,7 @@ declare("gsph_mls_cond_max", float, 1e6, "per-point fallback to Shepard when the
         group=G, positive=True)
 declare("gsph_quadrature", str, "nodal", "quadrature of the weak form: nodal "
         "(41)-(44)", choices=("nodal",), group=G)
-declare("gsph_mass", str, "consistent", "mass matrix: consistent (42) solved by "
+declare("gsph_mass", str, "lumped", "mass matrix: consistent (42) solved by "
         "KSP (prefix mass_), lumped row sum (56), physical (58)",
         choices=("consistent", "lumped", "physical"), group=G)
 declare("gsph_move", str, "interpolated", "particle motion: interpolated "

@@ -1,0 +1,162 @@
+"""End-to-end runs of the ``gsph`` driver: cases, output layout read back,
+-help, bad input, divergence, other TS types."""
+import json
+import os
+import xml.etree.ElementTree as ET
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import run_gsph
+from gsph.output import OUTPUT_FIELDS
+
+QUIET = ("-gsph_monitor_every", "-1")
+
+
+def summary(d):
+    with open(os.path.join(d, "summary.json")) as f:
+        return json.load(f)
+
+
+def test_elliptical_drop_lumped_within_one_percent(tmp_path):
+    run_gsph("-gsph_case", "elliptical_drop", "-gsph_resolution", "0.5",
+             "-gsph_mass", "lumped", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
+    s = summary(tmp_path)
+    assert abs(s["final_time"] - 0.0076) < 1e-12
+    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.01 * s["semi_major_axis_exact"]
+    assert s["semi_major_axis"] > 1.9          # it did deform (exact 1.9445)
+
+
+@pytest.mark.xfail(strict=True, reason="consistent mass with nodal quadrature is "
+                   "unstable at the default CFL: the interpolation matrix N_j(x_i) "
+                   "is near-singular for the cubic spline at h = 1.3 dx (see README)")
+def test_elliptical_drop_consistent_within_one_percent(tmp_path):
+    run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+             "-gsph_mass", "consistent", "-gsph_output_dir", tmp_path, "-gsph_png", "0",
+             "-mass_ksp_type", "preonly", "-mass_pc_type", "cholesky", *QUIET)
+    s = summary(tmp_path)
+    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.01 * s["semi_major_axis_exact"]
+
+
+@pytest.mark.xfail(strict=True, reason="a wall-adjacent instability grows from "
+                   "t ~ 0.2 s in the tank (see README, known problems)")
+def test_hydrostatic_tank_stays_at_rest(tmp_path):
+    run_gsph("-gsph_case", "hydrostatic", "-gsph_mass", "lumped", "-ts_max_time", "0.5",
+             "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
+    s = summary(tmp_path)
+    assert s["max_speed"] < 0.01 * s["sqrt_gH"]
+    assert abs(s["bottom_pressure"] - s["bottom_pressure_exact"]) < 0.02 * s["bottom_pressure_exact"]
+
+
+@pytest.fixture(scope="module")
+def dam_break(tmp_path_factory):
+    d = tmp_path_factory.mktemp("db")
+    proc = run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "10",
+                    "-gsph_mass", "lumped", "-ts_max_time", "0.06",
+                    "-gsph_dam_break_output_every", "0.02", "-gsph_output_dir", d,
+                    "-gsph_monitor_every", "0")
+    return d, proc
+
+
+def test_dam_break_runs_and_stays_in_the_tank(dam_break):
+    d, proc = dam_break
+    s = summary(d)
+    for key in ("case", "dim", "n_fluid", "n_wall", "steps", "final_time", "wall_seconds",
+                "particle_steps_per_second", "mass", "quadrature", "shape",
+                "total_mass_initial", "total_mass_final", "mass_ksp_iterations_mean",
+                "max_rss_mb", "a"):
+        assert key in s, key
+    assert s["case"] == "dam_break" and s["mass"] == "lumped" and s["a"] == 0.05715
+    assert s["n_fluid"] == 200 and s["steps"] > 10
+    assert abs(s["final_time"] - 0.06) < 1e-12
+    assert s["wall_crossings"] == 0
+    assert s["total_mass_final"] == pytest.approx(s["total_mass_initial"], rel=1e-14)
+    assert "step" in proc.stdout and "ETA" in proc.stdout     # progress line
+    front = np.loadtxt(os.path.join(d, "front.csv"), delimiter=",", skiprows=1)
+    with open(os.path.join(d, "front.csv")) as f:
+        assert f.readline().strip() == "t,x_front"
+    assert front[-1, 1] > front[0, 1]                  # the front advanced
+    assert os.path.getsize(os.path.join(d, "last_frame.png")) > 1000
+
+
+def test_hdf5_layout_and_xdmf(dam_break):
+    d, _ = dam_break
+    files = sorted(f for f in os.listdir(d) if f.startswith("particles_") and f.endswith(".h5"))
+    assert len(files) == 4                             # t = 0, 0.02, 0.04, 0.06
+    times = []
+    for name in files:
+        with h5py.File(os.path.join(d, name), "r") as f:
+            assert set(OUTPUT_FIELDS) <= set(f.keys())
+            n = f["id"].shape[0]
+            assert np.array_equal(f["id"][...], np.arange(n))   # ordered by id
+            assert f["position"].shape == (n, 2) and f["velocity"].shape == (n, 2)
+            assert set(np.unique(f["kind"][...])) == {0, 1}
+            assert (f["mass"][...][f["kind"][...] == 0] > 0).all()
+            times.append(f.attrs["time"])
+            assert "step" in f.attrs and "dt" in f.attrs
+    np.testing.assert_allclose(times, [0, 0.02, 0.04, 0.06], atol=1e-12)
+    root = ET.parse(os.path.join(d, "particles.xdmf")).getroot()
+    grids = root.find("Domain").find("Grid").findall("Grid")
+    assert [float(g.find("Time").get("Value")) for g in grids] == pytest.approx(times)
+    for g in grids:
+        ref = g.find("Geometry").find("DataItem").text
+        assert os.path.exists(os.path.join(d, ref.split(":")[0]))
+
+
+def test_help_lists_every_option():
+    from gsph import options
+    import cases
+    cases.declare_all()
+    out = run_gsph("-help").stdout
+    for name, opt in options.table().items():
+        assert f"-{name} <" in out, name
+        if opt.choices:
+            assert "|".join(opt.choices) in out
+
+
+@pytest.mark.parametrize("args, needle", [
+    (("-gsph_mass", "diagonal"), "-gsph_mass 'diagonal': unknown value; valid choices: consistent, lumped, physical"),
+    (("-gsph_case", "nope"), "valid choices: dam_break"),
+    (("-gsph_hdx", "-1"), "-gsph_hdx"),
+    (("-gsph_resolution", "abc"), "-gsph_resolution 'abc': expected a float"),
+    (("-gsph_quadrature", "gauss"), "valid choices: nodal"),
+])
+def test_bad_input_clear_error(tmp_path, args, needle):
+    keep = tmp_path / "keep.txt"
+    keep.write_text("x")
+    proc = run_gsph(*args, "-gsph_output_dir", tmp_path, check=False)
+    assert proc.returncode == 2
+    assert needle in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert os.listdir(tmp_path) == ["keep.txt"]
+
+
+def test_divergence_stops_with_diagnostic(tmp_path):
+    # dt forced ~10x above the CFL limit
+    proc = run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+                    "-gsph_mass", "lumped", "-gsph_dt", "1e-4", "-gsph_output_dir", tmp_path,
+                    *QUIET, check=False)
+    assert proc.returncode == 3
+    assert "run stopped" in proc.stderr and "step" in proc.stderr
+    failed = [f for f in os.listdir(tmp_path) if f.startswith("failed_")]
+    assert len(failed) == 1
+    with h5py.File(os.path.join(tmp_path, "particles_0000.h5"), "r") as f:
+        assert f.attrs["time"] == 0.0 and "position" in f
+
+
+@pytest.mark.parametrize("ts", [("-ts_type", "rk", "-ts_rk_type", "2b"),
+                                ("-ts_type", "ssp"), ("-ts_type", "euler")])
+def test_other_ts_types_run_the_drop(tmp_path, ts):
+    run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+             "-gsph_mass", "lumped", "-ts_max_steps", "20", "-gsph_output_dir", tmp_path,
+             "-gsph_png", "0", *ts, *QUIET)
+    s = summary(tmp_path)
+    assert s["steps"] == 20 and s["ts_type"] == ts[1]
+
+
+def test_consistent_mass_run_uses_ksp(tmp_path):
+    run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "6", "-gsph_mass", "consistent",
+             "-ts_max_steps", "5", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
+    s = summary(tmp_path)
+    assert s["mass"] == "consistent" and s["mass_ksp_iterations_mean"] > 0

@@ -1,0 +1,84 @@
+"""Mass treatments (55)-(59): consistent matrix (42) as a PETSc Mat, its
+row sums against the row-sum lumping (56), sum_i M_i = M (57), the KSP
+solve and its failure report."""
+import numpy as np
+import pytest
+from petsc4py import PETSc
+
+from conftest import make_sim
+from gsph.mass import ConsistentMass, MassSolveError, consistent_mass_csr
+
+
+@pytest.fixture(scope="module")
+def drop():
+    sim = make_sim("elliptical_drop", gsph_elliptical_drop_dx=0.1)
+    x, v, rho = sim.unpack(sim.Y)
+    rng = np.random.default_rng(0)
+    x = x + 0.2 * sim.case.dx * rng.uniform(-1, 1, x.shape)   # disordered
+    rho = rho * (1 + 0.01 * rng.uniform(-1, 1, rho.shape))
+    ev = sim.evaluate(x, v.copy(), rho)
+    yield sim, x, rho, ev
+    sim.destroy()
+
+
+def dense_mass(sim, ev, rho):
+    sf = ev.shape_particles
+    n = sim.n_fluid
+    N = np.zeros((n, n))
+    for k in range(n):
+        s = slice(sf.indptr[k], sf.indptr[k + 1])
+        N[k, sf.indices[s]] = sf.N[s]
+    W = sim.mass / rho
+    return N.T @ np.diag(rho * W) @ N       # (42) m_ij = sum_k rho_k N_i N_j W_k
+
+
+def test_consistent_mass_matches_definition(drop):
+    sim, x, rho, ev = drop
+    sf = ev.shape_particles
+    n = sim.n_fluid
+    mp, mi, mv = consistent_mass_csr(sf.indptr, sf.indices, sf.N, sim.mass, n)
+    M = np.zeros((n, n))
+    for i in range(n):
+        M[i, mi[mp[i]:mp[i + 1]]] = mv[mp[i]:mp[i + 1]]
+    ref = dense_mass(sim, ev, rho)
+    np.testing.assert_allclose(M, ref, atol=1e-14 * np.abs(ref).max())
+    np.testing.assert_allclose(M, M.T, atol=1e-14 * np.abs(ref).max())
+
+
+def test_row_sums_equal_lumped_and_total_mass(drop):
+    sim, x, rho, ev = drop
+    ref = dense_mass(sim, ev, rho)
+    np.testing.assert_allclose(ref.sum(1), ev.lumped_mass, rtol=1e-12)   # (56)
+    assert abs(ev.lumped_mass.sum() - sim.mass.sum()) < 1e-12 * sim.mass.sum()  # (57)
+
+
+def test_ksp_solves_consistent_system(drop):
+    sim, x, rho, ev = drop
+    sf = ev.shape_particles
+    n = sim.n_fluid
+    cm = ConsistentMass()
+    M = cm.assemble(sf.indptr, sf.indices, sf.N, sim.mass, n)
+    assert M.getType() in ("seqaij", "aij")
+    ref = dense_mass(sim, ev, rho)
+    a_true = np.column_stack([np.sin(3 * x[:, 0]), np.cos(2 * x[:, 1])])
+    F = ref @ a_true
+    a = cm.solve(F, np.zeros_like(F))
+    np.testing.assert_allclose(ref @ a, F, atol=1e-9 * np.abs(F).max())
+    assert cm.iterations[-1] > 0
+    cm.destroy()
+
+
+def test_ksp_failure_reports_reason(drop):
+    sim, x, rho, ev = drop
+    sf = ev.shape_particles
+    db = PETSc.Options()
+    db.setValue("mass_ksp_max_it", "2")
+    try:
+        cm = ConsistentMass()
+    finally:
+        db.delValue("mass_ksp_max_it")
+    cm.assemble(sf.indptr, sf.indices, sf.N, sim.mass, sim.n_fluid)
+    F = np.random.default_rng(2).normal(size=(sim.n_fluid, 2))
+    with pytest.raises(MassSolveError, match="DIVERGED_ITS|DIVERGED_MAX_IT"):
+        cm.solve(F, np.zeros_like(F))
+    cm.destroy()

@@ -1,0 +1,120 @@
+"""Fluid model (60)-(65), Galerkin forces (67)-(68), continuity (70),
+interpolated velocity (75), initial parameters (99), wall forces (111)-(113)
+and their distribution (94)."""
+import numpy as np
+import pytest
+
+from conftest import make_sim
+from gsph import fluid, forces
+
+
+@pytest.fixture(scope="module")
+def drop():
+    sim = make_sim("elliptical_drop", gsph_elliptical_drop_dx=0.1)
+    yield sim
+    sim.destroy()
+
+
+def test_tait_and_hydrostatic_initialisation():
+    rho0, c0, gamma, g, H = 1000.0, 20.0, 7.0, 9.81, 0.5
+    kappa = fluid.tait_kappa(rho0, c0, gamma)
+    z = np.linspace(0, H, 11)
+    rho = fluid.hydrostatic_density(z, H, rho0, kappa, gamma, g)       # (65)
+    p = fluid.tait_pressure(rho, rho0, kappa, gamma)                   # (64)
+    np.testing.assert_allclose(p, rho0 * g * (H - z), rtol=1e-12, atol=1e-9)
+    # sound speed: dp/drho at rho0 is c0^2
+    e = 1e-6
+    dp = (fluid.tait_pressure(rho0 * (1 + e), rho0, kappa, gamma)
+          - fluid.tait_pressure(rho0 * (1 - e), rho0, kappa, gamma)) / (2 * e * rho0)
+    assert abs(dp - c0 ** 2) < 1e-5 * c0 ** 2
+
+
+def test_newtonian_stress_is_deviatoric():
+    L = np.array([[0.3, 2.0], [0.0, -0.1]])
+    s = fluid.newtonian_stress(L, 5.0, 0.2)                            # (60)-(62)
+    d = 0.5 * (L + L.T)
+    np.testing.assert_allclose(s, -5.0 * np.eye(2) + 0.4 * (d - np.trace(d) / 2 * np.eye(2)))
+    assert abs(np.trace(s) + 2 * 5.0) < 1e-14       # deviatoric part is traceless
+
+
+def test_linear_field_exact_rates_and_initial_parameters(drop):
+    sim = drop
+    x, _, rho = sim.unpack(sim.Y)
+    G = np.array([[0.3, -1.2], [0.7, 0.4]])
+    vhat0 = x @ G.T + np.array([0.5, -0.25])
+    # (99) through the KSP: parameters equal the field (100)-(101); from
+    # the default guess v^0 to round-off, from a zero guess to the KSP
+    # tolerance times the condition number of N
+    v0 = sim.initial_velocity_parameters(vhat0)
+    np.testing.assert_allclose(v0, vhat0, atol=1e-13 * np.abs(vhat0).max())
+    from petsc4py import PETSc
+    PETSc.Options().setValue("init_ksp_rtol", "1e-15")
+    try:
+        v0 = sim.initial_velocity_parameters(vhat0, zero_guess=True)
+    finally:
+        PETSc.Options().delValue("init_ksp_rtol")
+    assert max(sim.init_iterations) > 0
+    np.testing.assert_allclose(v0, vhat0, atol=1e-10 * np.abs(vhat0).max())
+    sf = sim.particle_shape_functions(x, rho)
+    vhat, drho = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy,
+                                       vhat0, rho)
+    np.testing.assert_allclose(vhat, vhat0, atol=1e-12)               # (75)
+    np.testing.assert_allclose(drho, -rho * np.trace(G), rtol=1e-11)  # (70)
+
+
+def test_uniform_pressure_internal_force(drop):
+    sim = drop
+    x, v, rho = sim.unpack(sim.Y)
+    rho = np.full_like(rho, 1.01 * sim.rho0)          # uniform p != 0
+    sf = sim.particle_shape_functions(x, rho)
+    W = sim.mass / rho
+    f, lumped, pq = forces.galerkin_forces(
+        sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy, W, rho, np.zeros_like(v),
+        sim.rho0, sim.kappa, sim.gamma, 0.0, 0.0, 0.0, sim.n_fluid)
+    p = pq[0]
+    assert p > 0
+    scale = p * W.sum() / sim.h
+    assert np.abs(f.sum(0)).max() < 1e-12 * scale                     # sums to zero
+    # interior particles of the regular lattice feel no force
+    interior = np.hypot(*x.T) < 1.0 - 4.0 * sim.h - 0.5 * sim.case.dx
+    assert interior.sum() > 20
+    assert np.abs(f[interior]).max() < 1e-10 * p * sim.case.dx
+
+
+def test_body_force_total(drop):
+    sim = drop
+    x, v, rho = sim.unpack(sim.Y)
+    sf = sim.particle_shape_functions(x, rho)
+    W = sim.mass / rho
+    g = (0.3, -9.81)
+    f, _, _ = forces.galerkin_forces(
+        sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy, W, rho, np.zeros_like(v),
+        sim.rho0, 0.0, sim.gamma, 0.0, g[0], g[1], sim.n_fluid)
+    np.testing.assert_allclose(f.sum(0), sim.mass.sum() * np.array(g), rtol=1e-12)  # (68)
+
+
+def test_wall_force_law_switch_and_distribution(drop):
+    sim = drop
+    r0, A = 0.05, 3.0
+    xw = np.array([[0.0, 0.0]])
+    nw = np.array([[0.0, 1.0]])
+    vw = np.zeros((1, 2))
+    xf = np.array([[0.0, 0.03], [0.0, 0.06], [0.0, 0.02]])
+    vf = np.array([[0.0, -1.0], [0.0, -1.0], [0.0, 1.0]])   # approach, approach (out of range), recede
+    mass = np.array([2.0, 2.0, 2.0])
+    ip = np.array([0, 1, 2, 3], dtype=np.int32)
+    ind = np.zeros(3, dtype=np.int32)
+    F, count = forces.wall_forces(ip, ind, xf, vf, mass, xw, nw, vw, r0, A, True)
+    r = 0.03
+    expect = 2.0 * A / r * ((r0 / r) ** 4 - (r0 / r) ** 2)            # (113)
+    np.testing.assert_allclose(F[0], [0.0, expect])
+    assert count == 1 and not F[1].any() and not F[2].any()           # (112)
+    F2, _ = forces.wall_forces(ip, ind, xf, vf, mass, xw, nw, vw, r0, A, False)
+    assert F2[2, 1] > 0                                               # switch off
+    # (94): spreading through a partition of unity keeps the total force
+    x, _, rho = sim.unpack(sim.Y)
+    sf = sim.particle_shape_functions(x, rho)
+    Fb = np.random.default_rng(4).normal(size=(sim.n_fluid, 2))
+    f = np.zeros_like(Fb)
+    forces.distribute(sf.indptr, sf.indices, sf.N, Fb, f)
+    np.testing.assert_allclose(f.sum(0), Fb.sum(0), rtol=1e-11, atol=1e-11)

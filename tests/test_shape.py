@@ -1,0 +1,116 @@
+"""Shape functions: consistency identities (16)-(17) to round-off, Shepard
+and SPH properties, the ill-conditioning fallback, analytic gradients."""
+import numpy as np
+import pytest
+
+from gsph.kernels import KERNELS, kernel_values
+from gsph.neighbors import neighbor_lists
+from gsph.shape import shape_functions
+
+DX = 0.1
+H = 1.3 * DX
+
+
+def cloud(seed=0, jitter=0.25):
+    g = np.arange(0.0, 1.0, DX) + DX / 2
+    X, Y = np.meshgrid(g, g)
+    xs = np.column_stack([X.ravel(), Y.ravel()])
+    xs += jitter * DX * np.random.default_rng(seed).uniform(-1, 1, xs.shape)
+    return xs, np.full(len(xs), DX * DX)
+
+
+# interior, a corner on the boundary, a point on the top edge (free
+# surface), a point near the left edge
+POINTS = np.array([[0.5, 0.5], [0.0, 0.0], [0.5, 1.0], [0.03, 0.6]])
+
+
+def evaluate(kernel, weight, shape="mls", xq=POINTS, cond_max=1e6):
+    xs, vol = cloud()
+    ip, ind = neighbor_lists(xq, xs, 2 * H, kernel == "cubic_tensor")
+    return xs, shape_functions(xq, xs, vol, ip, ind, H, KERNELS[kernel], shape,
+                               weight, cond_max)
+
+
+@pytest.mark.parametrize("kernel", list(KERNELS))
+@pytest.mark.parametrize("weight", ["rkpm", "mls"])
+def test_mls_linear_consistency(kernel, weight):
+    xs, sf = evaluate(kernel, weight)
+    for q, x in enumerate(POINTS):
+        s = slice(sf.indptr[q], sf.indptr[q + 1])
+        j = sf.indices[s]
+        N, gx, gy = sf.N[s], sf.dNx[s], sf.dNy[s]
+        assert sf.fallback[q] == 0
+        assert abs(N.sum() - 1) < 1e-12                       # sum N = 1
+        assert abs(gx.sum()) * H < 1e-12 and abs(gy.sum()) * H < 1e-12
+        np.testing.assert_allclose((xs[j] * N[:, None]).sum(0), x, atol=1e-12)
+        G = np.array([[(xs[j, a] * g).sum() for g in (gx, gy)] for a in (0, 1)])
+        np.testing.assert_allclose(G, np.eye(2), atol=1e-12)  # sum x_j grad N_j = I
+
+
+@pytest.mark.parametrize("shape", ["mls", "shepard", "sph"])
+def test_gradient_matches_finite_difference(shape):
+    xs, vol = cloud(seed=3)
+    x0 = np.array([[0.47, 0.52]])
+    eps = 1e-6
+    pts = np.vstack([x0, x0 + [eps, 0], x0 - [eps, 0], x0 + [0, eps], x0 - [0, eps]])
+    # same neighbour set for all five points
+    ip, ind = neighbor_lists(x0, xs, 2 * H)
+    nb = ind[ip[0]:ip[1]]
+    ip5 = np.arange(0, 6 * len(nb), len(nb), dtype=np.int32)
+    ind5 = np.tile(nb, 5).astype(np.int32)
+    sf = shape_functions(pts, xs, vol, ip5, ind5, H, KERNELS["cubic"], shape, "rkpm")
+    n = len(nb)
+    N = sf.N.reshape(5, n)
+    fdx = (N[1] - N[2]) / (2 * eps)
+    fdy = (N[3] - N[4]) / (2 * eps)
+    np.testing.assert_allclose(sf.dNx[:n], fdx, atol=1e-6 / H)
+    np.testing.assert_allclose(sf.dNy[:n], fdy, atol=1e-6 / H)
+
+
+def test_shepard_zero_order_and_sph_not_partition_of_unity():
+    xs, sf = evaluate("cubic", "rkpm", "shepard")
+    for q in range(len(POINTS)):
+        s = slice(sf.indptr[q], sf.indptr[q + 1])
+        assert abs(sf.N[s].sum() - 1) < 1e-13
+        assert abs(sf.dNx[s].sum()) < 1e-11 and abs(sf.dNy[s].sum()) < 1e-11
+    xs, sf = evaluate("cubic", "rkpm", "sph")
+    s = slice(sf.indptr[1], sf.indptr[2])      # the corner: far from 1 (3)
+    assert sf.N[s].sum() < 0.6
+
+
+def test_fallback_to_shepard_on_collinear_neighbours():
+    # nodes on a line: the linear moment matrix is singular
+    xs = np.column_stack([np.linspace(0, 1, 11), np.zeros(11)])
+    vol = np.full(11, 0.1)
+    xq = np.array([[0.5, 0.0], [0.5, 0.02]])
+    ip, ind = neighbor_lists(xq, xs, 2 * H)
+    sf = shape_functions(xq, xs, vol, ip, ind, H, KERNELS["cubic"], "mls", "rkpm")
+    assert sf.fallback.tolist() == [1, 1]
+    for q in range(2):
+        s = slice(sf.indptr[q], sf.indptr[q + 1])
+        assert abs(sf.N[s].sum() - 1) < 1e-13
+
+
+def test_fallback_threshold_is_the_option():
+    xs, sf = evaluate("cubic", "rkpm", cond_max=1.0)   # every point ill-conditioned
+    assert sf.fallback.all()
+
+
+def test_kernels_are_normalised():
+    g = np.linspace(-3 * H, 3 * H, 241)
+    X, Y = np.meshgrid(g, g)
+    dA = (g[1] - g[0]) ** 2
+    for name, kid in KERNELS.items():
+        w, _, _ = kernel_values(kid, X.ravel(), Y.ravel(), H)
+        assert abs(w.sum() * dA - 1) < 2e-3, name
+        assert w[np.hypot(X.ravel(), Y.ravel()) >= 2 * H * (1 + 1e-9)].max(initial=0) == 0 \
+            or name == "cubic_tensor"
+
+
+def test_neighbor_lists_match_brute_force():
+    xs, _ = cloud(seed=5)
+    xq = np.random.default_rng(1).uniform(-0.1, 1.1, (50, 2))
+    ip, ind = neighbor_lists(xq, xs, 2 * H)
+    for q in range(len(xq)):
+        d = np.hypot(*(xs - xq[q]).T)
+        assert sorted(ind[ip[q]:ip[q + 1]]) == sorted(np.where(d < 2 * H)[0])
