@@ -55,8 +55,10 @@ def main(argv: list[str] | None = None) -> int:
         path = os.path.join(out_dir, f"failed_{step:06d}.h5")
         try:
             fields = sim.sync_swarm()
+            ts = sim.ts
             output.write_particles(path, fields, {
-                "time": sim.ts.getTime(), "step": step, "dt": sim.ts.getTimeStep(),
+                "time": ts.getTime() if ts else 0.0, "step": step,
+                "dt": ts.getTimeStep() if ts else 0.0,
                 "case": case.name, "dim": 2, "failed": str(exc)})
         except Exception as wexc:  # noqa: BLE001 - report and keep going
             path = f"(could not write the failed state: {wexc})"

@@ -1,0 +1,369 @@
+"""Dam-break throughput and memory benchmark for the ``gsph`` driver.
+
+What it measures
+----------------
+For each named configuration (a dam-break column resolution ``nx`` times a
+mass treatment, ``lumped`` or ``consistent``) the installed ``gsph`` driver
+is run once as a subprocess under ``/usr/bin/time -v`` for a fixed number of
+time steps (``-ts_max_steps``) into a temporary output directory.  The
+figures reported per configuration are:
+
+- particles: fluid + wall particles (from ``summary.json``);
+- steps, wall seconds: the steps taken and the wall time of the
+  time-stepping loop only (``wall_seconds`` in ``summary.json``: start-up,
+  set-up and the initial frame are excluded);
+- particle-steps/s: (fluid + wall) x steps / wall seconds;
+- peak RSS MiB: "Maximum resident set size" reported by ``/usr/bin/time -v``
+  for the whole process (Python, PETSc and numba included);
+- B/particle: peak RSS bytes / particles.  At these sizes this is dominated
+  by the fixed cost of the interpreter and libraries, so the column
+  dB/particle gives (peak RSS - peak RSS of the tiny warm-up run with the
+  same mass treatment) / particles, the memory that grows with the problem;
+- mean KSP iterations: mean consistent-mass CG iterations per solve
+  (0 for lumped mass).
+
+After the table it prints, for each size, the consistent/lumped ratio of the
+cost per step (wall seconds / steps) and, over the lumped runs, the log-log
+slope of cost per step against particle count (1 = linear scaling).
+
+A configuration whose run fails (non-zero exit status, e.g. the consistent
+mass KSP not converging) is reported as FAILED with the driver's message;
+the remaining configurations still run, and the script exits with status 1.
+
+Default configurations: ``nx`` = 60 and 130.  The dam-break case has
+2 nx^2 fluid particles and 48 nx + 1 wall particles (default tank 8a x 4a),
+so these give 10,081 and 40,041 particles (about 10k and 40k).  Consistent
+mass is much slower per step (a CG solve with thousands of iterations per
+velocity component), so it runs fewer steps by default (5 against 100).
+
+Numba compiles its kernels on first use and caches them on disk; the first
+process after a fresh install would otherwise pay that cost.  Before
+measuring, one warm-up run per mass treatment at nx = 4 for 2 steps fills
+the cache (and gives the baseline RSS for dB/particle).  The loop time in
+``summary.json`` excludes compilation of kernels that are already cached.
+
+Run (from the repository root, after ``make install``)::
+
+    .venv/bin/python benchmarks/bench_dam_break.py
+    .venv/bin/python benchmarks/bench_dam_break.py --sizes 60 --masses lumped \\
+        --steps-lumped 200 --json out/bench.json
+
+Plain standard library; the ``gsph`` executable is the one next to the
+Python interpreter running this script.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import os
+import platform
+import re
+import shlex
+import subprocess
+import sys
+import tempfile
+import time
+
+GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
+TIME = "/usr/bin/time"
+DEFAULT_SIZES = (60, 130)          # 10,081 and 40,041 particles
+MASSES = ("lumped", "consistent", "physical")
+WARMUP_NX, WARMUP_STEPS = 4, 2
+
+
+def expected_particles(nx: int) -> int:
+    """Fluid + wall particles of the default dam-break tank at ``nx``."""
+    return 2 * nx * nx + 48 * nx + 1
+
+
+def config_name(nx: int, mass: str) -> str:
+    n = expected_particles(nx)
+    label = (f"{n / 1000:.0f}k" if n >= 10000 else
+             f"{n / 1000:.1f}k" if n >= 1000 else str(n))
+    return f"dam_break-{label}-{mass}"
+
+
+def gsph_command(nx: int, mass: str, steps: int, out_dir: str,
+                 extra: list[str]) -> list[str]:
+    return [GSPH, "-gsph_case", "dam_break", "-gsph_dam_break_nx", str(nx),
+            "-gsph_mass", mass, "-gsph_output_dir", out_dir,
+            "-ts_max_steps", str(steps), "-gsph_monitor_every", "-1",
+            "-gsph_png", "0", "-gsph_dam_break_output_every", "1e9", *extra]
+
+
+def _parse_time_v(text: str) -> dict:
+    """The fields of ``/usr/bin/time -v`` that the benchmark uses."""
+    out = {}
+    m = re.search(r"Maximum resident set size \(kbytes\):\s*(\d+)", text)
+    if m:
+        out["peak_rss_mb"] = int(m.group(1)) / 1024.0
+    m = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\):\s*([\d:.]+)", text)
+    if m:
+        sec = 0.0
+        for part in m.group(1).split(":"):
+            sec = sec * 60.0 + float(part)
+        out["process_seconds"] = sec
+    return out
+
+
+def _error_message(stderr: str) -> str:
+    lines = [ln.strip() for ln in stderr.splitlines() if ln.strip()]
+    msgs = [ln for ln in lines if ln.startswith("gsph:")]
+    if msgs:
+        return msgs[0][len("gsph:"):].strip()
+    return lines[-1] if lines else ""
+
+
+def run_one(nx: int, mass: str, steps: int, extra: list[str],
+            timeout: float) -> dict:
+    """Run ``gsph`` once; returns a result record (``status`` ok/failed)."""
+    rec = {"config": config_name(nx, mass), "nx": nx, "mass": mass,
+           "steps_requested": steps}
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1",
+               OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    with tempfile.TemporaryDirectory(prefix="gsph_bench_") as tmp:
+        out_dir = os.path.join(tmp, "out")
+        cmd = gsph_command(nx, mass, steps, out_dir, extra)
+        rec["command"] = " ".join(shlex.quote(c) for c in
+                                  ["gsph"] + cmd[1:]).replace(out_dir, "<tmp>")
+        time_file = os.path.join(tmp, "time.txt")
+        use_time = os.access(TIME, os.X_OK)
+        full = [TIME, "-v", "-o", time_file, *cmd] if use_time else cmd
+        t0 = time.perf_counter()
+        try:
+            proc = subprocess.Popen(full, stdout=subprocess.PIPE,
+                                    stderr=subprocess.PIPE, text=True, env=env)
+        except OSError as exc:
+            rec.update(status="failed", returncode=None, error=str(exc))
+            return rec
+        try:
+            stdout, stderr = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            stdout, stderr = proc.communicate()
+            rec.update(status="failed", returncode=None,
+                       error=f"timed out after {timeout:g} s")
+            return rec
+        rec["returncode"] = proc.returncode
+        rec["process_seconds"] = time.perf_counter() - t0
+        if use_time and os.path.exists(time_file):
+            with open(time_file) as f:
+                rec.update(_parse_time_v(f.read()))
+        summary_path = os.path.join(out_dir, "summary.json")
+        if proc.returncode != 0 or not os.path.exists(summary_path):
+            rec["status"] = "failed"
+            rec["error"] = (_error_message(stderr) or _error_message(stdout)
+                            or f"exit status {proc.returncode}")
+            return rec
+        with open(summary_path) as f:
+            s = json.load(f)
+    n = int(s["n_fluid"]) + int(s["n_wall"])
+    steps_done = int(s["steps"])
+    wall = float(s["wall_seconds"])
+    rec.update(status="ok", n_fluid=int(s["n_fluid"]), n_wall=int(s["n_wall"]),
+               particles=n, steps=steps_done, wall_seconds=wall,
+               seconds_per_step=wall / steps_done if steps_done else float("nan"),
+               particle_steps_per_second=float(s["particle_steps_per_second"]),
+               rhs_evaluations=int(s.get("rhs_evaluations", 0)),
+               mass_ksp_iterations_mean=float(s.get("mass_ksp_iterations_mean", 0.0)),
+               final_time=float(s.get("final_time", 0.0)),
+               summary_max_rss_mb=float(s.get("max_rss_mb", 0.0)))
+    if "peak_rss_mb" not in rec:            # no /usr/bin/time: the driver's own figure
+        rec["peak_rss_mb"] = rec["summary_max_rss_mb"]
+    rec["bytes_per_particle"] = rec["peak_rss_mb"] * 1048576.0 / n
+    return rec
+
+
+def loglog_slope(xs: list[float], ys: list[float]) -> float:
+    """Least-squares slope of log y against log x."""
+    lx = [math.log(x) for x in xs]
+    ly = [math.log(y) for y in ys]
+    mx, my = sum(lx) / len(lx), sum(ly) / len(ly)
+    sxx = sum((a - mx) ** 2 for a in lx)
+    return sum((a - mx) * (b - my) for a, b in zip(lx, ly)) / sxx if sxx else float("nan")
+
+
+def _fmt(v, spec: str) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return format(v, spec)
+
+
+def print_table(records: list[dict]) -> None:
+    cols = [("config", 26, "s"), ("particles", 10, ","), ("steps", 6, "d"),
+            ("wall s", 9, ".3f"), ("particle-steps/s", 17, ".4g"),
+            ("peak RSS MiB", 13, ".1f"), ("B/particle", 11, ".0f"),
+            ("dB/particle", 12, ".0f"), ("mean KSP its", 13, ".1f")]
+    keys = ["config", "particles", "steps", "wall_seconds",
+            "particle_steps_per_second", "peak_rss_mb", "bytes_per_particle",
+            "marginal_bytes_per_particle", "mass_ksp_iterations_mean"]
+    head = " ".join(f"{c:<{w}}" if i == 0 else f"{c:>{w}}"
+                    for i, (c, w, _) in enumerate(cols))
+    print(head)
+    print("-" * len(head))
+    for r in records:
+        if r["status"] != "ok":
+            rss = r.get("peak_rss_mb")
+            extra = f", peak RSS {rss:.1f} MiB" if rss else ""
+            secs = r.get("process_seconds")
+            extra += f", process {secs:.1f} s" if secs else ""
+            print(f"{r['config']:<26} FAILED (exit {r.get('returncode')}"
+                  f"{extra}): {r.get('error', '')}")
+            continue
+        cells = []
+        for i, ((_, w, spec), k) in enumerate(zip(cols, keys)):
+            s = _fmt(r.get(k), spec)
+            cells.append(f"{s:<{w}}" if i == 0 else f"{s:>{w}}")
+        print(" ".join(cells))
+
+
+def analyse(records: list[dict]) -> dict:
+    ok = {(r["nx"], r["mass"]): r for r in records if r["status"] == "ok"}
+    ratios = []
+    for nx in sorted({r["nx"] for r in records}):
+        lu, co = ok.get((nx, "lumped")), ok.get((nx, "consistent"))
+        if lu and co and lu["seconds_per_step"] > 0:
+            ratios.append({"nx": nx, "particles": lu["particles"],
+                           "ratio": co["seconds_per_step"] / lu["seconds_per_step"]})
+    lumped = sorted((r for r in ok.values() if r["mass"] == "lumped"),
+                    key=lambda r: r["particles"])
+    slope = None
+    if len({r["particles"] for r in lumped}) >= 2:
+        slope = loglog_slope([r["particles"] for r in lumped],
+                             [r["seconds_per_step"] for r in lumped])
+    return {"consistent_over_lumped_cost_per_step": ratios,
+            "lumped_loglog_slope": slope,
+            "lumped_slope_points": [(r["particles"], r["seconds_per_step"]) for r in lumped]}
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        vals = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a comma list of integers: {text!r}") from None
+    if not vals or min(vals) < 1:
+        raise argparse.ArgumentTypeError(f"need positive integers: {text!r}")
+    return vals
+
+
+def _mass_list(text: str) -> list[str]:
+    vals = [v.strip() for v in text.split(",") if v.strip()]
+    bad = [v for v in vals if v not in MASSES]
+    if not vals or bad:
+        raise argparse.ArgumentTypeError(f"masses must be among {', '.join(MASSES)}: {text!r}")
+    return vals
+
+
+def _positive(text: str) -> int:
+    v = int(text)
+    if v < 1:
+        raise argparse.ArgumentTypeError("must be >= 1")
+    return v
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        description="Dam-break throughput/memory benchmark of the gsph driver "
+                    "(see the module docstring).")
+    p.add_argument("--sizes", type=_int_list, default=list(DEFAULT_SIZES),
+                   help="comma list of -gsph_dam_break_nx values (default "
+                        f"{','.join(map(str, DEFAULT_SIZES))}: ~10k and ~40k particles)")
+    p.add_argument("--masses", type=_mass_list, default=["lumped", "consistent"],
+                   help="comma list of -gsph_mass values (default lumped,consistent)")
+    p.add_argument("--steps-lumped", type=_positive, default=100,
+                   help="-ts_max_steps for lumped (and physical) mass (default 100)")
+    p.add_argument("--steps-consistent", type=_positive, default=5,
+                   help="-ts_max_steps for consistent mass (default 5)")
+    p.add_argument("--json", metavar="PATH", help="also write the results as JSON")
+    p.add_argument("--gsph-options", default="", metavar="STR",
+                   help="extra options appended to every gsph run, e.g. "
+                        "'-mass_pc_type icc' (default none)")
+    p.add_argument("--timeout", type=float, default=3600.0,
+                   help="seconds allowed per run (default 3600)")
+    args = p.parse_args(argv)
+
+    if not os.access(GSPH, os.X_OK):
+        print(f"bench: no gsph executable at {GSPH} (run `make install`)", file=sys.stderr)
+        return 2
+    extra = shlex.split(args.gsph_options)
+    if not os.access(TIME, os.X_OK):
+        print(f"bench: note: {TIME} not found; peak RSS is the driver's own "
+              "getrusage figure", flush=True)
+
+    print(f"bench: gsph = {GSPH}")
+    print(f"bench: host {platform.node()}, {os.cpu_count()} CPUs, Python "
+          f"{platform.python_version()}")
+    if extra:
+        print(f"bench: extra gsph options: {' '.join(extra)}")
+
+    # Warm-up: fills numba's on-disk kernel cache (first process after a
+    # fresh install compiles everything) and gives the baseline RSS.
+    warmups = {}
+    for mass in args.masses:
+        t0 = time.perf_counter()
+        w = run_one(WARMUP_NX, mass, WARMUP_STEPS, extra, args.timeout)
+        w["config"] = f"warm-up-{mass}"
+        warmups[mass] = w
+        status = "ok" if w["status"] == "ok" else f"FAILED: {w.get('error')}"
+        print(f"bench: warm-up (not measured): nx={WARMUP_NX}, {WARMUP_STEPS} steps, "
+              f"mass {mass}: {time.perf_counter() - t0:.1f} s, {status}", flush=True)
+
+    records = []
+    for nx in args.sizes:
+        for mass in args.masses:
+            steps = args.steps_consistent if mass == "consistent" else args.steps_lumped
+            print(f"bench: running {config_name(nx, mass)} (nx={nx}, "
+                  f"~{expected_particles(nx):,} particles, {steps} steps) ...", flush=True)
+            r = run_one(nx, mass, steps, extra, args.timeout)
+            base = warmups.get(mass, {})
+            if r["status"] == "ok" and base.get("status") == "ok":
+                base_n = base["particles"]
+                if r["particles"] > base_n:
+                    r["marginal_bytes_per_particle"] = (
+                        (r["peak_rss_mb"] - base["peak_rss_mb"]) * 1048576.0
+                        / (r["particles"] - base_n))
+            records.append(r)
+
+    print()
+    print_table(records)
+    res = analyse(records)
+    print()
+    for q in res["consistent_over_lumped_cost_per_step"]:
+        print(f"consistent/lumped cost per step at nx={q['nx']} "
+              f"({q['particles']:,} particles): {q['ratio']:.1f}x")
+    if not res["consistent_over_lumped_cost_per_step"] and \
+            {"lumped", "consistent"} <= set(args.masses):
+        print("consistent/lumped cost per step: n/a (a run failed)")
+    if res["lumped_loglog_slope"] is not None:
+        pts = ", ".join(f"{n:,}: {s * 1e3:.2f} ms" for n, s in res["lumped_slope_points"])
+        print(f"lumped cost per step vs particles, log-log slope: "
+              f"{res['lumped_loglog_slope']:.3f} ({pts})")
+    elif "lumped" in args.masses:
+        print("lumped log-log slope: n/a (needs two successful lumped sizes)")
+
+    failed = [r["config"] for r in records if r["status"] != "ok"]
+    if args.json:
+        doc = {"benchmark": "dam_break",
+               "date": datetime.datetime.now().isoformat(timespec="seconds"),
+               "host": platform.node(), "cpus": os.cpu_count(),
+               "python": platform.python_version(), "gsph": GSPH,
+               "extra_options": extra,
+               "steps_lumped": args.steps_lumped,
+               "steps_consistent": args.steps_consistent,
+               "warmup": list(warmups.values()), "results": records, **res}
+        d = os.path.dirname(os.path.abspath(args.json))
+        os.makedirs(d, exist_ok=True)
+        with open(args.json, "w") as f:
+            json.dump(doc, f, indent=2)
+        print(f"bench: results written to {args.json}")
+    if failed:
+        print(f"bench: {len(failed)} configuration(s) failed: {', '.join(failed)}",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
