@@ -9,7 +9,6 @@ interpolated velocity (75) -> dx/dt.
 """
 from __future__ import annotations
 
-import math
 import os
 import time
 from dataclasses import dataclass
