@@ -2,15 +2,15 @@
 bottom), initialised with the hydrostatic density (65).
 
 Checks (summary.json): ``max_speed`` (should stay below 1 % of sqrt(g H)),
-``bottom_pressure`` -- the pressure interpolated with the shape functions at
-points on the bottom of the water block (middle half of the tank) -- against
+``bottom_pressure`` -- a least-squares line p(y) through the particles of the
+middle half of the tank, evaluated at the bottom of the water -- against
 ``bottom_pressure_exact = rho0 g H``.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from gsph import fluid, options
+from gsph import fluid, forces, options
 from gsph.case import CaseSetup, lattice, wall_gap
 from gsph.walls import tank
 
@@ -53,19 +53,19 @@ def setup(opts: dict) -> CaseSetup:
         state["max_speed"] = float(np.sqrt((ev.move_velocity ** 2).sum(1)).max())
 
     def summary(sim):
-        from gsph import forces
-        from gsph.neighbors import neighbor_lists
-        from gsph.shape import shape_functions
         xf, v, r = sim.unpack(sim.Y)
-        xb = np.column_stack([np.linspace(0.25 * W, 0.75 * W, 21), np.full(21, y_bottom)])
-        ip, ind = neighbor_lists(xb, xf, sim.cutoff, sim.box)
-        sf = shape_functions(xb, xf, sim.mass / r, ip, ind, sim.h, sim.kernel_id,
-                             "mls", sim.opts["weight"], 1e12)
         p = fluid.tait_pressure(r, rho0, sim.kappa, sim.gamma)
-        pb = forces.interpolate(sf.indptr, sf.indices, sf.N, p[:, None])[:, 0]
-        vel = forces.particle_rates(*_rows(sim, xf, r), v, r)[0]
-        return {"bottom_pressure": float(pb.mean()),
+        # least-squares line p(y) through the particles of the middle half of
+        # the tank, evaluated at the bottom of the water: robust to the
+        # particle-scale pressure noise of nodal integration
+        mid = (xf[:, 0] > 0.25 * W) & (xf[:, 0] < 0.75 * W)
+        slope, icpt = np.polyfit(xf[mid, 1], p[mid], 1)
+        sf = sim.particle_shape_functions(xf, r)
+        vel = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy, v, r)[0]
+        return {"bottom_pressure": float(icpt + slope * y_bottom),
                 "bottom_pressure_exact": rho0 * G * H,
+                "pressure_gradient": float(slope),
+                "pressure_gradient_exact": -rho0 * G,
                 "max_speed": float(np.sqrt((vel ** 2).sum(1)).max()),
                 "max_speed_last_step": state["max_speed"],
                 "sqrt_gH": float(np.sqrt(G * H)), "depth": H, "width": W}
@@ -79,6 +79,3 @@ def setup(opts: dict) -> CaseSetup:
                      summary=summary)
 
 
-def _rows(sim, x, rho):
-    sf = sim.particle_shape_functions(x, rho)
-    return sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy

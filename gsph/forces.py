@@ -28,7 +28,7 @@ from .kernels import kernel
 
 @numba.njit(cache=True, fastmath=True)
 def galerkin_forces(indptr, indices, N, dNx, dNy, wq, rhoq, v, rho0, kappa,
-                    gamma, mu, gx, gy, n_nodes):
+                    gamma, mu, gx, gy, n_nodes, zeta_per_rho=0.0):
     """Internal (67) and body (68) forces, row-sum lumped mass (56) and the
     quadrature-point pressure, for one set of quadrature points (rows)."""
     nq = indptr.shape[0] - 1
@@ -51,8 +51,10 @@ def galerkin_forces(indptr, indices, N, dNx, dNy, wq, rhoq, v, rho0, kappa,
         pq[k] = pk
         # deviatoric rate of deformation d' = d - tr(d)/2 I (61)
         tr2 = 0.5 * (l00 + l11)
-        s00 = -pk + 2.0 * mu * (l00 - tr2)                  # (60)
-        s11 = -pk + 2.0 * mu * (l11 - tr2)
+        # optional bulk viscosity zeta = alpha rho c0 h: sigma += zeta div(v) I
+        bulk = zeta_per_rho * rk * (l00 + l11)
+        s00 = -pk + 2.0 * mu * (l00 - tr2) + bulk           # (60)
+        s11 = -pk + 2.0 * mu * (l11 - tr2) + bulk
         s01 = mu * (l01 + l10)
         wk = wq[k]
         bx = rk * gx * wk

@@ -97,6 +97,11 @@ declare("gsph_c0", float, -1.0, "numerical sound speed c0 in m/s (<=0: the "
 declare("gsph_viscosity", float, -1.0, "dynamic viscosity mu in kg/(m s) "
         "(<0: the case's default)", group=G)
 
+declare("gsph_bulk_viscosity", float, 0.0, "alpha of a bulk viscosity "
+        "zeta = alpha rho c0 h added to the stress (60), sigma += zeta div(v) I: "
+        "damps acoustic noise, leaves isochoric flow untouched", group=G,
+        nonnegative=True)
+
 G = "walls"
 declare("gsph_wall_spacing_ratio", float, 1.0 / 3.0, "wall particle spacing over "
         "fluid spacing (paper: 1/3)", group=G, positive=True)

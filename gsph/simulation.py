@@ -74,6 +74,8 @@ class Simulation:
         self.mu = case.mu
         self.kappa = fluid.tait_kappa(self.rho0, self.c0, self.gamma)
         self.gravity = case.gravity
+        # bulk viscosity zeta = alpha rho c0 h in the stress (60)
+        self.zeta_per_rho = opts["bulk_viscosity"] * self.c0 * self.h
         self.r0 = opts["wall_r0"] * self.h
         A = opts["wall_strength"]
         self.wall_A = A if A > 0 else 0.1 * self.c0 ** 2
@@ -184,7 +186,8 @@ class Simulation:
             f, lumped, pq = forces.galerkin_forces(
                 q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx,
                 q.shape.dNy, q.weights, q.density, v, self.rho0, self.kappa,
-                self.gamma, self.mu, self.gravity[0], self.gravity[1], n)
+                self.gamma, self.mu, self.gravity[0], self.gravity[1], n,
+                self.zeta_per_rho)
         with timed("gsph.rates"):
             vhat, drho = forces.particle_rates(sfp.indptr, sfp.indices, sfp.N,
                                                sfp.dNx, sfp.dNy, v, rho)
