@@ -41,6 +41,10 @@ def setup(opts: dict) -> CaseSetup:
     # first particle centres at r0 from the walls: the Lennard-Jones force
     # (113) vanishes at r0, so the initial state starts near equilibrium
     gap = wall_gap(opts, dx)
+    # whole particle columns with the same gap at both walls: the tank width
+    # is adjusted to nx dx + 2 gap - dx (within dx of -gsph_hydrostatic_width)
+    nx = max(1, int(round((W - 2.0 * gap + dx) / dx)))
+    W = nx * dx + 2.0 * gap - dx
     x = lattice(gap - 0.5 * dx, W - gap + 0.5 * dx, gap - 0.5 * dx, gap - 0.5 * dx + H, dx)
     y_bottom = gap - 0.5 * dx          # bottom of the water block
     rho = fluid.hydrostatic_density(x[:, 1], y_bottom + H, rho0, kappa, opts["gamma"], G)

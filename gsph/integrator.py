@@ -60,6 +60,48 @@ class PredictorCorrector:
         ts.setTime(t + dt)    # a python TS does not advance time itself
 
 
+class Leapfrog:
+    """Context of a ``TS.Type.PYTHON`` running the paper's implementation
+    listing (steps I-X, its "leap-frog") as kick-drift-kick::
+
+        v^(k+1/2) = v^k + dt/2 a^k
+        x^(k+1)   = x^k + dt v^(x^k, v^(k+1/2))        (75)
+        rho^(k+1) = rho^k + dt D(x^k, v^(k+1/2))      (70)
+        a^(k+1)   = a(x^(k+1), rho^(k+1), v^(k+1/2))  (35)
+        v^(k+1)   = v^(k+1/2) + dt/2 a^(k+1)
+
+    One evaluation per step; the drift reuses the shape functions of the
+    previous evaluation (at x^k).  For the pressure-velocity pair it is the
+    Stoermer-Verlet scheme, neutrally stable for oscillations with
+    omega dt < 2, where (108)-(110) with the economy amplifies them."""
+
+    def __init__(self, sim):
+        self.sim = sim
+        self.evaluations = 0
+
+    def step(self, ts: PETSc.TS) -> None:
+        sim = self.sim
+        t = ts.getTime()
+        dt = ts.getTimeStep()
+        Y = ts.getSolution()
+        y = Y.getArray()
+        n = sim.n_fluid
+        x = y[:2 * n].reshape(n, 2)
+        v = y[2 * n:4 * n].reshape(n, 2)
+        rho = y[4 * n:]
+        if self.evaluations == 0 or sim.last is None:
+            sim.evaluate(x, v, rho)
+            self.evaluations += 1
+        v += 0.5 * dt * sim.last.acceleration                 # kick
+        vmove, drho = sim.drift_rates(x, v, rho)
+        x += dt * vmove                                         # drift
+        rho += dt * drho
+        ev = sim.evaluate(x, v, rho)
+        self.evaluations += 1
+        v += 0.5 * dt * ev.acceleration                        # kick
+        ts.setTime(t + dt)
+
+
 def stable_dt(h: float, c0: float, vmax: float, amax: float, mu: float,
               rho_min: float, c_cfl: float, c_visc: float, c_force: float) -> float:
     """Explicit limits (section 8): CFL ``C h/(c0 + max|v|)``, viscous
@@ -73,13 +115,13 @@ def stable_dt(h: float, c0: float, vmax: float, amax: float, mu: float,
 
 
 def create_ts(comm, rhs, Y: PETSc.Vec, t_end: float, dt0: float,
-              prestep, poststep) -> tuple[PETSc.TS, PredictorCorrector]:
+              prestep, poststep, scheme: str = "pc", sim=None):
     """Create and configure the TS (``setFromOptions`` called once here)."""
     ts = PETSc.TS().create(comm=comm)
     ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)
     F = Y.duplicate()
     ts.setRHSFunction(rhs, F)
-    ctx = PredictorCorrector()
+    ctx = PredictorCorrector() if scheme == "pc" else Leapfrog(sim)
     ts.setType(PETSc.TS.Type.PYTHON)
     ts.setPythonContext(ctx)
     ts.setTime(0.0)

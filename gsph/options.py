@@ -116,6 +116,10 @@ declare("gsph_wall_switch", bool, True, "apply the boundary force only while "
         "the particle approaches the wall, f1 of (112)", group=G)
 
 G = "time"
+declare("gsph_scheme", str, "pc", "time scheme of the default python TS: "
+        "pc = predictor-corrector (108)-(110) with a^k ~ a^(k-1/2); leapfrog "
+        "= kick-drift-kick of the implementation listing (I-X)",
+        choices=("pc", "leapfrog"), group=G)
 declare("gsph_cfl", float, 0.125, "CFL constant: dt <= C h/(c0 + max|v|)",
         group=G, positive=True)
 declare("gsph_cfl_viscous", float, 0.125, "viscous limit: dt <= C rho h^2/mu",

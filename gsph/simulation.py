@@ -229,6 +229,23 @@ class Simulation:
         self.last = ev
         return ev
 
+    def drift_rates(self, x, v, rho) -> tuple[np.ndarray, np.ndarray]:
+        """Motion velocity (75)/(84) and density rate (70) for velocity
+        parameters ``v`` with the shape functions of the last evaluation
+        (which must have been at positions ``x``)."""
+        sfp = self.last.shape_particles
+        with timed("gsph.rates"):
+            vhat, drho = forces.particle_rates(sfp.indptr, sfp.indices, sfp.N,
+                                               sfp.dNx, sfp.dNy, v, rho)
+            move = self.opts["move"]
+            if move == "interpolated":
+                return vhat, drho
+            if move == "nodal":
+                return np.array(v), drho
+            return forces.xsph_velocity(sfp.indptr, sfp.indices, x, v, rho,
+                                        self.mass, self.h, self.kernel_id,
+                                        self.opts["xsph_eps"]), drho
+
     def rhs(self, ts, t, Y, F) -> None:
         x, v, rho = self.unpack(Y)
         ev = self.evaluate(x, v, rho)
@@ -272,7 +289,7 @@ class Simulation:
         self.check_state(t)
         if self.case.on_step is not None:
             self.case.on_step(self)
-        tol = 1e-9 * max(self.case.output_every, 1e-300)
+        tol = 1e-9 * min(self.case.output_every, ts.getMaxTime())
         t_end = ts.getMaxTime()
         if t >= self.next_output - tol or t >= t_end - tol:
             self.write_output(t, ts.getTimeStep())
@@ -363,7 +380,8 @@ class Simulation:
         self._error = None
         self.ts, self.pc = integrator.create_ts(
             PETSc.COMM_SELF, self._guarded(self.rhs), self.Y, self.case.end_time,
-            dt0, self._guarded(self._prestep), self._guarded(self._poststep))
+            dt0, self._guarded(self._prestep), self._guarded(self._poststep),
+            scheme=self.opts["scheme"], sim=self)
         return self.ts
 
     def run(self) -> dict:
@@ -409,7 +427,7 @@ class Simulation:
             "mass": self.opts["mass"], "quadrature": self.opts["quadrature"],
             "shape": self.opts["shape"], "weight": self.opts["weight"],
             "kernel": self.opts["kernel"], "move": self.opts["move"],
-            "ts_type": ts.getType() if ts else None,
+            "ts_type": ts.getType() if ts else None, "scheme": self.opts["scheme"],
             "h": self.h, "dx": self.case.dx, "c0": self.c0, "mu": self.mu,
             "wall_strength": self.wall_A,
             "total_mass_initial": self.total_mass_initial,

@@ -28,6 +28,17 @@ def test_elliptical_drop_lumped_within_one_percent(tmp_path):
     assert s["semi_major_axis"] > 1.9          # it did deform (exact 1.9445)
 
 
+def test_elliptical_drop_consistent_wendland_within_one_percent(tmp_path):
+    """Consistent mass needs a positive definite kernel and a small CFL with
+    nodal quadrature (README, known problems)."""
+    run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+             "-gsph_mass", "consistent", "-gsph_kernel", "wendland2", "-gsph_cfl", "0.05",
+             "-gsph_scheme", "leapfrog", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
+    s = summary(tmp_path)
+    assert s["mass"] == "consistent" and s["mass_ksp_iterations_mean"] > 10
+    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.01 * s["semi_major_axis_exact"]
+
+
 @pytest.mark.xfail(strict=True, reason="consistent mass with nodal quadrature is "
                    "unstable at the default CFL: the interpolation matrix N_j(x_i) "
                    "is near-singular for the cubic spline at h = 1.3 dx (see README)")
@@ -146,13 +157,15 @@ def test_divergence_stops_with_diagnostic(tmp_path):
 
 
 @pytest.mark.parametrize("ts", [("-ts_type", "rk", "-ts_rk_type", "2b"),
-                                ("-ts_type", "ssp"), ("-ts_type", "euler")])
+                                ("-ts_type", "ssp"), ("-ts_type", "euler"),
+                                ("-gsph_scheme", "leapfrog")])
 def test_other_ts_types_run_the_drop(tmp_path, ts):
     run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
              "-gsph_mass", "lumped", "-ts_max_steps", "20", "-gsph_output_dir", tmp_path,
              "-gsph_png", "0", *ts, *QUIET)
     s = summary(tmp_path)
-    assert s["steps"] == 20 and s["ts_type"] == ts[1]
+    assert s["steps"] == 20
+    assert s["ts_type"] == (ts[1] if ts[0] == "-ts_type" else "python")
 
 
 def test_consistent_mass_run_uses_ksp(tmp_path):

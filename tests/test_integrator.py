@@ -48,3 +48,39 @@ def test_other_ts_types_run():
     assert e < 1e-6
     e, c, s = solve_oscillator(0.01, ts_type="euler")
     assert e < 1e-1 and c == s
+
+
+def tait_energy(rho, rho0, kappa, gamma):
+    """Internal energy per unit mass of the Tait fluid (64), e = int p/rho^2."""
+    return kappa * ((rho ** (gamma - 1) - rho0 ** (gamma - 1)) / (rho0 ** gamma * (gamma - 1))
+                    + 1.0 / rho - 1.0 / rho0)
+
+
+def test_leapfrog_keeps_acoustic_energy_bounded():
+    """A drop at rest with random velocity parameters: the kick-drift-kick
+    scheme keeps kinetic + internal energy within 3 % over 400 steps at
+    CFL 0.25, with one evaluation per step."""
+    from conftest import make_sim
+    sim = make_sim("elliptical_drop", gsph_elliptical_drop_dx=0.1,
+                   gsph_scheme="leapfrog", gsph_cfl=0.25, gsph_monitor_every=-1)
+    n = sim.n_fluid
+    y = sim.Y.getArray()
+    y[2 * n:4 * n] = np.random.default_rng(0).normal(size=2 * n)
+
+    def energy():
+        x, v, rho = sim.unpack(sim.Y)
+        ev = sim.evaluate(x, v, rho)
+        kin = 0.5 * (ev.lumped_mass * (v ** 2).sum(1)).sum()
+        return kin + (sim.mass * tait_energy(rho, sim.rho0, sim.kappa, sim.gamma)).sum()
+
+    e0 = energy()
+    sim.case.end_time = 1.0
+    ts = sim.setup_ts()
+    ts.setMaxSteps(400)
+    sim.output_dir = None
+    sim.run()
+    e1 = energy()
+    assert sim.step_count == 400
+    assert sim.pc.evaluations == 401
+    assert abs(e1 - e0) < 0.03 * e0
+    sim.destroy()
