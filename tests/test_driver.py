@@ -173,3 +173,14 @@ def test_consistent_mass_run_uses_ksp(tmp_path):
              "-ts_max_steps", "5", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
     s = summary(tmp_path)
     assert s["mass"] == "consistent" and s["mass_ksp_iterations_mean"] > 0
+
+
+def test_dam_break_full_run_never_crosses_a_wall(tmp_path):
+    """The `make run` configuration (Shepard functions), coarse, to the end:
+    the front reaches the far wall and no particle ever leaves the tank."""
+    run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "10", "-gsph_shape", "shepard",
+             "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
+    s = summary(tmp_path)
+    assert abs(s["final_time"] - 0.3) < 1e-12
+    assert s["wall_crossings"] == 0
+    assert s["x_front_final"] > 0.9 * s["tank_length"]
