@@ -195,6 +195,20 @@ def set_default(name: str, value: Any) -> None:
         db.setValue(name, value)
 
 
+def unknown_options(options: PETSc.Options | None = None) -> list[str]:
+    """Messages for ``-gsph_*`` options in the database that nothing declares
+    (misspellings), each with the closest declared name."""
+    import difflib
+    db = options if options is not None else PETSc.Options()
+    out = []
+    for name in sorted(db.getAll()):
+        if name.startswith("gsph_") and name not in _TABLE:
+            close = difflib.get_close_matches(name, list(_TABLE), n=1)
+            hint = f"; did you mean -{close[0]}?" if close else ""
+            out.append(f"unknown option -{name} (ignored){hint}")
+    return out
+
+
 def print_help(file=None) -> None:
     """List every declared option with type, default, choices and help."""
     f = file or sys.stdout

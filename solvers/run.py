@@ -42,6 +42,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"gsph: error: {exc}", file=sys.stderr)
         return 2
     rank = PETSc.COMM_WORLD.getRank()
+    unknown = options.unknown_options()
+    for msg in unknown:
+        print(f"gsph: warning: {msg}", file=sys.stderr)
     sim = Simulation(case, opts, output_dir=out_dir)
     if rank == 0:
         print(f"gsph: case {case.name}: {sim.n_fluid} fluid + {sim.n_wall} wall "
@@ -77,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
               f"({summary['particle_steps_per_second']:.3g} particle-steps/s)")
         print(f"gsph: results in {os.path.abspath(out_dir)} (particles.xdmf, "
               f"particles_*.h5, summary.json, last_frame.png)")
+    for msg in unknown:      # repeated at the end, where it is seen
+        print(f"gsph: warning: {msg}", file=sys.stderr)
     sim.destroy()
     return 0
 

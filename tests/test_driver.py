@@ -184,3 +184,11 @@ def test_dam_break_full_run_never_crosses_a_wall(tmp_path):
     assert abs(s["final_time"] - 0.3) < 1e-12
     assert s["wall_crossings"] == 0
     assert s["x_front_final"] > 0.9 * s["tank_length"]
+
+
+def test_misspelled_option_is_reported(tmp_path):
+    proc = run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.2",
+                    "-gsph_mas", "consistent", "-ts_max_steps", "2", "-gsph_output_dir", tmp_path,
+                    "-gsph_png", "0", *QUIET)
+    assert "unknown option -gsph_mas (ignored); did you mean -gsph_mass?" in proc.stderr
+    assert summary(tmp_path)["mass"] == "lumped"       # the misspelling changed nothing
