@@ -87,6 +87,9 @@ declare("gsph_mass", str, "lumped", "mass matrix: consistent (42) solved by "
 declare("gsph_move", str, "interpolated", "particle motion: interpolated "
         "velocity (75)-(76), nodal parameters, or XSPH (84)",
         choices=("interpolated", "nodal", "xsph"), group=G)
+declare("gsph_init_solve", bool, True, "initial velocity parameters from the "
+        "solve (99); false: v0_j = v^0(x_j), the classic SPH identification",
+        group=G)
 declare("gsph_xsph_eps", float, 0.5, "XSPH epsilon in (84)", group=G,
         nonnegative=True)
 

@@ -136,6 +136,8 @@ class Simulation:
         vhat0 = np.asarray(vhat0, dtype=float)
         if not np.any(vhat0):
             return np.zeros_like(vhat0)
+        if not self.opts["init_solve"]:
+            return vhat0.copy()
         sf = self.particle_shape_functions(x, rho)
         n = self.n_fluid
         A = PETSc.Mat().createAIJ(size=(n, n), csr=(sf.indptr, sf.indices, sf.N),
@@ -160,7 +162,8 @@ class Simulation:
             r = ksp.getConvergedReason()
             if r < 0:
                 raise MassSolveError(f"initial velocity solve (99) did not "
-                                     f"converge: {reason_name(r)}; tune -init_ksp_*")
+                                     f"converge: {reason_name(r)}; tune -init_ksp_* "
+                                     f"or use -gsph_init_solve 0")
             self.init_iterations.append(ksp.getIterationNumber())
             out[:, c] = s.getArray()
         for o in (A, ksp, b, s):

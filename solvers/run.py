@@ -45,7 +45,11 @@ def main(argv: list[str] | None = None) -> int:
     unknown = options.unknown_options()
     for msg in unknown:
         print(f"gsph: warning: {msg}", file=sys.stderr)
-    sim = Simulation(case, opts, output_dir=out_dir)
+    try:
+        sim = Simulation(case, opts, output_dir=out_dir)
+    except MassSolveError as exc:
+        print(f"gsph: set-up failed: {exc}", file=sys.stderr)
+        return 3
     if rank == 0:
         print(f"gsph: case {case.name}: {sim.n_fluid} fluid + {sim.n_wall} wall "
               f"particles, dx = {case.dx:.4g} m, h = {sim.h:.4g} m, mass "

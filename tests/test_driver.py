@@ -192,3 +192,26 @@ def test_misspelled_option_is_reported(tmp_path):
                     "-gsph_png", "0", *QUIET)
     assert "unknown option -gsph_mas (ignored); did you mean -gsph_mass?" in proc.stderr
     assert summary(tmp_path)["mass"] == "lumped"       # the misspelling changed nothing
+
+
+@pytest.mark.parametrize("args", [("-gsph_move", "xsph"), ("-gsph_move", "nodal"),
+                                  ("-gsph_shape", "sph", "-gsph_init_solve", "0", "-gsph_mass", "physical"),
+                                  ("-gsph_shape", "shepard"), ("-gsph_kernel", "cubic_tensor"),
+                                  ("-gsph_weight", "mls"), ("-gsph_bulk_viscosity", "0.5")])
+def test_method_variants_run(tmp_path, args):
+    run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+             "-ts_max_steps", "20", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *args, *QUIET)
+    s = summary(tmp_path)
+    assert s["steps"] == 20
+    data = h5py.File(os.path.join(tmp_path, "particles_0001.h5"), "r")
+    assert np.isfinite(data["velocity"][...]).all()
+
+
+def test_setup_failure_is_reported(tmp_path):
+    # SPH functions on a lattice: N_j(x_i) is near-singular, (99) cannot converge
+    proc = run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+                    "-gsph_shape", "sph", "-init_ksp_max_it", "5", "-gsph_output_dir", tmp_path,
+                    *QUIET, check=False)
+    assert proc.returncode == 3
+    assert "initial velocity solve (99) did not converge" in proc.stderr
+    assert "-gsph_init_solve 0" in proc.stderr and "Traceback" not in proc.stderr
