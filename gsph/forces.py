@@ -120,7 +120,8 @@ def xsph_velocity(indptr, indices, x, v, rho, mass, h, kid, eps):
 
 
 @numba.njit(cache=True, fastmath=True)
-def wall_forces(indptr, indices, xf, vf, mass, xw, nw, vw, r0, A, switch):
+def wall_forces(indptr, indices, xf, vf, mass, xw, nw, vw, r0, A, switch,
+                friction=0.0):
     """Boundary forces (111)-(113) on each fluid particle j from the wall
     particles k within r0 (CSR rows: fluid, columns: wall):
     ``F_jk = M_j f1 f2``, ``f1 = [ (v_j - v_k^B) . n_k < 0 ]`` (112),
@@ -130,6 +131,25 @@ def wall_forces(indptr, indices, xf, vf, mass, xw, nw, vw, r0, A, switch):
     F = np.zeros((n, 2))
     count = 0
     for j in range(n):
+        if friction > 0.0:
+            # tangential part of the penalty (90)-(98) on v - v^B, with the
+            # normal of the nearest wall particle in range
+            best = r0
+            kb = -1
+            for p in range(indptr[j], indptr[j + 1]):
+                k = indices[p]
+                d0 = xf[j, 0] - xw[k, 0]
+                d1 = xf[j, 1] - xw[k, 1]
+                r = math.sqrt(d0 * d0 + d1 * d1)
+                if r < best:
+                    best = r
+                    kb = k
+            if kb >= 0:
+                dv0 = vf[j, 0] - vw[kb, 0]
+                dv1 = vf[j, 1] - vw[kb, 1]
+                dn = dv0 * nw[kb, 0] + dv1 * nw[kb, 1]
+                F[j, 0] -= mass[j] * friction * (dv0 - dn * nw[kb, 0])
+                F[j, 1] -= mass[j] * friction * (dv1 - dn * nw[kb, 1])
         for p in range(indptr[j], indptr[j + 1]):
             k = indices[p]
             d0 = xf[j, 0] - xw[k, 0]

@@ -115,6 +115,10 @@ declare("gsph_wall_strength", float, -1.0, "Lennard-Jones constant A of (113) in
 declare("gsph_wall_distribute", bool, True, "spread each boundary force to the "
         "neighbours i through N_i(x_j) (94); false: apply it to j alone",
         group=G)
+declare("gsph_wall_friction", float, 0.0, "no-slip penalty on the tangential "
+        "relative velocity of particles within r0 of a wall, force per unit mass "
+        "and velocity (1/s), the tangential part of (90)-(98); 0: free slip",
+        group=G, nonnegative=True)
 declare("gsph_wall_switch", bool, True, "apply the boundary force only while "
         "the particle approaches the wall, f1 of (112)", group=G)
 

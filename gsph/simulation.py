@@ -209,7 +209,8 @@ class Simulation:
                 wip, wind = neighbor_lists(x, self.wall_x, self.r0)
                 Fb, contacts = forces.wall_forces(
                     wip, wind, x, vmove, self.mass, self.wall_x, self.wall_n,
-                    self.wall_v, self.r0, self.wall_A, self.opts["wall_switch"])
+                    self.wall_v, self.r0, self.wall_A, self.opts["wall_switch"],
+                    self.opts["wall_friction"])
                 if self.opts["wall_distribute"]:
                     forces.distribute(sfp.indptr, sfp.indices, sfp.N, Fb, f)  # (94)
                 else:

@@ -60,6 +60,17 @@ def test_hydrostatic_tank_stays_at_rest(tmp_path):
     assert abs(s["bottom_pressure"] - s["bottom_pressure_exact"]) < 0.02 * s["bottom_pressure_exact"]
 
 
+def test_hydrostatic_tank_with_wall_friction_stays_bounded(tmp_path):
+    """Regression guard: with the no-slip penalty the MLS tank runs 0.5 s,
+    speeds stay below 10 % of sqrt(gH) (measured 6.7 %) and the bottom
+    pressure within 10 % of rho g H (measured 8.9 % low)."""
+    run_gsph("-gsph_case", "hydrostatic", "-ts_max_time", "0.5", "-gsph_wall_friction", "3000",
+             "-gsph_scheme", "leapfrog", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
+    s = summary(tmp_path)
+    assert s["max_speed"] < 0.1 * s["sqrt_gH"]
+    assert abs(s["bottom_pressure"] - s["bottom_pressure_exact"]) < 0.1 * s["bottom_pressure_exact"]
+
+
 @pytest.fixture(scope="module")
 def dam_break(tmp_path_factory):
     d = tmp_path_factory.mktemp("db")

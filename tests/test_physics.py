@@ -118,3 +118,13 @@ def test_wall_force_law_switch_and_distribution(drop):
     f = np.zeros_like(Fb)
     forces.distribute(sf.indptr, sf.indices, sf.N, Fb, f)
     np.testing.assert_allclose(f.sum(0), Fb.sum(0), rtol=1e-11, atol=1e-11)
+
+
+def test_wall_friction_is_tangential():
+    """The no-slip penalty acts on the tangential relative velocity only."""
+    r0 = 0.05
+    xw = np.array([[0.0, 0.0]]); nw = np.array([[0.0, 1.0]]); vw = np.array([[0.5, 0.0]])
+    xf = np.array([[0.0, 0.04]]); vf = np.array([[2.0, 0.3]])       # receding: no LJ
+    ip = np.array([0, 1], dtype=np.int32); ind = np.zeros(1, dtype=np.int32)
+    F, _ = forces.wall_forces(ip, ind, xf, vf, np.array([3.0]), xw, nw, vw, r0, 1.0, True, 10.0)
+    np.testing.assert_allclose(F[0], [-3.0 * 10.0 * (2.0 - 0.5), 0.0])
