@@ -27,6 +27,11 @@ def main(argv: list[str] | None = None) -> int:
 
     cases.declare_all()
     db = PETSc.Options()
+    if PETSc.COMM_WORLD.getSize() > 1:
+        if PETSc.COMM_WORLD.getRank() == 0:
+            print("gsph: error: this version runs on one MPI rank; start it "
+                  "without mpiexec (or with -n 1)", file=sys.stderr)
+        return 2
     if db.hasName("help") or db.hasName("h"):
         options.print_help()
         return 0
