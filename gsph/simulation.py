@@ -268,8 +268,10 @@ class Simulation:
         _, _, rho = self.unpack(self.Y)
         vmax = float(np.sqrt((ev.move_velocity ** 2).sum(1)).max()) if self.n_fluid else 0.0
         amax = float(np.sqrt((ev.acceleration ** 2).sum(1)).max()) if self.n_fluid else 0.0
-        return integrator.stable_dt(self.h, self.c0, vmax, amax, self.mu,
-                                    float(rho.min()) if self.n_fluid else self.rho0,
+        rho_min = float(rho.min()) if self.n_fluid else self.rho0
+        # the bulk viscosity zeta = alpha rho c0 h adds to the viscous limit
+        mu_eff = self.mu + self.zeta_per_rho * rho_min
+        return integrator.stable_dt(self.h, self.c0, vmax, amax, mu_eff, rho_min,
                                     self.opts["cfl"], self.opts["cfl_viscous"],
                                     self.opts["cfl_force"])
 
