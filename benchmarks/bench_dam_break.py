@@ -30,7 +30,11 @@ A configuration whose run fails (non-zero exit status, e.g. the consistent
 mass KSP not converging) is reported as FAILED with the driver's message;
 the remaining configurations still run, and the script exits with status 1.
 
-Default configurations: ``nx`` = 60 and 130.  The dam-break case has
+Default configurations: ``nx`` = 60 and 130, each with lumped and
+consistent mass, with gsph's default cubic spline and with Wendland C2
+(``mass:kernel`` specs, e.g. ``--masses lumped,consistent:wendland2``): with
+the cubic spline the consistent mass of nodal quadrature is near-singular and
+its CG does not converge; with Wendland C2 it does.  The dam-break case has
 2 nx^2 fluid particles and 48 nx + 1 wall particles (default tank 8a x 4a),
 so these give 10,081 and 40,041 particles (about 10k and 40k).  Consistent
 mass is much slower per step (a CG solve with thousands of iterations per
@@ -70,6 +74,13 @@ GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
 TIME = "/usr/bin/time"
 DEFAULT_SIZES = (60, 130)          # 10,081 and 40,041 particles
 MASSES = ("lumped", "consistent", "physical")
+KERNELS = ("cubic", "cubic_tensor", "wendland2")
+
+
+def split_spec(spec: str) -> tuple[str, str | None]:
+    """A configuration spec is ``mass`` or ``mass:kernel``."""
+    mass, _, kernel = spec.partition(":")
+    return mass, (kernel or None)
 WARMUP_NX, WARMUP_STEPS = 4, 2
 
 
@@ -82,13 +93,15 @@ def config_name(nx: int, mass: str) -> str:
     n = expected_particles(nx)
     label = (f"{n / 1000:.0f}k" if n >= 10000 else
              f"{n / 1000:.1f}k" if n >= 1000 else str(n))
-    return f"dam_break-{label}-{mass}"
+    return f"dam_break-{label}-{mass.replace(':', '-')}"
 
 
-def gsph_command(nx: int, mass: str, steps: int, out_dir: str,
+def gsph_command(nx: int, spec: str, steps: int, out_dir: str,
                  extra: list[str]) -> list[str]:
+    mass, kernel = split_spec(spec)
+    kern = ["-gsph_kernel", kernel] if kernel else []
     return [GSPH, "-gsph_case", "dam_break", "-gsph_dam_break_nx", str(nx),
-            "-gsph_mass", mass, "-gsph_output_dir", out_dir,
+            "-gsph_mass", mass, *kern, "-gsph_output_dir", out_dir,
             "-ts_max_steps", str(steps), "-gsph_monitor_every", "-1",
             "-gsph_png", "0", "-gsph_dam_break_output_every", "1e9", *extra]
 
@@ -192,7 +205,7 @@ def _fmt(v, spec: str) -> str:
 
 
 def print_table(records: list[dict]) -> None:
-    cols = [("config", 26, "s"), ("particles", 10, ","), ("steps", 6, "d"),
+    cols = [("config", 36, "s"), ("particles", 10, ","), ("steps", 6, "d"),
             ("wall s", 9, ".3f"), ("particle-steps/s", 17, ".4g"),
             ("peak RSS MiB", 13, ".1f"), ("B/particle", 11, ".0f"),
             ("dB/particle", 12, ".0f"), ("mean KSP its", 13, ".1f")]
@@ -209,7 +222,7 @@ def print_table(records: list[dict]) -> None:
             extra = f", peak RSS {rss:.1f} MiB" if rss else ""
             secs = r.get("process_seconds")
             extra += f", process {secs:.1f} s" if secs else ""
-            print(f"{r['config']:<26} FAILED (exit {r.get('returncode')}"
+            print(f"{r['config']:<36} FAILED (exit {r.get('returncode')}"
                   f"{extra}): {r.get('error', '')}")
             continue
         cells = []
@@ -223,10 +236,16 @@ def analyse(records: list[dict]) -> dict:
     ok = {(r["nx"], r["mass"]): r for r in records if r["status"] == "ok"}
     ratios = []
     for nx in sorted({r["nx"] for r in records}):
-        lu, co = ok.get((nx, "lumped")), ok.get((nx, "consistent"))
-        if lu and co and lu["seconds_per_step"] > 0:
-            ratios.append({"nx": nx, "particles": lu["particles"],
-                           "ratio": co["seconds_per_step"] / lu["seconds_per_step"]})
+        for spec in sorted({r["mass"] for r in records}):
+            mass, kernel = split_spec(spec)
+            if mass != "consistent":
+                continue
+            suffix = f":{kernel}" if kernel else ""
+            lu, co = ok.get((nx, "lumped" + suffix)), ok.get((nx, spec))
+            if lu and co and lu["seconds_per_step"] > 0:
+                ratios.append({"nx": nx, "particles": lu["particles"],
+                               "kernel": kernel or "cubic",
+                               "ratio": co["seconds_per_step"] / lu["seconds_per_step"]})
     lumped = sorted((r for r in ok.values() if r["mass"] == "lumped"),
                     key=lambda r: r["particles"])
     slope = None
@@ -250,9 +269,12 @@ def _int_list(text: str) -> list[int]:
 
 def _mass_list(text: str) -> list[str]:
     vals = [v.strip() for v in text.split(",") if v.strip()]
-    bad = [v for v in vals if v not in MASSES]
+    bad = [v for v in vals if split_spec(v)[0] not in MASSES
+           or split_spec(v)[1] not in (None, *KERNELS)]
     if not vals or bad:
-        raise argparse.ArgumentTypeError(f"masses must be among {', '.join(MASSES)}: {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"each entry is mass[:kernel], mass among {', '.join(MASSES)}, kernel "
+            f"among {', '.join(KERNELS)}: {text!r}")
     return vals
 
 
@@ -270,8 +292,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sizes", type=_int_list, default=list(DEFAULT_SIZES),
                    help="comma list of -gsph_dam_break_nx values (default "
                         f"{','.join(map(str, DEFAULT_SIZES))}: ~10k and ~40k particles)")
-    p.add_argument("--masses", type=_mass_list, default=["lumped", "consistent"],
-                   help="comma list of -gsph_mass values (default lumped,consistent)")
+    p.add_argument("--masses", type=_mass_list,
+                   default=["lumped", "consistent", "lumped:wendland2", "consistent:wendland2"],
+                   help="comma list of mass[:kernel] configurations (default "
+                        "lumped,consistent,lumped:wendland2,consistent:wendland2; "
+                        "no kernel = gsph's default, cubic)")
     p.add_argument("--steps-lumped", type=_positive, default=100,
                    help="-ts_max_steps for lumped (and physical) mass (default 100)")
     p.add_argument("--steps-consistent", type=_positive, default=5,
@@ -313,7 +338,8 @@ def main(argv: list[str] | None = None) -> int:
     records = []
     for nx in args.sizes:
         for mass in args.masses:
-            steps = args.steps_consistent if mass == "consistent" else args.steps_lumped
+            steps = (args.steps_consistent if split_spec(mass)[0] == "consistent"
+                     else args.steps_lumped)
             print(f"bench: running {config_name(nx, mass)} (nx={nx}, "
                   f"~{expected_particles(nx):,} particles, {steps} steps) ...", flush=True)
             r = run_one(nx, mass, steps, extra, args.timeout)
@@ -331,10 +357,10 @@ def main(argv: list[str] | None = None) -> int:
     res = analyse(records)
     print()
     for q in res["consistent_over_lumped_cost_per_step"]:
-        print(f"consistent/lumped cost per step at nx={q['nx']} "
+        print(f"consistent/lumped cost per step, kernel {q['kernel']}, nx={q['nx']} "
               f"({q['particles']:,} particles): {q['ratio']:.1f}x")
     if not res["consistent_over_lumped_cost_per_step"] and \
-            {"lumped", "consistent"} <= set(args.masses):
+            any(split_spec(m)[0] == "consistent" for m in args.masses):
         print("consistent/lumped cost per step: n/a (a run failed)")
     if res["lumped_loglog_slope"] is not None:
         pts = ", ".join(f"{n:,}: {s * 1e3:.2f} ms" for n, s in res["lumped_slope_points"])

@@ -13,17 +13,21 @@ def test_bench_dam_break_tiny(tmp_path):
     out = tmp_path / "bench.json"
     proc = subprocess.run(
         [sys.executable, SCRIPT, "--sizes", "6", "--steps-lumped", "3",
-         "--steps-consistent", "2", "--json", str(out)],
+         "--steps-consistent", "2", "--masses", "lumped,consistent,consistent:wendland2",
+         "--json", str(out)],
         capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "warm-up" in proc.stdout
     doc = json.loads(out.read_text())
     recs = doc["results"]
-    assert sorted((r["nx"], r["mass"]) for r in recs) == [(6, "consistent"), (6, "lumped")]
+    assert sorted((r["nx"], r["mass"]) for r in recs) == [
+        (6, "consistent"), (6, "consistent:wendland2"), (6, "lumped")]
     for r in recs:
         assert r["status"] == "ok", r
         assert r["particles"] == r["n_fluid"] + r["n_wall"] > 0
         assert r["steps"] == (3 if r["mass"] == "lumped" else 2)
+        assert r["command"].count("-gsph_kernel wendland2") == r["mass"].endswith("wendland2")
         assert r["particle_steps_per_second"] > 0
         assert r["peak_rss_mb"] > 0
-    assert len(doc["consistent_over_lumped_cost_per_step"]) == 1
+    # a ratio only where the lumped run of the same kernel exists
+    assert [q["kernel"] for q in doc["consistent_over_lumped_cost_per_step"]] == ["cubic"]
