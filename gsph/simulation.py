@@ -118,7 +118,6 @@ class Simulation:
         self.step_count = 0
         self.next_output = 0.0
         self.total_mass_initial = float(self.mass.sum())
-        self.diagnostics: dict = {}
 
     # ------------------------------------------------------------------ state
     def unpack(self, Y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -438,6 +437,9 @@ class Simulation:
             "wall_strength": self.wall_A,
             "total_mass_initial": self.total_mass_initial,
             "total_mass_final": float(self.mass.sum()),
+            # (57): the row-sum lumped masses add up to the total mass
+            "total_lumped_mass_final": (float(self.last.lumped_mass.sum())
+                                        if self.last is not None else 0.0),
             "mass_ksp_iterations_mean": float(np.mean(its)) if its else 0.0,
             "mls_fallback_fraction": self.fallback_fraction,
             "max_rss_mb": max_rss_mb(),

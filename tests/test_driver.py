@@ -94,6 +94,7 @@ def test_dam_break_runs_and_stays_in_the_tank(dam_break):
     assert abs(s["final_time"] - 0.06) < 1e-12
     assert s["wall_crossings"] == 0
     assert s["total_mass_final"] == pytest.approx(s["total_mass_initial"], rel=1e-14)
+    assert s["total_lumped_mass_final"] == pytest.approx(s["total_mass_initial"], rel=1e-10)
     assert "step" in proc.stdout and "ETA" in proc.stdout     # progress line
     front = np.loadtxt(os.path.join(d, "front.csv"), delimiter=",", skiprows=1)
     with open(os.path.join(d, "front.csv")) as f:
