@@ -13,9 +13,12 @@ predictor, so one step costs one RHS evaluation::
     F^(k+1/2) = F(t + dt/2, Y^P)
     Y^(k+1) = 2 Y^C - Y^k = Y^k + dt F^(k+1/2)
 
-(the explicit midpoint rule).  Any explicit ``-ts_type`` (``rk -ts_rk_type
-2b`` is the same midpoint rule without the economy, ``euler``, ``ssp``...)
-runs instead when given on the command line.
+(the explicit midpoint rule).  ``-gsph_scheme leapfrog`` selects
+:class:`Leapfrog` instead (kick-drift-kick, also one evaluation per step,
+energy-conserving for the acoustic modes that the economy amplifies).  Any
+explicit ``-ts_type`` (``rk -ts_rk_type 2b`` is the same midpoint rule
+without the economy, ``euler``, ``ssp``...) runs instead when given on the
+command line.
 """
 from __future__ import annotations
 
