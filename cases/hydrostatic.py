@@ -3,8 +3,10 @@ bottom), initialised with the hydrostatic density (65).
 
 Checks (summary.json): ``max_speed`` (should stay below 1 % of sqrt(g H)),
 ``bottom_pressure`` -- a least-squares line p(y) through the particles of the
-middle half of the tank, evaluated at the bottom of the water -- against
-``bottom_pressure_exact = rho0 g H``.
+middle half of the tank, without the rows within 1.5 dx of the bottom and
+the surface, evaluated at the bottom of the water -- against
+``bottom_pressure_exact = rho0 g H``; the bottom row's own mean pressure is
+``bottom_row_pressure`` (vs ``bottom_row_pressure_exact``).
 """
 from __future__ import annotations
 
@@ -60,15 +62,20 @@ def setup(opts: dict) -> CaseSetup:
         xf, v, r = sim.unpack(sim.Y)
         p = fluid.tait_pressure(r, rho0, sim.kappa, sim.gamma)
         # least-squares line p(y) through the particles of the middle half of
-        # the tank, evaluated at the bottom of the water: robust to the
-        # particle-scale pressure noise of nodal integration
+        # the tank, without the rows within 1.5 dx of the bottom and of the
+        # free surface (their pressure carries the boundary error of nodal
+        # integration; reported apart), evaluated at the bottom of the water
         mid = (xf[:, 0] > 0.25 * W) & (xf[:, 0] < 0.75 * W)
-        slope, icpt = np.polyfit(xf[mid, 1], p[mid], 1)
+        inner = mid & (xf[:, 1] > y_bottom + 1.5 * dx) & (xf[:, 1] < xf[:, 1].max() - 1.5 * dx)
+        slope, icpt = np.polyfit(xf[inner, 1], p[inner], 1)
+        bottom_row = mid & (xf[:, 1] < y_bottom + dx)
         sf = sim.particle_shape_functions(xf, r)
         vel = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy, v, r)[0]
         return {"bottom_pressure": float(icpt + slope * y_bottom),
                 "bottom_pressure_exact": rho0 * G * H,
                 "pressure_gradient": float(slope),
+                "bottom_row_pressure": float(p[bottom_row].mean()),
+                "bottom_row_pressure_exact": float(rho0 * G * (y_bottom + H - xf[bottom_row, 1]).mean()),
                 "pressure_gradient_exact": -rho0 * G,
                 "max_speed": float(np.sqrt((vel ** 2).sum(1)).max()),
                 "max_speed_last_step": state["max_speed"],
