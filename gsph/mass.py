@@ -83,7 +83,19 @@ def consistent_mass_csr(indptr, indices, N, coef, n):
                     mind[s] = j
                     pos += 1
                 mval[s] += cik * N[p]
-    return mptr, mind, mval
+    # PETSc AIJ wants sorted columns: M is symmetric, so its transpose built
+    # by scanning the rows in order is M itself with sorted rows (O(nnz))
+    fill = mptr[:-1].astype(np.int64)
+    tind = np.empty_like(mind)
+    tval = np.empty_like(mval)
+    for i in range(n):
+        for p in range(mptr[i], mptr[i + 1]):
+            j = mind[p]
+            q = fill[j]
+            tind[q] = i
+            tval[q] = mval[p]
+            fill[j] += 1
+    return mptr, tind, tval
 
 
 class ConsistentMass:
@@ -108,8 +120,10 @@ class ConsistentMass:
         mptr, mind, mval = consistent_mass_csr(indptr, indices, N, coef, n)
         if self.mat is not None:
             self.mat.destroy()
-        self.mat = PETSc.Mat().createAIJ(size=(n, n), csr=(mptr, mind, mval),
-                                         comm=self.comm)
+        # the Mat uses the CSR arrays in place (no copy): keep them alive
+        self._csr = (mptr, mind, mval)
+        self.mat = PETSc.Mat().createAIJWithArrays(size=(n, n), csr=self._csr,
+                                                   comm=self.comm)
         self.mat.assemble()
         self.ksp.setOperators(self.mat)
         return self.mat

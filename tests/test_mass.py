@@ -37,6 +37,8 @@ def test_consistent_mass_matches_definition(drop):
     sf = ev.shape_particles
     n = sim.n_fluid
     mp, mi, mv = consistent_mass_csr(sf.indptr, sf.indices, sf.N, sim.mass, n)
+    for i in range(n):                                  # PETSc needs sorted rows
+        assert np.all(np.diff(mi[mp[i]:mp[i + 1]]) > 0)
     M = np.zeros((n, n))
     for i in range(n):
         M[i, mi[mp[i]:mp[i + 1]]] = mv[mp[i]:mp[i + 1]]
