@@ -17,7 +17,7 @@ install: $(STAMP)
 # a venv on top with --system-site-packages for numba, numpy pinned to
 # Debian's (petsc4py is compiled against it).  Idempotent.
 $(STAMP): setup.py constraints.txt
-	@if ! $(PY) -c "import petsc4py.PETSc, mpi4py, h5py, scipy, matplotlib, pytest" 2>/dev/null; then \
+	@if ! $(PY) -c "import petsc4py.PETSc, mpi4py, h5py, scipy, matplotlib, pytest, ensurepip" 2>/dev/null || ! command -v mpiexec >/dev/null; then \
 	  apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends $(APT_PKGS); fi
 	@test -x $(VENV)/bin/python || $(PY) -m venv --system-site-packages $(VENV)
 	$(VENV)/bin/pip install -q -c constraints.txt numba
