@@ -109,7 +109,7 @@ def write_csv(path: str, header: list[str], rows) -> None:
     with open(tmp, "w") as f:
         f.write(",".join(header) + "\n")
         for r in rows:
-            f.write(",".join(f"{v:.10g}" for v in r) + "\n")
+            f.write(",".join(f"{v:.15g}" for v in r) + "\n")
     os.replace(tmp, path)
 
 

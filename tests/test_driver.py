@@ -243,3 +243,30 @@ def test_setup_failure_is_reported(tmp_path):
     assert proc.returncode == 3
     assert "initial velocity solve (99) did not converge" in proc.stderr
     assert "-gsph_init_solve 0" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_front_csv_matches_the_frames(dam_break):
+    """front.csv's x_front at each output time is the largest fluid x of
+    that frame."""
+    d, _ = dam_break
+    front = np.loadtxt(os.path.join(d, "front.csv"), delimiter=",", skiprows=1)
+    for name in sorted(f for f in os.listdir(d) if f.startswith("particles_")):
+        with h5py.File(os.path.join(d, name), "r") as f:
+            t = f.attrs["time"]
+            fluid = f["kind"][...] == 0
+            xmax = f["position"][...][fluid, 0].max()
+        row = np.argmin(np.abs(front[:, 0] - t))
+        assert abs(front[row, 0] - t) < 1e-12
+        assert front[row, 1] == pytest.approx(xmax, rel=1e-12)
+
+
+def test_output_every_option_and_log_view(tmp_path):
+    proc = run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.2",
+                    "-gsph_output_every", "0.002", "-ts_max_time", "0.006",
+                    "-gsph_output_dir", tmp_path, "-gsph_png", "0", "-log_view", *QUIET)
+    frames = sorted(f for f in os.listdir(tmp_path) if f.startswith("particles_"))
+    times = [h5py.File(os.path.join(tmp_path, f), "r").attrs["time"] for f in frames]
+    np.testing.assert_allclose(times, [0.0, 0.002, 0.004, 0.006], atol=1e-12)
+    for event in ("gsph.neighbors", "gsph.shape", "gsph.forces", "gsph.rates",
+                  "gsph.output", "gsph.timestepping"):
+        assert event in proc.stdout, event
