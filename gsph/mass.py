@@ -145,7 +145,9 @@ class ConsistentMass:
                 raise MassSolveError(
                     f"mass KSP did not converge: reason {reason_name(reason)} "
                     f"after {self.ksp.getIterationNumber()} iterations "
-                    f"(component {c}); tune -mass_ksp_* / -mass_pc_*")
+                    f"(component {c}); tune -mass_ksp_* / -mass_pc_* (with nodal "
+                    f"quadrature the cubic spline makes M near-singular: try "
+                    f"-gsph_kernel wendland2 -mass_pc_type icc -gsph_cfl 0.05)")
             its += self.ksp.getIterationNumber()
             out[:, c] = x.getArray()
         self.iterations.append(its / m)
