@@ -4,7 +4,7 @@ VENV    := .venv
 STAMP   := $(VENV)/.installed
 APT_PKGS := petsc-dev python3-petsc4py python3-mpi4py python3-h5py-mpi \
             python3-numpy python3-scipy python3-matplotlib python3-venv \
-            python3-pytest openmpi-bin
+            python3-pytest openmpi-bin time
 export OMPI_ALLOW_RUN_AS_ROOT := 1
 export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM := 1
 export OMPI_MCA_rmaps_base_oversubscribe := 1
@@ -17,7 +17,7 @@ install: $(STAMP)
 # a venv on top with --system-site-packages for numba, numpy pinned to
 # Debian's (petsc4py is compiled against it).  Idempotent.
 $(STAMP): setup.py constraints.txt
-	@if ! $(PY) -c "import petsc4py.PETSc, mpi4py, h5py, scipy, matplotlib, pytest, ensurepip" 2>/dev/null || ! command -v mpiexec >/dev/null; then \
+	@if ! $(PY) -c "import petsc4py.PETSc, mpi4py, h5py, scipy, matplotlib, pytest, ensurepip" 2>/dev/null || ! command -v mpiexec >/dev/null || ! test -x /usr/bin/time; then \
 	  apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends $(APT_PKGS); fi
 	@test -x $(VENV)/bin/python || $(PY) -m venv --system-site-packages $(VENV)
 	$(VENV)/bin/pip install -q -c constraints.txt numba
