@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gsph import fluid, forces, options
+from gsph import fluid, options
 from gsph.case import CaseSetup, lattice, wall_gap
 from gsph.walls import tank
 
@@ -59,7 +59,7 @@ def setup(opts: dict) -> CaseSetup:
         state["max_speed"] = float(np.sqrt((ev.move_velocity ** 2).sum(1)).max())
 
     def summary(sim):
-        xf, v, r = sim.unpack(sim.Y)
+        xf, _, r = sim.unpack(sim.Y)
         p = fluid.tait_pressure(r, rho0, sim.kappa, sim.gamma)
         # least-squares line p(y) through the particles of the middle half of
         # the tank, without the rows within 1.5 dx of the bottom and of the
@@ -69,8 +69,9 @@ def setup(opts: dict) -> CaseSetup:
         inner = mid & (xf[:, 1] > y_bottom + 1.5 * dx) & (xf[:, 1] < xf[:, 1].max() - 1.5 * dx)
         slope, icpt = np.polyfit(xf[inner, 1], p[inner], 1)
         bottom_row = mid & (xf[:, 1] < y_bottom + dx)
-        sf = sim.particle_shape_functions(xf, r)
-        vel = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy, v, r)[0]
+        # interpolated velocity of the final state, computed by its output
+        fl = sim.current_fields["kind"] == 0
+        vel = sim.current_fields["velocity"][fl]
         return {"bottom_pressure": float(icpt + slope * y_bottom),
                 "bottom_pressure_exact": rho0 * G * H,
                 "pressure_gradient": float(slope),

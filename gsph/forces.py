@@ -131,30 +131,16 @@ def wall_forces(indptr, indices, xf, vf, mass, xw, nw, vw, r0, A, switch,
     F = np.zeros((n, 2))
     count = 0
     for j in range(n):
-        if friction > 0.0:
-            # tangential part of the penalty (90)-(98) on v - v^B, with the
-            # normal of the nearest wall particle in range
-            best = r0
-            kb = -1
-            for p in range(indptr[j], indptr[j + 1]):
-                k = indices[p]
-                d0 = xf[j, 0] - xw[k, 0]
-                d1 = xf[j, 1] - xw[k, 1]
-                r = math.sqrt(d0 * d0 + d1 * d1)
-                if r < best:
-                    best = r
-                    kb = k
-            if kb >= 0:
-                dv0 = vf[j, 0] - vw[kb, 0]
-                dv1 = vf[j, 1] - vw[kb, 1]
-                dn = dv0 * nw[kb, 0] + dv1 * nw[kb, 1]
-                F[j, 0] -= mass[j] * friction * (dv0 - dn * nw[kb, 0])
-                F[j, 1] -= mass[j] * friction * (dv1 - dn * nw[kb, 1])
+        best = r0          # nearest wall particle in range (for the friction)
+        kb = -1
         for p in range(indptr[j], indptr[j + 1]):
             k = indices[p]
             d0 = xf[j, 0] - xw[k, 0]
             d1 = xf[j, 1] - xw[k, 1]
             r = math.sqrt(d0 * d0 + d1 * d1)
+            if r < best:
+                best = r
+                kb = k
             if r >= r0 or r <= 0.0:
                 continue
             if switch:
@@ -166,6 +152,14 @@ def wall_forces(indptr, indices, xf, vf, mass, xw, nw, vw, r0, A, switch,
             F[j, 0] += mag * nw[k, 0]
             F[j, 1] += mag * nw[k, 1]
             count += 1
+        if friction > 0.0 and kb >= 0:
+            # tangential part of the penalty (90)-(98) on v - v^B, with the
+            # normal of the nearest wall particle in range
+            dv0 = vf[j, 0] - vw[kb, 0]
+            dv1 = vf[j, 1] - vw[kb, 1]
+            dn = dv0 * nw[kb, 0] + dv1 * nw[kb, 1]
+            F[j, 0] -= mass[j] * friction * (dv0 - dn * nw[kb, 0])
+            F[j, 1] -= mass[j] * friction * (dv1 - dn * nw[kb, 1])
     return F, count
 
 

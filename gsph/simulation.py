@@ -190,18 +190,7 @@ class Simulation:
                 q.shape.dNy, q.weights, q.density, v, self.rho0, self.kappa,
                 self.gamma, self.mu, self.gravity[0], self.gravity[1], n,
                 self.zeta_per_rho)
-        with timed("gsph.rates"):
-            vhat, drho = forces.particle_rates(sfp.indptr, sfp.indices, sfp.N,
-                                               sfp.dNx, sfp.dNy, v, rho)
-            move = self.opts["move"]
-            if move == "interpolated":
-                vmove = vhat
-            elif move == "nodal":
-                vmove = np.array(v)
-            else:
-                vmove = forces.xsph_velocity(sfp.indptr, sfp.indices, x, v, rho,
-                                             self.mass, self.h, self.kernel_id,
-                                             self.opts["xsph_eps"])
+        vhat, vmove, drho = self._motion(sfp, x, v, rho)
         contacts = 0
         if self.n_wall:
             with timed("gsph.walls"):
@@ -232,22 +221,30 @@ class Simulation:
         self.last = ev
         return ev
 
-    def drift_rates(self, x, v, rho) -> tuple[np.ndarray, np.ndarray]:
-        """Motion velocity (75)/(84) and density rate (70) for velocity
-        parameters ``v`` with the shape functions of the last evaluation
-        (which must have been at positions ``x``)."""
-        sfp = self.last.shape_particles
+    def _motion(self, sfp: ShapeFunctions, x, v, rho):
+        """Interpolated velocity (75), the velocity the particles move with
+        (-gsph_move: (75), nodal, or XSPH (84)) and the density rate (70),
+        from the particle shape functions ``sfp`` at positions ``x``."""
         with timed("gsph.rates"):
             vhat, drho = forces.particle_rates(sfp.indptr, sfp.indices, sfp.N,
                                                sfp.dNx, sfp.dNy, v, rho)
             move = self.opts["move"]
             if move == "interpolated":
-                return vhat, drho
-            if move == "nodal":
-                return np.array(v), drho
-            return forces.xsph_velocity(sfp.indptr, sfp.indices, x, v, rho,
-                                        self.mass, self.h, self.kernel_id,
-                                        self.opts["xsph_eps"]), drho
+                vmove = vhat
+            elif move == "nodal":
+                vmove = np.array(v)
+            else:
+                vmove = forces.xsph_velocity(sfp.indptr, sfp.indices, x, v, rho,
+                                             self.mass, self.h, self.kernel_id,
+                                             self.opts["xsph_eps"])
+        return vhat, vmove, drho
+
+    def drift_rates(self, x, v, rho) -> tuple[np.ndarray, np.ndarray]:
+        """Motion velocity and density rate for velocity parameters ``v``
+        with the shape functions of the last evaluation (which must have been
+        at positions ``x``)."""
+        _, vmove, drho = self._motion(self.last.shape_particles, x, v, rho)
+        return vmove, drho
 
     def rhs(self, ts, t, Y, F) -> None:
         x, v, rho = self.unpack(Y)
