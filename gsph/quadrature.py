@@ -6,6 +6,12 @@ Every integral is a sum over quadrature points ``k`` with weights ``W_k``:
 ``f_i^ext = sum_k N_i(x_k) b_k W_k`` (44)/(68).
 A variant supplies the points, their weights and densities and the shape
 functions there; the mass matrix and the forces use the same code for all.
+
+Hooks (all optional, called by :class:`gsph.simulation.Simulation`):
+``setup(sim)`` once after the particles exist; ``pre_step(sim, t, dt)``
+before and ``post_step(sim, t, dt)`` after every time step (a variant whose
+points move advances them here); ``state() -> dict[str, ndarray]`` and
+``load_state(dict)`` for the checkpoint/restart files.
 """
 from __future__ import annotations
 

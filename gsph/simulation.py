@@ -118,6 +118,10 @@ class Simulation:
         self.step_count = 0
         self.next_output = 0.0
         self.total_mass_initial = float(self.mass.sum())
+        # a quadrature with its own moving points builds them here and is
+        # told of every step (see gsph/quadrature.py, "hooks")
+        if hasattr(self.quadrature, "setup"):
+            self.quadrature.setup(self)
 
     # ------------------------------------------------------------------ state
     def unpack(self, Y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -284,10 +288,14 @@ class Simulation:
             if t < target - 1e-12 * max(1.0, abs(target)) and t + dt > target:
                 dt = target - t
         ts.setTimeStep(dt)
+        if hasattr(self.quadrature, "pre_step"):
+            self.quadrature.pre_step(self, t, dt)
 
     def _poststep(self, ts) -> None:
         self.step_count += 1
         t = ts.getTime()
+        if hasattr(self.quadrature, "post_step"):
+            self.quadrature.post_step(self, t, ts.getTimeStep())
         self.check_state(t)
         if self.case.on_step is not None:
             self.case.on_step(self)
