@@ -80,7 +80,21 @@ declare("gsph_mls_cond_max", float, 1e6, "per-point fallback to Shepard when the
         "1-norm condition number of the scaled moment matrix exceeds this",
         group=G, positive=True)
 declare("gsph_quadrature", str, "nodal", "quadrature of the weak form: nodal "
-        "(41)-(44)", choices=("nodal",), group=G)
+        "(41)-(44), background cells with Gauss points (45)-(47), stress points "
+        "attached to the particles (54), a dual cloud of stress points "
+        "(48)-(51), nodal + stress points with Voronoi weights (52)-(53)",
+        choices=("nodal", "background", "attached", "stress_points",
+                 "nodal_stress"), group=G)
+declare("gsph_quadrature_background_order", str, "2", "Gauss points per "
+        "direction in each background cell (45)", choices=("1", "2", "3"),
+        group=G)
+declare("gsph_quadrature_attached_points", str, "4", "attached stress points "
+        "per particle (54): an m x m sub-lattice of its nodal cell (1 = the "
+        "particle itself)", choices=("1", "4", "9", "16"), group=G)
+declare("gsph_quadrature_attached_motion", str, "rigid", "attached points keep "
+        "their offsets to the particle (rigid) or move with the interpolated "
+        "velocity (48) (interpolated)", choices=("rigid", "interpolated"),
+        group=G)
 declare("gsph_mass", str, "lumped", "mass matrix: consistent (42) solved by "
         "KSP (prefix mass_), lumped row sum (56), physical (58)",
         choices=("consistent", "lumped", "physical"), group=G)
