@@ -69,6 +69,15 @@ def setup(opts: dict) -> CaseSetup:
     def on_output(sim):
         write_csv(os.path.join(sim.output_dir, "front.csv"), ["t", "x_front"], front)
 
+    def get_state():
+        return {"front": np.array(front, dtype=float).reshape(-1, 2),
+                "crossings": np.array(state["crossings"])}
+
+    def load_state(d):
+        if "front" in d:
+            front[:] = [tuple(r) for r in np.asarray(d["front"]).reshape(-1, 2)]
+            state["crossings"] = int(d["crossings"])
+
     def summary(sim):
         return {"a": a, "tank_length": L, "tank_height": Ht,
                 "x_front_final": front[-1][1],
@@ -80,4 +89,5 @@ def setup(opts: dict) -> CaseSetup:
                      fluid_position=x, fluid_velocity=np.zeros_like(x),
                      fluid_density=rho, fluid_mass=mass, wall_position=wx,
                      wall_normal=wn, height_scale=H, on_step=on_step,
-                     on_output=on_output, summary=summary, info={"a": a})
+                     on_output=on_output, summary=summary, info={"a": a},
+                     state=get_state, load_state=load_state)

@@ -6,6 +6,7 @@ y) is ``1/a``.
 
 summary.json: ``semi_major_axis`` (the largest |y| of the particles over its
 initial value, times the radius) and ``semi_major_axis_exact``.
+The drop is unbounded; its domain box for the blow-up check is 10 radii.
 """
 from __future__ import annotations
 
@@ -68,4 +69,5 @@ def setup(opts: dict) -> CaseSetup:
                      output_every=options.get(P + "output_every"),
                      fluid_position=x, fluid_velocity=vel,
                      fluid_density=np.full(len(x), rho0), fluid_mass=mass,
-                     height_scale=R, summary=summary)
+                     height_scale=R, summary=summary,
+                     domain=(-10 * R, 10 * R, -10 * R, 10 * R))

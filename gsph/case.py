@@ -32,6 +32,12 @@ class CaseSetup:
     #: called when outputs are written (e.g. to flush a CSV)
     on_output: Callable[[Any], None] | None = None
     info: dict = field(default_factory=dict)
+    #: (xmin, xmax, ymin, ymax): a particle outside stops the run as diverged
+    #: (None: the initial particles' box enlarged by its size on every side)
+    domain: tuple[float, float, float, float] | None = None
+    #: the case's own records for a restart file, and their restoration
+    state: Callable[[], dict] | None = None
+    load_state: Callable[[dict], None] | None = None
 
     @property
     def dim(self) -> int:

@@ -117,9 +117,26 @@ def stable_dt(h: float, c0: float, vmax: float, amax: float, mu: float,
     return dt
 
 
+def restore_history(ctx, Y: PETSc.Vec, rates) -> None:
+    """After a restart: the predictor-corrector's F^(k-1/2) from the file
+    (``rates``; None starts the scheme afresh from F^k); the leapfrog needs
+    only the last evaluation, which the simulation restores."""
+    if isinstance(ctx, PredictorCorrector):
+        ctx.reset()
+        if rates is not None and len(rates) == Y.getLocalSize():
+            ctx.rates = Y.duplicate()
+            ctx.work = Y.duplicate()
+            ctx.rates.getArray()[:] = rates
+    elif isinstance(ctx, Leapfrog):
+        ctx.evaluations = 1
+
+
 def create_ts(comm, rhs, Y: PETSc.Vec, t_end: float, dt0: float,
-              prestep, poststep, scheme: str = "pc", sim=None):
-    """Create and configure the TS (``setFromOptions`` called once here)."""
+              prestep, poststep, scheme: str = "pc", sim=None,
+              t0: float = 0.0, step0: int = 0):
+    """Create and configure the TS (``setFromOptions`` called once here);
+    ``t0``/``step0`` continue a restarted run (``-ts_max_steps`` counts the
+    steps of the whole run)."""
     ts = PETSc.TS().create(comm=comm)
     ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)
     F = Y.duplicate()
@@ -127,7 +144,8 @@ def create_ts(comm, rhs, Y: PETSc.Vec, t_end: float, dt0: float,
     ctx = PredictorCorrector() if scheme == "pc" else Leapfrog(sim)
     ts.setType(PETSc.TS.Type.PYTHON)
     ts.setPythonContext(ctx)
-    ts.setTime(0.0)
+    ts.setTime(t0)
+    ts.setStepNumber(step0)
     ts.setTimeStep(dt0)
     ts.setMaxTime(t_end)
     ts.setMaxSteps(10 ** 9)

@@ -64,6 +64,13 @@ declare("gsph_resolution", float, 1.0, "scale factor on the case's particle "
         "density per direction (2 = half the spacing)", group="run", positive=True)
 declare("gsph_monitor_every", float, 2.0, "wall-clock seconds between progress "
         "lines (0 = every step, <0 = never)", group="run")
+declare("gsph_restart", str, "", "continue from an output file of an earlier "
+        "run (particles_NNNN.h5 or checkpoint.h5); options not given take the "
+        "values stored in it, output goes to its directory unless "
+        "-gsph_output_dir", group="run")
+declare("gsph_checkpoint_every", float, 0.0, "wall-clock minutes between "
+        "writes of checkpoint.h5 (0: only on SIGINT/SIGTERM)", group="run",
+        nonnegative=True)
 declare("gsph_png", bool, True, "write a PNG of the last frame coloured by "
         "pressure", group="run")
 

@@ -7,8 +7,11 @@ root, one row per particle ordered by global id -- ``id``, ``position``
 (n x dim), ``velocity`` (interpolated v^), ``nodal_velocity`` (v),
 ``density``, ``pressure``, ``mass``, ``volume``, ``fluid``, ``kind``
 (0 fluid, 1 wall), ``normal`` -- and root attributes ``time``, ``step``,
-``dt`` (plus ``case``, ``dim``, ``format``).  Files are written to a
-temporary name and renamed, so a killed run never leaves a truncated file.
+``dt`` (plus ``case``, ``dim``, ``format``).  A group ``restart`` holds
+what a restart needs beyond the fields (integrator history, output
+bookkeeping, the options of the run; see ``Simulation.restart_data``).
+Files are written to a temporary name and renamed, so a killed run never
+leaves a truncated file.
 """
 from __future__ import annotations
 
@@ -30,9 +33,12 @@ def _atomic_path(path: str) -> str:
 
 
 def write_particles(path: str, fields: dict[str, np.ndarray],
-                    attrs: dict[str, Any]) -> None:
+                    attrs: dict[str, Any],
+                    groups: dict[str, tuple[dict[str, np.ndarray], dict[str, Any]]]
+                    | None = None) -> None:
     """Write one output file (serial).  ``fields`` must hold every name of
-    :data:`OUTPUT_FIELDS`; rows are sorted by ``id``."""
+    :data:`OUTPUT_FIELDS`; rows are sorted by ``id``.  ``groups`` maps a
+    group name to (datasets, attributes), written as they are."""
     order = np.argsort(fields["id"], kind="stable")
     tmp = _atomic_path(path)
     with h5py.File(tmp, "w") as f:
@@ -41,15 +47,32 @@ def write_particles(path: str, fields: dict[str, np.ndarray],
         for k, v in attrs.items():
             f.attrs[k] = v
         f.attrs["format"] = FORMAT
+        for gname, (data, gattrs) in (groups or {}).items():
+            g = f.create_group(gname)
+            for k, v in data.items():
+                g.create_dataset(k, data=v)
+            for k, v in gattrs.items():
+                g.attrs[k] = v
     os.replace(tmp, path)
 
 
 def read_particles(path: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """Read a file written by :func:`write_particles`."""
+    """Read the fields and root attributes of a file written by
+    :func:`write_particles`."""
     with h5py.File(path, "r") as f:
-        data = {k: f[k][...] for k in f.keys()}
+        data = {k: f[k][...] for k in f.keys() if isinstance(f[k], h5py.Dataset)}
         attrs = dict(f.attrs)
     return data, attrs
+
+
+def read_group(path: str, name: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Datasets (recursively, keys joined by '/') and attributes of a group."""
+    with h5py.File(path, "r") as f:
+        g = f[name]
+        data: dict[str, np.ndarray] = {}
+        g.visititems(lambda k, o: data.__setitem__(k, o[...])
+                     if isinstance(o, h5py.Dataset) else None)
+        return data, dict(g.attrs)
 
 
 def write_xdmf(path: str, frames: list[tuple[float, str, int]], dim: int) -> None:

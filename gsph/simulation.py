@@ -10,13 +10,14 @@ interpolated velocity (75) -> dx/dt.
 from __future__ import annotations
 
 import os
+import signal
 import time
 from dataclasses import dataclass
 
 import numpy as np
 from petsc4py import PETSc
 
-from . import fluid, forces, integrator, output
+from . import fluid, forces, integrator, output, restart
 from .case import CaseSetup
 from .kernels import BOX_SUPPORT, KERNELS, SUPPORT
 from .mass import ConsistentMass, MassSolveError, reason_name
@@ -26,16 +27,30 @@ from .particles import FLUID, WALL, Particles
 from .quadrature import make_quadrature
 from .shape import ShapeFunctions, shape_functions
 
-__all__ = ["Simulation", "SimulationDiverged", "Evaluation"]
+__all__ = ["Simulation", "SimulationDiverged", "RunInterrupted", "Evaluation"]
+
+_FAILED_CALLBACKS: list[BaseException] = []
 
 
 class SimulationDiverged(RuntimeError):
-    """The run produced a non-finite or unphysical state (message says why)."""
+    """The run produced a non-finite or unphysical state (message says why:
+    the cause and the worst particles)."""
 
     def __init__(self, message: str, step: int, time: float):
         super().__init__(message)
         self.step = step
         self.time = time
+
+
+class RunInterrupted(RuntimeError):
+    """SIGINT/SIGTERM arrived; a checkpoint was written at ``path``."""
+
+    def __init__(self, signum: int, step: int, time: float, path: str | None):
+        super().__init__(f"interrupted by {signal.Signals(signum).name}")
+        self.signum = signum
+        self.step = step
+        self.time = time
+        self.path = path
 
 
 @dataclass
@@ -56,7 +71,8 @@ class Simulation:
     """A gsph run of one case.  Serial for now (communicator ``comm``)."""
 
     def __init__(self, case: CaseSetup, opts: dict, output_dir: str | None = None,
-                 comm=PETSc.COMM_WORLD):
+                 comm=PETSc.COMM_WORLD, restart_from: restart.RestartData | None = None,
+                 options_used: dict[str, str] | None = None):
         if comm.getSize() > 1:
             raise NotImplementedError("gsph runs on one MPI rank for now")
         self.comm = comm
@@ -98,6 +114,14 @@ class Simulation:
         self.wall_n = np.ascontiguousarray(case.wall_normal, dtype=float)
         self.wall_v = np.zeros_like(self.wall_x)
 
+        if restart_from is not None:
+            restart.check_against(restart_from, case, nf)
+            self.mass = np.asarray(restart_from.fluid["mass"], dtype=float).copy()
+            self.particles.set("mass", self.mass, where=slice(0, nf))
+        self.restarted = restart_from
+        self.options_used = dict(options_used or {})
+        self.domain = self._domain_box()
+
         self.consistent = (ConsistentMass(comm=PETSc.COMM_SELF)
                            if opts["mass"] == "consistent" else None)
         self.acc = np.zeros((nf, 2))      # previous acceleration: KSP guess
@@ -110,24 +134,121 @@ class Simulation:
         y = self.Y.getArray()
         y[:2 * nf] = np.asarray(case.fluid_position, dtype=float).ravel()
         y[4 * nf:] = case.fluid_density
-        with timed("gsph.init"):
-            y[2 * nf:4 * nf] = self.initial_velocity_parameters(
-                case.fluid_velocity).ravel()
+        if restart_from is None:
+            with timed("gsph.init"):
+                y[2 * nf:4 * nf] = self.initial_velocity_parameters(
+                    case.fluid_velocity).ravel()
+        else:    # the state of the file, exactly
+            f = restart_from.fluid
+            y[:2 * nf] = np.asarray(f["position"], dtype=float).ravel()
+            y[2 * nf:4 * nf] = np.asarray(f["nodal_velocity"], dtype=float).ravel()
+            y[4 * nf:] = np.asarray(f["density"], dtype=float)
         self.ts = None
         self.frames: list[tuple[float, str, int]] = []
+        self.frame_index = 0          # number of the next particles_NNNN.h5
         self.step_count = 0
         self.next_output = 0.0
         self.total_mass_initial = float(self.mass.sum())
+        self._signal: int | None = None
+        self.failed = False
+        self._last_checkpoint = time.perf_counter()
         # a quadrature with its own moving points builds them here and is
         # told of every step (see gsph/quadrature.py, "hooks")
         if hasattr(self.quadrature, "setup"):
             self.quadrature.setup(self)
+        if restart_from is not None:
+            self._restore_bookkeeping(restart_from)
 
     # ------------------------------------------------------------------ state
     def unpack(self, Y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         a = Y.getArray(readonly=True) if isinstance(Y, PETSc.Vec) else Y
         n = self.n_fluid
         return (a[:2 * n].reshape(n, 2), a[2 * n:4 * n].reshape(n, 2), a[4 * n:])
+
+    def _domain_box(self) -> np.ndarray:
+        """The domain bounding box (xmin, xmax, ymin, ymax) of the check
+        "particle outside the domain": the case's, or the box of the initial
+        fluid and wall particles enlarged by its own size on every side (a
+        splash above an open tank stays inside; a blow-up leaves it)."""
+        if self.case.domain is not None:
+            return np.asarray(self.case.domain, dtype=float)
+        pts = np.concatenate([self.case.fluid_position, self.case.wall_position])
+        lo, hi = pts.min(0), pts.max(0)
+        ext = np.maximum(hi - lo, self.case.dx)
+        return np.array([lo[0] - ext[0], hi[0] + ext[0], lo[1] - ext[1], hi[1] + ext[1]])
+
+    # ------------------------------------------------------- checkpoint/restart
+    def restart_data(self) -> tuple[dict[str, np.ndarray], dict]:
+        """What a restart needs beyond the particle fields (module
+        :mod:`gsph.restart`): integrator history, last evaluation, output
+        bookkeeping, case and quadrature records, the run's options."""
+        import json
+        data: dict[str, np.ndarray] = {}
+        pc = getattr(self, "pc", None)
+        if getattr(pc, "rates", None) is not None:
+            data["rates"] = pc.rates.getArray(readonly=True).copy()
+        if self.last is not None:
+            data["acceleration"] = np.asarray(self.last.acceleration)
+            data["move_velocity"] = np.asarray(self.last.move_velocity)
+        data["ksp_guess"] = np.asarray(self.acc)
+        data["frame_time"] = np.array([f[0] for f in self.frames], dtype=float)
+        data["frame_name"] = np.array([f[1] for f in self.frames], dtype="S")
+        data["frame_n"] = np.array([f[2] for f in self.frames], dtype=np.int64)
+        if self.case.state is not None:
+            for k, v in self.case.state().items():
+                data[f"case/{k}"] = np.asarray(v)
+        if hasattr(self.quadrature, "state"):
+            for k, v in self.quadrature.state().items():
+                data[f"quadrature/{k}"] = np.asarray(v)
+        attrs = {"next_output": self.next_output, "frame_index": self.frame_index,
+                 "scheme": self.opts["scheme"],
+                 "ts_type": self.ts.getType() if self.ts is not None else "",
+                 "total_mass_initial": self.total_mass_initial,
+                 "options": json.dumps(self.options_used, sort_keys=True)}
+        return data, attrs
+
+    def _restore_bookkeeping(self, r: restart.RestartData) -> None:
+        self.step_count = r.step
+        self.next_output = float(r.attrs.get("next_output", r.time))
+        self.total_mass_initial = float(r.attrs.get("total_mass_initial",
+                                                    self.mass.sum()))
+        self.frame_index = int(r.attrs.get("frame_index", 0))
+        same_dir = (self.output_dir is not None and os.path.abspath(self.output_dir)
+                    == r.directory)
+        if same_dir and "frame_time" in r.arrays:
+            names = [n.decode() if isinstance(n, bytes) else str(n)
+                     for n in r.arrays["frame_name"]]
+            self.frames = [(float(t), nm, int(k)) for t, nm, k in
+                           zip(r.arrays["frame_time"], names, r.arrays["frame_n"])]
+        if "ksp_guess" in r.arrays:
+            self.acc = np.array(r.arrays["ksp_guess"], dtype=float)
+        if self.case.load_state is not None:
+            self.case.load_state(r.prefixed("case"))
+        if hasattr(self.quadrature, "load_state"):
+            q = r.prefixed("quadrature")
+            if q:
+                self.quadrature.load_state(q)
+
+    def write_checkpoint(self, name: str = "checkpoint.h5") -> str | None:
+        """The current state to ``<output_dir>/checkpoint.h5`` (atomic; not a
+        frame of the series, but restartable like one)."""
+        if self.output_dir is None:
+            return None
+        path = os.path.join(self.output_dir, name)
+        self.write_state(path)
+        self._last_checkpoint = time.perf_counter()
+        return path
+
+    def write_state(self, path: str, **extra) -> None:
+        """One HDF5 file of the current state (fields + restart group)."""
+        fields = self.sync_swarm()
+        ts = self.ts
+        attrs = {"time": ts.getTime() if ts else 0.0, "step": self.step_count,
+                 "dt": ts.getTimeStep() if ts else 0.0, "case": self.case.name,
+                 "dim": self.dim, **extra}
+        output.write_particles(path, fields, attrs,
+                               groups={"restart": self.restart_data()})
+        return fields
 
     # ------------------------------------------------------ initial conditions
     def initial_velocity_parameters(self, vhat0: np.ndarray,
@@ -279,9 +400,12 @@ class Simulation:
         t = ts.getTime()
         dt = self.stable_dt()
         if dt < self.opts["dt_min"]:
+            x, _, _ = self.unpack(self.Y)
+            a = np.sqrt((self.last.acceleration ** 2).sum(1))
             raise SimulationDiverged(
                 f"time step {dt:.3e} s fell below -gsph_dt_min "
-                f"{self.opts['dt_min']:.3e} s", self.step_count, t)
+                f"{self.opts['dt_min']:.3e} s; largest accelerations at "
+                + _worst(a, x, "|a|"), self.step_count, t)
         # land exactly on output times and on the final time
         t_end = ts.getMaxTime()
         for target in (self.next_output, t_end):
@@ -304,6 +428,12 @@ class Simulation:
         if t >= self.next_output - tol or t >= t_end - tol:
             self.write_output(t, ts.getTimeStep())
         self.progress(t, self.step_count, ts.getTimeStep())
+        if self._signal is not None:
+            path = self.write_checkpoint()
+            raise RunInterrupted(self._signal, self.step_count, t, path)
+        every = self.opts["checkpoint_every"]
+        if every > 0 and time.perf_counter() - self._last_checkpoint >= 60.0 * every:
+            self.write_checkpoint()
 
     def _guarded(self, fn):
         """petsc4py turns a Python exception in a callback into a PETSc error;
@@ -318,22 +448,31 @@ class Simulation:
         return call
 
     def check_state(self, t: float) -> None:
-        """Stop on a non-finite state or density outside [0.5, 2] rho0."""
+        """Stop on a non-finite state, a particle outside the domain box or
+        a density outside [0.5, 2] rho0, naming the worst particles."""
         x, v, rho = self.unpack(self.Y)
         arr = self.Y.getArray(readonly=True)
         if not np.all(np.isfinite(arr)):
-            bad = np.where(~(np.isfinite(x).all(1) & np.isfinite(v).all(1)
-                             & np.isfinite(rho)))[0]
+            bad = ~(np.isfinite(x).all(1) & np.isfinite(v).all(1) & np.isfinite(rho))
             raise SimulationDiverged(
-                f"non-finite state at step {self.step_count}, t = {t:.6g} s; "
-                f"worst particles (ids) {bad[:5].tolist()}", self.step_count, t)
+                f"non-finite position, velocity or density in {int(bad.sum())} "
+                f"particles; first " + _worst(bad.astype(float), x, "non-finite"),
+                self.step_count, t)
+        d = self.domain
+        outside = np.maximum.reduce([d[0] - x[:, 0], x[:, 0] - d[1],
+                                     d[2] - x[:, 1], x[:, 1] - d[3]])
+        if outside.max(initial=0.0) > 0.0:
+            raise SimulationDiverged(
+                f"{int((outside > 0).sum())} particles outside the domain box "
+                f"x in [{d[0]:.4g}, {d[1]:.4g}], y in [{d[2]:.4g}, {d[3]:.4g}]; "
+                f"farthest " + _worst(outside, x, "distance"), self.step_count, t)
         ratio = rho / self.rho0
-        bad = np.where((ratio < 0.5) | (ratio > 2.0))[0]
-        if bad.size:
+        dev = np.maximum(0.5 - ratio, ratio - 2.0)
+        if dev.max(initial=-1.0) > 0.0:
             raise SimulationDiverged(
-                f"density outside [0.5, 2] rho0 at step {self.step_count}, "
-                f"t = {t:.6g} s; particles (ids) {bad[:5].tolist()} at "
-                f"{x[bad[:3]].tolist()}", self.step_count, t)
+                f"density outside [0.5, 2] rho0 in {int((dev > 0).sum())} "
+                f"particles; worst " + _worst(np.abs(ratio - 1.0), x, "rho/rho0", ratio),
+                self.step_count, t)
 
     # ----------------------------------------------------------------- output
     def sync_swarm(self) -> dict[str, np.ndarray]:
@@ -360,17 +499,15 @@ class Simulation:
 
     def write_output(self, t: float, dt: float) -> None:
         with timed("gsph.output"):
-            fields = self.sync_swarm()
-            self.current_fields = fields
             if self.output_dir is None:
+                self.current_fields = self.sync_swarm()
                 self._advance_output(t)
                 return
-            k = len(self.frames)
-            name = f"particles_{k:04d}.h5"
-            output.write_particles(os.path.join(self.output_dir, name), fields,
-                                   {"time": t, "step": self.step_count, "dt": dt,
-                                    "case": self.case.name, "dim": self.dim})
-            self.frames.append((t, name, len(fields["id"])))
+            name = f"particles_{self.frame_index:04d}.h5"
+            # the file's restart data lists itself among the frames
+            self.frame_index += 1
+            self.frames.append((t, name, self.n_fluid + self.n_wall))
+            self.current_fields = self.write_state(os.path.join(self.output_dir, name))
             output.write_xdmf(os.path.join(self.output_dir, "particles.xdmf"),
                               self.frames, self.dim)
             if self.case.on_output is not None:
@@ -385,13 +522,26 @@ class Simulation:
     # -------------------------------------------------------------------- run
     def setup_ts(self):
         x, v, rho = self.unpack(self.Y)
-        self.evaluate(x, v, rho)          # rates at t = 0 for the first dt
-        dt0 = self.stable_dt()
+        r = self.restarted
+        # rates at the start for the first dt (on restart: the shape functions
+        # of this state; the evaluation's history comes from the file)
+        self.evaluate(x, v, rho)
+        if r is not None and "acceleration" in r.arrays:
+            self.last.acceleration = np.array(r.arrays["acceleration"], dtype=float)
+            self.last.move_velocity = np.array(r.arrays["move_velocity"], dtype=float)
+            self.acc = np.array(r.arrays.get("ksp_guess", self.last.acceleration),
+                                dtype=float)
+        dt0 = r.dt if (r is not None and r.dt > 0) else self.stable_dt()
         self._error = None
         self.ts, self.pc = integrator.create_ts(
             PETSc.COMM_SELF, self._guarded(self.rhs), self.Y, self.case.end_time,
             dt0, self._guarded(self._prestep), self._guarded(self._poststep),
-            scheme=self.opts["scheme"], sim=self)
+            scheme=self.opts["scheme"], sim=self,
+            t0=r.time if r is not None else 0.0,
+            step0=r.step if r is not None else 0)
+        if r is not None:
+            history = r.arrays.get("rates") if r.attrs.get("scheme") == self.opts["scheme"] else None
+            integrator.restore_history(self.pc, self.Y, history)
         return self.ts
 
     def run(self) -> dict:
@@ -402,18 +552,28 @@ class Simulation:
         t_end = ts.getMaxTime()
         self.progress = Progress(t_end, self.opts["monitor_every"],
                                  rank=self.comm.getRank())
-        self.write_output(0.0, ts.getTimeStep())
+        if self.restarted is None or not self.frames:
+            # a fresh run, or a restart into another directory: the first frame
+            self.write_output(ts.getTime(), ts.getTimeStep())
         st = stage("gsph.timestepping")
         st.push()
         t0 = time.perf_counter()
+        old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         try:
             ts.solve(self.Y)
-        except PETSc.Error:
-            if self._error is not None:
-                raise self._error from None
-            raise
+        except Exception as exc:
+            # petsc4py hands back the callback's exception or a PETSc.Error
+            self.failed = True
+            err = self._error if self._error is not None else exc
+            # keep the callback frames alive until PETSc's finalize: petsc4py
+            # (3.18) wrappers of the TS made for the callbacks over-release
+            # it when freed early, and PETSc then crashes at exit
+            _FAILED_CALLBACKS.append(err)
+            raise err from None
         finally:
             st.pop()
+            for s, h in old.items():
+                signal.signal(s, h)
         self.wall_seconds = time.perf_counter() - t0
         t = ts.getTime()
         self.progress(t, self.step_count, ts.getTimeStep(), force=True)
@@ -421,9 +581,18 @@ class Simulation:
             self.write_output(t, ts.getTimeStep())
         return self.summary()
 
+    def _on_signal(self, signum, frame) -> None:
+        """SIGINT/SIGTERM: finish the step, write checkpoint.h5, stop (a
+        second signal stops at once)."""
+        if self._signal is not None:
+            raise KeyboardInterrupt
+        self._signal = signum
+
     def summary(self) -> dict:
         ts = self.ts
         steps = self.step_count
+        # a restarted run's speed counts the steps of this process only
+        ran = steps - (self.restarted.step if self.restarted is not None else 0)
         n_all = self.n_fluid + self.n_wall
         its = self.consistent.iterations if self.consistent else []
         s = {
@@ -431,7 +600,8 @@ class Simulation:
             "n_fluid": self.n_fluid, "n_wall": self.n_wall, "steps": steps,
             "final_time": ts.getTime() if ts else 0.0,
             "wall_seconds": getattr(self, "wall_seconds", 0.0),
-            "particle_steps_per_second": (n_all * steps / self.wall_seconds
+            "steps_this_run": ran,
+            "particle_steps_per_second": (n_all * ran / self.wall_seconds
                                           if getattr(self, "wall_seconds", 0) else 0.0),
             "rhs_evaluations": self.n_evaluations,
             "mass": self.opts["mass"], "quadrature": self.opts["quadrature"],
@@ -449,14 +619,33 @@ class Simulation:
             "mls_fallback_fraction": self.fallback_fraction,
             "max_rss_mb": max_rss_mb(),
         }
+        if hasattr(self.quadrature, "summary"):
+            s.update(self.quadrature.summary())
         if self.case.summary is not None:
             s.update(self.case.summary(self))
         return s
 
     def destroy(self):
+        if self.failed:
+            # after a TS solve that raised from a callback, destroying the
+            # TS by hand crashes PETSc at exit (see _FAILED_CALLBACKS); its
+            # objects are freed by PETSc's finalize instead
+            return
         if self.consistent is not None:
             self.consistent.destroy()
         if self.ts is not None:
             self.ts.destroy()
         self.Y.destroy()
         self.particles.destroy()
+
+
+def _worst(score: np.ndarray, x: np.ndarray, label: str, values=None,
+           k: int = 3) -> str:
+    """'particles (ids) [..] at (x, y), .. (label ..)' for the k largest
+    scores (``values`` shown instead of the scores if given)."""
+    score = np.where(np.isfinite(score), score, np.inf)
+    idx = np.argsort(-score, kind="stable")[:k]
+    shown = score if values is None else np.asarray(values)
+    pos = ", ".join(f"({x[i, 0]:.4g}, {x[i, 1]:.4g})" for i in idx)
+    val = ", ".join(f"{shown[i]:.4g}" for i in idx)
+    return f"particles (ids) {idx.tolist()} at {pos} ({label} {val})"

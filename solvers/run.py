@@ -4,9 +4,12 @@
     gsph -help
 
 Options come from the PETSc options database only (see ``gsph -help``).
-Exit status: 0 success, 2 bad input, 3 the run diverged or a solver failed
-(the state that failed is written to ``failed_<step>.h5``; earlier outputs
-are kept).
+    gsph -gsph_restart out/db/particles_0042.h5     # continue a run
+
+Exit status: 0 success, 2 bad input (one line naming the option, nothing
+written), 3 the run diverged or a solver failed (the state that failed is
+written to ``failed_<step>.h5``; earlier outputs are kept), 128 + signal
+number after SIGINT/SIGTERM (``checkpoint.h5`` written first).
 """
 from __future__ import annotations
 
@@ -21,9 +24,7 @@ def main(argv: list[str] | None = None) -> int:
     from petsc4py import PETSc
 
     import cases
-    from gsph import options, output
-    from gsph.mass import MassSolveError
-    from gsph.simulation import Simulation, SimulationDiverged
+    from gsph import options
 
     cases.declare_all()
     db = PETSc.Options()
@@ -35,50 +36,88 @@ def main(argv: list[str] | None = None) -> int:
     if db.hasName("help") or db.hasName("h"):
         options.print_help()
         return 0
+    unknown: list[str] = []
     try:
+        return _run(argv, db, unknown)
+    finally:        # misspelled options, at the end of every run (-options_left style)
+        for msg in unknown:
+            print(f"gsph: warning: {msg}", file=sys.stderr)
+
+
+def _run(argv, db, unknown: list[str]) -> int:
+    from petsc4py import PETSc
+
+    import cases
+    from gsph import options, output, restart
+    from gsph.mass import MassSolveError
+    from gsph.simulation import RunInterrupted, Simulation, SimulationDiverged
+
+    try:
+        rdata = None
+        rpath = options.get("gsph_restart")
+        if rpath:
+            rdata = restart.load(rpath)
+            if db.hasName("gsph_case") and db.getString("gsph_case") != rdata.case:
+                raise options.OptionError(
+                    f"-gsph_restart {rpath!r}: belongs to case {rdata.case!r}, "
+                    f"not to -gsph_case {db.getString('gsph_case')!r}")
+            restart.restore_options(rdata, db)
+        used = restart.run_options(db)
         opts = options.read([k for k in options.table()
                              if not any(k.startswith(f"gsph_{c}_") for c in cases.CASES)])
         case = cases.load(opts["case"]).setup(opts)
         if opts["output_every"] > 0:
             case.output_every = opts["output_every"]
-        out_dir = opts["output_dir"] or os.path.join("out", case.name)
+        if rdata is not None:
+            restart.check_against(rdata, case, len(case.fluid_position))
+        _check_end(db, case, rdata)
+        out_dir = opts["output_dir"] or (rdata.directory if rdata is not None
+                                         else os.path.join("out", case.name))
         _prepare_dir(out_dir)
     except (options.OptionError, ValueError) as exc:
         print(f"gsph: error: {exc}", file=sys.stderr)
         return 2
     rank = PETSc.COMM_WORLD.getRank()
-    unknown = options.unknown_options()
+    unknown.extend(options.unknown_options())
     for msg in unknown:
         print(f"gsph: warning: {msg}", file=sys.stderr)
     try:
-        sim = Simulation(case, opts, output_dir=out_dir)
+        sim = Simulation(case, opts, output_dir=out_dir, restart_from=rdata,
+                         options_used=used)
     except MassSolveError as exc:
         print(f"gsph: set-up failed: {exc}", file=sys.stderr)
         return 3
     if rank == 0:
+        start = (f"restart from {rdata.path} (step {rdata.step}, t = {rdata.time:.6g} s)"
+                 if rdata is not None else "")
         print(f"gsph: case {case.name}: {sim.n_fluid} fluid + {sim.n_wall} wall "
               f"particles, dx = {case.dx:.4g} m, h = {sim.h:.4g} m, mass "
               f"{opts['mass']}, shape {opts['shape']}, quadrature "
-              f"{opts['quadrature']}, to t = {case.end_time:g} s", flush=True)
+              f"{opts['quadrature']}, to t = {case.end_time:g} s"
+              + (f"; {start}" if start else ""), flush=True)
     try:
         summary = sim.run()
+    except RunInterrupted as exc:
+        print(f"gsph: {exc} at step {exc.step}, t = {exc.time:.6g} s; checkpoint "
+              f"{exc.path}; continue with: gsph -gsph_restart {exc.path}",
+              file=sys.stderr)
+        return 128 + exc.signum
     except (SimulationDiverged, MassSolveError) as exc:
         step = getattr(exc, "step", sim.step_count)
+        t = sim.ts.getTime() if sim.ts is not None else 0.0
         path = os.path.join(out_dir, f"failed_{step:06d}.h5")
         try:
-            fields = sim.sync_swarm()
-            ts = sim.ts
-            output.write_particles(path, fields, {
-                "time": ts.getTime() if ts else 0.0, "step": step,
-                "dt": ts.getTimeStep() if ts else 0.0,
-                "case": case.name, "dim": 2, "failed": str(exc)})
+            sim.write_state(path, failed=str(exc))
         except Exception as wexc:  # noqa: BLE001 - report and keep going
             path = f"(could not write the failed state: {wexc})"
-        print(f"gsph: run stopped: {exc}\ngsph: failed state: {path}; earlier "
-              f"outputs in {out_dir} are intact", file=sys.stderr)
+        print(f"gsph: run stopped at step {step}, t = {t:.6g} s: {exc}\n"
+              f"gsph: failed state: {path}; earlier outputs in {out_dir} are "
+              f"intact", file=sys.stderr)
         return 3
     summary["output_dir"] = os.path.abspath(out_dir)
     summary["command"] = " ".join(["gsph"] + argv[1:])
+    if rdata is not None:
+        summary["restarted_from"] = os.path.abspath(rdata.path)
     output.write_json(os.path.join(out_dir, "summary.json"), summary)
     if opts["png"]:
         output.write_png(os.path.join(out_dir, "last_frame.png"),
@@ -89,10 +128,39 @@ def main(argv: list[str] | None = None) -> int:
               f"({summary['particle_steps_per_second']:.3g} particle-steps/s)")
         print(f"gsph: results in {os.path.abspath(out_dir)} (particles.xdmf, "
               f"particles_*.h5, summary.json, last_frame.png)")
-    for msg in unknown:      # repeated at the end, where it is seen
-        print(f"gsph: warning: {msg}", file=sys.stderr)
     sim.destroy()
     return 0
+
+
+def _check_end(db, case, rdata) -> None:
+    """-ts_max_time / -ts_max_steps (or the case's end) must lie after the
+    start (t = 0, or the restart file's time and step)."""
+    from gsph.options import OptionError
+    t0 = rdata.time if rdata is not None else 0.0
+    s0 = rdata.step if rdata is not None else 0
+    where = f"the restart time {t0:.6g} s" if rdata is not None else "the start"
+    if db.hasName("ts_max_time"):
+        raw = db.getString("ts_max_time", "")
+        try:
+            t_end = float(raw)
+        except ValueError:
+            raise OptionError(f"-ts_max_time {raw!r}: expected a float") from None
+        if not t_end > t0:
+            raise OptionError(f"-ts_max_time {raw!r}: the final time must be after "
+                              f"{where}")
+    elif not case.end_time > t0:
+        raise OptionError(f"the case's final time {case.end_time:g} s is not after "
+                          f"{where}; give a later -ts_max_time")
+    if db.hasName("ts_max_steps"):
+        raw = db.getString("ts_max_steps", "")
+        try:
+            n = int(raw)
+        except ValueError:
+            raise OptionError(f"-ts_max_steps {raw!r}: expected an integer") from None
+        if not n > s0:
+            raise OptionError(f"-ts_max_steps {raw!r}: must be larger than "
+                              + (f"the restart step {s0} (it counts the steps of "
+                                 f"the whole run)" if rdata is not None else "0"))
 
 
 def _prepare_dir(path: str) -> None:

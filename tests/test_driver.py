@@ -154,36 +154,6 @@ def test_help_lists_every_option():
             assert "|".join(opt.choices) in out
 
 
-@pytest.mark.parametrize("args, needle", [
-    (("-gsph_mass", "diagonal"), "-gsph_mass 'diagonal': unknown value; valid choices: consistent, lumped, physical"),
-    (("-gsph_case", "nope"), "valid choices: dam_break"),
-    (("-gsph_hdx", "-1"), "-gsph_hdx"),
-    (("-gsph_resolution", "abc"), "-gsph_resolution 'abc': expected a float"),
-    (("-gsph_quadrature", "gauss"), "valid choices: nodal"),
-])
-def test_bad_input_clear_error(tmp_path, args, needle):
-    keep = tmp_path / "keep.txt"
-    keep.write_text("x")
-    proc = run_gsph(*args, "-gsph_output_dir", tmp_path, check=False)
-    assert proc.returncode == 2
-    assert needle in proc.stderr
-    assert "Traceback" not in proc.stderr
-    assert os.listdir(tmp_path) == ["keep.txt"]
-
-
-def test_divergence_stops_with_diagnostic(tmp_path):
-    # dt forced ~10x above the CFL limit
-    proc = run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
-                    "-gsph_mass", "lumped", "-gsph_dt", "1e-4", "-gsph_output_dir", tmp_path,
-                    *QUIET, check=False)
-    assert proc.returncode == 3
-    assert "run stopped" in proc.stderr and "step" in proc.stderr
-    failed = [f for f in os.listdir(tmp_path) if f.startswith("failed_")]
-    assert len(failed) == 1
-    with h5py.File(os.path.join(tmp_path, "particles_0000.h5"), "r") as f:
-        assert f.attrs["time"] == 0.0 and "position" in f
-
-
 @pytest.mark.parametrize("ts", [("-ts_type", "rk", "-ts_rk_type", "2b"),
                                 ("-ts_type", "ssp"), ("-ts_type", "euler"),
                                 ("-gsph_scheme", "leapfrog")])

@@ -1,0 +1,173 @@
+"""Bad input gets one clear line and exit status 2 with nothing written;
+a diverging run stops with exit status 3, names the step, time, cause and
+worst particles, and writes failed_<step>.h5 next to intact outputs."""
+import hashlib
+import os
+import shutil
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import make_sim, run_gsph
+
+QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
+DROP = ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1")
+
+
+@pytest.fixture(scope="module")
+def previous_run(tmp_path_factory):
+    """A finished dam-break run whose files the bad inputs must not touch."""
+    d = tmp_path_factory.mktemp("previous")
+    run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "6", "-ts_max_steps", "5",
+             "-gsph_output_dir", d, *QUIET)
+    return d
+
+
+def snapshot(d):
+    out = {}
+    for root, _, files in os.walk(d):
+        for f in files:
+            p = os.path.join(root, f)
+            out[p] = (hashlib.sha256(open(p, "rb").read()).hexdigest(), os.stat(p).st_mtime_ns)
+    return out
+
+
+# (arguments, text the one-line message must contain); "{prev}" is a finished
+# run's directory, "{new}" a fresh directory, "{file}" a regular file
+BAD = [
+    (("-gsph_mass", "diagonal"), "-gsph_mass 'diagonal': unknown value; valid choices: "
+                                 "consistent, lumped, physical"),
+    (("-gsph_case", "nope"), "-gsph_case 'nope': unknown value; valid choices: dam_break"),
+    (("-gsph_quadrature", "gauss"), "-gsph_quadrature 'gauss': unknown value; valid choices: nodal"),
+    (("-gsph_kernel", "gaussian"), "-gsph_kernel 'gaussian': unknown value; valid choices: cubic"),
+    (("-gsph_shape", "rbf"), "-gsph_shape 'rbf': unknown value; valid choices: sph, shepard, mls"),
+    (("-gsph_move", "euler"), "-gsph_move 'euler': unknown value"),
+    (("-gsph_scheme", "rk4"), "-gsph_scheme 'rk4': unknown value; valid choices: pc, leapfrog"),
+    (("-gsph_hdx", "-1"), "-gsph_hdx -1.0: must be > 0"),
+    (("-gsph_hdx", "0"), "-gsph_hdx 0.0: must be > 0"),
+    (("-gsph_resolution", "abc"), "-gsph_resolution 'abc': expected a float"),
+    (("-gsph_resolution", "0"), "-gsph_resolution 0.0: must be > 0"),
+    (("-gsph_resolution", "0.01"), "-gsph_dam_break_nx x -gsph_resolution gives 0 particles"),
+    (("-gsph_dam_break_a", "-0.1"), "-gsph_dam_break_a -0.1: must be > 0"),
+    (("-gsph_dam_break_tank_length", "0.01"), "must hold the a x 2a column"),
+    (("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "5"),
+     "no particle inside the drop"),
+    (("-gsph_cfl", "0"), "-gsph_cfl 0.0: must be > 0"),
+    (("-gsph_mls_cond_max", "nan"), "-gsph_mls_cond_max nan: must be a finite number"),
+    (("-gsph_png", "maybe"), "-gsph_png 'maybe': expected a bool"),
+    (("-gsph_checkpoint_every", "-1"), "-gsph_checkpoint_every -1.0: must be >= 0"),
+    (("-gsph_dt_min", "-1"), "-gsph_dt_min -1.0: must be > 0"),
+    (("-gsph_wall_strength", "strong"), "-gsph_wall_strength 'strong': expected a float"),
+    (("-ts_max_time", "0"), "-ts_max_time '0': the final time must be after the start"),
+    (("-ts_max_time", "-1"), "-ts_max_time '-1': the final time must be after the start"),
+    (("-ts_max_steps", "0"), "-ts_max_steps '0': must be larger than 0"),
+    (("-gsph_output_dir", "{file}/sub"), "-gsph_output_dir"),
+    (("-gsph_restart", "{new}/missing.h5"), "-gsph_restart '{new}/missing.h5': no such file"),
+    (("-gsph_restart", "{file}"), "not a gsph output file (not HDF5)"),
+    (("-gsph_restart", "{foreign}"), "not a gsph output file (no format attribute"),
+    (("-gsph_restart", "{prev}"), "is a directory"),
+    (("-gsph_restart", "{prev}/particles_0001.h5", "-gsph_case", "hydrostatic"),
+     "belongs to case 'dam_break', not to -gsph_case 'hydrostatic'"),
+    (("-gsph_restart", "{prev}/particles_0001.h5", "-gsph_dam_break_nx", "8"),
+     "holds 72 fluid particles but the case set-up has 128"),
+    (("-gsph_restart", "{prev}/particles_0001.h5", "-ts_max_time", "1e-6"),
+     "the final time must be after the restart time"),
+    (("-gsph_restart", "{prev}/particles_0001.h5"), "-ts_max_steps '5': must be larger "
+                                                    "than the restart step 5"),
+]
+
+
+@pytest.mark.parametrize("args, needle", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_bad_input_one_clear_line(tmp_path, previous_run, args, needle):
+    new = tmp_path / "new"
+    new.mkdir()
+    (new / "keep.txt").write_text("x")
+    regular = tmp_path / "regular.txt"
+    regular.write_text("not hdf5")
+    foreign = tmp_path / "foreign.h5"
+    with h5py.File(foreign, "w") as f:
+        f["data"] = np.arange(3)
+    subst = {"prev": str(previous_run), "new": str(new), "file": str(regular),
+             "foreign": str(foreign)}
+    args = [a.format(**subst) for a in args]
+    needle = needle.format(**subst)
+    before = snapshot(previous_run), snapshot(new), snapshot(tmp_path)
+    extra = [] if "-gsph_output_dir" in args else ["-gsph_output_dir", str(new)]
+    proc = run_gsph(*args, *extra, "-gsph_monitor_every", "-1", check=False)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert needle in proc.stderr, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("gsph: error")]
+    assert len(lines) == 1 and "Traceback" not in proc.stderr
+    assert (snapshot(previous_run), snapshot(new), snapshot(tmp_path)) == before
+
+
+def _failed(d):
+    return [f for f in os.listdir(d) if f.startswith("failed_")]
+
+
+def test_time_step_ten_times_the_cfl_limit_stops_with_diagnostic(tmp_path):
+    proc = run_gsph(*DROP, "-gsph_dt", "1e-4", "-gsph_output_dir", tmp_path, *QUIET,
+                    check=False)
+    assert proc.returncode == 3
+    assert "run stopped at step" in proc.stderr and ", t = " in proc.stderr
+    assert "particles (ids)" in proc.stderr and "Traceback" not in proc.stderr
+    failed = _failed(tmp_path)
+    assert len(failed) == 1
+    with h5py.File(tmp_path / failed[0], "r") as f:
+        assert "failed" in f.attrs and "position" in f and "restart" in f
+    with h5py.File(tmp_path / "particles_0000.h5", "r") as f:
+        assert f.attrs["time"] == 0.0 and np.isfinite(f["position"][...]).all()
+
+
+def test_dt_min_stops_with_diagnostic(tmp_path):
+    proc = run_gsph(*DROP, "-gsph_dt_min", "1", "-gsph_output_dir", tmp_path, *QUIET,
+                    check=False)
+    assert proc.returncode == 3
+    assert "fell below -gsph_dt_min" in proc.stderr and "largest accelerations" in proc.stderr
+    assert len(_failed(tmp_path)) == 1
+
+
+def test_failed_mass_solve_stops_with_reason(tmp_path):
+    proc = run_gsph(*DROP, "-gsph_mass", "consistent", "-mass_ksp_max_it", "2",
+                    "-gsph_output_dir", tmp_path, *QUIET, check=False)
+    assert proc.returncode == 3
+    assert "DIVERGED_MAX_IT" in proc.stderr and "run stopped at step " in proc.stderr
+    assert len(_failed(tmp_path)) == 1
+
+
+@pytest.mark.parametrize("spoil, cause, worst", [
+    (lambda x, v, r: x.__setitem__((3, 0), np.nan), "non-finite position, velocity or density", 3),
+    (lambda x, v, r: x.__setitem__((5, 1), 50.0), "particles outside the domain box", 5),
+    (lambda x, v, r: r.__setitem__(7, 2.5), "density outside [0.5, 2] rho0", 7),
+])
+def test_check_state_names_cause_and_worst_particle(spoil, cause, worst):
+    from gsph.simulation import SimulationDiverged
+    sim = make_sim("elliptical_drop", gsph_elliptical_drop_dx=0.2)
+    try:
+        y = sim.Y.getArray()
+        n = sim.n_fluid
+        spoil(y[:2 * n].reshape(n, 2), y[2 * n:4 * n].reshape(n, 2), y[4 * n:])
+        with pytest.raises(SimulationDiverged) as exc:
+            sim.check_state(0.0)
+        msg = str(exc.value)
+        assert cause in msg
+        assert msg.split("particles (ids) [")[1].startswith(f"{worst},")
+    finally:
+        sim.destroy()
+
+
+def test_failed_run_keeps_outputs_and_restart_data(tmp_path):
+    """The last good output of a diverging run stays readable and restartable."""
+    out = tmp_path / "run"
+    proc = run_gsph(*DROP, "-gsph_dt", "1e-4", "-gsph_elliptical_drop_output_every",
+                    "0.0002", "-gsph_output_dir", out, *QUIET, check=False)
+    assert proc.returncode == 3
+    frames = sorted(p for p in os.listdir(out) if p.startswith("particles_"))
+    good = out / frames[-1]
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    # continue the last good state with the adaptive step: it runs
+    run_gsph("-gsph_restart", copy / frames[-1], "-gsph_dt", "-1", "-ts_max_time",
+             "0.001", *QUIET)
+    assert good.exists()

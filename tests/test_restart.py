@@ -1,0 +1,142 @@
+"""Checkpoint/restart: a run of N steps equals, bit for bit, a run of N/2
+steps restarted for N/2 more; a run killed while writing leaves readable,
+restartable outputs; SIGTERM writes a checkpoint; -gsph_checkpoint_every."""
+import glob
+import json
+import os
+import signal
+import subprocess
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import GSPH, ROOT, run_gsph
+from gsph.output import OUTPUT_FIELDS
+
+QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
+
+
+def last_frame(d):
+    return sorted(glob.glob(os.path.join(d, "particles_*.h5")))[-1]
+
+
+def read(path):
+    with h5py.File(path, "r") as f:
+        return {k: f[k][...] for k in OUTPUT_FIELDS}, dict(f.attrs)
+
+
+@pytest.mark.parametrize("case_args", [
+    # predictor-corrector history (rates), lumped mass, the drop
+    ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+     "-gsph_elliptical_drop_output_every", "0.00005"),
+    # leapfrog, consistent mass (KSP warm start from the stored guess)
+    ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+     "-gsph_mass", "consistent", "-gsph_kernel", "wendland2", "-gsph_scheme", "leapfrog"),
+    # walls, restart between two output times, the case's own records
+    ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "6",
+     "-gsph_dam_break_output_every", "0.005"),
+    # quadrature points that move by (48): their positions are restart state
+    ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+     "-gsph_quadrature", "attached", "-gsph_quadrature_attached_motion", "interpolated"),
+    ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+     "-gsph_quadrature", "stress_points"),
+], ids=["drop-pc-lumped", "drop-leapfrog-consistent", "dam_break-pc",
+        "drop-attached-interpolated", "drop-stress-points"])
+def test_restart_is_bit_identical(tmp_path, case_args):
+    full, half = tmp_path / "full", tmp_path / "half"
+    run_gsph(*case_args, *QUIET, "-ts_max_steps", "40", "-gsph_output_dir", full)
+    run_gsph(*case_args, *QUIET, "-ts_max_steps", "23", "-gsph_output_dir", half)
+    first = last_frame(half)
+    before = open(first, "rb").read()
+    # the stored options continue the run; -ts_max_steps counts the whole run
+    run_gsph("-gsph_restart", first, "-ts_max_steps", "40")
+    assert open(first, "rb").read() == before        # the restart file is kept
+    a, ta = read(last_frame(full))
+    b, tb = read(last_frame(half))
+    assert ta["step"] == tb["step"] == 40 and ta["time"] == tb["time"]
+    for k in OUTPUT_FIELDS:
+        assert np.array_equal(a[k], b[k]), k
+    with open(half / "summary.json") as f:
+        s = json.load(f)
+    assert s["steps"] == 40 and s["steps_this_run"] == 17
+    assert s["restarted_from"] == os.path.abspath(first)
+    if (full / "front.csv").exists():
+        assert (full / "front.csv").read_text() == (half / "front.csv").read_text()
+    # the XDMF series of the restarted directory lists every frame once
+    frames = [os.path.basename(p) for p in sorted(glob.glob(str(half / "particles_*.h5")))]
+    xdmf = (half / "particles.xdmf").read_text()
+    assert all(xdmf.count(f"{p}:/position") == 1 for p in frames)
+
+
+def _popen(*args):
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    return subprocess.Popen([GSPH, *map(str, args)], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_sigkill_while_writing_keeps_previous_output(tmp_path):
+    """SIGKILL the moment a temporary output file appears (the run is in the
+    middle of writing): every particles_*.h5 is complete and the last one
+    restarts the run to its end."""
+    out = tmp_path / "db"
+    proc = _popen("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20", "-gsph_shape",
+                  "shepard", "-gsph_dam_break_output_every", "0.0005",
+                  "-gsph_output_dir", out, *QUIET)
+    caught = None
+    t0 = time.monotonic()
+    while proc.poll() is None and time.monotonic() - t0 < 300:
+        if out.is_dir():
+            tmp = [f for f in os.listdir(out) if f.endswith(".tmp")
+                   and f.startswith(".particles_")]
+            if tmp and len(os.listdir(out)) > 8:
+                proc.send_signal(signal.SIGKILL)
+                caught = tmp[0]
+                break
+        time.sleep(0.0002)
+    proc.wait()
+    assert caught is not None, "the run ended before a write could be interrupted"
+    assert proc.returncode == -signal.SIGKILL
+    frames = sorted(glob.glob(str(out / "particles_*.h5")))
+    assert len(frames) >= 2
+    for p in frames:                       # all complete, all readable
+        data, attrs = read(p)
+        assert np.isfinite(data["position"]).all() and "time" in attrs
+    t_last = read(frames[-1])[1]["time"]
+    proc = run_gsph("-gsph_restart", frames[-1], "-ts_max_time", t_last + 0.005, *QUIET)
+    with open(out / "summary.json") as f:
+        s = json.load(f)
+    assert abs(s["final_time"] - (t_last + 0.005)) < 1e-12 and s["wall_crossings"] == 0
+
+
+def test_sigterm_writes_checkpoint_and_restart_finishes(tmp_path):
+    out = tmp_path / "db"
+    proc = _popen("-gsph_case", "dam_break", "-gsph_dam_break_nx", "12", "-gsph_shape",
+                  "shepard", "-gsph_output_dir", out, *QUIET)
+    t0 = time.monotonic()
+    while not (out / "particles_0001.h5").exists() and time.monotonic() - t0 < 300:
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "interrupted by SIGTERM" in err and "Traceback" not in err
+    ck = out / "checkpoint.h5"
+    data, attrs = read(ck)
+    assert 0 < attrs["time"] < 0.3
+    run_gsph("-gsph_restart", ck, *QUIET)
+    with open(out / "summary.json") as f:
+        s = json.load(f)
+    assert abs(s["final_time"] - 0.3) < 1e-12 and s["steps"] > attrs["step"]
+
+
+def test_checkpoint_every_wall_clock_minutes(tmp_path):
+    run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+             "-ts_max_steps", "30", "-gsph_checkpoint_every", "1e-6",
+             "-gsph_output_dir", tmp_path, *QUIET)
+    _, attrs = read(tmp_path / "checkpoint.h5")
+    assert attrs["step"] == 30
+    with h5py.File(tmp_path / "checkpoint.h5", "r") as f:
+        assert "rates" in f["restart"] and json.loads(f["restart"].attrs["options"])[
+            "gsph_case"] == "elliptical_drop"
