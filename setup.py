@@ -7,5 +7,6 @@ setup(
     packages=["gsph", "solvers", "cases"],
     python_requires=">=3.9",
     install_requires=[],  # PETSc, petsc4py, mpi4py, h5py, numpy come from Debian; see Makefile
-    entry_points={"console_scripts": ["gsph=solvers.run:main"]},
+    entry_points={"console_scripts": ["gsph=solvers.run:main",
+                                      "gsph-study=solvers.study:main"]},
 )

@@ -61,7 +61,9 @@ def setup(opts: dict) -> CaseSetup:
         b = float(np.abs(xf[:, 1]).max()) / y0 * R
         ex = exact_semi_major_axis(t)
         return {"semi_major_axis": b, "semi_major_axis_exact": ex,
-                "semi_major_axis_error": abs(b - ex) / ex}
+                "semi_major_axis_error": abs(b - ex) / ex,
+                "error": abs(b - ex) / ex,
+                "error_measure": "relative error of the semi-major axis"}
 
     return CaseSetup(name="elliptical_drop", dx=dx, rho0=rho0, c0=c0,
                      mu=0.0 if opts["viscosity"] < 0 else opts["viscosity"],

@@ -72,7 +72,10 @@ def setup(opts: dict) -> CaseSetup:
         # interpolated velocity of the final state, computed by its output
         fl = sim.current_fields["kind"] == 0
         vel = sim.current_fields["velocity"][fl]
-        return {"bottom_pressure": float(icpt + slope * y_bottom),
+        pb = float(icpt + slope * y_bottom)
+        return {"bottom_pressure": pb,
+                "error": abs(pb - rho0 * G * H) / (rho0 * G * H),
+                "error_measure": "relative error of the bottom pressure vs rho g H",
                 "bottom_pressure_exact": rho0 * G * H,
                 "pressure_gradient": float(slope),
                 "bottom_row_pressure": float(p[bottom_row].mean()),

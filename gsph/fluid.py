@@ -36,3 +36,14 @@ def newtonian_stress(grad_v, p, mu):
     eye = np.eye(dim)
     dev = d - (tr / dim)[..., None, None] * eye
     return -np.asarray(p)[..., None, None] * eye + 2.0 * np.asarray(mu)[..., None, None] * dev
+
+
+def tait_internal_energy(rho, rho0: float, kappa: float, gamma: float):
+    """Internal energy per unit mass of the Tait fluid (64),
+    ``e(rho) = int_rho0^rho p(r)/r^2 dr``
+    ``= kappa [ (rho^(g-1) - rho0^(g-1)) / ((g-1) rho0^g) + 1/rho - 1/rho0 ]``,
+    so that ``de/dt = (p/rho^2) drho/dt`` (zero at rho0)."""
+    rho = np.asarray(rho, dtype=float)
+    g = gamma
+    return kappa * ((rho ** (g - 1.0) - rho0 ** (g - 1.0)) / ((g - 1.0) * rho0 ** g)
+                    + 1.0 / rho - 1.0 / rho0)

@@ -9,6 +9,7 @@ interpolated velocity (75) -> dx/dt.
 """
 from __future__ import annotations
 
+import json
 import os
 import signal
 import time
@@ -121,6 +122,11 @@ class Simulation:
         self.restarted = restart_from
         self.options_used = dict(options_used or {})
         self.domain = self._domain_box()
+        g = np.asarray(case.gravity, dtype=float)
+        xf0 = np.asarray(case.fluid_position, dtype=float)
+        # reference of the potential energy: the initial fluid's lowest point
+        self._x_ref = xf0[np.argmax(xf0 @ g)] if (nf and np.any(g)) else np.zeros(2)
+        self.conserved_initial: dict | None = None
 
         self.consistent = (ConsistentMass(comm=PETSc.COMM_SELF)
                            if opts["mass"] == "consistent" else None)
@@ -159,6 +165,21 @@ class Simulation:
         if restart_from is not None:
             self._restore_bookkeeping(restart_from)
 
+    # ------------------------------------------------------------ conservation
+    def conserved(self, x, vhat, rho) -> dict:
+        """Momentum ``sum m_i v^_i`` and energy of the fluid particles:
+        kinetic ``sum m_i |v^_i|^2 / 2``, potential ``-sum m_i g.(x_i - x_ref)``
+        (x_ref: the initial fluid's lowest point along g) and the Tait internal
+        energy ``sum m_i e(rho_i)`` (:func:`gsph.fluid.tait_internal_energy`)."""
+        m = self.mass
+        g = np.asarray(self.gravity, dtype=float)
+        kin = 0.5 * float((m * (vhat ** 2).sum(1)).sum())
+        pot = -float((m * ((x - self._x_ref) @ g)).sum())
+        inner = float((m * fluid.tait_internal_energy(rho, self.rho0, self.kappa,
+                                                      self.gamma)).sum())
+        return {"momentum": (m[:, None] * vhat).sum(0).tolist(), "kinetic": kin,
+                "potential": pot, "internal": inner, "energy": kin + pot + inner}
+
     # ------------------------------------------------------------------ state
     def unpack(self, Y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         a = Y.getArray(readonly=True) if isinstance(Y, PETSc.Vec) else Y
@@ -182,7 +203,6 @@ class Simulation:
         """What a restart needs beyond the particle fields (module
         :mod:`gsph.restart`): integrator history, last evaluation, output
         bookkeeping, case and quadrature records, the run's options."""
-        import json
         data: dict[str, np.ndarray] = {}
         pc = getattr(self, "pc", None)
         if getattr(pc, "rates", None) is not None:
@@ -201,6 +221,8 @@ class Simulation:
             for k, v in self.quadrature.state().items():
                 data[f"quadrature/{k}"] = np.asarray(v)
         attrs = {"next_output": self.next_output, "frame_index": self.frame_index,
+                 "conserved_initial": json.dumps(self.conserved_initial),
+                 "x_ref": np.asarray(self._x_ref),
                  "scheme": self.opts["scheme"],
                  "ts_type": self.ts.getType() if self.ts is not None else "",
                  "total_mass_initial": self.total_mass_initial,
@@ -213,6 +235,9 @@ class Simulation:
         self.total_mass_initial = float(r.attrs.get("total_mass_initial",
                                                     self.mass.sum()))
         self.frame_index = int(r.attrs.get("frame_index", 0))
+        self.conserved_initial = json.loads(r.attrs.get("conserved_initial", "null"))
+        if "x_ref" in r.attrs:
+            self._x_ref = np.asarray(r.attrs["x_ref"], dtype=float)
         same_dir = (self.output_dir is not None and os.path.abspath(self.output_dir)
                     == r.directory)
         if same_dir and "frame_time" in r.arrays:
@@ -526,6 +551,8 @@ class Simulation:
         # rates at the start for the first dt (on restart: the shape functions
         # of this state; the evaluation's history comes from the file)
         self.evaluate(x, v, rho)
+        if self.conserved_initial is None:
+            self.conserved_initial = self.conserved(x, self.last.interpolated_velocity, rho)
         if r is not None and "acceleration" in r.arrays:
             self.last.acceleration = np.array(r.arrays["acceleration"], dtype=float)
             self.last.move_velocity = np.array(r.arrays["move_velocity"], dtype=float)
@@ -619,11 +646,37 @@ class Simulation:
             "mls_fallback_fraction": self.fallback_fraction,
             "max_rss_mb": max_rss_mb(),
         }
+        s.update(self._conservation_summary())
         if hasattr(self.quadrature, "summary"):
             s.update(self.quadrature.summary())
         if self.case.summary is not None:
             s.update(self.case.summary(self))
         return s
+
+    def _conservation_summary(self) -> dict:
+        """Initial and final momentum and energy, their drifts, and the mass
+        identity (57) of the row-sum lumping."""
+        c0 = self.conserved_initial
+        if c0 is None or self.n_fluid == 0:
+            return {}
+        x, _, rho = self.unpack(self.Y)
+        fields = getattr(self, "current_fields", None)
+        if fields is not None:
+            vhat = np.asarray(fields["velocity"])[np.asarray(fields["kind"]) == FLUID]
+        else:
+            vhat = self.last.interpolated_velocity
+        c1 = self.conserved(x, vhat, rho)
+        m = self.total_mass_initial
+        # momentum drift relative to sum m |v^| (the drop's momentum is 0)
+        pscale = max(float((self.mass * np.sqrt((vhat ** 2).sum(1))).sum()), 1e-300)
+        escale = max(abs(c0["energy"]), 1e-300)
+        lumped = float(self.last.lumped_mass.sum()) if self.last is not None else m
+        return {"momentum_initial": c0["momentum"], "momentum_final": c1["momentum"],
+                "momentum_drift": float(np.hypot(*np.subtract(c1["momentum"],
+                                                              c0["momentum"]))) / pscale,
+                "energy_initial": c0, "energy_final": c1,
+                "energy_drift": (c1["energy"] - c0["energy"]) / escale,
+                "mass_drift": (lumped - m) / m}
 
     def destroy(self):
         if self.failed:
