@@ -1,0 +1,163 @@
+"""The ``gsph-study`` driver at tiny size: the table read back against each
+run's summary.json, the Markdown table and plots, an unstable configuration,
+bad input, option pass-through and parallel jobs."""
+import csv
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from conftest import ROOT
+
+STUDY = os.path.join(os.path.dirname(sys.executable), "gsph-study")
+DROP = ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.2",
+        "-ts_max_steps", "20", "-gsph_monitor_every", "-1")
+PLOTS = ("study_error.png", "study_energy_drift.png", "study_wall_seconds.png",
+         "study_ksp_iterations.png")
+FLOATS = ("error", "energy_drift", "momentum_drift", "mass_drift", "wall_seconds",
+          "particle_steps_per_second", "mass_ksp_iterations_mean", "max_rss_mb")
+INTS = ("steps", "n_fluid")
+
+
+def run_study(*args, timeout=300):
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1",
+               OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    return subprocess.run([STUDY, *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, env=env, cwd=ROOT)
+
+
+def read_rows(d):
+    with open(os.path.join(d, "study.csv"), newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def mass_study(tmp_path_factory):
+    d = tmp_path_factory.mktemp("mass")
+    proc = run_study("-gsph_study", "mass", "-gsph_study_jobs", "2",
+                     "-gsph_shape", "shepard", *DROP, "-gsph_output_dir", d)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return d, proc
+
+
+@pytest.fixture(scope="module")
+def unstable_study(tmp_path_factory):
+    """-gsph_dt 1e-3 is ~30x the CFL step of the drop at dx 0.2: it leaves
+    [0.5, 2] rho0 within a few steps."""
+    d = tmp_path_factory.mktemp("unstable")
+    proc = run_study("-gsph_study", "mass", "-gsph_study_mass", "lumped,physical",
+                     "-gsph_study_jobs", "1", "-gsph_dt", "1e-3", *DROP,
+                     "-gsph_output_dir", d)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return d, proc
+
+
+def test_rows_match_each_runs_summary(mass_study):
+    d, _ = mass_study
+    rows = read_rows(d)
+    assert [r["configuration"] for r in rows] == ["mass-consistent", "mass-lumped",
+                                                  "mass-physical"]
+    for r in rows:
+        with open(os.path.join(d, r["configuration"], "summary.json")) as f:
+            s = json.load(f)
+        assert (r["status"], r["exit_status"], r["stable"]) == ("ok", "0", "True")
+        assert r["mass"] == s["mass"] == r["configuration"].split("-")[1]
+        assert r["shape"] == s["shape"] == "shepard"      # a fixed axis passed on
+        assert (r["quadrature"], r["move"]) == (s["quadrature"], s["move"])
+        assert r["error_measure"] == s["error_measure"]
+        for k in FLOATS:
+            assert float(r[k]) == s[k], k
+        for k in INTS:
+            assert int(r[k]) == s[k], k
+        assert s["steps"] == 20
+        # study options stay with the study; -gsph_png 0 by default
+        assert "gsph_study" not in s["command"] and "-gsph_png 0" in s["command"]
+        with open(os.path.join(d, r["configuration"], "stderr.txt")) as f:
+            assert "unknown option" not in f.read()
+    assert float(rows[0]["mass_ksp_iterations_mean"]) > 0      # consistent
+
+
+def test_markdown_and_plots(mass_study):
+    d, proc = mass_study
+    with open(os.path.join(d, "study.md")) as f:
+        md = f.read()
+    for name in ("mass-consistent", "mass-lumped", "mass-physical"):
+        assert f"| {name} | ok |" in md
+        assert f"| {name} | ok |" in proc.stdout
+    assert "study.csv" in proc.stdout and str(d) in proc.stdout
+    for name in PLOTS:
+        with open(os.path.join(d, name), "rb") as f:
+            assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+        assert os.path.getsize(os.path.join(d, name)) > 1000
+    assert not [n for n in os.listdir(d) if n.endswith(".tmp") or ".tmp." in n]
+
+
+def test_two_jobs_run_at_once(mass_study):
+    a, b = read_rows(mass_study[0])[:2]
+    assert float(a["start_time"]) < float(b["end_time"])
+    assert float(b["start_time"]) < float(a["end_time"])
+
+
+def test_unstable_configuration_recorded(unstable_study):
+    d, proc = unstable_study
+    rows = read_rows(d)
+    assert len(rows) == 2
+    for r in rows:
+        assert (r["status"], r["exit_status"], r["stable"]) == ("unstable", "3", "False")
+        step = int(r["stop_step"])
+        assert 0 < step < 20
+        assert os.path.exists(os.path.join(d, r["configuration"],
+                                           f"failed_{step:06d}.h5"))
+        assert 0 < float(r["stop_time"]) <= step * 1e-3 * (1 + 1e-9)
+        assert r["cause"].startswith("density outside")
+        assert r["error"] == "" and r["steps"] == ""
+        assert f"unstable at step {step} (t = " in proc.stdout
+    with open(os.path.join(d, "study.md")) as f:
+        assert f"| mass-lumped | unstable at step {rows[0]['stop_step']} (t = " in f.read()
+    for name in PLOTS:
+        assert os.path.getsize(os.path.join(d, name)) > 1000
+    # -gsph_study_jobs 1: one after the other
+    assert float(rows[0]["end_time"]) <= float(rows[1]["start_time"])
+
+
+@pytest.mark.parametrize("args, words", [
+    (("-gsph_study", "mass", "-gsph_study_mass", "diagonal"),
+     ("-gsph_study_mass", "'diagonal'", "consistent, lumped, physical")),
+    (("-gsph_study", "mass,speed"),
+     ("-gsph_study", "'speed'", "mass, quadrature, shape, move")),
+    (("-gsph_study", "quadrature", "-gsph_study_quadrature", "nodal,gauss"),
+     ("-gsph_study_quadrature", "'gauss'",
+      "nodal, background, attached, stress_points, nodal_stress")),
+    (("-gsph_study", "mass", "-gsph_study_shape", "sph"), ("-gsph_study_shape",)),
+    (("-gsph_study", "mass", "-gsph_mass", "lumped"), ("-gsph_mass", "-gsph_study_mass")),
+    ((), ("-gsph_study",)),
+])
+def test_bad_input_exit_2_nothing_written(tmp_path, args, words):
+    out = tmp_path / "study"
+    proc = run_study(*args, *DROP, "-gsph_output_dir", out)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    line = proc.stderr.strip().splitlines()[-1]
+    assert line.startswith("gsph-study: error:")
+    for w in words:
+        assert w in line
+    assert not out.exists()
+
+
+def test_every_run_rejecting_its_options_is_bad_input(tmp_path):
+    proc = run_study("-gsph_study", "mass", "-gsph_study_mass", "lumped", *DROP,
+                     "-ts_max_steps", "abc", "-gsph_output_dir", tmp_path)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "-ts_max_steps 'abc'" in proc.stderr
+    (row,) = read_rows(tmp_path)
+    assert (row["status"], row["exit_status"]) == ("bad input", "2")
+
+
+def test_help_lists_study_options():
+    proc = run_study("-help")
+    assert proc.returncode == 0
+    for name in ("-gsph_study ", "-gsph_study_mass", "-gsph_study_quadrature",
+                 "-gsph_study_shape", "-gsph_study_move", "-gsph_study_jobs",
+                 "passed to each gsph run"):
+        assert name in proc.stdout
