@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib
 
-CASES = ("dam_break", "hydrostatic", "elliptical_drop")
+CASES = ("dam_break", "hydrostatic", "elliptical_drop", "taylor_green", "poiseuille")
 
 
 def load(name: str):

@@ -24,6 +24,13 @@ class CaseSetup:
     fluid_mass: np.ndarray         # (n,)
     wall_position: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     wall_normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    #: fixed boundary nodes: nodes of the approximation beyond a no-slip wall
+    #: whose velocity parameters are prescribed (``fixed_velocity``, default 0)
+    fixed_position: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    fixed_velocity: np.ndarray | None = None
+    #: mirror points (the reflection of each fixed node across its wall):
+    #: the node's parameter is then 2 v_wall - v^(mirror), a no-slip wall
+    fixed_mirror: np.ndarray | None = None
     height_scale: float = 1.0      # a fluid height for defaults (wall constant)
     #: called after every step with the simulation; may record figures
     on_step: Callable[[Any], None] | None = None
@@ -35,6 +42,11 @@ class CaseSetup:
     #: (xmin, xmax, ymin, ymax): a particle outside stops the run as diverged
     #: (None: the initial particles' box enlarged by its size on every side)
     domain: tuple[float, float, float, float] | None = None
+    #: background pressure added to the Tait pressure in the stress (64)
+    #: (Pa; closed or periodic domains: it keeps the pressure positive)
+    background_pressure: float = 0.0
+    #: periodic directions: ((x0, x1) or None, (y0, y1) or None)
+    periodic: tuple = (None, None)
     #: the case's own records for a restart file, and their restoration
     state: Callable[[], dict] | None = None
     load_state: Callable[[dict], None] | None = None

@@ -55,7 +55,8 @@ def table() -> dict[str, Option]:
 # --------------------------------------------------------------------------
 G = "method"
 declare("gsph_case", str, "dam_break", "case to run (module in cases/)",
-        choices=("dam_break", "hydrostatic", "elliptical_drop"), group="run")
+        choices=("dam_break", "hydrostatic", "elliptical_drop", "taylor_green",
+                 "poiseuille"), group="run")
 declare("gsph_output_dir", str, "", "directory for HDF5/XDMF/CSV/PNG output "
         "(default out/<case>)", group="run")
 declare("gsph_output_every", float, -1.0, "simulated seconds between HDF5 "
@@ -125,6 +126,12 @@ declare("gsph_bulk_viscosity", float, 0.0, "alpha of a bulk viscosity "
         "zeta = alpha rho c0 h added to the stress (60), sigma += zeta div(v) I: "
         "damps acoustic noise, leaves isochoric flow untouched", group=G,
         nonnegative=True)
+
+declare("gsph_background_pressure", float, -1.0, "background pressure p_b in Pa "
+        "added to the Tait pressure (64) in the stress; it cancels in the weak "
+        "form of a closed or periodic domain and keeps the pressure positive "
+        "(no tensile instability); wrong at a free surface (<0: the case's, "
+        "0 except taylor_green)", group=G)
 
 G = "walls"
 declare("gsph_wall_spacing_ratio", float, 1.0 / 3.0, "wall particle spacing over "

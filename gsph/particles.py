@@ -29,7 +29,7 @@ from petsc4py import PETSc
 
 from .compat import restore_field, swarm_field
 
-FLUID, WALL = 0, 1
+FLUID, WALL, FIXED = 0, 1, 2
 
 #: name -> (block size or 'dim', PETSc dtype)
 FIELDS = {

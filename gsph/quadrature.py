@@ -78,23 +78,34 @@ def _option(sim, name: str):
 
 def shape_at(sim, xq, x, rho) -> ShapeFunctions:
     """Shape functions of the fluid particles (positions ``x``, densities
-    ``rho``) at the points ``xq`` (14)/(15); serial."""
+    ``rho``) at the points ``xq`` (14)/(15); serial.  A simulation provides
+    its own (periodic images, :meth:`gsph.simulation.Simulation.shape_at`)."""
+    if hasattr(sim, "shape_at"):
+        return sim.shape_at(xq, x, rho)
     ip, ind = neighbor_lists(xq, x, sim.cutoff, sim.box)
     return shape_functions(xq, x, sim.mass / rho, ip, ind, sim.h, sim.kernel_id,
                            sim.opts["shape"], sim.opts["weight"],
                            sim.opts["mls_cond_max"])
 
 
+def _nodal(sf: ShapeFunctions, u, which: int) -> np.ndarray:
+    """Particle values followed by the fixed boundary nodes' (if any)."""
+    u = np.asarray(u, dtype=float)
+    if sf.fixed is not None:
+        u = np.concatenate([u, np.asarray(sf.fixed[which], dtype=float).reshape(
+            (-1,) + u.shape[1:])])
+    return np.ascontiguousarray(u)
+
+
 def interpolated_density(sf: ShapeFunctions, rho) -> np.ndarray:
     """(49) ``rho_k = sum_j N_j(x_k) rho_j``."""
     return forces.interpolate(sf.indptr, sf.indices, sf.N,
-                              np.ascontiguousarray(rho, dtype=float)[:, None])[:, 0]
+                              _nodal(sf, rho, 0)[:, None])[:, 0]
 
 
 def interpolated_velocity(sf: ShapeFunctions, v) -> np.ndarray:
     """(48) ``v^s = sum_j v_j N_j(x^s)``."""
-    return forces.interpolate(sf.indptr, sf.indices, sf.N,
-                              np.ascontiguousarray(v, dtype=float))
+    return forces.interpolate(sf.indptr, sf.indices, sf.N, _nodal(sf, v, 1))
 
 
 def lattice_origin(x0: np.ndarray, dx: float) -> np.ndarray:

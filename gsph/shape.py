@@ -46,10 +46,22 @@ class ShapeFunctions:
     dNx: np.ndarray      # (nnz,)
     dNy: np.ndarray      # (nnz,)
     fallback: np.ndarray  # (nq,) int8: 1 where MLS fell back to Shepard
+    #: (density, velocity) of the fixed boundary nodes that follow the
+    #: particles as columns n.. (None: no fixed nodes)
+    fixed: tuple | None = None
 
     @property
     def n_points(self) -> int:
         return self.indptr.shape[0] - 1
+
+    def fluid_columns(self, n: int) -> "ShapeFunctions":
+        """The same functions restricted to the columns ``j < n`` (the fluid
+        particles; columns ``>= n`` are fixed boundary nodes)."""
+        if self.indices.size == 0 or int(self.indices.max()) < n:
+            return self
+        ip, keep = _column_filter(self.indptr, self.indices, n)
+        return ShapeFunctions(ip, self.indices[keep], self.N[keep], self.dNx[keep],
+                              self.dNy[keep], self.fallback)
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -202,3 +214,19 @@ def shape_functions(xq, xs, vol, indptr, indices, h, kernel_id, shape="mls",
         else int(shape), WEIGHTS[weight] if isinstance(weight, str)
         else int(weight), float(cond_max))
     return ShapeFunctions(indptr, indices, N, dNx, dNy, fb)
+
+
+@numba.njit(cache=True)
+def _column_filter(indptr, indices, n):
+    """CSR row pointers and the kept entries for the columns < n."""
+    nq = indptr.shape[0] - 1
+    out = np.zeros(nq + 1, dtype=indptr.dtype)
+    keep = np.zeros(indices.shape[0], dtype=np.bool_)
+    for k in range(nq):
+        c = 0
+        for p in range(indptr[k], indptr[k + 1]):
+            if indices[p] < n:
+                keep[p] = True
+                c += 1
+        out[k + 1] = out[k] + c
+    return out, keep

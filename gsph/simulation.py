@@ -24,7 +24,8 @@ from .kernels import BOX_SUPPORT, KERNELS, SUPPORT
 from .mass import ConsistentMass, MassSolveError, reason_name
 from .monitor import Progress, max_rss_mb, stage, timed
 from .neighbors import neighbor_lists
-from .particles import FLUID, WALL, Particles
+from .particles import FIXED, FLUID, WALL, Particles
+from .periodic import Periodic
 from .quadrature import make_quadrature
 from .shape import ShapeFunctions, shape_functions
 
@@ -93,6 +94,9 @@ class Simulation:
         self.gravity = case.gravity
         # bulk viscosity zeta = alpha rho c0 h in the stress (60)
         self.zeta_per_rho = opts["bulk_viscosity"] * self.c0 * self.h
+        # background pressure of the stress (closed or periodic domains only)
+        pb = opts["background_pressure"]
+        self.p_back = (case.background_pressure if pb < 0 else pb)
         self.r0 = opts["wall_r0"] * self.h
         A = opts["wall_strength"]
         self.wall_A = A if A > 0 else 0.1 * self.c0 ** 2
@@ -100,19 +104,44 @@ class Simulation:
 
         nf = len(case.fluid_position)
         nw = len(case.wall_position)
-        self.n_fluid, self.n_wall = nf, nw
+        nd = len(case.fixed_position)
+        self.n_fluid, self.n_wall, self.n_fixed = nf, nw, nd
+        # fixed boundary nodes: nodes of the approximation with prescribed
+        # velocity parameters (no-slip walls), no equations of their own
+        self.fixed_x = np.ascontiguousarray(case.fixed_position, dtype=float).reshape(-1, 2)
+        self.fixed_v = (np.zeros((nd, 2)) if case.fixed_velocity is None else
+                        np.ascontiguousarray(case.fixed_velocity, dtype=float).reshape(nd, 2))
+        # mirror nodes (no-slip by antisymmetric extension): v_d = 2 v_w - v^(x_m)
+        self.fixed_mirror = (None if case.fixed_mirror is None else
+                             np.ascontiguousarray(case.fixed_mirror, dtype=float).reshape(nd, 2))
+        self.fixed_wall_v = np.zeros((nd, 2))
+        self._mirror_sf: ShapeFunctions | None = None
+        self.fixed_rho = np.full(nd, self.rho0)
+        self.fixed_vol = np.full(nd, case.dx * case.dx)
         self.particles = Particles(self.dim, comm=comm)
-        pos = np.concatenate([case.fluid_position, case.wall_position])
-        kind = np.concatenate([np.full(nf, FLUID), np.full(nw, WALL)])
-        dens = np.concatenate([case.fluid_density, np.full(nw, self.rho0)])
-        mass = np.concatenate([case.fluid_mass, np.zeros(nw)])
-        vol = np.concatenate([case.fluid_mass / case.fluid_density, np.zeros(nw)])
-        normal = np.concatenate([np.zeros((nf, 2)), case.wall_normal])
+        pos = np.concatenate([case.fluid_position, case.wall_position, self.fixed_x])
+        kind = np.concatenate([np.full(nf, FLUID), np.full(nw, WALL), np.full(nd, FIXED)])
+        dens = np.concatenate([case.fluid_density, np.full(nw, self.rho0), self.fixed_rho])
+        mass = np.concatenate([case.fluid_mass, np.zeros(nw), self.rho0 * self.fixed_vol])
+        vol = np.concatenate([case.fluid_mass / case.fluid_density, np.zeros(nw),
+                              self.fixed_vol])
+        normal = np.concatenate([np.zeros((nf, 2)), case.wall_normal, np.zeros((nd, 2))])
+        vel = np.concatenate([np.zeros((nf + nw, 2)), self.fixed_v])
         self.particles.fill({"position": pos, "kind": kind, "density": dens,
-                             "mass": mass, "volume": vol, "normal": normal})
+                             "mass": mass, "volume": vol, "normal": normal,
+                             "velocity": vel, "nodal_velocity": vel})
         self.mass = np.asarray(case.fluid_mass, dtype=float).copy()
+        # periodic directions (image points, gsph/periodic.py)
+        self.periodic = (Periodic(case.periodic, self.cutoff)
+                         if any(b is not None for b in case.periodic) else None)
         self.wall_x = np.ascontiguousarray(case.wall_position, dtype=float)
+        if self.periodic is not None and nw:
+            self.wall_x = self.periodic.wrap(self.wall_x)
+        if self.periodic is not None and nd:
+            self.fixed_x = self.periodic.wrap(self.fixed_x)
         self.wall_n = np.ascontiguousarray(case.wall_normal, dtype=float)
+        # wall length represented by each wall particle (its spacing)
+        self.wall_length = np.full(nw, case.dx * opts["wall_spacing_ratio"])
         self.wall_v = np.zeros_like(self.wall_x)
 
         if restart_from is not None:
@@ -289,6 +318,15 @@ class Simulation:
             return vhat0.copy()
         sf = self.particle_shape_functions(x, rho)
         n = self.n_fluid
+        if self.n_fixed:     # prescribed parameters of the fixed nodes to the RHS
+            # (mirror nodes: the mirror of v^0 itself stands in for the mirror
+            # of the unknown parameters)
+            self.update_mirror(x, rho)
+            self.nodal_velocity(vhat0)
+            vf = forces.interpolate(sf.indptr, sf.indices, sf.N,
+                                    self.with_fixed(np.zeros_like(vhat0), self.fixed_v))
+            vhat0 = vhat0 - vf
+            sf = sf.fluid_columns(n)
         A = PETSc.Mat().createAIJ(size=(n, n), csr=(sf.indptr, sf.indices, sf.N),
                                   comm=PETSc.COMM_SELF)
         A.assemble()
@@ -320,44 +358,126 @@ class Simulation:
         return out
 
     # -------------------------------------------------------------- evaluation
+    def wrap(self, x) -> np.ndarray:
+        """Positions in the periodic box (``x`` itself without periodicity)."""
+        return x if self.periodic is None else self.periodic.wrap(x)
+
     def particle_shape_functions(self, x, rho) -> ShapeFunctions:
+        return self.shape_at(x, x, rho)
+
+    def shape_at(self, xq, x, rho) -> ShapeFunctions:
+        """Shape functions of the fluid particles (positions ``x``, densities
+        ``rho``) at the points ``xq`` (1)/(14)/(15); with periodic directions
+        against the particles and their images, columns mapped back."""
+        vol = self.mass / rho
+        if self.n_fixed:        # columns n.. are the fixed boundary nodes
+            x = np.concatenate([x, self.fixed_x])
+            vol = np.concatenate([vol, self.fixed_vol])
+        src = None
+        if self.periodic is not None:
+            xq = self.periodic.wrap(xq)
+            x, src = self.periodic.extend(self.periodic.wrap(x))
+            vol = vol[src]
         with timed("gsph.neighbors"):
-            ip, ind = neighbor_lists(x, x, self.cutoff, self.box)
+            ip, ind = neighbor_lists(xq, x, self.cutoff, self.box)
         with timed("gsph.shape"):
-            vol = self.mass / rho
-            return shape_functions(x, x, vol, ip, ind, self.h, self.kernel_id,
-                                   self.opts["shape"], self.opts["weight"],
-                                   self.opts["mls_cond_max"])
+            sf = shape_functions(xq, x, vol, ip, ind, self.h, self.kernel_id,
+                                 self.opts["shape"], self.opts["weight"],
+                                 self.opts["mls_cond_max"])
+        if src is not None:
+            sf.indices = Periodic.remap(sf.indices, src)
+        if self.n_fixed:
+            sf.fixed = (self.fixed_rho, self.fixed_v)
+        return sf
+
+    def update_mirror(self, x, rho) -> None:
+        """Fluid-only shape functions at the mirror points of the fixed
+        nodes, for :meth:`nodal_velocity` (once per evaluation)."""
+        if self.fixed_mirror is None:
+            return
+        vol = self.mass / rho
+        xs, xm = x, self.fixed_mirror
+        src = None
+        if self.periodic is not None:
+            xm = self.periodic.wrap(xm)
+            xs, src = self.periodic.extend(self.periodic.wrap(x))
+            vol = vol[src]
+        ip, ind = neighbor_lists(xm, xs, self.cutoff, self.box)
+        sf = shape_functions(xm, xs, vol, ip, ind, self.h, self.kernel_id,
+                             self.opts["shape"], self.opts["weight"],
+                             self.opts["mls_cond_max"])
+        if src is not None:
+            sf.indices = Periodic.remap(sf.indices, src)
+        self._mirror_sf = sf
+
+    def nodal_velocity(self, v) -> np.ndarray:
+        """Velocity parameters of the fluid particles followed by those of the
+        fixed nodes: prescribed, or for mirror nodes the antisymmetric
+        extension ``v_d = 2 v_w - sum_j N_j(x_m) v_j`` across the wall
+        (Morris et al. 1997 in Galerkin form)."""
+        if not self.n_fixed:
+            return v
+        if self.fixed_mirror is not None and self._mirror_sf is not None:
+            sf = self._mirror_sf
+            vm = forces.interpolate(sf.indptr, sf.indices, sf.N,
+                                    np.ascontiguousarray(v, dtype=float))
+            self.fixed_v = 2.0 * self.fixed_wall_v - vm
+        return self.with_fixed(v, self.fixed_v)
+
+    def with_fixed(self, a, fixed) -> np.ndarray:
+        """A fluid-particle array followed by the fixed nodes' values."""
+        if not self.n_fixed:
+            return a
+        return np.ascontiguousarray(np.concatenate([np.asarray(a, dtype=float), fixed]))
 
     def evaluate(self, x, v, rho) -> Evaluation:
         """One evaluation of the discrete equations at state (x, v, rho)."""
         n = self.n_fluid
+        x = self.wrap(x)
+        self.update_mirror(x, rho)
         sfp = self.particle_shape_functions(x, rho)
         q = self.quadrature.points(self, x, rho, sfp)
+        nodes = n + self.n_fixed
         with timed("gsph.forces"):
             f, lumped, pq = forces.galerkin_forces(
                 q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx,
-                q.shape.dNy, q.weights, q.density, v, self.rho0, self.kappa,
-                self.gamma, self.mu, self.gravity[0], self.gravity[1], n,
-                self.zeta_per_rho)
+                q.shape.dNy, q.weights, q.density, self.nodal_velocity(v),
+                self.rho0, self.kappa, self.gamma, self.mu, self.gravity[0],
+                self.gravity[1], nodes, self.zeta_per_rho, self.p_back)
         vhat, vmove, drho = self._motion(sfp, x, v, rho)
         contacts = 0
         if self.n_wall:
             with timed("gsph.walls"):
-                wip, wind = neighbor_lists(x, self.wall_x, self.r0)
+                wx, wn, wv = self.wall_x, self.wall_n, self.wall_v
+                if self.periodic is not None:
+                    wx, wsrc = self.periodic.extend(wx, self.r0)
+                    wn, wv = wn[wsrc], wv[wsrc]
+                wip, wind = neighbor_lists(x, wx, self.r0)
                 Fb, contacts = forces.wall_forces(
-                    wip, wind, x, vmove, self.mass, self.wall_x, self.wall_n,
-                    self.wall_v, self.r0, self.wall_A, self.opts["wall_switch"],
+                    wip, wind, x, vmove, self.mass, wx, wn, wv, self.r0, self.wall_A, self.opts["wall_switch"],
                     self.opts["wall_friction"])
                 if self.opts["wall_distribute"]:
                     forces.distribute(sfp.indptr, sfp.indices, sfp.N, Fb, f)  # (94)
                 else:
-                    f += Fb
+                    f[:n] += Fb
+        if self.n_fixed and self.n_wall and self.mu > 0:
+            # no-slip walls: the wall shear of the boundary term of (44)/(68),
+            # at the wall particles, spread by (94)
+            with timed("gsph.walls"):
+                sfw = self.shape_at(self.wall_x, x, rho)
+                T = forces.wall_shear_traction(
+                    sfw.indptr, sfw.indices, sfw.dNx, sfw.dNy,
+                    self.nodal_velocity(v), self.wall_n, self.wall_length,
+                    self.mu)
+                forces.distribute(sfw.indptr, sfw.indices, sfw.N, T, f)
+        # the fixed nodes' rows are not unknowns (their acceleration is 0)
+        f, lumped = f[:n], lumped[:n]
         mtype = self.opts["mass"]
         if mtype == "consistent":
             with timed("gsph.mass.assemble"):
-                self.consistent.assemble(q.shape.indptr, q.shape.indices,
-                                         q.shape.N, q.density * q.weights, n)
+                qs = q.shape.fluid_columns(n)      # M_ff; M_fd a_d = 0
+                self.consistent.assemble(qs.indptr, qs.indices, qs.N,
+                                         q.density * q.weights, n)
             with timed("gsph.mass.solve"):
                 acc = self.consistent.solve(f, self.acc)
         elif mtype == "lumped":
@@ -377,16 +497,25 @@ class Simulation:
         from the particle shape functions ``sfp`` at positions ``x``."""
         with timed("gsph.rates"):
             vhat, drho = forces.particle_rates(sfp.indptr, sfp.indices, sfp.N,
-                                               sfp.dNx, sfp.dNy, v, rho)
+                                               sfp.dNx, sfp.dNy,
+                                               self.nodal_velocity(v), rho)
             move = self.opts["move"]
             if move == "interpolated":
                 vmove = vhat
             elif move == "nodal":
                 vmove = np.array(v)
             else:
-                vmove = forces.xsph_velocity(sfp.indptr, sfp.indices, x, v, rho,
-                                             self.mass, self.h, self.kernel_id,
-                                             self.opts["xsph_eps"])
+                ip, ind = sfp.indptr, sfp.indices
+                xs = self.with_fixed(x, self.fixed_x)
+                vs = self.nodal_velocity(v)
+                rs = self.with_fixed(rho, self.fixed_rho)
+                ms = self.with_fixed(self.mass, self.fixed_rho * self.fixed_vol)
+                if self.periodic is not None:      # pairs need the image positions
+                    xs, src = self.periodic.extend(self.periodic.wrap(xs))
+                    vs, rs, ms = (np.ascontiguousarray(a[src]) for a in (vs, rs, ms))
+                    ip, ind = neighbor_lists(xs[:len(x)], xs, self.cutoff, self.box)
+                vmove = forces.xsph_velocity(ip, ind, xs, vs, rs, ms, self.h,
+                                             self.kernel_id, self.opts["xsph_eps"])
         return vhat, vmove, drho
 
     def drift_rates(self, x, v, rho) -> tuple[np.ndarray, np.ndarray]:
@@ -445,6 +574,11 @@ class Simulation:
         t = ts.getTime()
         if hasattr(self.quadrature, "post_step"):
             self.quadrature.post_step(self, t, ts.getTimeStep())
+        if self.periodic is not None:        # keep positions in the box (after
+            # the quadrature has taken the step's displacements)
+            n = self.n_fluid
+            y = self.Y.getArray()
+            y[:2 * n] = self.periodic.wrap(y[:2 * n].reshape(n, 2)).ravel()
         self.check_state(t)
         if self.case.on_step is not None:
             self.case.on_step(self)
@@ -507,8 +641,9 @@ class Simulation:
         # interpolated velocity (75) of the *current* state (the one stored
         # in the last evaluation belongs to a stage, not to this state)
         sf = self.particle_shape_functions(x, rho)
+        self.update_mirror(x, rho)
         vhat, _ = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx,
-                                        sf.dNy, v, rho)
+                                        sf.dNy, self.nodal_velocity(v), rho)
         p = fluid.tait_pressure(rho, self.rho0, self.kappa, self.gamma)
         fl = slice(0, nf)
         with self.particles.fields("position", "nodal_velocity", "velocity",
@@ -531,7 +666,7 @@ class Simulation:
             name = f"particles_{self.frame_index:04d}.h5"
             # the file's restart data lists itself among the frames
             self.frame_index += 1
-            self.frames.append((t, name, self.n_fluid + self.n_wall))
+            self.frames.append((t, name, self.n_fluid + self.n_wall + self.n_fixed))
             self.current_fields = self.write_state(os.path.join(self.output_dir, name))
             output.write_xdmf(os.path.join(self.output_dir, "particles.xdmf"),
                               self.frames, self.dim)
@@ -620,11 +755,12 @@ class Simulation:
         steps = self.step_count
         # a restarted run's speed counts the steps of this process only
         ran = steps - (self.restarted.step if self.restarted is not None else 0)
-        n_all = self.n_fluid + self.n_wall
+        n_all = self.n_fluid + self.n_wall + self.n_fixed
         its = self.consistent.iterations if self.consistent else []
         s = {
             "case": self.case.name, "dim": self.dim,
-            "n_fluid": self.n_fluid, "n_wall": self.n_wall, "steps": steps,
+            "n_fluid": self.n_fluid, "n_wall": self.n_wall, "n_fixed": self.n_fixed,
+            "steps": steps,
             "final_time": ts.getTime() if ts else 0.0,
             "wall_seconds": getattr(self, "wall_seconds", 0.0),
             "steps_this_run": ran,

@@ -87,6 +87,9 @@ def _run(argv, db, unknown: list[str]) -> int:
     except MassSolveError as exc:
         print(f"gsph: set-up failed: {exc}", file=sys.stderr)
         return 3
+    except (options.OptionError, ValueError) as exc:     # inconsistent set-up
+        print(f"gsph: error: {exc}", file=sys.stderr)
+        return 2
     if rank == 0:
         start = (f"restart from {rdata.path} (step {rdata.step}, t = {rdata.time:.6g} s)"
                  if rdata is not None else "")

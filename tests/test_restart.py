@@ -42,8 +42,11 @@ def read(path):
      "-gsph_quadrature", "attached", "-gsph_quadrature_attached_motion", "interpolated"),
     ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
      "-gsph_quadrature", "stress_points"),
+    # periodic images, wrapped positions, mirror nodes of no-slip walls
+    ("-gsph_case", "poiseuille", "-gsph_poiseuille_ny", "10",
+     "-gsph_poiseuille_output_every", "0.004"),
 ], ids=["drop-pc-lumped", "drop-leapfrog-consistent", "dam_break-pc",
-        "drop-attached-interpolated", "drop-stress-points"])
+        "drop-attached-interpolated", "drop-stress-points", "poiseuille"])
 def test_restart_is_bit_identical(tmp_path, case_args):
     full, half = tmp_path / "full", tmp_path / "half"
     run_gsph(*case_args, *QUIET, "-ts_max_steps", "40", "-gsph_output_dir", full)

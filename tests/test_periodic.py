@@ -1,0 +1,125 @@
+"""Periodic boundaries (image points) and no-slip walls (mirror nodes):
+the periodic shape functions equal those of a tiled lattice, internal forces
+of a periodic cloud sum to zero, start-up Poiseuille flow against its series
+solution, the Taylor-Green decay against exp(-8 pi^2 t/Re)."""
+import json
+
+import numpy as np
+import pytest
+
+from conftest import make_sim, run_gsph
+from gsph import forces
+from gsph.neighbors import neighbor_lists
+from gsph.periodic import Periodic
+from gsph.shape import shape_functions
+
+QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
+
+
+def dense(sf, n):
+    A = np.zeros((sf.n_points, n))
+    for k in range(sf.n_points):
+        for p in range(sf.indptr[k], sf.indptr[k + 1]):
+            A[k, sf.indices[p]] += sf.N[p]
+    return A
+
+
+@pytest.mark.parametrize("shape", ["mls", "shepard"])
+def test_periodic_shape_functions_equal_a_tiled_lattice(shape):
+    """N_j(x) with periodic images = N_j(x) of the 3 x 3 tiled cloud with the
+    copies' columns added to their node, at every particle (those at the
+    sides and corners included); rows sum to 1."""
+    sim = make_sim("taylor_green", gsph_taylor_green_nx=12, gsph_shape=shape)
+    try:
+        x, _, rho = sim.unpack(sim.Y)
+        x = np.array(x)
+        rng = np.random.default_rng(3)
+        x += rng.uniform(-0.2, 0.2, x.shape) * sim.case.dx     # not a lattice
+        x = sim.wrap(x)
+        n = len(x)
+        sf = sim.shape_at(x, x, rho)
+        L = 1.0
+        tiles = [x + (i * L, j * L) for i in (-1, 0, 1) for j in (-1, 0, 1)]
+        xs = np.concatenate(tiles)
+        vol = np.tile(sim.mass / rho, 9)
+        ip, ind = neighbor_lists(x, xs, sim.cutoff, sim.box)
+        ref = shape_functions(x, xs, vol, ip, ind, sim.h, sim.kernel_id, shape,
+                              sim.opts["weight"], sim.opts["mls_cond_max"])
+        ref.indices = (ref.indices % n).astype(ref.indices.dtype)
+        A, B = dense(sf, n), dense(ref, n)
+        assert np.abs(A - B).max() < 1e-13
+        assert np.abs(A.sum(1) - 1.0).max() < 1e-13
+    finally:
+        sim.destroy()
+
+
+def test_periodic_images_and_wrap():
+    per = Periodic(((0.0, 1.0), (0.0, 2.0)), 0.1)
+    x = np.array([[0.05, 0.05], [0.5, 1.0], [0.95, 1.97], [-0.02, 2.01]])
+    w = per.wrap(x)
+    assert np.allclose(w[3], [0.98, 0.01]) and (w >= 0).all()
+    xi, src = per.images(w)
+    # corner particle 0: images at +x, +y and +x+y; particle 2 likewise
+    assert sorted(src.tolist()) == [0, 0, 0, 2, 2, 2, 3, 3, 3]
+    for i in (0, 2, 3):
+        for p in xi[src == i]:
+            shift = (p - w[i]) / (1.0, 2.0)          # whole periods
+            assert np.allclose(shift, np.round(shift)) and np.abs(np.round(shift)).max() == 1
+    with pytest.raises(ValueError, match="must exceed twice the kernel support"):
+        Periodic(((0.0, 0.15), None), 0.1)
+
+
+def test_internal_forces_of_a_periodic_cloud_sum_to_zero():
+    """sum_i f_i^int = -sum_k sigma_k sum_i grad N_i(x_k) W_k = 0 (partition
+    of unity of the periodic cloud): total momentum is conserved."""
+    sim = make_sim("taylor_green", gsph_taylor_green_nx=16)
+    try:
+        x, v, rho = sim.unpack(sim.Y)
+        ev = sim.evaluate(np.array(x), np.array(v), np.array(rho))
+        scale = np.abs(ev.force).sum()
+        assert np.abs(ev.force.sum(0)).max() < 1e-12 * scale
+    finally:
+        sim.destroy()
+
+
+def summary(d):
+    with open(d / "summary.json") as f:
+        return json.load(f)
+
+
+def test_poiseuille_start_up_against_the_series(tmp_path):
+    """L2 error of u (over the particles, relative to the steady u_max) at
+    t = 0.2 s: 1.5 % at 10 particles across, and first-order convergence."""
+    errs = []
+    for ny in (10, 20):
+        d = tmp_path / f"ny{ny}"
+        run_gsph("-gsph_case", "poiseuille", "-gsph_poiseuille_ny", ny, "-ts_max_time", "0.2",
+                 "-gsph_output_dir", d, *QUIET)
+        s = summary(d)
+        assert s["n_fixed"] > 0 and s["n_wall"] > 0
+        errs.append(s["error"])
+        prof = np.loadtxt(d / "profile.csv", delimiter=",", skiprows=1)
+        assert prof[-1, 0] == pytest.approx(0.2)
+    assert errs[0] < 0.02 and errs[1] < 0.01
+    assert errs[1] < 0.6 * errs[0]
+
+
+def test_taylor_green_decay_until_the_lattice_distorts(tmp_path):
+    """To t = 0.15 s (30 x 30): the maximum speed within 1 % of
+    exp(-8 pi^2 t/Re), the L2 error of v^ below 2 %."""
+    run_gsph("-gsph_case", "taylor_green", "-gsph_taylor_green_nx", "30", "-ts_max_time",
+             "0.15", "-gsph_taylor_green_output_every", "0.05", "-gsph_output_dir", tmp_path,
+             *QUIET)
+    s = summary(tmp_path)
+    assert s["error"] < 0.01 and s["l2_velocity_error"] < 0.02
+    decay = np.loadtxt(tmp_path / "decay.csv", delimiter=",", skiprows=1)
+    assert len(decay) == 4
+    assert np.all(np.abs(decay[:, 1] / decay[:, 2] - 1) < 0.01)
+
+
+@pytest.mark.xfail(strict=True, reason="Lagrangian MLS: the stagnation-point strain "
+                   "stretches the lattice beyond the kernel support (README, known problems)")
+def test_taylor_green_runs_to_half_a_second(tmp_path):
+    proc = run_gsph("-gsph_case", "taylor_green", "-gsph_taylor_green_nx", "30",
+                    "-ts_max_time", "0.5", "-gsph_output_dir", tmp_path, *QUIET, check=False)
+    assert proc.returncode == 0
