@@ -30,6 +30,7 @@ import json
 import math
 import os
 import re
+import shlex
 import signal
 import subprocess
 import sys
@@ -47,7 +48,8 @@ SUMMARY_KEYS = ("error", "error_measure", "energy_drift", "momentum_drift",
                 "mass_ksp_iterations_mean", "max_rss_mb", "n_fluid")
 COLUMNS = (("configuration",) + AXES
            + ("status", "exit_status", "stable", "stop_step", "stop_time", "cause")
-           + SUMMARY_KEYS + ("start_time", "end_time", "process_seconds", "directory"))
+           + SUMMARY_KEYS + ("start_time", "end_time", "process_seconds", "directory",
+                             "command"))
 
 # (file, summary key, axis label, log scale)
 PLOTS = (("study_error.png", "error", "error", True),
@@ -66,6 +68,7 @@ class Run:
     row: dict[str, Any] = field(default_factory=dict)
     proc: subprocess.Popen | None = None
     start: float = 0.0
+    command: str = ""               # the gsph command line that reproduces the row
 
     @property
     def name(self) -> str:
@@ -289,6 +292,7 @@ def _start(run: Run, passed: list[str]) -> None:
     cmd = [GSPH, *passed, "-gsph_output_dir", run.directory]
     for axis, value in run.varied.items():
         cmd += [f"-gsph_{axis}", value]
+    run.command = shlex.join(["gsph", *cmd[1:]])
     with open(os.path.join(run.directory, "stdout.txt"), "w") as out, \
             open(os.path.join(run.directory, "stderr.txt"), "w") as err:
         run.start = time.time()
@@ -307,7 +311,7 @@ def _record(run: Run, end: float) -> None:
     row.update(configuration=run.name, **run.values, exit_status=rc,
                stable=rc == 0, start_time=f"{run.start:.6f}",
                end_time=f"{end:.6f}", process_seconds=end - run.start,
-               directory=run.directory)
+               directory=run.directory, command=run.command)
     if rc == 0:
         row["status"] = "ok"
         with open(os.path.join(run.directory, "summary.json")) as f:

@@ -161,3 +161,22 @@ def test_help_lists_study_options():
                  "-gsph_study_shape", "-gsph_study_move", "-gsph_study_jobs",
                  "passed to each gsph run"):
         assert name in proc.stdout
+
+
+def test_each_row_reproducible_from_its_command(mass_study, tmp_path):
+    """The CSV's command, run again into another directory, gives the same
+    figures (the runs are deterministic)."""
+    import shlex
+    d, _ = mass_study
+    row = read_rows(d)[1]
+    argv = shlex.split(row["command"])
+    assert argv[0] == "gsph"
+    i = argv.index("-gsph_output_dir")
+    argv[i + 1] = str(tmp_path / "again")
+    gsph = os.path.join(os.path.dirname(sys.executable), "gsph")
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    subprocess.run([gsph, *argv[1:]], check=True, capture_output=True, env=env, cwd=ROOT)
+    with open(tmp_path / "again" / "summary.json") as f:
+        s = json.load(f)
+    assert s["mass"] == row["mass"] and s["steps"] == int(row["steps"])
+    assert s["error"] == float(row["error"]) and s["energy_drift"] == float(row["energy_drift"])
