@@ -6,8 +6,8 @@ HDF5 layout (stable; users' scripts read it): one dataset per field at the
 root, one row per particle ordered by global id -- ``id``, ``position``
 (n x dim), ``velocity`` (interpolated v^), ``nodal_velocity`` (v),
 ``density``, ``pressure``, ``mass``, ``volume``, ``fluid``, ``kind``
-(0 fluid, 1 wall), ``normal`` -- and root attributes ``time``, ``step``,
-``dt`` (plus ``case``, ``dim``, ``format``).  A group ``restart`` holds
+(0 fluid, 1 wall, 2 fixed or mirror boundary node), ``normal`` -- and root
+attributes ``time``, ``step``, ``dt`` (plus ``case``, ``dim``, ``format``).  A group ``restart`` holds
 what a restart needs beyond the fields (integrator history, output
 bookkeeping, the options of the run; see ``Simulation.restart_data``).
 Files are written to a temporary name and renamed, so a killed run never

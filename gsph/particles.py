@@ -12,7 +12,7 @@ Fields (per particle, block size in brackets):
 ``pressure``        1    p_j from the Tait EOS (64)
 ``normal``          dim  unit wall normal (wall particles; zero for fluid)
 ``fluid``           1    fluid id (material table index)
-``kind``            1    0 fluid, 1 wall
+``kind``            1    0 fluid, 1 wall, 2 fixed (mirror) boundary node
 ``id``              1    stable global id
 ==================  ===  ======================================================
 
