@@ -15,9 +15,10 @@ Walls: the paper's boundary particles (normal Lennard-Jones forces
 (111)-(113)) at y = 0 and y = d, and, for the no-slip condition, rows of
 *fixed boundary nodes* beyond each wall (spacing dx, as far as the kernel
 support reaches): nodes of the approximation whose velocity parameters are
-prescribed (zero), so that v^ and grad v near the wall see the wall's
-velocity (the essential condition imposed through the approximation, instead
-of by the penalty (90)-(98)).
+the antisymmetric extension of the fluid's across the wall, and the
+reflections of the particles near a wall as extra quadrature points
+(-gsph_wall_nodes, README "Boundaries"): the essential condition through the
+approximation instead of the penalty (90)-(98).
 
 ``profile.csv``: ``t, l2_error, u_max, u_max_exact`` at each output (x
 velocity of v^ against the series at the particles, L2 over the particles
@@ -147,6 +148,11 @@ def setup(opts: dict) -> CaseSetup:
                      fluid_position=x, fluid_velocity=np.zeros_like(x),
                      fluid_density=np.full(len(x), rho0), fluid_mass=mass,
                      wall_position=wx, wall_normal=wn, fixed_position=fixed, fixed_mirror=mirror,
+                     fixed_normals=np.stack([np.where(low[:, None], (0.0, 1.0), (0.0, -1.0)),
+                                             np.zeros((len(fixed), 2))], axis=1),
+                     wall_nodes="noslip",
+                     mirror_planes=[((0.0, 0.0), (0.0, 1.0), None),
+                                    ((0.0, d), (0.0, -1.0), None)],
                      height_scale=d, on_output=record, summary=summary,
                      periodic=((0.0, Lx), None),
                      domain=(-Lx, 2 * Lx, -d, 2 * d),

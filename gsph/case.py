@@ -31,6 +31,15 @@ class CaseSetup:
     #: mirror points (the reflection of each fixed node across its wall):
     #: the node's parameter is then 2 v_wall - v^(mirror), a no-slip wall
     fixed_mirror: np.ndarray | None = None
+    #: the (up to two, else zero) wall normals of each mirror node (free slip)
+    fixed_normals: np.ndarray | None = None
+    #: mirror lines of the boundary nodes' walls, (point, normal into the
+    #: fluid, (t0, t1) extent along the tangent (-n_y, n_x) or None), and
+    #: the pairs of them that meet at a corner (gsph.simulation.mirror_points)
+    mirror_planes: list = field(default_factory=list)
+    mirror_corners: list = field(default_factory=list)
+    #: the case's treatment of its boundary nodes: none, noslip, freeslip
+    wall_nodes: str = "none"
     height_scale: float = 1.0      # a fluid height for defaults (wall constant)
     #: called after every step with the simulation; may record figures
     on_step: Callable[[Any], None] | None = None

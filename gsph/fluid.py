@@ -47,3 +47,9 @@ def tait_internal_energy(rho, rho0: float, kappa: float, gamma: float):
     g = gamma
     return kappa * ((rho ** (g - 1.0) - rho0 ** (g - 1.0)) / ((g - 1.0) * rho0 ** g)
                     + 1.0 / rho - 1.0 / rho0)
+
+
+def tait_density(p, rho0: float, kappa: float, gamma: float):
+    """The Tait law (64) inverted, ``rho = rho0 (1 + p/kappa)^(1/gamma)``
+    (pressures below -kappa give a vanishing density)."""
+    return rho0 * np.maximum(1.0 + np.asarray(p, dtype=float) / kappa, 1e-12) ** (1.0 / gamma)

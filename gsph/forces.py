@@ -176,31 +176,3 @@ def distribute(indptr, indices, N, F, f):
             i = indices[p]
             f[i, 0] += N[p] * fx
             f[i, 1] += N[p] * fy
-
-
-@numba.njit(cache=True, fastmath=True)
-def wall_shear_traction(indptr, indices, dNx, dNy, v, normal, length, mu):
-    """The viscous part of the boundary term of (44)/(68) at boundary points
-    b: ``T_b = 2 mu d'(x_b) . n_b  w_b`` with ``d' = (L + L^T)/2 - tr(L)/2 I``
-    from ``L = sum_j v_j grad N_j(x_b)`` (62), ``n_b`` the outward normal of
-    the fluid (minus the wall normal) and ``w_b`` the wall length of b.
-    Spread by (94) as ``f_i += N_i(x_b) T_b``."""
-    nb = indptr.shape[0] - 1
-    T = np.zeros((nb, 2))
-    for b in range(nb):
-        l00 = l01 = l10 = l11 = 0.0
-        for p in range(indptr[b], indptr[b + 1]):
-            j = indices[p]
-            l00 += v[j, 0] * dNx[p]
-            l01 += v[j, 0] * dNy[p]
-            l10 += v[j, 1] * dNx[p]
-            l11 += v[j, 1] * dNy[p]
-        tr2 = 0.5 * (l00 + l11)
-        s00 = 2.0 * mu * (l00 - tr2)
-        s11 = 2.0 * mu * (l11 - tr2)
-        s01 = mu * (l01 + l10)
-        nx = -normal[b, 0]
-        ny = -normal[b, 1]
-        T[b, 0] = (s00 * nx + s01 * ny) * length[b]
-        T[b, 1] = (s01 * nx + s11 * ny) * length[b]
-    return T

@@ -132,7 +132,8 @@ def _concat_shape(a: ShapeFunctions, b: ShapeFunctions) -> ShapeFunctions:
     return ShapeFunctions(ip, np.concatenate([a.indices, b.indices]),
                           np.concatenate([a.N, b.N]), np.concatenate([a.dNx, b.dNx]),
                           np.concatenate([a.dNy, b.dNy]),
-                          np.concatenate([a.fallback, b.fallback]))
+                          np.concatenate([a.fallback, b.fallback]),
+                          a.fixed if a.fixed is not None else b.fixed)
 
 
 class _Advected:
@@ -155,8 +156,11 @@ class _Advected:
         """Points of the stage with particle positions ``x``: the step-start
         points plus the interpolated particle displacement."""
         x_ref, xs_ref, sf, _ = self._reference(sim)
+        d = np.asarray(x - x_ref, dtype=float)
+        if sf.fixed is not None:        # boundary nodes do not move
+            d = np.concatenate([d, np.zeros((len(sf.fixed[0]), 2))])
         return xs_ref + forces.interpolate(sf.indptr, sf.indices, sf.N,
-                                           np.ascontiguousarray(x - x_ref))
+                                           np.ascontiguousarray(d))
 
     def _end_step(self, sim, dt) -> np.ndarray:
         """(48) by the trapezoidal rule; returns the new point positions."""

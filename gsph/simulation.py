@@ -104,16 +104,23 @@ class Simulation:
 
         nf = len(case.fluid_position)
         nw = len(case.wall_position)
-        nd = len(case.fixed_position)
+        mode = opts["wall_nodes"]
+        self.wall_nodes = case.wall_nodes if mode == "case" else mode
+        if case.fixed_mirror is None and self.wall_nodes in ("noslip", "freeslip"):
+            self.wall_nodes = "fixed" if len(case.fixed_position) else "none"
+        nd = len(case.fixed_position) if self.wall_nodes != "none" else 0
         self.n_fluid, self.n_wall, self.n_fixed = nf, nw, nd
         # fixed boundary nodes: nodes of the approximation with prescribed
         # velocity parameters (no-slip walls), no equations of their own
-        self.fixed_x = np.ascontiguousarray(case.fixed_position, dtype=float).reshape(-1, 2)
+        self.fixed_x = np.ascontiguousarray(case.fixed_position, dtype=float).reshape(-1, 2)[:nd]
         self.fixed_v = (np.zeros((nd, 2)) if case.fixed_velocity is None else
-                        np.ascontiguousarray(case.fixed_velocity, dtype=float).reshape(nd, 2))
+                        np.ascontiguousarray(case.fixed_velocity, dtype=float).reshape(-1, 2)[:nd])
         # mirror nodes (no-slip by antisymmetric extension): v_d = 2 v_w - v^(x_m)
-        self.fixed_mirror = (None if case.fixed_mirror is None else
-                             np.ascontiguousarray(case.fixed_mirror, dtype=float).reshape(nd, 2))
+        self.fixed_mirror = (None if case.fixed_mirror is None or not nd else
+                             np.ascontiguousarray(case.fixed_mirror, dtype=float).reshape(-1, 2)[:nd])
+        # the (up to two) wall normals of each mirror node, for free slip
+        self.fixed_normals = (np.zeros((nd, 2, 2)) if case.fixed_normals is None else
+                              np.asarray(case.fixed_normals, dtype=float).reshape(-1, 2, 2)[:nd])
         self.fixed_wall_v = np.zeros((nd, 2))
         self._mirror_sf: ShapeFunctions | None = None
         self.fixed_rho = np.full(nd, self.rho0)
@@ -140,8 +147,6 @@ class Simulation:
         if self.periodic is not None and nd:
             self.fixed_x = self.periodic.wrap(self.fixed_x)
         self.wall_n = np.ascontiguousarray(case.wall_normal, dtype=float)
-        # wall length represented by each wall particle (its spacing)
-        self.wall_length = np.full(nw, case.dx * opts["wall_spacing_ratio"])
         self.wall_v = np.zeros_like(self.wall_x)
 
         if restart_from is not None:
@@ -187,6 +192,9 @@ class Simulation:
         self._signal: int | None = None
         self.failed = False
         self._last_checkpoint = time.perf_counter()
+        if self.fixed_mirror is not None:      # the boundary nodes' initial values
+            x0, _, rho0 = self.unpack(self.Y)
+            self.update_mirror(self.wrap(np.array(x0)), np.array(rho0))
         # a quadrature with its own moving points builds them here and is
         # told of every step (see gsph/quadrature.py, "hooks")
         if hasattr(self.quadrature, "setup"):
@@ -409,6 +417,15 @@ class Simulation:
         if src is not None:
             sf.indices = Periodic.remap(sf.indices, src)
         self._mirror_sf = sf
+        # densities of the mirror nodes (interpolation at quadrature points,
+        # MLS weights): the mirror point's pressure plus rho0 g.(x_d - x_m)
+        p = fluid.tait_pressure(rho, self.rho0, self.kappa, self.gamma)
+        pm = forces.interpolate(sf.indptr, sf.indices, sf.N,
+                                np.ascontiguousarray(p, dtype=float)[:, None])[:, 0]
+        g = np.asarray(self.gravity, dtype=float)
+        seen = np.diff(sf.indptr) > 0
+        pd = np.where(seen, pm + self.rho0 * ((self.fixed_x - self.fixed_mirror) @ g), 0.0)
+        self.fixed_rho = fluid.tait_density(pd, self.rho0, self.kappa, self.gamma)
 
     def nodal_velocity(self, v) -> np.ndarray:
         """Velocity parameters of the fluid particles followed by those of the
@@ -421,8 +438,53 @@ class Simulation:
             sf = self._mirror_sf
             vm = forces.interpolate(sf.indptr, sf.indices, sf.N,
                                     np.ascontiguousarray(v, dtype=float))
-            self.fixed_v = 2.0 * self.fixed_wall_v - vm
+            if self.wall_nodes == "freeslip":
+                # reflect the normal components: v_d = v_m - 2 (v_m.n) n
+                for k in range(2):
+                    nrm = self.fixed_normals[:, k, :]
+                    vm = vm - 2.0 * (vm * nrm).sum(1)[:, None] * nrm
+                self.fixed_v = vm
+            else:
+                self.fixed_v = 2.0 * self.fixed_wall_v - vm
         return self.with_fixed(v, self.fixed_v)
+
+    def mirror_points(self, x, rho):
+        """Reflections of the fluid particles within the kernel support of a
+        mirror line of the case (twice for the corners): positions, weights
+        (the particles' volumes) and densities (the particle's pressure plus
+        ``rho0 g.(x_g - x_i)``, through the inverse of (64))."""
+        planes = self.case.mirror_planes
+        if not planes:
+            return np.zeros((0, 2)), np.zeros(0), np.zeros(0)
+        reach = self.cutoff
+        near, dist = [], []
+        for p0, nrm, ext in planes:
+            p0, nrm = np.asarray(p0, float), np.asarray(nrm, float)
+            d = (x - p0) @ nrm
+            m = (d < reach) & (d > -reach)
+            if ext is not None:
+                t = (x - p0) @ np.array([-nrm[1], nrm[0]])
+                m &= (t > ext[0] - reach) & (t < ext[1] + reach)
+            near.append(m)
+            dist.append(d)
+        pts, src = [], []
+        for k, (p0, nrm, _) in enumerate(planes):
+            idx = np.where(near[k])[0]
+            pts.append(x[idx] - 2.0 * dist[k][idx, None] * np.asarray(nrm, float))
+            src.append(idx)
+        for a, b in self.case.mirror_corners:
+            idx = np.where(near[a] & near[b])[0]
+            na, nb = (np.asarray(planes[a][1], float), np.asarray(planes[b][1], float))
+            pts.append(x[idx] - 2.0 * dist[a][idx, None] * na - 2.0 * dist[b][idx, None] * nb)
+            src.append(idx)
+        xg = np.concatenate(pts)
+        src = np.concatenate(src)
+        g = np.asarray(self.gravity, dtype=float)
+        p = fluid.tait_pressure(rho[src], self.rho0, self.kappa, self.gamma)
+        pg = p + self.rho0 * ((xg - x[src]) @ g)
+        rg = fluid.tait_density(pg, self.rho0, self.kappa, self.gamma)
+        return np.ascontiguousarray(xg), self.mass[src] / rho[src], rg
+
 
     def with_fixed(self, a, fixed) -> np.ndarray:
         """A fluid-particle array followed by the fixed nodes' values."""
@@ -460,16 +522,23 @@ class Simulation:
                     forces.distribute(sfp.indptr, sfp.indices, sfp.N, Fb, f)  # (94)
                 else:
                     f[:n] += Fb
-        if self.n_fixed and self.n_wall and self.mu > 0:
-            # no-slip walls: the wall shear of the boundary term of (44)/(68),
-            # at the wall particles, spread by (94)
-            with timed("gsph.walls"):
-                sfw = self.shape_at(self.wall_x, x, rho)
-                T = forces.wall_shear_traction(
-                    sfw.indptr, sfw.indices, sfw.dNx, sfw.dNy,
-                    self.nodal_velocity(v), self.wall_n, self.wall_length,
-                    self.mu)
-                forces.distribute(sfw.indptr, sfw.indices, sfw.N, T, f)
+        if self.n_fixed:
+            # quadrature of the extended domain: the reflections of the fluid
+            # particles near a wall (their volume, their pressure plus the
+            # hydrostatic difference, the stress of the extended field, body
+            # force), so the fluid nodes' functions are integrated over their
+            # whole support: the wall traction of (44) in volume form
+            with timed("gsph.forces"):
+                xg, wg, rg = self.mirror_points(x, rho)
+                if len(xg):
+                    sfg = self.shape_at(xg, x, rho)
+                    fg, _, _ = forces.galerkin_forces(
+                        sfg.indptr, sfg.indices, sfg.N, sfg.dNx, sfg.dNy, wg, rg,
+                        self.nodal_velocity(v), self.rho0, self.kappa, self.gamma,
+                        self.mu if self.wall_nodes != "freeslip" else 0.0,
+                        self.gravity[0], self.gravity[1], nodes, self.zeta_per_rho,
+                        self.p_back)
+                    f += fg
         # the fixed nodes' rows are not unknowns (their acceleration is 0)
         f, lumped = f[:n], lumped[:n]
         mtype = self.opts["mass"]

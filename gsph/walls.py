@@ -41,3 +41,52 @@ def tank(length: float, height: float, spacing: float):
     x=length, each up to ``height``; normals point inwards."""
     return wall_polyline([(0.0, height), (0.0, 0.0), (length, 0.0),
                           (length, height)], spacing, normals_side=1.0)
+
+
+def tank_mirror_nodes(length: float, height: float, dx: float, inset: float,
+                      reach: float):
+    """Boundary nodes beyond the three walls of :func:`tank`: a lattice of
+    spacing dx continuing the fluid's, behind the *integration boundary* of
+    the fluid (the edge of the particles' cells, ``inset`` inside each wall),
+    ``reach`` deep plus one row; with their mirror points (the reflection
+    across that boundary; through its corner for the corner nodes) and their
+    wall normals (two for corner nodes, else one and a zero).  Returns
+    (nodes, mirrors, normals (n x 2 x 2))."""
+    rows = int(np.ceil(reach / dx)) + 1
+    depth = dx * (np.arange(rows) + 0.5)          # behind the boundary line
+    lo, hi = inset, length - inset                # boundary lines x = lo, hi; y = lo
+    along_x = np.arange(lo + 0.5 * dx, hi - 0.5 * dx + 1e-9 * dx, dx)
+    along_y = np.arange(lo + 0.5 * dx, height + 1e-9 * dx, dx)
+    nodes, mirrors, normals = [], [], []
+    zero = np.zeros(2)
+
+    def add(pts, mir, n1, n2=zero):
+        nodes.append(pts)
+        mirrors.append(mir)
+        normals.append(np.repeat(np.stack([n1, n2])[None], len(pts), axis=0))
+
+    X, D = np.meshgrid(along_x, depth, indexing="ij")
+    b = np.column_stack([X.ravel(), lo - D.ravel()])                  # bottom
+    add(b, np.column_stack([b[:, 0], 2 * lo - b[:, 1]]), np.array([0.0, 1.0]))
+    Y, D = np.meshgrid(along_y, depth, indexing="ij")
+    lft = np.column_stack([lo - D.ravel(), Y.ravel()])                # left
+    add(lft, np.column_stack([2 * lo - lft[:, 0], lft[:, 1]]), np.array([1.0, 0.0]))
+    rgt = np.column_stack([hi + D.ravel(), Y.ravel()])                # right
+    add(rgt, np.column_stack([2 * hi - rgt[:, 0], rgt[:, 1]]), np.array([-1.0, 0.0]))
+    D1, D2 = np.meshgrid(depth, depth, indexing="ij")
+    cl = np.column_stack([lo - D1.ravel(), lo - D2.ravel()])          # corners
+    add(cl, 2 * lo - cl, np.array([1.0, 0.0]), np.array([0.0, 1.0]))
+    cr = np.column_stack([hi + D1.ravel(), lo - D2.ravel()])
+    add(cr, np.column_stack([2 * hi - cr[:, 0], 2 * lo - cr[:, 1]]),
+        np.array([-1.0, 0.0]), np.array([0.0, 1.0]))
+    return np.concatenate(nodes), np.concatenate(mirrors), np.concatenate(normals)
+
+
+def tank_mirror_planes(length: float, height: float, inset: float) -> list:
+    """The mirror lines of :func:`tank_mirror_nodes` (left, bottom, right:
+    the fluid's integration boundary ``inset`` inside each wall) as
+    (point, normal into the fluid, extent along the tangent); the corners
+    are the pairs (0, 1) and (2, 1)."""
+    return [((inset, 0.0), (1.0, 0.0), (0.0, height)),
+            ((0.0, inset), (0.0, 1.0), (-length, 0.0)),
+            ((length - inset, 0.0), (-1.0, 0.0), (-height, 0.0))]

@@ -50,10 +50,10 @@ def test_elliptical_drop_consistent_within_one_percent(tmp_path):
     assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.01 * s["semi_major_axis_exact"]
 
 
-@pytest.mark.xfail(strict=True, reason="default configuration (linear MLS, free-slip "
-                   "walls): a wall-adjacent instability grows from t ~ 0.2 s in the tank "
-                   "(see README, known problems)")
 def test_hydrostatic_tank_stays_at_rest(tmp_path):
+    """The issue's check with the default configuration (linear MLS, lumped,
+    free-slip boundary nodes with mirror quadrature; measured 0.53 % of
+    sqrt(gH) and +0.23 %)."""
     run_gsph("-gsph_case", "hydrostatic", "-gsph_mass", "lumped", "-ts_max_time", "0.5",
              "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
     s = summary(tmp_path)
@@ -63,11 +63,11 @@ def test_hydrostatic_tank_stays_at_rest(tmp_path):
 
 def test_hydrostatic_tank_at_rest_shepard_configuration(tmp_path):
     """The issue's check (max speed < 1 % of sqrt(gH) after 0.5 s, bottom
-    pressure within 2 % of rho g H) with the configuration that meets it:
-    Shepard functions, no-slip wall penalty, leapfrog, bulk viscosity,
-    stiffer walls (measured: 0.37 % and +0.9 %)."""
+    pressure within 2 % of rho g H) with the paper's walls alone
+    (-gsph_wall_nodes none): Shepard functions, no-slip wall penalty,
+    leapfrog, bulk viscosity, stiffer walls (measured: 0.37 % and +0.9 %)."""
     run_gsph("-gsph_case", "hydrostatic", "-ts_max_time", "0.5", "-gsph_shape", "shepard",
-             "-gsph_wall_friction", "3000", "-gsph_scheme", "leapfrog",
+             "-gsph_wall_nodes", "none", "-gsph_wall_friction", "3000", "-gsph_scheme", "leapfrog",
              "-gsph_bulk_viscosity", "1", "-gsph_wall_strength", "2000",
              "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
     s = summary(tmp_path)
@@ -77,11 +77,12 @@ def test_hydrostatic_tank_at_rest_shepard_configuration(tmp_path):
 
 
 def test_hydrostatic_tank_with_wall_friction_stays_bounded(tmp_path):
-    """Regression guard: with the no-slip penalty the MLS tank runs 0.5 s,
+    """Regression guard, the paper's walls alone (-gsph_wall_nodes none):
+    with the no-slip penalty the MLS tank runs 0.5 s,
     speeds stay below 10 % of sqrt(gH) (measured 6.7 %) and the bottom
     pressure within 10 % of rho g H (measured 2.9 % low)."""
     run_gsph("-gsph_case", "hydrostatic", "-ts_max_time", "0.5", "-gsph_wall_friction", "3000",
-             "-gsph_scheme", "leapfrog", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
+             "-gsph_wall_nodes", "none", "-gsph_scheme", "leapfrog", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
     s = summary(tmp_path)
     assert s["max_speed"] < 0.1 * s["sqrt_gH"]
     assert abs(s["bottom_pressure"] - s["bottom_pressure_exact"]) < 0.1 * s["bottom_pressure_exact"]

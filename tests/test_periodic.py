@@ -89,7 +89,7 @@ def summary(d):
 
 def test_poiseuille_start_up_against_the_series(tmp_path):
     """L2 error of u (over the particles, relative to the steady u_max) at
-    t = 0.2 s: 1.5 % at 10 particles across, and first-order convergence."""
+    t = 0.2 s below 2 % at 10 particles across and 1 % at 20, converging."""
     errs = []
     for ny in (10, 20):
         d = tmp_path / f"ny{ny}"
@@ -123,3 +123,27 @@ def test_taylor_green_runs_to_half_a_second(tmp_path):
     proc = run_gsph("-gsph_case", "taylor_green", "-gsph_taylor_green_nx", "30",
                     "-ts_max_time", "0.5", "-gsph_output_dir", tmp_path, *QUIET, check=False)
     assert proc.returncode == 0
+
+
+@pytest.mark.parametrize("nodes, bound", [("freeslip", 0.1), ("none", None)])
+def test_tank_rows_at_the_walls_start_in_equilibrium(nodes, bound):
+    """Hydrostatic tank at t = 0 (MLS, nodal quadrature): with boundary nodes
+    and mirror quadrature the rows along the walls are in equilibrium like
+    the interior (|a| < 0.1 g; measured 0.05 g); with the Lennard-Jones walls
+    alone they are not (measured up to 30 g)."""
+    sim = make_sim("hydrostatic", gsph_wall_nodes=nodes)
+    try:
+        x, v, rho = sim.unpack(sim.Y)
+        ev = sim.evaluate(np.array(x), np.array(v), np.array(rho))
+        a = np.sqrt((ev.acceleration ** 2).sum(1)) / 9.81
+        dx = sim.case.dx
+        top = x[:, 1] > x[:, 1].max() - 0.5 * dx
+        walls = ((x[:, 1] < x[:, 1].min() + 1.5 * dx) | (x[:, 0] < x[:, 0].min() + 1.5 * dx)
+                 | (x[:, 0] > x[:, 0].max() - 1.5 * dx)) & ~top
+        assert (sim.n_fixed > 0) == (nodes != "none")
+        if bound is None:
+            assert a[walls].max() > 10.0
+        else:
+            assert a[walls].max() < bound
+    finally:
+        sim.destroy()
