@@ -539,7 +539,9 @@ class Simulation:
                         self.gravity[0], self.gravity[1], nodes, self.zeta_per_rho,
                         self.p_back)
                     f += fg
-        # the fixed nodes' rows are not unknowns (their acceleration is 0)
+        # the fixed nodes' rows are not unknowns (their acceleration is 0);
+        # their share of the row sums (56) completes (57)
+        self.lumped_boundary = float(lumped[n:].sum())
         f, lumped = f[:n], lumped[:n]
         mtype = self.opts["mass"]
         if mtype == "consistent":
@@ -844,8 +846,9 @@ class Simulation:
             "wall_strength": self.wall_A,
             "total_mass_initial": self.total_mass_initial,
             "total_mass_final": float(self.mass.sum()),
-            # (57): the row-sum lumped masses add up to the total mass
+            # (57): the row-sum masses of the fluid (and boundary) nodes
             "total_lumped_mass_final": (float(self.last.lumped_mass.sum())
+                                        + getattr(self, "lumped_boundary", 0.0)
                                         if self.last is not None else 0.0),
             "mass_ksp_iterations_mean": float(np.mean(its)) if its else 0.0,
             "mls_fallback_fraction": self.fallback_fraction,
@@ -875,7 +878,8 @@ class Simulation:
         # momentum drift relative to sum m |v^| (the drop's momentum is 0)
         pscale = max(float((self.mass * np.sqrt((vhat ** 2).sum(1))).sum()), 1e-300)
         escale = max(abs(c0["energy"]), 1e-300)
-        lumped = float(self.last.lumped_mass.sum()) if self.last is not None else m
+        lumped = (float(self.last.lumped_mass.sum()) + getattr(self, "lumped_boundary", 0.0)
+                  if self.last is not None else m)
         return {"momentum_initial": c0["momentum"], "momentum_final": c1["momentum"],
                 "momentum_drift": float(np.hypot(*np.subtract(c1["momentum"],
                                                               c0["momentum"]))) / pscale,

@@ -185,6 +185,14 @@ def test_dam_break_full_run_never_crosses_a_wall(tmp_path):
     assert s["x_front_final"] > 0.9 * s["tank_length"]
 
 
+@pytest.mark.xfail(strict=True, reason="linear MLS: particles clump at the front toe "
+                   "and the density check stops the run (README, known problems 2)")
+def test_dam_break_default_mls_runs_to_the_end(tmp_path):
+    proc = run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "10",
+                    "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET, check=False)
+    assert proc.returncode == 0 and summary(tmp_path)["wall_crossings"] == 0
+
+
 def test_misspelled_option_is_reported(tmp_path):
     proc = run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.2",
                     "-gsph_mas", "consistent", "-ts_max_steps", "2", "-gsph_output_dir", tmp_path,
