@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import importlib
 
-CASES = ("dam_break", "hydrostatic", "elliptical_drop", "taylor_green", "poiseuille")
+CASES = ("dam_break", "hydrostatic", "elliptical_drop", "taylor_green", "poiseuille",
+         "two_fluid_dam_break")
 
 
 def load(name: str):

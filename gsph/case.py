@@ -22,6 +22,10 @@ class CaseSetup:
     fluid_velocity: np.ndarray     # (n, 2): the initial *interpolated* velocity v^0 (99)
     fluid_density: np.ndarray      # (n,)
     fluid_mass: np.ndarray         # (n,)
+    #: several fluids: each particle's fluid id, indexing ``materials``
+    #: (dicts with ``name``, ``rho0``, ``mu``); None: one fluid (rho0, mu)
+    fluid_id: np.ndarray | None = None
+    materials: list | None = None
     wall_position: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     wall_normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     #: fixed boundary nodes: nodes of the approximation beyond a no-slip wall
@@ -54,6 +58,10 @@ class CaseSetup:
     #: background pressure added to the Tait pressure in the stress (64)
     #: (Pa; closed or periodic domains: it keeps the pressure positive)
     background_pressure: float = 0.0
+    #: explicit output times (the paper's frames) instead of output_every
+    output_times: list | None = None
+    #: a PNG of every output frame, fluids coloured by fluid id
+    png_frames: bool = False
     #: periodic directions: ((x0, x1) or None, (y0, y1) or None)
     periodic: tuple = (None, None)
     #: the case's own records for a restart file, and their restoration

@@ -26,11 +26,27 @@ import numpy as np
 from .kernels import kernel
 
 
-@numba.njit(cache=True, fastmath=True)
 def galerkin_forces(indptr, indices, N, dNx, dNy, wq, rhoq, v, rho0, kappa,
                     gamma, mu, gx, gy, n_nodes, zeta_per_rho=0.0, p_back=0.0):
     """Internal (67) and body (68) forces, row-sum lumped mass (56) and the
-    quadrature-point pressure, for one set of quadrature points (rows)."""
+    quadrature-point pressure, for one set of quadrature points (rows) of a
+    single fluid: :func:`galerkin_forces_materials` with constant material
+    (one compiled kernel for every caller, so results do not depend on how
+    the compiler inlined it)."""
+    nq = indptr.shape[0] - 1
+    return galerkin_forces_materials(indptr, indices, N, dNx, dNy, wq, rhoq, v,
+                                     np.full(nq, float(rho0)), np.full(nq, float(kappa)),
+                                     gamma, np.full(nq, float(mu)), gx, gy, n_nodes,
+                                     zeta_per_rho, p_back)
+
+
+@numba.njit(cache=True, fastmath=True)
+def galerkin_forces_materials(indptr, indices, N, dNx, dNy, wq, rhoq, v, rho0q,
+                              kappaq, gamma, muq, gx, gy, n_nodes, zeta_per_rho=0.0,
+                              p_back=0.0):
+    """:func:`galerkin_forces` with each quadrature point's own material:
+    reference density ``rho0q``, Tait constant ``kappaq`` (64) and viscosity
+    ``muq`` (several fluids)."""
     nq = indptr.shape[0] - 1
     f = np.zeros((n_nodes, 2))
     lumped = np.zeros(n_nodes)
@@ -47,8 +63,9 @@ def galerkin_forces(indptr, indices, N, dNx, dNy, wq, rhoq, v, rho0, kappa,
             l10 += v[j, 1] * dNx[p]
             l11 += v[j, 1] * dNy[p]
         rk = rhoq[k]
-        pk = kappa * ((rk / rho0) ** gamma - 1.0) + p_back  # (64) + background
+        pk = kappaq[k] * ((rk / rho0q[k]) ** gamma - 1.0) + p_back  # (64) + background
         pq[k] = pk
+        mu = muq[k]
         # deviatoric rate of deformation d' = d - tr(d)/2 I (61)
         tr2 = 0.5 * (l00 + l11)
         # optional bulk viscosity zeta = alpha rho c0 h: sigma += zeta div(v) I

@@ -137,8 +137,9 @@ def write_csv(path: str, header: list[str], rows) -> None:
 
 
 def write_png(path: str, fields: dict[str, np.ndarray], time: float,
-              title: str = "") -> None:
-    """Scatter plot of the fluid coloured by pressure, walls in black."""
+              title: str = "", color_by: str = "pressure") -> None:
+    """Scatter plot of the fluid coloured by pressure (or by fluid id),
+    walls in black."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -149,10 +150,18 @@ def write_png(path: str, fields: dict[str, np.ndarray], time: float,
     fig, ax = plt.subplots(figsize=(8, 5), dpi=100)
     n = max(1, int(fl.sum()))
     size = max(0.5, min(20.0, 2.0e4 / n))
-    sc = ax.scatter(x[fl, 0], x[fl, 1], c=fields["pressure"][fl], s=size,
-                    cmap="viridis", linewidths=0)
-    ax.scatter(x[~fl, 0], x[~fl, 1], c="k", s=max(0.2, size / 4), linewidths=0)
-    fig.colorbar(sc, ax=ax, label="pressure [Pa]")
+    walls = kind == 1
+    if color_by == "fluid":
+        fid = np.asarray(fields["fluid"]).ravel()[fl]
+        sc = ax.scatter(x[fl, 0], x[fl, 1], c=fid, s=size, cmap="coolwarm",
+                        vmin=0, vmax=max(1, int(fid.max(initial=0))), linewidths=0)
+        label = "fluid id"
+    else:
+        sc = ax.scatter(x[fl, 0], x[fl, 1], c=fields["pressure"][fl], s=size,
+                        cmap="viridis", linewidths=0)
+        label = "pressure [Pa]"
+    ax.scatter(x[walls, 0], x[walls, 1], c="k", s=max(0.2, size / 4), linewidths=0)
+    fig.colorbar(sc, ax=ax, label=label)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -91,6 +91,20 @@ class Simulation:
         self.c0 = case.c0
         self.mu = case.mu
         self.kappa = fluid.tait_kappa(self.rho0, self.c0, self.gamma)
+        # several fluids: the material of each particle (fluid id -> table)
+        nf0 = len(case.fluid_position)
+        self.materials = case.materials or [{"name": "fluid", "rho0": case.rho0,
+                                             "mu": case.mu}]
+        self.fluid_id = (np.zeros(nf0, dtype=int) if case.fluid_id is None
+                         else np.asarray(case.fluid_id, dtype=int))
+        self.rho0_p = np.array([self.materials[f]["rho0"] for f in self.fluid_id], dtype=float)
+        self.mu_p = np.array([self.materials[f]["mu"] for f in self.fluid_id], dtype=float)
+        self.kappa_p = fluid.tait_kappa(self.rho0_p, self.c0, self.gamma)
+        self.multi = len(self.materials) > 1
+        if self.multi and opts["quadrature"] != "nodal":
+            raise ValueError(f"-gsph_quadrature {opts['quadrature']}: a case with several "
+                             f"fluids needs nodal quadrature (the other variants "
+                             f"interpolate densities (49) across the interfaces)")
         self.gravity = case.gravity
         # bulk viscosity zeta = alpha rho c0 h in the stress (60)
         self.zeta_per_rho = opts["bulk_viscosity"] * self.c0 * self.h
@@ -133,9 +147,10 @@ class Simulation:
         vol = np.concatenate([case.fluid_mass / case.fluid_density, np.zeros(nw),
                               self.fixed_vol])
         normal = np.concatenate([np.zeros((nf, 2)), case.wall_normal, np.zeros((nd, 2))])
+        fid = np.concatenate([self.fluid_id, np.full(nw + nd, -1)])
         vel = np.concatenate([np.zeros((nf + nw, 2)), self.fixed_v])
         self.particles.fill({"position": pos, "kind": kind, "density": dens,
-                             "mass": mass, "volume": vol, "normal": normal,
+                             "mass": mass, "volume": vol, "normal": normal, "fluid": fid,
                              "velocity": vel, "nodal_velocity": vel})
         self.mass = np.asarray(case.fluid_mass, dtype=float).copy()
         # periodic directions (image points, gsph/periodic.py)
@@ -212,7 +227,7 @@ class Simulation:
         g = np.asarray(self.gravity, dtype=float)
         kin = 0.5 * float((m * (vhat ** 2).sum(1)).sum())
         pot = -float((m * ((x - self._x_ref) @ g)).sum())
-        inner = float((m * fluid.tait_internal_energy(rho, self.rho0, self.kappa,
+        inner = float((m * fluid.tait_internal_energy(rho, self.rho0_p, self.kappa_p,
                                                       self.gamma)).sum())
         return {"momentum": (m[:, None] * vhat).sum(0).tolist(), "kinetic": kin,
                 "potential": pot, "internal": inner, "energy": kin + pot + inner}
@@ -419,7 +434,7 @@ class Simulation:
         self._mirror_sf = sf
         # densities of the mirror nodes (interpolation at quadrature points,
         # MLS weights): the mirror point's pressure plus rho0 g.(x_d - x_m)
-        p = fluid.tait_pressure(rho, self.rho0, self.kappa, self.gamma)
+        p = fluid.tait_pressure(rho, self.rho0_p, self.kappa_p, self.gamma)
         pm = forces.interpolate(sf.indptr, sf.indices, sf.N,
                                 np.ascontiguousarray(p, dtype=float)[:, None])[:, 0]
         g = np.asarray(self.gravity, dtype=float)
@@ -455,7 +470,7 @@ class Simulation:
         ``rho0 g.(x_g - x_i)``, through the inverse of (64))."""
         planes = self.case.mirror_planes
         if not planes:
-            return np.zeros((0, 2)), np.zeros(0), np.zeros(0)
+            return np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=int)
         reach = self.cutoff
         near, dist = [], []
         for p0, nrm, ext in planes:
@@ -480,10 +495,11 @@ class Simulation:
         xg = np.concatenate(pts)
         src = np.concatenate(src)
         g = np.asarray(self.gravity, dtype=float)
-        p = fluid.tait_pressure(rho[src], self.rho0, self.kappa, self.gamma)
-        pg = p + self.rho0 * ((xg - x[src]) @ g)
-        rg = fluid.tait_density(pg, self.rho0, self.kappa, self.gamma)
-        return np.ascontiguousarray(xg), self.mass[src] / rho[src], rg
+        r0, kap = self.rho0_p[src], self.kappa_p[src]
+        p = fluid.tait_pressure(rho[src], r0, kap, self.gamma)
+        pg = p + r0 * ((xg - x[src]) @ g)
+        rg = fluid.tait_density(pg, r0, kap, self.gamma)
+        return np.ascontiguousarray(xg), self.mass[src] / rho[src], rg, src
 
 
     def with_fixed(self, a, fixed) -> np.ndarray:
@@ -501,11 +517,18 @@ class Simulation:
         q = self.quadrature.points(self, x, rho, sfp)
         nodes = n + self.n_fixed
         with timed("gsph.forces"):
-            f, lumped, pq = forces.galerkin_forces(
-                q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx,
-                q.shape.dNy, q.weights, q.density, self.nodal_velocity(v),
-                self.rho0, self.kappa, self.gamma, self.mu, self.gravity[0],
-                self.gravity[1], nodes, self.zeta_per_rho, self.p_back)
+            if self.multi:      # nodal quadrature: the points are the particles
+                f, lumped, pq = forces.galerkin_forces_materials(
+                    q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx,
+                    q.shape.dNy, q.weights, q.density, self.nodal_velocity(v),
+                    self.rho0_p, self.kappa_p, self.gamma, self.mu_p, self.gravity[0],
+                    self.gravity[1], nodes, self.zeta_per_rho, self.p_back)
+            else:
+                f, lumped, pq = forces.galerkin_forces(
+                    q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx,
+                    q.shape.dNy, q.weights, q.density, self.nodal_velocity(v),
+                    self.rho0, self.kappa, self.gamma, self.mu, self.gravity[0],
+                    self.gravity[1], nodes, self.zeta_per_rho, self.p_back)
         vhat, vmove, drho = self._motion(sfp, x, v, rho)
         contacts = 0
         if self.n_wall:
@@ -529,15 +552,16 @@ class Simulation:
             # force), so the fluid nodes' functions are integrated over their
             # whole support: the wall traction of (44) in volume form
             with timed("gsph.forces"):
-                xg, wg, rg = self.mirror_points(x, rho)
+                xg, wg, rg, src = self.mirror_points(x, rho)
                 if len(xg):
                     sfg = self.shape_at(xg, x, rho)
-                    fg, _, _ = forces.galerkin_forces(
+                    mug = (self.mu_p[src] if self.wall_nodes != "freeslip"
+                           else np.zeros(len(src)))
+                    fg, _, _ = forces.galerkin_forces_materials(
                         sfg.indptr, sfg.indices, sfg.N, sfg.dNx, sfg.dNy, wg, rg,
-                        self.nodal_velocity(v), self.rho0, self.kappa, self.gamma,
-                        self.mu if self.wall_nodes != "freeslip" else 0.0,
-                        self.gravity[0], self.gravity[1], nodes, self.zeta_per_rho,
-                        self.p_back)
+                        self.nodal_velocity(v), self.rho0_p[src], self.kappa_p[src],
+                        self.gamma, np.asarray(mug, dtype=float), self.gravity[0],
+                        self.gravity[1], nodes, self.zeta_per_rho, self.p_back)
                     f += fg
         # the fixed nodes' rows are not unknowns (their acceleration is 0);
         # their share of the row sums (56) completes (57)
@@ -616,7 +640,7 @@ class Simulation:
         amax = float(np.sqrt((ev.acceleration ** 2).sum(1)).max()) if self.n_fluid else 0.0
         rho_min = float(rho.min()) if self.n_fluid else self.rho0
         # the bulk viscosity zeta = alpha rho c0 h adds to the viscous limit
-        mu_eff = self.mu + self.zeta_per_rho * rho_min
+        mu_eff = float(self.mu_p.max(initial=self.mu)) + self.zeta_per_rho * rho_min
         return integrator.stable_dt(self.h, self.c0, vmax, amax, mu_eff, rho_min,
                                     self.opts["cfl"], self.opts["cfl_viscous"],
                                     self.opts["cfl_force"])
@@ -696,7 +720,7 @@ class Simulation:
                 f"{int((outside > 0).sum())} particles outside the domain box "
                 f"x in [{d[0]:.4g}, {d[1]:.4g}], y in [{d[2]:.4g}, {d[3]:.4g}]; "
                 f"farthest " + _worst(outside, x, "distance"), self.step_count, t)
-        ratio = rho / self.rho0
+        ratio = rho / self.rho0_p         # each particle's own fluid
         dev = np.maximum(0.5 - ratio, ratio - 2.0)
         if dev.max(initial=-1.0) > 0.0:
             raise SimulationDiverged(
@@ -715,7 +739,7 @@ class Simulation:
         self.update_mirror(x, rho)
         vhat, _ = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx,
                                         sf.dNy, self.nodal_velocity(v), rho)
-        p = fluid.tait_pressure(rho, self.rho0, self.kappa, self.gamma)
+        p = fluid.tait_pressure(rho, self.rho0_p, self.kappa_p, self.gamma)
         fl = slice(0, nf)
         with self.particles.fields("position", "nodal_velocity", "velocity",
                                    "density", "volume", "pressure") as (
@@ -739,6 +763,9 @@ class Simulation:
             self.frame_index += 1
             self.frames.append((t, name, self.n_fluid + self.n_wall + self.n_fixed))
             self.current_fields = self.write_state(os.path.join(self.output_dir, name))
+            if self.case.png_frames and self.opts["png"]:
+                output.write_png(os.path.join(self.output_dir, name.replace(".h5", ".png")),
+                                 self.current_fields, t, self.case.name, color_by="fluid")
             output.write_xdmf(os.path.join(self.output_dir, "particles.xdmf"),
                               self.frames, self.dim)
             if self.case.on_output is not None:
@@ -747,6 +774,10 @@ class Simulation:
 
     def _advance_output(self, t):
         every = self.case.output_every
+        if self.case.output_times:      # the case's own frame times
+            later = [s for s in self.case.output_times if s > t + 1e-9 * every]
+            self.next_output = later[0] if later else float("inf")
+            return
         while self.next_output <= t + 1e-9 * every:
             self.next_output += every
 

@@ -68,6 +68,7 @@ def _run(argv, db, unknown: list[str]) -> int:
         case = cases.load(opts["case"]).setup(opts)
         if opts["output_every"] > 0:
             case.output_every = opts["output_every"]
+            case.output_times = None
         if rdata is not None:
             restart.check_against(rdata, case, len(case.fluid_position))
         _check_end(db, case, rdata)
