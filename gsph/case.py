@@ -28,6 +28,8 @@ class CaseSetup:
     materials: list | None = None
     wall_position: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     wall_normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    #: prescribed wall velocities (moving walls: x_w(t) = x_w(0) + v_w t)
+    wall_velocity: np.ndarray | None = None
     #: fixed boundary nodes: nodes of the approximation beyond a no-slip wall
     #: whose velocity parameters are prescribed (``fixed_velocity``, default 0)
     fixed_position: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))

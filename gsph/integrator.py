@@ -93,13 +93,13 @@ class Leapfrog:
         v = y[2 * n:4 * n].reshape(n, 2)
         rho = y[4 * n:]
         if self.evaluations == 0 or sim.last is None:
-            sim.evaluate(x, v, rho)
+            sim.evaluate(x, v, rho, t)
             self.evaluations += 1
         v += 0.5 * dt * sim.last.acceleration                 # kick
         vmove, drho = sim.drift_rates(x, v, rho)
         x += dt * vmove                                         # drift
         rho += dt * drho
-        ev = sim.evaluate(x, v, rho)
+        ev = sim.evaluate(x, v, rho, t + dt)
         self.evaluations += 1
         v += 0.5 * dt * ev.acceleration                        # kick
         ts.setTime(t + dt)

@@ -162,7 +162,12 @@ class Simulation:
         if self.periodic is not None and nd:
             self.fixed_x = self.periodic.wrap(self.fixed_x)
         self.wall_n = np.ascontiguousarray(case.wall_normal, dtype=float)
-        self.wall_v = np.zeros_like(self.wall_x)
+        # moving walls (a gate): prescribed velocity, positions x_w0 + v_w t;
+        # the boundary force uses v_j - v_k^B (111)-(112)
+        self.wall_v = (np.zeros_like(self.wall_x) if case.wall_velocity is None else
+                       np.ascontiguousarray(case.wall_velocity, dtype=float).reshape(nw, 2))
+        self.wall_x0 = self.wall_x.copy()
+        self.moving_walls = bool(np.any(self.wall_v))
 
         if restart_from is not None:
             restart.check_against(restart_from, case, nf)
@@ -508,9 +513,17 @@ class Simulation:
             return a
         return np.ascontiguousarray(np.concatenate([np.asarray(a, dtype=float), fixed]))
 
-    def evaluate(self, x, v, rho) -> Evaluation:
-        """One evaluation of the discrete equations at state (x, v, rho)."""
+    def walls_at(self, t: float) -> None:
+        """Moving walls to their positions at time ``t``."""
+        if self.moving_walls:
+            self.wall_x = np.ascontiguousarray(self.wall_x0 + t * self.wall_v)
+
+    def evaluate(self, x, v, rho, t: float | None = None) -> Evaluation:
+        """One evaluation of the discrete equations at state (x, v, rho) and
+        time ``t`` (for moving walls; default: the TS time)."""
         n = self.n_fluid
+        if self.moving_walls:
+            self.walls_at(t if t is not None else (self.ts.getTime() if self.ts else 0.0))
         x = self.wrap(x)
         self.update_mirror(x, rho)
         sfp = self.particle_shape_functions(x, rho)
@@ -622,7 +635,7 @@ class Simulation:
 
     def rhs(self, ts, t, Y, F) -> None:
         x, v, rho = self.unpack(Y)
-        ev = self.evaluate(x, v, rho)
+        ev = self.evaluate(x, v, rho, t)
         with timed("gsph.integrate"):
             out = F.getArray()
             n = self.n_fluid
@@ -660,6 +673,8 @@ class Simulation:
         for target in (self.next_output, t_end):
             if t < target - 1e-12 * max(1.0, abs(target)) and t + dt > target:
                 dt = target - t
+        if t + dt > t_end - 1e-12 * max(1.0, abs(t_end)):
+            dt = t_end - t      # an output time a round-off short of the end
         ts.setTimeStep(dt)
         if hasattr(self.quadrature, "pre_step"):
             self.quadrature.pre_step(self, t, dt)
@@ -750,6 +765,11 @@ class Simulation:
             R[fl, 0] = rho
             VOL[fl, 0] = self.mass / rho
             P[fl, 0] = p
+            if self.moving_walls:       # the walls where they are now
+                self.walls_at(self.ts.getTime() if self.ts is not None else 0.0)
+                wl = slice(nf, nf + self.n_wall)
+                X[wl] = self.wall_x
+                VH[wl] = self.wall_v
         return {name: self.particles.get(name) for name in output.OUTPUT_FIELDS}
 
     def write_output(self, t: float, dt: float) -> None:

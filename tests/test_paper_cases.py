@@ -1,5 +1,5 @@
-"""Several fluids: each particle's own reference density, Tait law and
-viscosity; the two-fluid dam break's invariants over a few steps."""
+"""The paper's examples: several fluids (each particle's own reference density,
+Tait law and viscosity; the two-fluid dam break), moving walls (the gate)."""
 import json
 
 import h5py
@@ -73,3 +73,27 @@ def test_several_fluids_need_nodal_quadrature(tmp_path):
                     "-gsph_output_dir", tmp_path / "x", *QUIET, check=False)
     assert proc.returncode == 2
     assert "a case with several fluids needs nodal quadrature" in proc.stderr
+
+
+def test_gate_rises_and_the_water_runs_out_under_it(tmp_path):
+    """Moving walls: the gate's boundary particles are written where they
+    are (lifted 0.7 t), the water passes under the gate and nothing crosses
+    a wall; densities within 3 % of the reference, mass constant."""
+    run_gsph("-gsph_case", "gate", "-gsph_resolution", "0.5", "-gsph_shape", "shepard",
+             "-gsph_scheme", "leapfrog", "-ts_max_time", "0.06", "-gsph_gate_output_every",
+             "0.03", "-gsph_output_dir", tmp_path, *QUIET)
+    with open(tmp_path / "summary.json") as f:
+        s = json.load(f)
+    assert s["wall_crossings"] == 0 and s["total_mass_final"] == s["total_mass_initial"]
+    assert abs(s["gate_lift"] - 0.7 * 0.06) < 1e-12
+    with h5py.File(tmp_path / "particles_0000.h5", "r") as f0, \
+            h5py.File(tmp_path / "particles_0002.h5", "r") as f2:
+        k = f0["kind"][...]
+        w0, w2 = f0["position"][...][k == 1], f2["position"][...][k == 1]
+        moved = np.abs(w2 - w0).max(1) > 0
+        assert moved.any() and not moved.all()           # the gate, not the tank
+        assert np.allclose(w2[moved] - w0[moved], [0.0, 0.7 * 0.06])
+        fl = f2["kind"][...] == 0
+        x, rho = f2["position"][...][fl], f2["density"][...][fl]
+        assert x[:, 0].max() > s["gate_x"] + 0.005             # water under the gate
+        assert np.all(np.abs(rho / 1000.0 - 1.0) < 0.03)
