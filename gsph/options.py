@@ -56,7 +56,8 @@ def table() -> dict[str, Option]:
 G = "method"
 declare("gsph_case", str, "dam_break", "case to run (module in cases/)",
         choices=("dam_break", "hydrostatic", "elliptical_drop", "taylor_green",
-                 "poiseuille", "two_fluid_dam_break", "gate"), group="run")
+                 "poiseuille", "two_fluid_dam_break", "gate", "drop_impact"),
+        group="run")
 declare("gsph_output_dir", str, "", "directory for HDF5/XDMF/CSV/PNG output "
         "(default out/<case>)", group="run")
 declare("gsph_output_every", float, -1.0, "simulated seconds between HDF5 "

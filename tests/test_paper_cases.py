@@ -97,3 +97,22 @@ def test_gate_rises_and_the_water_runs_out_under_it(tmp_path):
         x, rho = f2["position"][...][fl], f2["density"][...][fl]
         assert x[:, 0].max() > s["gate_x"] + 0.005             # water under the gate
         assert np.all(np.abs(rho / 1000.0 - 1.0) < 0.03)
+
+
+def test_drop_impact_invariants(tmp_path):
+    """Low resolution, through the impact: mass constant, no particle in a
+    wall, densities within 3 % of the reference, the drop below the
+    initial pool surface (it hit the water)."""
+    run_gsph("-gsph_case", "drop_impact", "-gsph_resolution", "0.4", "-gsph_shape",
+             "shepard", "-gsph_scheme", "leapfrog", "-ts_max_time", "0.01",
+             "-gsph_output_dir", tmp_path, *QUIET)
+    with open(tmp_path / "summary.json") as f:
+        s = json.load(f)
+    assert s["total_mass_final"] == s["total_mass_initial"]
+    assert s["crater_bottom"] < s["pool_surface_initial"]
+    with h5py.File(tmp_path / "particles_0002.h5", "r") as f:
+        assert abs(f.attrs["time"] - 0.01) < 1e-12
+        fl = f["kind"][...] == 0
+        x, rho = f["position"][...][fl], f["density"][...][fl]
+        assert (x[:, 0] > 0).all() and (x[:, 0] < s["width"]).all() and (x[:, 1] > 0).all()
+        assert np.all(np.abs(rho / 1000.0 - 1.0) < 0.03)
