@@ -74,6 +74,7 @@ def _run(argv, db, unknown: list[str]) -> int:
         _check_end(db, case, rdata)
         out_dir = opts["output_dir"] or (rdata.directory if rdata is not None
                                          else os.path.join("out", case.name))
+        created = not os.path.exists(out_dir)
         _prepare_dir(out_dir)
     except (options.OptionError, ValueError) as exc:
         print(f"gsph: error: {exc}", file=sys.stderr)
@@ -90,6 +91,8 @@ def _run(argv, db, unknown: list[str]) -> int:
         return 3
     except (options.OptionError, ValueError) as exc:     # inconsistent set-up
         print(f"gsph: error: {exc}", file=sys.stderr)
+        if created and not os.listdir(out_dir):         # leave nothing behind
+            os.rmdir(out_dir)
         return 2
     if rank == 0:
         start = (f"restart from {rdata.path} (step {rdata.step}, t = {rdata.time:.6g} s)"

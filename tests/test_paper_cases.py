@@ -73,6 +73,7 @@ def test_several_fluids_need_nodal_quadrature(tmp_path):
                     "-gsph_output_dir", tmp_path / "x", *QUIET, check=False)
     assert proc.returncode == 2
     assert "a case with several fluids needs nodal quadrature" in proc.stderr
+    assert not (tmp_path / "x").exists()          # nothing created
 
 
 def test_gate_rises_and_the_water_runs_out_under_it(tmp_path):
