@@ -765,6 +765,11 @@ class Simulation:
             R[fl, 0] = rho
             VOL[fl, 0] = self.mass / rho
             P[fl, 0] = p
+            if self.n_fixed:            # the boundary nodes' current parameters
+                fx = slice(nf + self.n_wall, nf + self.n_wall + self.n_fixed)
+                V[fx] = self.fixed_v
+                VH[fx] = self.fixed_v
+                R[fx, 0] = self.fixed_rho
             if self.moving_walls:       # the walls where they are now
                 self.walls_at(self.ts.getTime() if self.ts is not None else 0.0)
                 wl = slice(nf, nf + self.n_wall)
