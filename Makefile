@@ -34,6 +34,7 @@ test: install
 
 bench: install
 	$(VENV)/bin/python benchmarks/bench_dam_break.py
+	$(VENV)/bin/python benchmarks/compare_pysph.py
 
 clean:
 	rm -rf out .pytest_cache

@@ -317,7 +317,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bench: note: {TIME} not found; peak RSS is the driver's own "
               "getrusage figure", flush=True)
 
-    print(f"bench: gsph = {GSPH}")
+    print(f"bench: gsph = {os.path.relpath(GSPH, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))}")
     print(f"bench: host {platform.node()}, {os.cpu_count()} CPUs, Python "
           f"{platform.python_version()}")
     if extra:

@@ -31,3 +31,20 @@ def test_bench_dam_break_tiny(tmp_path):
         assert r["peak_rss_mb"] > 0
     # a ratio only where the lumped run of the same kernel exists
     assert [q["kernel"] for q in doc["consistent_over_lumped_cost_per_step"]] == ["cubic"]
+
+
+def test_compare_pysph_script_runs_gsph_side_tiny(tmp_path):
+    """The comparison script at toy size, gsph side only (no network): its
+    table, ratios line and phase breakdown come out, records are written."""
+    script = os.path.join(ROOT, "benchmarks", "compare_pysph.py")
+    out = tmp_path / "cmp.json"
+    proc = subprocess.run([sys.executable, script, "--tiny", "--no-pysph", "--json", str(out)],
+                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "| gsph | dam_break |" in proc.stdout and "| gsph | elliptical_drop |" in proc.stdout
+    assert "time by phase (-log_view)" in proc.stdout
+    recs = json.loads(out.read_text())["results"]
+    assert [r["case"] for r in recs] == ["dam_break", "elliptical_drop"]
+    for r in recs:
+        assert r["status"] == "ok" and r["particle_steps_per_second"] > 0 and r["steps"] > 0
+    assert recs[1]["semi_major_axis_error"] < 0.01
