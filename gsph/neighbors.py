@@ -38,42 +38,69 @@ def _bin(xs, lo0, lo1, cell, ncx, ncy):
 
 
 @numba.njit(cache=True)
-def _query(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box):
+def _query_binned(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R):
+    """The neighbour query in one pass over the query points binned in the same
+    cells, the nodes copied in cell order (contiguous), into a buffer
+    bounded by the (2R+1)^2 cell counts (cells of cutoff/R), then compacted to CSR.  Row q lists
+    its nodes in cell order."""
     nq = xq.shape[0]
+    ns = xs.shape[0]
     c2 = cutoff * cutoff
+    xs_s = np.empty((ns, 2))
+    for p in range(ns):
+        xs_s[p, 0] = xs[order[p], 0]
+        xs_s[p, 1] = xs[order[p], 1]
+    qstart, qorder = _bin(xq, lo0, lo1, cell, ncx, ncy)
+    # upper bound of each query's neighbours: the nodes of its (2R+1)^2 cells
+    bound = np.zeros(nq + 1, dtype=np.int64)
+    for cx in range(ncx):
+        for cy in range(ncy):
+            c = cx * ncy + cy
+            if qstart[c] == qstart[c + 1]:
+                continue
+            tot = 0
+            for ix in range(max(cx - R, 0), min(cx + R + 1, ncx)):
+                for iy in range(max(cy - R, 0), min(cy + R + 1, ncy)):
+                    cc = ix * ncy + iy
+                    tot += start[cc + 1] - start[cc]
+            for r in range(qstart[c], qstart[c + 1]):
+                bound[qorder[r] + 1] = tot
+    for q in range(nq):
+        bound[q + 1] += bound[q]
+    buf = np.empty(bound[nq], dtype=np.int32)
+    cnt = np.zeros(nq, dtype=np.int32)
+    for cx in range(ncx):
+        for cy in range(ncy):
+            c = cx * ncy + cy
+            for r in range(qstart[c], qstart[c + 1]):
+                q = qorder[r]
+                x0 = xq[q, 0]
+                x1 = xq[q, 1]
+                k = bound[q]
+                m = 0
+                for ix in range(max(cx - R, 0), min(cx + R + 1, ncx)):
+                    for iy in range(max(cy - R, 0), min(cy + R + 1, ncy)):
+                        cc = ix * ncy + iy
+                        for p in range(start[cc], start[cc + 1]):
+                            d0 = x0 - xs_s[p, 0]
+                            d1 = x1 - xs_s[p, 1]
+                            if box:
+                                inside = abs(d0) < cutoff and abs(d1) < cutoff
+                            else:
+                                inside = d0 * d0 + d1 * d1 < c2
+                            if inside:
+                                buf[k + m] = order[p]
+                                m += 1
+                cnt[q] = m
     indptr = np.zeros(nq + 1, dtype=np.int32)
-    # pass 1: count; pass 2: fill (no per-point allocation)
-    for rep in range(2):
-        if rep == 1:
-            for q in range(nq):
-                indptr[q + 1] += indptr[q]
-            indices = np.empty(indptr[nq], dtype=np.int32)
-        else:
-            indices = np.empty(0, dtype=np.int32)
-        for q in range(nq):
-            x0 = xq[q, 0]
-            x1 = xq[q, 1]
-            cx = int(np.floor((x0 - lo0) / cell))
-            cy = int(np.floor((x1 - lo1) / cell))
-            k = indptr[q]
-            cnt = 0
-            for ix in range(max(cx - 1, 0), min(cx + 2, ncx)):
-                for iy in range(max(cy - 1, 0), min(cy + 2, ncy)):
-                    c = ix * ncy + iy
-                    for p in range(start[c], start[c + 1]):
-                        j = order[p]
-                        d0 = x0 - xs[j, 0]
-                        d1 = x1 - xs[j, 1]
-                        if box:
-                            inside = abs(d0) < cutoff and abs(d1) < cutoff
-                        else:
-                            inside = d0 * d0 + d1 * d1 < c2
-                        if inside:
-                            if rep == 1:
-                                indices[k + cnt] = j
-                            cnt += 1
-            if rep == 0:
-                indptr[q + 1] = cnt
+    for q in range(nq):
+        indptr[q + 1] = indptr[q] + cnt[q]
+    indices = np.empty(indptr[nq], dtype=np.int32)
+    for q in range(nq):
+        b = bound[q]
+        o = indptr[q]
+        for m in range(cnt[q]):
+            indices[o + m] = buf[b + m]
     return indptr, indices
 
 
@@ -87,10 +114,14 @@ def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
     xs = np.ascontiguousarray(xs, dtype=np.float64)
     if xs.shape[0] == 0 or xq.shape[0] == 0:
         return np.zeros(xq.shape[0] + 1, dtype=np.int32), np.zeros(0, np.int32)
+    # cells of the cutoff searched 3 x 3 (R = 2, cells of half the cutoff
+    # searched 5 x 5, tests fewer candidates but measured 1.7x slower)
+    R = 1
+    cell = cutoff / R
     lo = xs.min(axis=0) - 1e-9 * cutoff
     hi = xs.max(axis=0)
-    ncx = max(1, int((hi[0] - lo[0]) / cutoff) + 1)
-    ncy = max(1, int((hi[1] - lo[1]) / cutoff) + 1)
-    start, order = _bin(xs, lo[0], lo[1], cutoff, ncx, ncy)
-    return _query(xq, xs, lo[0], lo[1], cutoff, ncx, ncy, start, order,
-                  cutoff, box)
+    ncx = max(1, int((hi[0] - lo[0]) / cell) + 1)
+    ncy = max(1, int((hi[1] - lo[1]) / cell) + 1)
+    start, order = _bin(xs, lo[0], lo[1], cell, ncx, ncy)
+    return _query_binned(xq, xs, lo[0], lo[1], cell, ncx, ncy, start, order,
+                         cutoff, box, R)
