@@ -107,10 +107,16 @@ def test_kernels_are_normalised():
             or name == "cubic_tensor"
 
 
-def test_neighbor_lists_match_brute_force():
+@pytest.mark.parametrize("box", [False, True])
+def test_neighbor_lists_match_brute_force(box):
+    """Radial and square supports, query points inside and outside the
+    nodes' bounding box, each node listed once per row."""
     xs, _ = cloud(seed=5)
-    xq = np.random.default_rng(1).uniform(-0.1, 1.1, (50, 2))
-    ip, ind = neighbor_lists(xq, xs, 2 * H)
+    xq = np.random.default_rng(1).uniform(-0.3, 1.3, (400, 2))
+    ip, ind = neighbor_lists(xq, xs, 2 * H, box)
     for q in range(len(xq)):
-        d = np.hypot(*(xs - xq[q]).T)
-        assert sorted(ind[ip[q]:ip[q + 1]]) == sorted(np.where(d < 2 * H)[0])
+        d = np.abs(xs - xq[q])
+        near = d.max(1) < 2 * H if box else np.hypot(*d.T) < 2 * H
+        row = ind[ip[q]:ip[q + 1]]
+        assert len(set(row.tolist())) == len(row)
+        assert sorted(row) == sorted(np.where(near)[0])
