@@ -6,7 +6,9 @@
   stress (60)-(62) ``sigma_k = -p_k I + 2 mu d'_k``, then
   internal force (67) ``f_i -= sigma_k grad N_i(x_k) W_k``,
   body force (68) ``f_i += N_i(x_k) rho_k g W_k``,
-  and the row-sum lumped mass (56) ``M_i += rho_k N_i(x_k) W_k``.
+  and the row-sum lumped mass (56) ``M_i += rho_k N_i(x_k) W_k``;
+  :func:`galerkin_forces_materials` the same with each quadrature point's
+  own material (several fluids) -- the one compiled kernel of both.
 - :func:`particle_rates`: interpolated velocity (72)/(75)
   ``v^_i = sum_j N_j(x_i) v_j`` and continuity by collocation (70)
   ``drho_i/dt = -rho_i sum_j v_j . grad N_j(x_i)``.

@@ -3,9 +3,12 @@
 Data flow of one evaluation (one TS stage), method.md sections 1-8:
 neighbour lists -> shape functions N, grad N at the particles and at the
 quadrature points -> grad v, sigma at the quadrature points -> internal and
-body forces (67)-(68), boundary forces (111)-(113) spread by (94) -> mass
-solve (KSP) or division by the lumped mass -> a; continuity (70) -> drho/dt;
-interpolated velocity (75) -> dx/dt.
+body forces (67)-(68), boundary forces (111)-(113) spread by (94), with
+boundary nodes the mirror quadrature of the extended domain (the wall
+traction of (44)) -> mass solve (KSP) or division by the lumped mass -> a;
+continuity (70) -> drho/dt; interpolated velocity (75) -> dx/dt.  Periodic
+directions by image points (:mod:`gsph.periodic`), several fluids by a
+material table, moving walls by prescribed velocities.
 """
 from __future__ import annotations
 
