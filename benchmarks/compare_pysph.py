@@ -24,9 +24,10 @@ What it does
    (fluid + wall particles) x time steps / solver wall seconds: PySPH's
    "Run took" (its ``cpu_time``) and steps (``Integrator.stage1`` calls of
    its profile); gsph's ``wall_seconds`` and ``steps`` of summary.json.
-   Start-up and JIT compilation are outside both loops; gsph's first run of a
-   fresh checkout compiles its numba kernels (cached), which a warm-up run
-   before the timings absorbs and reports separately.
+   Start-up and JIT compilation are outside both loops.  gsph's numba kernels
+   are compiled on first use and cached on disk: the script reports the
+   compilation separately (two tiny runs with an empty cache against the
+   same with the cache filled), then warms the project's own cache.
 3. Prints one table (code, case, particles, steps, wall s, particle-steps/s,
    peak RSS MiB, B/particle, semi-major-axis error) and the gsph/PySPH
    ratios, and gsph's time per phase from ``-log_view`` for its runs.
@@ -129,12 +130,12 @@ def run_pysph(py: str, example: str, tf: float, work: str) -> dict:
 
 
 # -------------------------------------------------------------------- gsph
-def run_gsph(args: list[str], name: str, work: str) -> dict:
+def run_gsph(args: list[str], name: str, work: str, env: dict | None = None) -> dict:
     out = os.path.join(work, f"gsph_{name}")
     cmd = [TIME, "-v", GSPH, *args, "-gsph_output_dir", out, "-gsph_png", "0",
            "-gsph_monitor_every", "-1", "-log_view"]
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, env=_env(), cwd=ROOT)
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env or _env(), cwd=ROOT)
     total = time.perf_counter() - t0
     rec = {"code": "gsph", "case": name, "command": " ".join(["gsph", *args]),
            "status": "ok" if proc.returncode == 0 else f"exit {proc.returncode}",
@@ -234,11 +235,23 @@ def main(argv: list[str] | None = None) -> int:
                                           "already installed (reused)"), flush=True)
     recs: list[dict] = []
     with tempfile.TemporaryDirectory(prefix="gsph-vs-pysph-") as work:
-        t0 = time.perf_counter()
-        warm = run_gsph(["-gsph_case", "dam_break", "-gsph_dam_break_nx", "4",
-                         "-ts_max_steps", "2"], "warmup", work)
-        print(f"gsph warm-up (numba kernels compiled or loaded from the cache): "
-              f"{time.perf_counter() - t0:.1f} s, {warm['status']}", flush=True)
+        # first-run JIT compile time: a tiny dam break and drop with an empty
+        # numba cache, then again with the cache just filled (the difference
+        # is the compilation every later run is spared)
+        tiny = [["-gsph_case", "dam_break", "-gsph_dam_break_nx", "4", "-ts_max_steps", "2"],
+                ["-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.25",
+                 "-ts_max_steps", "2"]]
+        env = dict(_env(), NUMBA_CACHE_DIR=os.path.join(work, "numba-cache"))
+        cold = sum(run_gsph(t, f"cold{i}", work, env)["process_seconds"]
+                   for i, t in enumerate(tiny))
+        warm = sum(run_gsph(t, f"warm{i}", work, env)["process_seconds"]
+                   for i, t in enumerate(tiny))
+        print(f"gsph first-run JIT compilation: {cold - warm:.1f} s (tiny runs with an "
+              f"empty numba cache {cold:.1f} s, with it filled {warm:.1f} s; the "
+              f"project's cache is reused by the runs below)", flush=True)
+        r = run_gsph(tiny[0], "warmup", work)
+        print(f"gsph warm-up with the project's cache: {r['process_seconds']:.1f} s, "
+              f"{r['status']}", flush=True)
         for k in range(a.repeat):
             for code, case in (("gsph", "dam_break"), ("PySPH", "dam_break_2d"),
                                ("gsph", "elliptical_drop"), ("PySPH", "elliptical_drop")):
