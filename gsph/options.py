@@ -148,11 +148,12 @@ declare("gsph_wall_friction", float, 0.0, "no-slip penalty on the tangential "
         "relative velocity of particles within r0 of a wall, force per unit mass "
         "and velocity (1/s), the tangential part of (90)-(98); 0: free slip",
         group=G, nonnegative=True)
-declare("gsph_wall_nodes", str, "case", "boundary nodes beyond the walls in "
-        "the approximation, with the wall traction of (44) at the wall particles: "
+declare("gsph_wall_nodes", str, "case", "boundary nodes behind the walls in "
+        "the approximation and the reflections of the particles near a wall as "
+        "extra quadrature points (the wall traction of (44) in volume form): "
         "noslip (parameters 2 v_wall - v^(mirror)), freeslip (normal component "
         "reflected), none (walls by (111)-(113) alone); case: the case's choice "
-        "(poiseuille noslip, hydrostatic freeslip, dam_break none)",
+        "(poiseuille noslip, hydrostatic and drop_impact freeslip, the others none)",
         choices=("case", "none", "noslip", "freeslip"), group=G)
 declare("gsph_wall_switch", bool, True, "apply the boundary force only while "
         "the particle approaches the wall, f1 of (112)", group=G)
