@@ -16,7 +16,7 @@ import numpy as np
 from gsph import fluid, options
 from gsph.case import CaseSetup, lattice, wall_gap
 from gsph.output import write_csv
-from gsph.walls import tank, tank_mirror_nodes, tank_mirror_planes
+from gsph.walls import tank, tank_boundary_nodes
 
 P = "gsph_dam_break_"
 GRP = "case dam_break"
@@ -57,9 +57,6 @@ def setup(opts: dict) -> CaseSetup:
                                     opts["gamma"], G)
     mass = rho * dx * dx
     wx, wn = tank(L, Ht, dx * opts["wall_spacing_ratio"])
-    # boundary nodes behind the walls and the mirror lines of -gsph_wall_nodes
-    inset = gap - 0.5 * dx
-    fx, fm, fnrm = tank_mirror_nodes(L, Ht, dx, inset, 2.0 * opts["hdx"] * dx)
     front: list[tuple[float, float]] = [(0.0, float(x[:, 0].max()))]
     state = {"crossings": 0}
 
@@ -91,8 +88,8 @@ def setup(opts: dict) -> CaseSetup:
                      output_every=options.get(P + "output_every"),
                      fluid_position=x, fluid_velocity=np.zeros_like(x),
                      fluid_density=rho, fluid_mass=mass, wall_position=wx,
-                     wall_normal=wn, fixed_position=fx, fixed_mirror=fm,
-                     fixed_normals=fnrm, mirror_planes=tank_mirror_planes(L, Ht, inset),
-                     mirror_corners=[(0, 1), (2, 1)], height_scale=H, on_step=on_step,
+                     wall_normal=wn, height_scale=H, on_step=on_step,
+                     # boundary nodes and mirror lines for -gsph_wall_nodes
+                     **tank_boundary_nodes(L, Ht, dx, gap, opts["hdx"]),
                      on_output=on_output, summary=summary, info={"a": a},
                      state=get_state, load_state=load_state)

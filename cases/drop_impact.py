@@ -18,7 +18,7 @@ import numpy as np
 
 from gsph import fluid, options
 from gsph.case import CaseSetup, lattice, wall_gap
-from gsph.walls import tank, tank_mirror_nodes, tank_mirror_planes
+from gsph.walls import tank, tank_boundary_nodes
 
 P = "gsph_drop_impact_"
 GRP = "case drop_impact"
@@ -68,8 +68,6 @@ def setup(opts: dict) -> CaseSetup:
     vel[len(pool):, 1] = -U
     mass = rho * dx * dx
     wx, wn = tank(W, Ht, dx * opts["wall_spacing_ratio"])
-    inset = gap - 0.5 * dx
-    fx, fm, fnrm = tank_mirror_nodes(W, Ht, dx, inset, 2.0 * opts["hdx"] * dx)
     in_drop = np.arange(len(x)) >= len(pool)
 
     def summary(sim):
@@ -84,7 +82,5 @@ def setup(opts: dict) -> CaseSetup:
                      output_times=list(FRAMES), png_frames=True,
                      fluid_position=x, fluid_velocity=vel, fluid_density=rho,
                      fluid_mass=mass, wall_position=wx, wall_normal=wn,
-                     fixed_position=fx, fixed_mirror=fm, fixed_normals=fnrm,
-                     mirror_planes=tank_mirror_planes(W, Ht, inset),
-                     mirror_corners=[(0, 1), (2, 1)], wall_nodes="freeslip",
+                     wall_nodes="freeslip", **tank_boundary_nodes(W, Ht, dx, gap, opts["hdx"]),
                      height_scale=D, summary=summary, domain=(-W, 2 * W, -Ht, 6 * Ht))

@@ -14,7 +14,7 @@ import numpy as np
 
 from gsph import fluid, options
 from gsph.case import CaseSetup, lattice, wall_gap
-from gsph.walls import tank, tank_mirror_nodes, tank_mirror_planes
+from gsph.walls import tank, tank_boundary_nodes
 
 P = "gsph_hydrostatic_"
 options.declare(P + "width", float, 1.0, "tank width [m]", group="case hydrostatic", positive=True)
@@ -52,8 +52,6 @@ def setup(opts: dict) -> CaseSetup:
     rho = fluid.hydrostatic_density(x[:, 1], y_bottom + H, rho0, kappa, opts["gamma"], G)
     mass = rho * dx * dx
     wx, wn = tank(W, 1.2 * H, dx * opts["wall_spacing_ratio"])
-    fx, fm, fnrm = tank_mirror_nodes(W, 1.2 * H, dx, gap - 0.5 * dx,
-                                     2.0 * opts["hdx"] * dx)
     state = {"max_speed": 0.0}
 
     def on_step(sim):
@@ -92,10 +90,8 @@ def setup(opts: dict) -> CaseSetup:
                      output_every=options.get(P + "output_every"),
                      fluid_position=x, fluid_velocity=np.zeros_like(x),
                      fluid_density=rho, fluid_mass=mass, wall_position=wx,
-                     wall_normal=wn, fixed_position=fx, fixed_mirror=fm,
-                     fixed_normals=fnrm, height_scale=H, on_step=on_step,
-                     mirror_planes=tank_mirror_planes(W, 1.2 * H, gap - 0.5 * dx),
-                     mirror_corners=[(0, 1), (2, 1)],
+                     wall_normal=wn, height_scale=H, on_step=on_step,
+                     **tank_boundary_nodes(W, 1.2 * H, dx, gap, opts["hdx"]),
                      wall_nodes="freeslip",
                      summary=summary)
 

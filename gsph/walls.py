@@ -90,3 +90,18 @@ def tank_mirror_planes(length: float, height: float, inset: float) -> list:
     return [((inset, 0.0), (1.0, 0.0), (0.0, height)),
             ((0.0, inset), (0.0, 1.0), (-length, 0.0)),
             ((length - inset, 0.0), (-1.0, 0.0), (-height, 0.0))]
+
+
+def tank_boundary_nodes(length: float, height: float, dx: float, gap: float,
+                        hdx: float) -> dict:
+    """Everything a tank case hands to :class:`gsph.case.CaseSetup` for
+    ``-gsph_wall_nodes``: the boundary nodes and mirror points of
+    :func:`tank_mirror_nodes`, their normals, the mirror lines of
+    :func:`tank_mirror_planes` and their corners, for fluid whose first
+    particles sit ``gap`` from the walls (the integration boundary is then
+    ``gap - dx/2`` inside each wall) and a kernel support of ``2 hdx dx``."""
+    inset = gap - 0.5 * dx
+    nodes, mirrors, normals = tank_mirror_nodes(length, height, dx, inset, 2.0 * hdx * dx)
+    return {"fixed_position": nodes, "fixed_mirror": mirrors, "fixed_normals": normals,
+            "mirror_planes": tank_mirror_planes(length, height, inset),
+            "mirror_corners": [(0, 1), (2, 1)]}
