@@ -147,11 +147,7 @@ def _check_end(db, case, rdata) -> None:
     s0 = rdata.step if rdata is not None else 0
     where = f"the restart time {t0:.6g} s" if rdata is not None else "the start"
     if db.hasName("ts_max_time"):
-        raw = db.getString("ts_max_time", "")
-        try:
-            t_end = float(raw)
-        except ValueError:
-            raise OptionError(f"-ts_max_time {raw!r}: expected a float") from None
+        raw, t_end = _number(db, "ts_max_time", float, "a float")
         if not t_end > t0:
             raise OptionError(f"-ts_max_time {raw!r}: the final time must be after "
                               f"{where}")
@@ -159,15 +155,21 @@ def _check_end(db, case, rdata) -> None:
         raise OptionError(f"the case's final time {case.end_time:g} s is not after "
                           f"{where}; give a later -ts_max_time")
     if db.hasName("ts_max_steps"):
-        raw = db.getString("ts_max_steps", "")
-        try:
-            n = int(raw)
-        except ValueError:
-            raise OptionError(f"-ts_max_steps {raw!r}: expected an integer") from None
+        raw, n = _number(db, "ts_max_steps", int, "an integer")
         if not n > s0:
             raise OptionError(f"-ts_max_steps {raw!r}: must be larger than "
                               + (f"the restart step {s0} (it counts the steps of "
                                  f"the whole run)" if rdata is not None else "0"))
+
+
+def _number(db, name: str, conv, what: str):
+    """The raw string of a PETSc option and its value, or a clear error."""
+    from gsph.options import OptionError
+    raw = db.getString(name, "")
+    try:
+        return raw, conv(raw)
+    except ValueError:
+        raise OptionError(f"-{name} {raw!r}: expected {what}") from None
 
 
 def _prepare_dir(path: str) -> None:
