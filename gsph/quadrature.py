@@ -55,8 +55,7 @@ import numba
 import numpy as np
 
 from . import forces
-from .neighbors import neighbor_lists
-from .shape import ShapeFunctions, shape_functions
+from .shape import ShapeFunctions
 
 
 @dataclass
@@ -78,14 +77,9 @@ def _option(sim, name: str):
 
 def shape_at(sim, xq, x, rho) -> ShapeFunctions:
     """Shape functions of the fluid particles (positions ``x``, densities
-    ``rho``) at the points ``xq`` (14)/(15); serial.  A simulation provides
-    its own (periodic images, :meth:`gsph.simulation.Simulation.shape_at`)."""
-    if hasattr(sim, "shape_at"):
-        return sim.shape_at(xq, x, rho)
-    ip, ind = neighbor_lists(xq, x, sim.cutoff, sim.box)
-    return shape_functions(xq, x, sim.mass / rho, ip, ind, sim.h, sim.kernel_id,
-                           sim.opts["shape"], sim.opts["weight"],
-                           sim.opts["mls_cond_max"])
+    ``rho``) at the points ``xq`` (14)/(15), boundary nodes and periodic
+    images included: :meth:`gsph.simulation.Simulation.shape_at`."""
+    return sim.shape_at(xq, x, rho)
 
 
 def _nodal(sf: ShapeFunctions, u, which: int) -> np.ndarray:

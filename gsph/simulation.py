@@ -138,7 +138,6 @@ class Simulation:
         # the (up to two) wall normals of each mirror node, for free slip
         self.fixed_normals = (np.zeros((nd, 2, 2)) if case.fixed_normals is None else
                               np.asarray(case.fixed_normals, dtype=float).reshape(-1, 2, 2)[:nd])
-        self.fixed_wall_v = np.zeros((nd, 2))
         self._mirror_sf: ShapeFunctions | None = None
         self.fixed_rho = np.full(nd, self.rho0)
         self.fixed_vol = np.full(nd, case.dx * case.dx)
@@ -396,12 +395,15 @@ class Simulation:
     def particle_shape_functions(self, x, rho) -> ShapeFunctions:
         return self.shape_at(x, x, rho)
 
-    def shape_at(self, xq, x, rho) -> ShapeFunctions:
+    def shape_at(self, xq, x, rho, boundary_nodes: bool = True) -> ShapeFunctions:
         """Shape functions of the fluid particles (positions ``x``, densities
         ``rho``) at the points ``xq`` (1)/(14)/(15); with periodic directions
-        against the particles and their images, columns mapped back."""
+        against the particles and their images, columns mapped back; the
+        boundary nodes follow as columns n.. unless ``boundary_nodes`` is
+        false (the fluid alone)."""
         vol = self.mass / rho
-        if self.n_fixed:        # columns n.. are the fixed boundary nodes
+        fixed = boundary_nodes and self.n_fixed > 0
+        if fixed:               # columns n.. are the fixed boundary nodes
             x = np.concatenate([x, self.fixed_x])
             vol = np.concatenate([vol, self.fixed_vol])
         src = None
@@ -417,7 +419,7 @@ class Simulation:
                                  self.opts["mls_cond_max"])
         if src is not None:
             sf.indices = Periodic.remap(sf.indices, src)
-        if self.n_fixed:
+        if fixed:
             sf.fixed = (self.fixed_rho, self.fixed_v)
         return sf
 
@@ -426,19 +428,7 @@ class Simulation:
         nodes, for :meth:`nodal_velocity` (once per evaluation)."""
         if self.fixed_mirror is None:
             return
-        vol = self.mass / rho
-        xs, xm = x, self.fixed_mirror
-        src = None
-        if self.periodic is not None:
-            xm = self.periodic.wrap(xm)
-            xs, src = self.periodic.extend(self.periodic.wrap(x))
-            vol = vol[src]
-        ip, ind = neighbor_lists(xm, xs, self.cutoff, self.box)
-        sf = shape_functions(xm, xs, vol, ip, ind, self.h, self.kernel_id,
-                             self.opts["shape"], self.opts["weight"],
-                             self.opts["mls_cond_max"])
-        if src is not None:
-            sf.indices = Periodic.remap(sf.indices, src)
+        sf = self.shape_at(self.fixed_mirror, x, rho, boundary_nodes=False)
         self._mirror_sf = sf
         # densities of the mirror nodes (interpolation at quadrature points,
         # MLS weights): the mirror point's pressure plus rho0 g.(x_d - x_m)
@@ -467,8 +457,8 @@ class Simulation:
                     nrm = self.fixed_normals[:, k, :]
                     vm = vm - 2.0 * (vm * nrm).sum(1)[:, None] * nrm
                 self.fixed_v = vm
-            else:
-                self.fixed_v = 2.0 * self.fixed_wall_v - vm
+            else:               # 2 v_w - v^(x_m), walls with boundary nodes at rest
+                self.fixed_v = -vm
         return self.with_fixed(v, self.fixed_v)
 
     def mirror_points(self, x, rho):
@@ -532,20 +522,20 @@ class Simulation:
         sfp = self.particle_shape_functions(x, rho)
         q = self.quadrature.points(self, x, rho, sfp)
         nodes = n + self.n_fixed
+        vn = self.nodal_velocity(v)       # with the boundary nodes' parameters
         with timed("gsph.forces"):
             if self.multi:      # nodal quadrature: the points are the particles
-                f, lumped, pq = forces.galerkin_forces_materials(
-                    q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx,
-                    q.shape.dNy, q.weights, q.density, self.nodal_velocity(v),
-                    self.rho0_p, self.kappa_p, self.gamma, self.mu_p, self.gravity[0],
-                    self.gravity[1], nodes, self.zeta_per_rho, self.p_back)
+                r0q, kq, muq = self.rho0_p, self.kappa_p, self.mu_p
             else:
-                f, lumped, pq = forces.galerkin_forces(
-                    q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx,
-                    q.shape.dNy, q.weights, q.density, self.nodal_velocity(v),
-                    self.rho0, self.kappa, self.gamma, self.mu, self.gravity[0],
-                    self.gravity[1], nodes, self.zeta_per_rho, self.p_back)
-        vhat, vmove, drho = self._motion(sfp, x, v, rho)
+                nq = q.shape.n_points
+                r0q, kq, muq = (np.full(nq, self.rho0, dtype=float),
+                                np.full(nq, self.kappa, dtype=float),
+                                np.full(nq, self.mu, dtype=float))
+            f, lumped, pq = forces.galerkin_forces_materials(
+                q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx, q.shape.dNy,
+                q.weights, q.density, vn, r0q, kq, self.gamma, muq, self.gravity[0],
+                self.gravity[1], nodes, self.zeta_per_rho, self.p_back)
+        vhat, vmove, drho = self._motion(sfp, x, v, rho, vn)
         contacts = 0
         if self.n_wall:
             with timed("gsph.walls"):
@@ -575,7 +565,7 @@ class Simulation:
                            else np.zeros(len(src)))
                     fg, _, _ = forces.galerkin_forces_materials(
                         sfg.indptr, sfg.indices, sfg.N, sfg.dNx, sfg.dNy, wg, rg,
-                        self.nodal_velocity(v), self.rho0_p[src], self.kappa_p[src],
+                        vn, self.rho0_p[src], self.kappa_p[src],
                         self.gamma, np.asarray(mug, dtype=float), self.gravity[0],
                         self.gravity[1], nodes, self.zeta_per_rho, self.p_back)
                     f += fg
@@ -602,14 +592,17 @@ class Simulation:
         self.last = ev
         return ev
 
-    def _motion(self, sfp: ShapeFunctions, x, v, rho):
+    def _motion(self, sfp: ShapeFunctions, x, v, rho, vn=None):
         """Interpolated velocity (75), the velocity the particles move with
         (-gsph_move: (75), nodal, or XSPH (84)) and the density rate (70),
-        from the particle shape functions ``sfp`` at positions ``x``."""
+        from the particle shape functions ``sfp`` at positions ``x``; ``vn``:
+        ``v`` with the boundary nodes' parameters, if already at hand."""
+        if vn is None:
+            vn = self.nodal_velocity(v)
         with timed("gsph.rates"):
             vhat, drho = forces.particle_rates(sfp.indptr, sfp.indices, sfp.N,
                                                sfp.dNx, sfp.dNy,
-                                               self.nodal_velocity(v), rho)
+                                               vn, rho)
             move = self.opts["move"]
             if move == "interpolated":
                 vmove = vhat
@@ -618,7 +611,7 @@ class Simulation:
             else:
                 ip, ind = sfp.indptr, sfp.indices
                 xs = self.with_fixed(x, self.fixed_x)
-                vs = self.nodal_velocity(v)
+                vs = vn
                 rs = self.with_fixed(rho, self.fixed_rho)
                 ms = self.with_fixed(self.mass, self.fixed_rho * self.fixed_vol)
                 if self.periodic is not None:      # pairs need the image positions
