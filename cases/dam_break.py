@@ -61,10 +61,11 @@ def setup(opts: dict) -> CaseSetup:
     state = {"crossings": 0}
 
     def on_step(sim):
-        xf, _, _ = sim.unpack(sim.Y)
-        front.append((sim.ts.getTime(), float(xf[:, 0].max())))
+        xf, _, _ = sim.unpack(sim.Y)      # this rank's particles
+        front.append((sim.ts.getTime(),
+                      float(sim.allreduce(float(xf[:, 0].max(initial=-np.inf)), "max"))))
         out = (xf[:, 0] < 0.0) | (xf[:, 0] > L) | (xf[:, 1] < 0.0)
-        state["crossings"] = max(state["crossings"], int(out.sum()))
+        state["crossings"] = max(state["crossings"], int(sim.allreduce(int(out.sum()))))
 
     def on_output(sim):
         write_csv(os.path.join(sim.output_dir, "front.csv"), ["t", "x_front"], front)

@@ -71,7 +71,7 @@ def setup(opts: dict) -> CaseSetup:
     in_drop = np.arange(len(x)) >= len(pool)
 
     def summary(sim):
-        xf, _, _ = sim.unpack(sim.Y)
+        xf = sim.gather_fluid()["x"]        # every rank's, by id
         return {"crater_bottom": float(xf[in_drop, 1].min()),
                 "pool_surface_initial": float(y0 + D),
                 "splash_top": float(xf[:, 1].max()), "n_drop": int(in_drop.sum()),

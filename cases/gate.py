@@ -77,8 +77,8 @@ def setup(opts: dict) -> CaseSetup:
         bottom = U * t                         # the gate's lower end
         inside = ((xf[:, 0] > xg) & (xf[:, 0] < xg + ws) & (xf[:, 1] > bottom))
         out = (xf[:, 0] < 0.0) | (xf[:, 0] > L) | (xf[:, 1] < 0.0) | inside
-        state["crossings"] = max(state["crossings"], int(out.sum()))
-        state["front"] = float(xf[:, 0].max())
+        state["crossings"] = max(state["crossings"], int(sim.allreduce(int(out.sum()))))
+        state["front"] = float(sim.allreduce(float(xf[:, 0].max(initial=-np.inf)), "max"))
 
     def summary(sim):
         t = sim.ts.getTime() if sim.ts is not None else 0.0

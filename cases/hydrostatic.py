@@ -56,10 +56,12 @@ def setup(opts: dict) -> CaseSetup:
 
     def on_step(sim):
         ev = sim.last
-        state["max_speed"] = float(np.sqrt((ev.move_velocity ** 2).sum(1)).max())
+        state["max_speed"] = float(sim.allreduce(
+            float(np.sqrt((ev.move_velocity ** 2).sum(1)).max(initial=0.0)), "max"))
 
     def summary(sim):
-        xf, _, r = sim.unpack(sim.Y)
+        g = sim.gather_fluid()              # every rank's, by id
+        xf, r = g["x"], g["rho"]
         p = fluid.tait_pressure(r, rho0, sim.kappa, sim.gamma)
         # least-squares line p(y) through the particles of the middle half of
         # the tank, without the rows within 1.5 dx of the bottom and of the
@@ -81,7 +83,8 @@ def setup(opts: dict) -> CaseSetup:
                 "bottom_row_pressure": float(p[bottom_row].mean()),
                 "bottom_row_pressure_exact": float(rho0 * G * (y_bottom + H - xf[bottom_row, 1]).mean()),
                 "pressure_gradient_exact": -rho0 * G,
-                "max_speed": float(np.sqrt((vel ** 2).sum(1)).max()),
+                "max_speed": float(sim.allreduce(
+                    float(np.sqrt((vel ** 2).sum(1)).max(initial=0.0)), "max")),
                 "max_speed_last_step": state["max_speed"],
                 "sqrt_gH": float(np.sqrt(G * H)), "depth": H, "width": W}
 

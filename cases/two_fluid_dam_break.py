@@ -78,23 +78,25 @@ def setup(opts: dict) -> CaseSetup:
     rec: dict[str, list] = {"t": [], "light": [], "heavy": []}
 
     def record(sim):
-        xf, _, _ = sim.unpack(sim.Y)
+        g = sim.gather_fluid()              # every rank's, by id
+        xf, mass = g["x"], g["mass"]
         t = sim.ts.getTime() if sim.ts is not None else 0.0
         if rec["t"] and abs(rec["t"][-1] - t) < 1e-12:
             return
         rec["t"].append(t)
         for name, f in (("light", 0), ("heavy", 1)):
             m = fid == f
-            rec[name].append(float((sim.mass[m] * xf[m, 1]).sum() / sim.mass[m].sum()))
+            rec[name].append(float((mass[m] * xf[m, 1]).sum() / mass[m].sum()))
 
     def summary(sim):
-        _, _, r = sim.unpack(sim.Y)
+        g = sim.gather_fluid()
+        r, mass = g["rho"], g["mass"]
         out = {"com_time": rec["t"], "com_height_light": rec["light"],
                "com_height_heavy": rec["heavy"], "frame_times": list(FRAMES),
                "tank_length": L, "tank_height": Ht}
         for name, f, r0 in (("light", 0, rho_l), ("heavy", 1, rho_h)):
             m = fid == f
-            out[f"mass_{name}"] = float(sim.mass[m].sum())
+            out[f"mass_{name}"] = float(mass[m].sum())
             out[f"density_ratio_{name}"] = [float(r[m].min() / r0), float(r[m].max() / r0)]
         return out
 

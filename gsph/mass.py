@@ -52,37 +52,7 @@ def consistent_mass_csr(indptr, indices, N, coef, n):
 
     Row i collects every j sharing a quadrature point with i.  Two passes
     (pattern count, then fill) with a dense marker; O(sum_k n_k^2)."""
-    tptr, trow, tpos = _transpose(indptr, indices, n)
-    marker = np.full(n, -1, dtype=np.int64)
-    mptr = np.zeros(n + 1, dtype=np.int32)
-    for i in range(n):
-        cnt = 0
-        for t in range(tptr[i], tptr[i + 1]):
-            k = trow[t]
-            for p in range(indptr[k], indptr[k + 1]):
-                j = indices[p]
-                if marker[j] != i:
-                    marker[j] = i
-                    cnt += 1
-        mptr[i + 1] = mptr[i] + cnt
-    mind = np.empty(mptr[n], dtype=np.int32)
-    mval = np.zeros(mptr[n])
-    slot = np.full(n, -1, dtype=np.int64)
-    for i in range(n):
-        pos = mptr[i]
-        start = pos
-        for t in range(tptr[i], tptr[i + 1]):
-            k = trow[t]
-            cik = coef[k] * N[tpos[t]]
-            for p in range(indptr[k], indptr[k + 1]):
-                j = indices[p]
-                s = slot[j]
-                if s < start:
-                    s = pos
-                    slot[j] = s
-                    mind[s] = j
-                    pos += 1
-                mval[s] += cik * N[p]
+    mptr, mind, mval = mass_rows(indptr, indices, N, coef, n, n)
     # PETSc AIJ wants sorted columns: M is symmetric, so its transpose built
     # by scanning the rows in order is M itself with sorted rows (O(nnz))
     fill = mptr[:-1].astype(np.int64)
@@ -98,9 +68,63 @@ def consistent_mass_csr(indptr, indices, N, coef, n):
     return mptr, tind, tval
 
 
+@numba.njit(cache=True)
+def global_rows(mptr, mind, mval, columns):
+    """The rows of :func:`mass_rows` with columns mapped through
+    ``columns`` (local -> PETSc global) and sorted within each row."""
+    gind = np.empty(mind.shape[0], dtype=np.int32)
+    gval = np.empty_like(mval)
+    for i in range(mptr.shape[0] - 1):
+        a, b = mptr[i], mptr[i + 1]
+        cols = columns[mind[a:b]]
+        order = np.argsort(cols)
+        for p in range(b - a):
+            gind[a + p] = cols[order[p]]
+            gval[a + p] = mval[a + order[p]]
+    return gind, gval
+
+
+@numba.njit(cache=True, fastmath=True)
+def mass_rows(indptr, indices, N, coef, n, n_rows):
+    """Rows 0..n_rows-1 of ``M = N^T diag(coef) N`` (42) over ``n``
+    nodes, columns unsorted."""
+    tptr, trow, tpos = _transpose(indptr, indices, n)
+    marker = np.full(n, -1, dtype=np.int64)
+    mptr = np.zeros(n_rows + 1, dtype=np.int32)
+    for i in range(n_rows):
+        cnt = 0
+        for t in range(tptr[i], tptr[i + 1]):
+            k = trow[t]
+            for p in range(indptr[k], indptr[k + 1]):
+                j = indices[p]
+                if marker[j] != i:
+                    marker[j] = i
+                    cnt += 1
+        mptr[i + 1] = mptr[i] + cnt
+    mind = np.empty(mptr[n_rows], dtype=np.int32)
+    mval = np.zeros(mptr[n_rows])
+    slot = np.full(n, -1, dtype=np.int64)
+    for i in range(n_rows):
+        pos = mptr[i]
+        start = pos
+        for t in range(tptr[i], tptr[i + 1]):
+            k = trow[t]
+            cik = coef[k] * N[tpos[t]]
+            for p in range(indptr[k], indptr[k + 1]):
+                j = indices[p]
+                s = slot[j]
+                if s < start:
+                    s = pos
+                    slot[j] = s
+                    mind[s] = j
+                    pos += 1
+                mval[s] += cik * N[p]
+    return mptr, mind, mval
+
+
 class ConsistentMass:
     """Assembles (42) into a PETSc AIJ Mat and solves M a = F with KSP
-    (prefix ``mass_``).  Collective on ``comm`` (serial for now)."""
+    (prefix ``mass_``).  Collective on ``comm``."""
 
     def __init__(self, comm=PETSc.COMM_SELF):
         self.comm = comm
@@ -114,16 +138,33 @@ class ConsistentMass:
         if self.ksp.getType() == PETSc.KSP.Type.PREONLY:   # direct solve
             self.ksp.setInitialGuessNonzero(False)
         self.mat = None
+        self._size = None
         self.iterations: list[int] = []
 
-    def assemble(self, indptr, indices, N, coef, n) -> PETSc.Mat:
-        mptr, mind, mval = consistent_mass_csr(indptr, indices, N, coef, n)
+    def assemble(self, indptr, indices, N, coef, n, rows=None, columns=None,
+                 n_global=None) -> PETSc.Mat:
+        """M from the quadrature points' shape functions over ``n`` nodes.
+        On several ranks: the ``rows`` first nodes are this rank's (complete
+        rows, the ghost quadrature points included), ``columns`` maps the
+        ``n`` nodes to PETSc global rows, ``n_global`` the global size."""
         if self.mat is not None:
             self.mat.destroy()
-        # the Mat uses the CSR arrays in place (no copy): keep them alive
-        self._csr = (mptr, mind, mval)
-        self.mat = PETSc.Mat().createAIJWithArrays(size=(n, n), csr=self._csr,
-                                                   comm=self.comm)
+        if columns is None:
+            mptr, mind, mval = consistent_mass_csr(indptr, indices, N, coef, n)
+            # the Mat uses the CSR arrays in place (no copy): keep them alive
+            self._csr = (mptr, mind, mval)
+            self.mat = PETSc.Mat().createAIJWithArrays(size=(n, n), csr=self._csr,
+                                                       comm=self.comm)
+        else:
+            mptr, mind, mval = mass_rows(indptr, indices, N, coef, n, rows)
+            gind, gval = global_rows(mptr, mind, mval,
+                                     np.ascontiguousarray(columns, dtype=np.int64))
+            if self._size is not None and self._size != rows:
+                self.ksp.reset()        # new local size after a migration
+                self.ksp.setFromOptions()
+            self._size = rows
+            self.mat = PETSc.Mat().createAIJ(size=((rows, n_global), (rows, n_global)),
+                                             csr=(mptr, gind, gval), comm=self.comm)
         self.mat.assemble()
         self.ksp.setOperators(self.mat)
         return self.mat

@@ -27,6 +27,11 @@ OUTPUT_FIELDS = ("id", "position", "velocity", "nodal_velocity", "density",
                  "pressure", "mass", "volume", "fluid", "kind", "normal")
 
 
+def _rank() -> int:
+    from petsc4py import PETSc
+    return PETSc.COMM_WORLD.getRank()
+
+
 def _atomic_path(path: str) -> str:
     d, b = os.path.split(path)
     return os.path.join(d, f".{b}.tmp")
@@ -35,10 +40,20 @@ def _atomic_path(path: str) -> str:
 def write_particles(path: str, fields: dict[str, np.ndarray],
                     attrs: dict[str, Any],
                     groups: dict[str, tuple[dict[str, np.ndarray], dict[str, Any]]]
-                    | None = None) -> None:
-    """Write one output file (serial).  ``fields`` must hold every name of
+                    | None = None, comm=None) -> None:
+    """Write one output file.  ``fields`` must hold every name of
     :data:`OUTPUT_FIELDS`; rows are sorted by ``id``.  ``groups`` maps a
-    group name to (datasets, attributes), written as they are."""
+    group name to (datasets, attributes), written as they are.
+
+    With an mpi4py ``comm`` of several ranks (collective): ``fields`` are
+    this rank's rows; they are redistributed so that each rank holds one
+    contiguous block of ids, and each rank writes its block of every
+    dataset into one file opened with the ``mpio`` driver.  ``groups`` and
+    ``attrs`` must be the same on every rank (rank 0 writes the groups'
+    data).  The file is the same as a serial run's."""
+    if comm is not None and comm.Get_size() > 1:
+        _write_particles_mpi(path, fields, attrs, groups or {}, comm)
+        return
     order = np.argsort(fields["id"], kind="stable")
     tmp = _atomic_path(path)
     with h5py.File(tmp, "w") as f:
@@ -54,6 +69,36 @@ def write_particles(path: str, fields: dict[str, np.ndarray],
             for k, v in gattrs.items():
                 g.attrs[k] = v
     os.replace(tmp, path)
+
+
+def _write_particles_mpi(path, fields, attrs, groups, comm) -> None:
+    from .parallel import by_id_blocks
+    n_total = comm.allreduce(len(fields["id"]))
+    start, _, rows = by_id_blocks(comm, fields["id"],
+                                  {k: np.asarray(fields[k]) for k in OUTPUT_FIELDS}, n_total)
+    tmp = _atomic_path(path)
+    with h5py.File(tmp, "w", driver="mpio", comm=comm) as f:
+        for name in OUTPUT_FIELDS:          # collective creation, own block
+            a = rows[name]
+            d = f.create_dataset(name, shape=(n_total,) + a.shape[1:], dtype=a.dtype)
+            if len(a):
+                d[start:start + len(a)] = a
+        for k, v in attrs.items():
+            f.attrs[k] = v
+        f.attrs["format"] = FORMAT
+        for gname, (data, gattrs) in groups.items():
+            g = f.create_group(gname)
+            for k, v in data.items():
+                v = np.asarray(v)
+                d = g.create_dataset(k, shape=v.shape, dtype=v.dtype)
+                if comm.Get_rank() == 0 and v.size:
+                    d[...] = v
+            for k, v in gattrs.items():
+                g.attrs[k] = v
+    comm.Barrier()
+    if comm.Get_rank() == 0:
+        os.replace(tmp, path)
+    comm.Barrier()
 
 
 def read_particles(path: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -128,6 +173,10 @@ def _jsonable(o):
 
 
 def write_csv(path: str, header: list[str], rows) -> None:
+    """A CSV table (atomic; under MPI the rows are the same on every rank
+    and rank 0 writes them)."""
+    if _rank() != 0:
+        return
     tmp = _atomic_path(path)
     with open(tmp, "w") as f:
         f.write(",".join(header) + "\n")

@@ -14,6 +14,9 @@ Fields (per particle, block size in brackets):
 ``fluid``           1    fluid id (material table index)
 ``kind``            1    0 fluid, 1 wall, 2 fixed (mirror) boundary node
 ``id``              1    stable global id
+``history``         11   integrator history carried by migration (MPI):
+                         predictor-corrector rates (x, v, rho), last
+                         acceleration, motion velocity, mass-KSP guess
 ==================  ===  ======================================================
 
 The swarm is the owner of the particle state between time steps; during a
@@ -44,6 +47,7 @@ FIELDS = {
     "fluid": (1, PETSc.IntType),
     "kind": (1, PETSc.IntType),
     "id": (1, PETSc.IntType),
+    "history": (11, PETSc.RealType),
 }
 
 
@@ -64,6 +68,10 @@ class Particles:
     def block_size(self, name: str) -> int:
         bs = FIELDS[name][0]
         return self.dim if bs == "dim" else bs
+
+    @staticmethod
+    def names() -> list[str]:
+        return list(FIELDS)
 
     @property
     def n_local(self) -> int:

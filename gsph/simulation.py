@@ -27,6 +27,7 @@ from .kernels import BOX_SUPPORT, KERNELS, SUPPORT
 from .mass import ConsistentMass, MassSolveError, reason_name
 from .monitor import Progress, max_rss_mb, stage, timed
 from .neighbors import neighbor_lists
+from .parallel import Decomposition, by_id_blocks
 from .particles import FIXED, FLUID, WALL, Particles
 from .periodic import Periodic
 from .quadrature import make_quadrature
@@ -78,8 +79,6 @@ class Simulation:
     def __init__(self, case: CaseSetup, opts: dict, output_dir: str | None = None,
                  comm=PETSc.COMM_WORLD, restart_from: restart.RestartData | None = None,
                  options_used: dict[str, str] | None = None):
-        if comm.getSize() > 1:
-            raise NotImplementedError("gsph runs on one MPI rank for now")
         self.comm = comm
         self.case = case
         self.opts = opts
@@ -98,11 +97,8 @@ class Simulation:
         nf0 = len(case.fluid_position)
         self.materials = case.materials or [{"name": "fluid", "rho0": case.rho0,
                                              "mu": case.mu}]
-        self.fluid_id = (np.zeros(nf0, dtype=int) if case.fluid_id is None
-                         else np.asarray(case.fluid_id, dtype=int))
-        self.rho0_p = np.array([self.materials[f]["rho0"] for f in self.fluid_id], dtype=float)
-        self.mu_p = np.array([self.materials[f]["mu"] for f in self.fluid_id], dtype=float)
-        self.kappa_p = fluid.tait_kappa(self.rho0_p, self.c0, self.gamma)
+        fid_all = (np.zeros(nf0, dtype=int) if case.fluid_id is None
+                   else np.asarray(case.fluid_id, dtype=int))
         self.multi = len(self.materials) > 1
         if self.multi and opts["quadrature"] != "nodal":
             raise ValueError(f"-gsph_quadrature {opts['quadrature']}: a case with several "
@@ -118,9 +114,30 @@ class Simulation:
         A = opts["wall_strength"]
         self.wall_A = A if A > 0 else 0.1 * self.c0 ** 2
         self.quadrature = make_quadrature(opts["quadrature"])
+        # several ranks: slabs along x, ghosts within two supports
+        # (gsph/parallel.py); one rank: no decomposition at all
+        self.dd = None
+        self.n_fluid_global = nf0
+        self.local_ids = np.arange(nf0)        # global ids of this rank's fluid
+        self._own: int | None = None          # owned rows while evaluating ghosts
+        self._columns = None
+        self._plan_valid = False
+        self._migrate_pending = False
+        if comm.getSize() > 1:
+            self._check_parallel_support(case, opts)
+            self.dd = Decomposition(comm, halo=2.0 * self.cutoff * (1.0 + 1e-9),
+                                    imbalance=opts["mpi_imbalance"])
+            xall = np.asarray(case.fluid_position, dtype=float).reshape(-1, 2)
+            self.dd.balance(xall if comm.getRank() == 0 else xall[:0])
+            self.local_ids = np.flatnonzero(self.dd.owner(xall) == comm.getRank())
+        self._set_fluid_ids(fid_all[self.local_ids])
 
-        nf = len(case.fluid_position)
+        nf = len(self.local_ids)
         nw = len(case.wall_position)
+        # the wall particles: every rank keeps them all for the forces, the
+        # swarm (and so the output) has them on rank 0 only
+        self.n_wall_swarm = nw if comm.getRank() == 0 else 0
+        loc = self.local_ids
         mode = opts["wall_nodes"]
         self.wall_nodes = case.wall_nodes if mode == "case" else mode
         if case.fixed_mirror is None and self.wall_nodes in ("noslip", "freeslip"):
@@ -142,19 +159,28 @@ class Simulation:
         self.fixed_rho = np.full(nd, self.rho0)
         self.fixed_vol = np.full(nd, case.dx * case.dx)
         self.particles = Particles(self.dim, comm=comm)
-        pos = np.concatenate([case.fluid_position, case.wall_position, self.fixed_x])
-        kind = np.concatenate([np.full(nf, FLUID), np.full(nw, WALL), np.full(nd, FIXED)])
-        dens = np.concatenate([case.fluid_density, np.full(nw, self.rho0), self.fixed_rho])
-        mass = np.concatenate([case.fluid_mass, np.zeros(nw), self.rho0 * self.fixed_vol])
-        vol = np.concatenate([case.fluid_mass / case.fluid_density, np.zeros(nw),
-                              self.fixed_vol])
-        normal = np.concatenate([np.zeros((nf, 2)), case.wall_normal, np.zeros((nd, 2))])
-        fid = np.concatenate([self.fluid_id, np.full(nw + nd, -1)])
-        vel = np.concatenate([np.zeros((nf + nw, 2)), self.fixed_v])
+        nws = self.n_wall_swarm
+        ws = slice(0, nws)
+        fpos = np.asarray(case.fluid_position, dtype=float).reshape(-1, 2)[loc]
+        fden = np.asarray(case.fluid_density, dtype=float)[loc]
+        fmass = np.asarray(case.fluid_mass, dtype=float)[loc]
+        pos = np.concatenate([fpos, np.asarray(case.wall_position, float).reshape(-1, 2)[ws],
+                              self.fixed_x])
+        kind = np.concatenate([np.full(nf, FLUID), np.full(nws, WALL), np.full(nd, FIXED)])
+        dens = np.concatenate([fden, np.full(nws, self.rho0), self.fixed_rho])
+        mass = np.concatenate([fmass, np.zeros(nws), self.rho0 * self.fixed_vol])
+        vol = np.concatenate([fmass / fden, np.zeros(nws), self.fixed_vol])
+        normal = np.concatenate([np.zeros((nf, 2)),
+                                 np.asarray(case.wall_normal, float).reshape(-1, 2)[ws],
+                                 np.zeros((nd, 2))])
+        fid = np.concatenate([self.fluid_id, np.full(nws + nd, -1)])
+        vel = np.concatenate([np.zeros((nf + nws, 2)), self.fixed_v])
+        # global ids: fluid 0..nf-1 (the case's order), walls, boundary nodes
+        ids = np.concatenate([loc, nf0 + np.arange(nws), nf0 + nw + np.arange(nd)])
         self.particles.fill({"position": pos, "kind": kind, "density": dens,
                              "mass": mass, "volume": vol, "normal": normal, "fluid": fid,
-                             "velocity": vel, "nodal_velocity": vel})
-        self.mass = np.asarray(case.fluid_mass, dtype=float).copy()
+                             "velocity": vel, "nodal_velocity": vel, "id": ids})
+        self.mass = fmass.copy()
         # periodic directions (image points, gsph/periodic.py)
         self.periodic = (Periodic(case.periodic, self.cutoff)
                          if any(b is not None for b in case.periodic) else None)
@@ -172,8 +198,8 @@ class Simulation:
         self.moving_walls = bool(np.any(self.wall_v))
 
         if restart_from is not None:
-            restart.check_against(restart_from, case, nf)
-            self.mass = np.asarray(restart_from.fluid["mass"], dtype=float).copy()
+            restart.check_against(restart_from, case, nf0)
+            self.mass = np.asarray(restart_from.fluid["mass"], dtype=float)[loc].copy()
             self.particles.set("mass", self.mass, where=slice(0, nf))
         self.restarted = restart_from
         self.options_used = dict(options_used or {})
@@ -181,10 +207,10 @@ class Simulation:
         g = np.asarray(case.gravity, dtype=float)
         xf0 = np.asarray(case.fluid_position, dtype=float)
         # reference of the potential energy: the initial fluid's lowest point
-        self._x_ref = xf0[np.argmax(xf0 @ g)] if (nf and np.any(g)) else np.zeros(2)
+        self._x_ref = xf0[np.argmax(xf0 @ g)] if (nf0 and np.any(g)) else np.zeros(2)
         self.conserved_initial: dict | None = None
 
-        self.consistent = (ConsistentMass(comm=PETSc.COMM_SELF)
+        self.consistent = (ConsistentMass(comm=comm if self.dd else PETSc.COMM_SELF)
                            if opts["mass"] == "consistent" else None)
         self.acc = np.zeros((nf, 2))      # previous acceleration: KSP guess
         self.last: Evaluation | None = None
@@ -192,25 +218,25 @@ class Simulation:
         self.fallback_fraction = 0.0
 
         # state Vec Y = [x, v, rho]
-        self.Y = PETSc.Vec().createSeq(5 * nf, comm=PETSc.COMM_SELF)
+        self.Y = self._state_vec(nf)
         y = self.Y.getArray()
-        y[:2 * nf] = np.asarray(case.fluid_position, dtype=float).ravel()
-        y[4 * nf:] = case.fluid_density
+        y[:2 * nf] = fpos.ravel()
+        y[4 * nf:] = fden
         if restart_from is None:
             with timed("gsph.init"):
                 y[2 * nf:4 * nf] = self.initial_velocity_parameters(
-                    case.fluid_velocity).ravel()
+                    np.asarray(case.fluid_velocity, dtype=float).reshape(-1, 2)[loc]).ravel()
         else:    # the state of the file, exactly
             f = restart_from.fluid
-            y[:2 * nf] = np.asarray(f["position"], dtype=float).ravel()
-            y[2 * nf:4 * nf] = np.asarray(f["nodal_velocity"], dtype=float).ravel()
-            y[4 * nf:] = np.asarray(f["density"], dtype=float)
+            y[:2 * nf] = np.asarray(f["position"], dtype=float)[loc].ravel()
+            y[2 * nf:4 * nf] = np.asarray(f["nodal_velocity"], dtype=float)[loc].ravel()
+            y[4 * nf:] = np.asarray(f["density"], dtype=float)[loc]
         self.ts = None
         self.frames: list[tuple[float, str, int]] = []
         self.frame_index = 0          # number of the next particles_NNNN.h5
         self.step_count = 0
         self.next_output = 0.0
-        self.total_mass_initial = float(self.mass.sum())
+        self.total_mass_initial = self.allreduce(float(self.mass.sum()))
         self._signal: int | None = None
         self.failed = False
         self._last_checkpoint = time.perf_counter()
@@ -236,8 +262,110 @@ class Simulation:
         pot = -float((m * ((x - self._x_ref) @ g)).sum())
         inner = float((m * fluid.tait_internal_energy(rho, self.rho0_p, self.kappa_p,
                                                       self.gamma)).sum())
-        return {"momentum": (m[:, None] * vhat).sum(0).tolist(), "kinetic": kin,
+        mom = (m[:, None] * vhat).sum(0)
+        if self.dd is not None:
+            mom0, mom1, kin, pot, inner = self.allreduce(
+                np.array([mom[0], mom[1], kin, pot, inner]))
+            mom = np.array([mom0, mom1])
+        return {"momentum": mom.tolist(), "kinetic": kin,
                 "potential": pot, "internal": inner, "energy": kin + pot + inner}
+
+    # ------------------------------------------------------------- parallel
+    def _check_parallel_support(self, case: CaseSetup, opts: dict) -> None:
+        """What runs on several ranks (gsph/parallel.py); the rest is
+        refused with the reason, before anything is built."""
+        why = None
+        if opts["quadrature"] != "nodal":
+            why = (f"-gsph_quadrature {opts['quadrature']} keeps quadrature points "
+                   f"of its own that do not migrate yet; use -gsph_quadrature nodal")
+        elif any(b is not None for b in case.periodic):
+            why = f"case {case.name} is periodic; image points cross no ranks yet"
+        elif len(case.fixed_position) and (opts["wall_nodes"] != "none" and not (
+                opts["wall_nodes"] == "case" and case.wall_nodes == "none")):
+            why = ("boundary nodes (-gsph_wall_nodes noslip|freeslip) are not "
+                   "distributed yet; use -gsph_wall_nodes none (the paper's walls)")
+        if why is not None:
+            raise ValueError(f"mpiexec -n {self.comm.getSize()}: {why}, or run on one rank")
+
+    def _set_fluid_ids(self, fid: np.ndarray) -> None:
+        """This rank's fluid ids and their materials (rho0, kappa, mu)."""
+        self.fluid_id = np.asarray(fid, dtype=int)
+        self.rho0_p = np.array([self.materials[f]["rho0"] for f in self.fluid_id], dtype=float)
+        self.mu_p = np.array([self.materials[f]["mu"] for f in self.fluid_id], dtype=float)
+        self.kappa_p = fluid.tait_kappa(self.rho0_p, self.c0, self.gamma)
+
+    def _state_vec(self, n: int) -> PETSc.Vec:
+        """The TS state Y = [x, v, rho] of ``n`` local particles (an MPI Vec
+        on several ranks, each rank's block its own particles)."""
+        if self.dd is None:
+            return PETSc.Vec().createSeq(5 * n, comm=PETSc.COMM_SELF)
+        self._row0 = self.dd.offset(n)
+        self._rows = self._row0 + np.arange(n)
+        return PETSc.Vec().createMPI((5 * n, PETSc.DECIDE), comm=self.comm)
+
+    def allreduce(self, value, op: str = "sum"):
+        """A sum/max/min over the ranks (the value itself on one rank)."""
+        if self.dd is None:
+            return value
+        from mpi4py import MPI
+        o = {"sum": MPI.SUM, "max": MPI.MAX, "min": MPI.MIN}[op]
+        if isinstance(value, np.ndarray):
+            out = np.empty_like(value)
+            self.dd.mpi.Allreduce(np.ascontiguousarray(value), out, op=o)
+            return out
+        return self.dd.mpi.allreduce(value, op=o)
+
+    def gather_fluid(self) -> dict[str, np.ndarray]:
+        """Every fluid particle's position, velocity parameters, density,
+        mass and fluid id, ordered by global id, on every rank (the local
+        arrays themselves on one rank)."""
+        x, v, rho = self.unpack(self.Y)
+        d = {"x": x, "v": v, "rho": rho, "mass": self.mass, "fluid": self.fluid_id}
+        if self.dd is None:
+            return d
+        ids = np.concatenate(self.dd.mpi.allgather(self.local_ids))
+        order = np.argsort(ids, kind="stable")
+        return {k: np.concatenate(self.dd.mpi.allgather(np.asarray(a)))[order]
+                for k, a in d.items()}
+
+    def _extend(self, x, v, rho):
+        """This rank's particles followed by their ghosts (gsph/parallel.py):
+        positions, velocity parameters, densities; the ghosts' masses,
+        fluid ids and PETSc rows are kept for :meth:`_extended`."""
+        with timed("gsph.ghosts"):
+            gx, gv, gr, gm, gf, gg = self.dd.exchange(
+                x, [x, v, rho, self.mass, self.fluid_id, self._rows])
+        self._ghost = (gm, gf.astype(int), gg.astype(np.int64))
+        xe = np.ascontiguousarray(np.concatenate([x, gx]))
+        re = np.ascontiguousarray(np.concatenate([rho, gr]))
+        self._ext_state = (xe, re)
+        self._plan_valid = True
+        return xe, np.ascontiguousarray(np.concatenate([v, gv])), re
+
+    class _Extended:
+        """Within: the per-particle arrays (count, masses, materials) are
+        those of the particles and their ghosts; the first ``_own`` rows
+        are this rank's."""
+
+        def __init__(self, sim):
+            self.sim = sim
+
+        def __enter__(self):
+            s = self.sim
+            gm, gf, gg = s._ghost
+            self.saved = (s.n_fluid, s.mass, s.fluid_id, s.rho0_p, s.kappa_p, s.mu_p)
+            s._own = s.n_fluid
+            s._columns = np.concatenate([s._rows, gg])
+            s.n_fluid = s.n_fluid + len(gm)
+            s.mass = np.concatenate([s.mass, gm])
+            s._set_fluid_ids(np.concatenate([s.fluid_id, gf]))
+            return s
+
+        def __exit__(self, *exc):
+            s = self.sim
+            (s.n_fluid, s.mass, s.fluid_id, s.rho0_p, s.kappa_p, s.mu_p) = self.saved
+            s._own = None
+            return False
 
     # ------------------------------------------------------------------ state
     def unpack(self, Y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -263,13 +391,17 @@ class Simulation:
         :mod:`gsph.restart`): integrator history, last evaluation, output
         bookkeeping, case and quadrature records, the run's options."""
         data: dict[str, np.ndarray] = {}
+        g = self._by_id          # per-particle arrays in global id order
         pc = getattr(self, "pc", None)
         if getattr(pc, "rates", None) is not None:
-            data["rates"] = pc.rates.getArray(readonly=True).copy()
+            r, n = pc.rates.getArray(readonly=True), self.n_fluid
+            data["rates"] = (r.copy() if self.dd is None else np.concatenate(
+                [g(r[:2 * n].reshape(n, 2)).ravel(), g(r[2 * n:4 * n].reshape(n, 2)).ravel(),
+                 g(r[4 * n:])]))
         if self.last is not None:
-            data["acceleration"] = np.asarray(self.last.acceleration)
-            data["move_velocity"] = np.asarray(self.last.move_velocity)
-        data["ksp_guess"] = np.asarray(self.acc)
+            data["acceleration"] = g(np.asarray(self.last.acceleration))
+            data["move_velocity"] = g(np.asarray(self.last.move_velocity))
+        data["ksp_guess"] = g(np.asarray(self.acc))
         data["frame_time"] = np.array([f[0] for f in self.frames], dtype=float)
         data["frame_name"] = np.array([f[1] for f in self.frames], dtype="S")
         data["frame_n"] = np.array([f[2] for f in self.frames], dtype=np.int64)
@@ -288,6 +420,15 @@ class Simulation:
                  "options": json.dumps(self.options_used, sort_keys=True)}
         return data, attrs
 
+    def _by_id(self, a: np.ndarray) -> np.ndarray:
+        """One row per local fluid particle -> every rank's rows by global
+        id (the array itself on one rank)."""
+        if self.dd is None:
+            return a
+        ids = np.concatenate(self.dd.mpi.allgather(self.local_ids))
+        rows = np.concatenate(self.dd.mpi.allgather(np.asarray(a)))
+        return rows[np.argsort(ids, kind="stable")]
+
     def _restore_bookkeeping(self, r: restart.RestartData) -> None:
         self.step_count = r.step
         self.next_output = float(r.attrs.get("next_output", r.time))
@@ -305,7 +446,7 @@ class Simulation:
             self.frames = [(float(t), nm, int(k)) for t, nm, k in
                            zip(r.arrays["frame_time"], names, r.arrays["frame_n"])]
         if "ksp_guess" in r.arrays:
-            self.acc = np.array(r.arrays["ksp_guess"], dtype=float)
+            self.acc = np.array(r.arrays["ksp_guess"], dtype=float)[self.local_ids]
         if self.case.load_state is not None:
             self.case.load_state(r.prefixed("case"))
         if hasattr(self.quadrature, "load_state"):
@@ -331,7 +472,8 @@ class Simulation:
                  "dt": ts.getTimeStep() if ts else 0.0, "case": self.case.name,
                  "dim": self.dim, **extra}
         output.write_particles(path, fields, attrs,
-                               groups={"restart": self.restart_data()})
+                               groups={"restart": self.restart_data()},
+                               comm=self.dd.mpi if self.dd is not None else None)
         return fields
 
     # ------------------------------------------------------ initial conditions
@@ -342,12 +484,27 @@ class Simulation:
         v^0 itself unless ``zero_guess``."""
         x, _, rho = self.unpack(self.Y)
         vhat0 = np.asarray(vhat0, dtype=float)
-        if not np.any(vhat0):
+        if not self.allreduce(int(np.any(vhat0)), "max"):
             return np.zeros_like(vhat0)
         if not self.opts["init_solve"]:
             return vhat0.copy()
-        sf = self.particle_shape_functions(x, rho)
         n = self.n_fluid
+        comm = PETSc.COMM_SELF
+        if self.dd is None:
+            sf = self.particle_shape_functions(x, rho)
+            size = (n, n)
+        else:       # rows of this rank's particles, columns global (ghosts)
+            comm = self.comm
+            xe, _, re = self._extend(x, np.zeros_like(x), rho)
+            with self._Extended(self):
+                sfe = self.particle_shape_functions(xe, re)
+                cols = self._columns
+            ip = sfe.indptr[:n + 1].astype(np.int32)
+            from .mass import global_rows
+            ind, val = global_rows(ip, sfe.indices[:ip[-1]], sfe.N[:ip[-1]],
+                                   np.ascontiguousarray(cols, dtype=np.int64))
+            sf = None
+            size = ((n, self.n_fluid_global), (n, self.n_fluid_global))
         if self.n_fixed:     # prescribed parameters of the fixed nodes to the RHS
             # (mirror nodes: the mirror of v^0 itself stands in for the mirror
             # of the unknown parameters)
@@ -357,10 +514,10 @@ class Simulation:
                                     self.with_fixed(np.zeros_like(vhat0), self.fixed_v))
             vhat0 = vhat0 - vf
             sf = sf.fluid_columns(n)
-        A = PETSc.Mat().createAIJ(size=(n, n), csr=(sf.indptr, sf.indices, sf.N),
-                                  comm=PETSc.COMM_SELF)
+        csr = (ip, ind, val) if sf is None else (sf.indptr, sf.indices, sf.N)
+        A = PETSc.Mat().createAIJ(size=size, csr=csr, comm=comm)
         A.assemble()
-        ksp = PETSc.KSP().create(comm=PETSc.COMM_SELF)
+        ksp = PETSc.KSP().create(comm=comm)
         ksp.setOptionsPrefix("init_")
         ksp.setType(PETSc.KSP.Type.GMRES)
         ksp.getPC().setType(PETSc.PC.Type.JACOBI)
@@ -368,8 +525,7 @@ class Simulation:
         ksp.setInitialGuessNonzero(True)
         ksp.setOperators(A)
         ksp.setFromOptions()
-        b = PETSc.Vec().createSeq(n, comm=PETSc.COMM_SELF)
-        s = b.duplicate()
+        b, s = A.createVecs()
         out = np.empty_like(vhat0)
         self.init_iterations = []
         for c in range(2):
@@ -513,8 +669,17 @@ class Simulation:
 
     def evaluate(self, x, v, rho, t: float | None = None) -> Evaluation:
         """One evaluation of the discrete equations at state (x, v, rho) and
-        time ``t`` (for moving walls; default: the TS time)."""
+        time ``t`` (for moving walls; default: the TS time).  On several
+        ranks: of this rank's particles, with their ghosts."""
+        if self.dd is None:
+            return self._evaluate(x, v, rho, t)
+        xe, ve, re = self._extend(x, v, rho)
+        with self._Extended(self):
+            return self._evaluate(xe, ve, re, t)
+
+    def _evaluate(self, x, v, rho, t: float | None = None) -> Evaluation:
         n = self.n_fluid
+        nr = n if self._own is None else self._own     # rows owned
         if self.moving_walls:
             self.walls_at(t if t is not None else (self.ts.getTime() if self.ts else 0.0))
         x = self.wrap(x)
@@ -572,22 +737,26 @@ class Simulation:
         # the fixed nodes' rows are not unknowns (their acceleration is 0);
         # their share of the row sums (56) completes (57)
         self.lumped_boundary = float(lumped[n:].sum())
-        f, lumped = f[:n], lumped[:n]
+        f, lumped = f[:nr], lumped[:nr]
         mtype = self.opts["mass"]
         if mtype == "consistent":
             with timed("gsph.mass.assemble"):
                 qs = q.shape.fluid_columns(n)      # M_ff; M_fd a_d = 0
                 self.consistent.assemble(qs.indptr, qs.indices, qs.N,
-                                         q.density * q.weights, n)
+                                         q.density * q.weights, n, rows=nr,
+                                         columns=self._columns,
+                                         n_global=self.n_fluid_global)
             with timed("gsph.mass.solve"):
                 acc = self.consistent.solve(f, self.acc)
         elif mtype == "lumped":
             acc = f / lumped[:, None]
         else:
-            acc = f / self.mass[:, None]
+            acc = f / self.mass[:nr, None]
+        if nr < n:          # the ghosts' rates were only means to the owned rows
+            vhat, vmove, drho = vhat[:nr], vmove[:nr], drho[:nr]
         self.acc = acc
         self.n_evaluations += 1
-        self.fallback_fraction = float(sfp.fallback.mean()) if n else 0.0
+        self.fallback_fraction = float(sfp.fallback[:nr].mean()) if nr else 0.0
         ev = Evaluation(sfp, vhat, vmove, acc, drho, f, lumped, pq, contacts)
         self.last = ev
         return ev
@@ -625,9 +794,26 @@ class Simulation:
     def drift_rates(self, x, v, rho) -> tuple[np.ndarray, np.ndarray]:
         """Motion velocity and density rate for velocity parameters ``v``
         with the shape functions of the last evaluation (which must have been
-        at positions ``x``)."""
-        _, vmove, drho = self._motion(self.last.shape_particles, x, v, rho)
-        return vmove, drho
+        at positions ``x``; on several ranks the ghosts' new ``v`` come along
+        the last exchange, or after a migration everything afresh)."""
+        if self.dd is None:
+            _, vmove, drho = self._motion(self.last.shape_particles, x, v, rho)
+            return vmove, drho
+        n = self.n_fluid
+        if self._plan_valid:
+            (gv,) = self.dd.refresh([v])
+            xe, re = self._ext_state
+            ve = np.ascontiguousarray(np.concatenate([v, gv]))
+            sf = self.last.shape_particles
+        else:
+            xe, ve, re = self._extend(x, v, rho)
+            sf = None
+        with self._Extended(self):
+            if sf is None:
+                sf = self.particle_shape_functions(xe, re)
+                self.last.shape_particles = sf
+            _, vmove, drho = self._motion(sf, xe, ve, re)
+        return vmove[:n], drho[:n]
 
     def rhs(self, ts, t, Y, F) -> None:
         x, v, rho = self.unpack(Y)
@@ -648,6 +834,9 @@ class Simulation:
         vmax = float(np.sqrt((ev.move_velocity ** 2).sum(1)).max()) if self.n_fluid else 0.0
         amax = float(np.sqrt((ev.acceleration ** 2).sum(1)).max()) if self.n_fluid else 0.0
         rho_min = float(rho.min()) if self.n_fluid else self.rho0
+        if self.dd is not None:     # the global limits
+            vmax, amax = self.allreduce(np.array([vmax, amax]), "max")
+            rho_min = self.allreduce(rho_min, "min")
         # the bulk viscosity zeta = alpha rho c0 h adds to the viscous limit
         mu_eff = float(self.mu_p.max(initial=self.mu)) + self.zeta_per_rho * rho_min
         return integrator.stable_dt(self.h, self.c0, vmax, amax, mu_eff, rho_min,
@@ -663,7 +852,7 @@ class Simulation:
             raise SimulationDiverged(
                 f"time step {dt:.3e} s fell below -gsph_dt_min "
                 f"{self.opts['dt_min']:.3e} s; largest accelerations at "
-                + _worst(a, x, "|a|"), self.step_count, t)
+                + _worst(a, x, "|a|", ids=self.local_ids), self.step_count, t)
         # land exactly on output times and on the final time
         t_end = ts.getMaxTime()
         for target in (self.next_output, t_end):
@@ -699,6 +888,16 @@ class Simulation:
         every = self.opts["checkpoint_every"]
         if every > 0 and time.perf_counter() - self._last_checkpoint >= 60.0 * every:
             self.write_checkpoint()
+        if self.dd is not None and t < t_end - tol and self.step_count < ts.getMaxSteps():
+            # particles that left their slab (or a slab too full) move: the
+            # TS stops here and run() goes on with the new layout
+            x, _, _ = self.unpack(self.Y)
+            leave = int(np.any(self.dd.owner(x) != self.dd.rank))
+            rebalance = self.dd.needs_rebalance(self.n_fluid)
+            if self.allreduce(leave, "max") or rebalance:
+                self._migrate_pending = True
+                self._rebalance = rebalance
+                ts.setConvergedReason(PETSc.TS.ConvergedReason.CONVERGED_USER)
 
     def _guarded(self, fn):
         """petsc4py turns a Python exception in a callback into a PETSc error;
@@ -714,30 +913,38 @@ class Simulation:
 
     def check_state(self, t: float) -> None:
         """Stop on a non-finite state, a particle outside the domain box or
-        a density outside [0.5, 2] rho0, naming the worst particles."""
+        a density outside [0.5, 2] rho0, naming the worst particles (on
+        several ranks: every rank stops, with the first rank's finding)."""
+        msg = self._state_problem()
+        if self.dd is not None:
+            found = [m for m in self.dd.mpi.allgather(msg) if m]
+            msg = found[0] if found else None
+        if msg:
+            raise SimulationDiverged(msg, self.step_count, t)
+
+    def _state_problem(self) -> str | None:
         x, v, rho = self.unpack(self.Y)
+        ids = self.local_ids
         arr = self.Y.getArray(readonly=True)
         if not np.all(np.isfinite(arr)):
             bad = ~(np.isfinite(x).all(1) & np.isfinite(v).all(1) & np.isfinite(rho))
-            raise SimulationDiverged(
-                f"non-finite position, velocity or density in {int(bad.sum())} "
-                f"particles; first " + _worst(bad.astype(float), x, "non-finite"),
-                self.step_count, t)
+            return (f"non-finite position, velocity or density in {int(bad.sum())} "
+                    f"particles; first " + _worst(bad.astype(float), x, "non-finite",
+                                                  ids=ids))
         d = self.domain
         outside = np.maximum.reduce([d[0] - x[:, 0], x[:, 0] - d[1],
                                      d[2] - x[:, 1], x[:, 1] - d[3]])
         if outside.max(initial=0.0) > 0.0:
-            raise SimulationDiverged(
-                f"{int((outside > 0).sum())} particles outside the domain box "
-                f"x in [{d[0]:.4g}, {d[1]:.4g}], y in [{d[2]:.4g}, {d[3]:.4g}]; "
-                f"farthest " + _worst(outside, x, "distance"), self.step_count, t)
+            return (f"{int((outside > 0).sum())} particles outside the domain box "
+                    f"x in [{d[0]:.4g}, {d[1]:.4g}], y in [{d[2]:.4g}, {d[3]:.4g}]; "
+                    f"farthest " + _worst(outside, x, "distance", ids=ids))
         ratio = rho / self.rho0_p         # each particle's own fluid
         dev = np.maximum(0.5 - ratio, ratio - 2.0)
         if dev.max(initial=-1.0) > 0.0:
-            raise SimulationDiverged(
-                f"density outside [0.5, 2] rho0 in {int((dev > 0).sum())} "
-                f"particles; worst " + _worst(np.abs(ratio - 1.0), x, "rho/rho0", ratio),
-                self.step_count, t)
+            return (f"density outside [0.5, 2] rho0 in {int((dev > 0).sum())} "
+                    f"particles; worst " + _worst(np.abs(ratio - 1.0), x, "rho/rho0",
+                                                  ratio, ids=ids))
+        return None
 
     # ----------------------------------------------------------------- output
     def sync_swarm(self) -> dict[str, np.ndarray]:
@@ -746,10 +953,19 @@ class Simulation:
         nf = self.n_fluid
         # interpolated velocity (75) of the *current* state (the one stored
         # in the last evaluation belongs to a stage, not to this state)
-        sf = self.particle_shape_functions(x, rho)
-        self.update_mirror(x, rho)
-        vhat, _ = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx,
-                                        sf.dNy, self.nodal_velocity(v), rho)
+        if self.dd is None:
+            sf = self.particle_shape_functions(x, rho)
+            self.update_mirror(x, rho)
+            vhat, _ = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx,
+                                            sf.dNy, self.nodal_velocity(v), rho)
+        else:
+            xe, ve, re = self._extend(np.array(x), np.array(v), np.array(rho))
+            with self._Extended(self):
+                sf = self.particle_shape_functions(xe, re)
+                vhat, _ = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx,
+                                                sf.dNy, ve, re)
+            vhat = vhat[:nf]
+            self._plan_valid = False   # the leapfrog's shape functions are not these
         p = fluid.tait_pressure(rho, self.rho0_p, self.kappa_p, self.gamma)
         fl = slice(0, nf)
         with self.particles.fields("position", "nodal_velocity", "velocity",
@@ -762,15 +978,15 @@ class Simulation:
             VOL[fl, 0] = self.mass / rho
             P[fl, 0] = p
             if self.n_fixed:            # the boundary nodes' current parameters
-                fx = slice(nf + self.n_wall, nf + self.n_wall + self.n_fixed)
+                fx = slice(nf + self.n_wall_swarm, nf + self.n_wall_swarm + self.n_fixed)
                 V[fx] = self.fixed_v
                 VH[fx] = self.fixed_v
                 R[fx, 0] = self.fixed_rho
             if self.moving_walls:       # the walls where they are now
                 self.walls_at(self.ts.getTime() if self.ts is not None else 0.0)
-                wl = slice(nf, nf + self.n_wall)
-                X[wl] = self.wall_x
-                VH[wl] = self.wall_v
+                wl = slice(nf, nf + self.n_wall_swarm)
+                X[wl] = self.wall_x[:self.n_wall_swarm]
+                VH[wl] = self.wall_v[:self.n_wall_swarm]
         return {name: self.particles.get(name) for name in output.OUTPUT_FIELDS}
 
     def write_output(self, t: float, dt: float) -> None:
@@ -782,16 +998,28 @@ class Simulation:
             name = f"particles_{self.frame_index:04d}.h5"
             # the file's restart data lists itself among the frames
             self.frame_index += 1
-            self.frames.append((t, name, self.n_fluid + self.n_wall + self.n_fixed))
+            self.frames.append((t, name, self.n_fluid_global + self.n_wall + self.n_fixed))
             self.current_fields = self.write_state(os.path.join(self.output_dir, name))
             if self.case.png_frames and self.opts["png"]:
-                output.write_png(os.path.join(self.output_dir, name.replace(".h5", ".png")),
-                                 self.current_fields, t, self.case.name, color_by="fluid")
-            output.write_xdmf(os.path.join(self.output_dir, "particles.xdmf"),
-                              self.frames, self.dim)
+                self.write_png(os.path.join(self.output_dir, name.replace(".h5", ".png")),
+                               t, color_by="fluid")
+            if self.comm.getRank() == 0:
+                output.write_xdmf(os.path.join(self.output_dir, "particles.xdmf"),
+                                  self.frames, self.dim)
             if self.case.on_output is not None:
                 self.case.on_output(self)
             self._advance_output(t)
+
+    def write_png(self, path: str, t: float, color_by: str | None = None) -> None:
+        """A PNG of the current fields (every rank's, drawn by rank 0)."""
+        fields = self.current_fields
+        if self.dd is not None:
+            parts = self.dd.mpi.gather(fields, root=0)
+            if self.dd.rank != 0:
+                return
+            fields = {k: np.concatenate([p[k] for p in parts]) for k in fields}
+        kw = {} if color_by is None else {"color_by": color_by}
+        output.write_png(path, fields, t, self.case.name, **kw)
 
     def _advance_output(self, t):
         every = self.case.output_every
@@ -812,20 +1040,19 @@ class Simulation:
         if self.conserved_initial is None:
             self.conserved_initial = self.conserved(x, self.last.interpolated_velocity, rho)
         if r is not None and "acceleration" in r.arrays:
-            self.last.acceleration = np.array(r.arrays["acceleration"], dtype=float)
-            self.last.move_velocity = np.array(r.arrays["move_velocity"], dtype=float)
-            self.acc = np.array(r.arrays.get("ksp_guess", self.last.acceleration),
-                                dtype=float)
+            loc = self.local_ids
+            self.last.acceleration = np.array(r.arrays["acceleration"], dtype=float)[loc]
+            self.last.move_velocity = np.array(r.arrays["move_velocity"], dtype=float)[loc]
+            self.acc = np.array(r.arrays.get("ksp_guess", r.arrays["acceleration"]),
+                                dtype=float)[loc]
         dt0 = r.dt if (r is not None and r.dt > 0) else self.stable_dt()
         self._error = None
-        self.ts, self.pc = integrator.create_ts(
-            PETSc.COMM_SELF, self._guarded(self.rhs), self.Y, self.case.end_time,
-            dt0, self._guarded(self._prestep), self._guarded(self._poststep),
-            scheme=self.opts["scheme"], sim=self,
-            t0=r.time if r is not None else 0.0,
-            step0=r.step if r is not None else 0)
+        self._create_ts(dt0, r.time if r is not None else 0.0,
+                        r.step if r is not None else 0)
         if r is not None:
             history = r.arrays.get("rates") if r.attrs.get("scheme") == self.opts["scheme"] else None
+            if history is not None and self.dd is not None:
+                history = self._local_packed(history)
             integrator.restore_history(self.pc, self.Y, history)
         return self.ts
 
@@ -845,7 +1072,12 @@ class Simulation:
         t0 = time.perf_counter()
         old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         try:
-            ts.solve(self.Y)
+            while True:
+                self.ts.solve(self.Y)
+                if not self._migrate_pending:
+                    break
+                with timed("gsph.migrate"):     # new layout, new TS, go on
+                    self._migrate()
         except Exception as exc:
             # petsc4py hands back the callback's exception or a PETSc.Error
             self.failed = True
@@ -860,11 +1092,86 @@ class Simulation:
             for s, h in old.items():
                 signal.signal(s, h)
         self.wall_seconds = time.perf_counter() - t0
+        ts = self.ts
         t = ts.getTime()
         self.progress(t, self.step_count, ts.getTimeStep(), force=True)
         if not self.frames or abs(self.frames[-1][0] - t) > 1e-12 * max(1, t):
             self.write_output(t, ts.getTimeStep())
         return self.summary()
+
+    def _create_ts(self, dt0: float, t0: float, step0: int) -> None:
+        self._error = None
+        self.ts, self.pc = integrator.create_ts(
+            self.comm if self.dd else PETSc.COMM_SELF, self._guarded(self.rhs),
+            self.Y, self.case.end_time, dt0, self._guarded(self._prestep),
+            self._guarded(self._poststep), scheme=self.opts["scheme"], sim=self,
+            t0=t0, step0=step0)
+
+    def _local_packed(self, packed: np.ndarray) -> np.ndarray:
+        """A global [x, v, rho] array (by id, as in a file) -> this rank's."""
+        N, loc = self.n_fluid_global, self.local_ids
+        p = np.asarray(packed, dtype=float)
+        return np.concatenate([p[:2 * N].reshape(N, 2)[loc].ravel(),
+                               p[2 * N:4 * N].reshape(N, 2)[loc].ravel(),
+                               p[4 * N:][loc]])
+
+    def _migrate(self) -> None:
+        """Move the particles that left their slab to their new rank with
+        DMSwarm.migrate, carrying the integrator history along (predictor-
+        corrector rates, last acceleration and motion velocity, KSP guess),
+        then rebuild the state Vec and the TS and restore the history."""
+        self._migrate_pending = False
+        dd, n = self.dd, self.n_fluid
+        ts = self.ts
+        t, dt, steps = ts.getTime(), ts.getTimeStep(), self.step_count
+        x, v, rho = (np.array(a) for a in self.unpack(self.Y))
+        if self._rebalance:
+            dd.balance(x)
+        rates = getattr(self.pc, "rates", None)
+        has_rates = self.allreduce(int(rates is not None), "max")
+        r = (rates.getArray(readonly=True) if rates is not None
+             else np.zeros(5 * n))
+        hist = np.column_stack([r[:2 * n].reshape(n, 2), r[2 * n:4 * n].reshape(n, 2),
+                                r[4 * n:], self.last.acceleration,
+                                self.last.move_velocity, self.acc])
+        sw = self.particles.swarm
+        with self.particles.fields("position", "nodal_velocity", "density", "mass",
+                                   "history") as (X, V, R, M, H):
+            X[:n], V[:n], R[:n, 0], M[:n, 0], H[:n] = x, v, rho, self.mass, hist
+        dest = np.full(self.particles.n_local, dd.rank, dtype=np.int32)
+        dest[:n] = dd.owner(x)
+        rk = sw.getField("DMSwarm_rank")
+        rk[:] = dest
+        sw.restoreField("DMSwarm_rank")
+        sw.migrate(remove_sent_points=True)
+        # this rank's particles: fluid by id, then its walls (rank 0)
+        fields = {k: self.particles.get(k) for k in self.particles.names()}
+        order = np.lexsort((fields["id"], fields["kind"]))
+        for k, a in fields.items():
+            self.particles.set(k, a[order])
+        kind = fields["kind"][order]
+        nf = int((kind == FLUID).sum())
+        fl = slice(0, nf)
+        self.n_fluid = nf
+        self.local_ids = fields["id"][order][fl].astype(np.int64)
+        self.mass = fields["mass"][order][fl].copy()
+        self._set_fluid_ids(fields["fluid"][order][fl])
+        h = fields["history"][order][fl].reshape(nf, -1)
+        x, v, rho = (fields["position"][order][fl], fields["nodal_velocity"][order][fl],
+                     fields["density"][order][fl])
+        self.Y.destroy()
+        self.Y = self._state_vec(nf)
+        self.Y.getArray()[:] = np.concatenate([x.ravel(), v.ravel(), rho])
+        self.last.acceleration = np.ascontiguousarray(h[:, 5:7])
+        self.last.move_velocity = np.ascontiguousarray(h[:, 7:9])
+        self.acc = np.ascontiguousarray(h[:, 9:11])
+        self._plan_valid = False          # ghosts and shape functions afresh
+        ts.destroy()
+        self._create_ts(dt, t, steps)
+        packed = (np.concatenate([h[:, 0:2].ravel(), h[:, 2:4].ravel(), h[:, 4]])
+                  if has_rates else None)
+        integrator.restore_history(self.pc, self.Y, packed)
+        self.n_migrations = getattr(self, "n_migrations", 0) + 1
 
     def _on_signal(self, signum, frame) -> None:
         """SIGINT/SIGTERM: finish the step, write checkpoint.h5, stop (a
@@ -878,11 +1185,16 @@ class Simulation:
         steps = self.step_count
         # a restarted run's speed counts the steps of this process only
         ran = steps - (self.restarted.step if self.restarted is not None else 0)
-        n_all = self.n_fluid + self.n_wall + self.n_fixed
+        n_all = self.n_fluid_global + self.n_wall + self.n_fixed
         its = self.consistent.iterations if self.consistent else []
+        lumped = (float(self.last.lumped_mass.sum()) + getattr(self, "lumped_boundary", 0.0)
+                  if self.last is not None else 0.0)
+        mass_final, lumped, n_fb = self.allreduce(np.array(
+            [float(self.mass.sum()), lumped, self.fallback_fraction * self.n_fluid]))
         s = {
             "case": self.case.name, "dim": self.dim,
-            "n_fluid": self.n_fluid, "n_wall": self.n_wall, "n_fixed": self.n_fixed,
+            "n_fluid": self.n_fluid_global, "n_wall": self.n_wall, "n_fixed": self.n_fixed,
+            "ranks": self.comm.getSize(),
             "steps": steps,
             "final_time": ts.getTime() if ts else 0.0,
             "wall_seconds": getattr(self, "wall_seconds", 0.0),
@@ -897,15 +1209,16 @@ class Simulation:
             "h": self.h, "dx": self.case.dx, "c0": self.c0, "mu": self.mu,
             "wall_strength": self.wall_A,
             "total_mass_initial": self.total_mass_initial,
-            "total_mass_final": float(self.mass.sum()),
+            "total_mass_final": float(mass_final),
             # (57): the row-sum masses of the fluid (and boundary) nodes
-            "total_lumped_mass_final": (float(self.last.lumped_mass.sum())
-                                        + getattr(self, "lumped_boundary", 0.0)
-                                        if self.last is not None else 0.0),
+            "total_lumped_mass_final": float(lumped),
             "mass_ksp_iterations_mean": float(np.mean(its)) if its else 0.0,
-            "mls_fallback_fraction": self.fallback_fraction,
-            "max_rss_mb": max_rss_mb(),
+            "mls_fallback_fraction": float(n_fb) / max(self.n_fluid_global, 1),
+            "max_rss_mb": self.allreduce(max_rss_mb(), "max"),
         }
+        if self.dd is not None:
+            s["migrations"] = getattr(self, "n_migrations", 0)
+            s["rebalances"] = self.dd.n_rebalances
         s.update(self._conservation_summary())
         if hasattr(self.quadrature, "summary"):
             s.update(self.quadrature.summary())
@@ -917,7 +1230,7 @@ class Simulation:
         """Initial and final momentum and energy, their drifts, and the mass
         identity (57) of the row-sum lumping."""
         c0 = self.conserved_initial
-        if c0 is None or self.n_fluid == 0:
+        if c0 is None or self.n_fluid_global == 0:
             return {}
         x, _, rho = self.unpack(self.Y)
         fields = getattr(self, "current_fields", None)
@@ -928,9 +1241,11 @@ class Simulation:
         c1 = self.conserved(x, vhat, rho)
         m = self.total_mass_initial
         # momentum drift relative to sum m |v^| (the drop's momentum is 0)
-        pscale = max(float((self.mass * np.sqrt((vhat ** 2).sum(1))).sum()), 1e-300)
+        pscale = max(self.allreduce(float((self.mass * np.sqrt((vhat ** 2).sum(1))).sum())),
+                     1e-300)
         escale = max(abs(c0["energy"]), 1e-300)
-        lumped = (float(self.last.lumped_mass.sum()) + getattr(self, "lumped_boundary", 0.0)
+        lumped = (self.allreduce(float(self.last.lumped_mass.sum())
+                                 + getattr(self, "lumped_boundary", 0.0))
                   if self.last is not None else m)
         return {"momentum_initial": c0["momentum"], "momentum_final": c1["momentum"],
                 "momentum_drift": float(np.hypot(*np.subtract(c1["momentum"],
@@ -954,12 +1269,14 @@ class Simulation:
 
 
 def _worst(score: np.ndarray, x: np.ndarray, label: str, values=None,
-           k: int = 3) -> str:
+           k: int = 3, ids=None) -> str:
     """'particles (ids) [..] at (x, y), .. (label ..)' for the k largest
-    scores (``values`` shown instead of the scores if given)."""
+    scores (``values`` shown instead of the scores if given; ``ids``: the
+    global ids of the rows)."""
     score = np.where(np.isfinite(score), score, np.inf)
     idx = np.argsort(-score, kind="stable")[:k]
     shown = score if values is None else np.asarray(values)
     pos = ", ".join(f"({x[i, 0]:.4g}, {x[i, 1]:.4g})" for i in idx)
     val = ", ".join(f"{shown[i]:.4g}" for i in idx)
-    return f"particles (ids) {idx.tolist()} at {pos} ({label} {val})"
+    shown_ids = idx if ids is None else np.asarray(ids)[idx]
+    return f"particles (ids) {shown_ids.tolist()} at {pos} ({label} {val})"

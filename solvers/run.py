@@ -28,11 +28,6 @@ def main(argv: list[str] | None = None) -> int:
 
     cases.declare_all()
     db = PETSc.Options()
-    if PETSc.COMM_WORLD.getSize() > 1:
-        if PETSc.COMM_WORLD.getRank() == 0:
-            print("gsph: error: this version runs on one MPI rank; start it "
-                  "without mpiexec (or with -n 1)", file=sys.stderr)
-        return 2
     if db.hasName("help") or db.hasName("h"):
         options.print_help()
         return 0
@@ -41,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
         return _run(argv, db, unknown)
     finally:        # misspelled options, at the end of every run (-options_left style)
         for msg in unknown:
-            print(f"gsph: warning: {msg}", file=sys.stderr)
+            print(f"gsph: warning: {msg}", file=_stderr())
 
 
 def _run(argv, db, unknown: list[str]) -> int:
@@ -77,27 +72,28 @@ def _run(argv, db, unknown: list[str]) -> int:
         created = not os.path.exists(out_dir)
         _prepare_dir(out_dir)
     except (options.OptionError, ValueError) as exc:
-        print(f"gsph: error: {exc}", file=sys.stderr)
+        print(f"gsph: error: {exc}", file=_stderr())
         return 2
     rank = PETSc.COMM_WORLD.getRank()
     unknown.extend(options.unknown_options())
     for msg in unknown:
-        print(f"gsph: warning: {msg}", file=sys.stderr)
+        print(f"gsph: warning: {msg}", file=_stderr())
     try:
         sim = Simulation(case, opts, output_dir=out_dir, restart_from=rdata,
                          options_used=used)
     except MassSolveError as exc:
-        print(f"gsph: set-up failed: {exc}", file=sys.stderr)
+        print(f"gsph: set-up failed: {exc}", file=_stderr())
         return 3
     except (options.OptionError, ValueError) as exc:     # inconsistent set-up
-        print(f"gsph: error: {exc}", file=sys.stderr)
-        if created and not os.listdir(out_dir):         # leave nothing behind
+        print(f"gsph: error: {exc}", file=_stderr())
+        PETSc.COMM_WORLD.barrier()
+        if rank == 0 and created and not os.listdir(out_dir):   # leave nothing behind
             os.rmdir(out_dir)
         return 2
     if rank == 0:
         start = (f"restart from {rdata.path} (step {rdata.step}, t = {rdata.time:.6g} s)"
                  if rdata is not None else "")
-        print(f"gsph: case {case.name}: {sim.n_fluid} fluid + {sim.n_wall} wall "
+        print(f"gsph: case {case.name}: {sim.n_fluid_global} fluid + {sim.n_wall} wall "
               f"particles, dx = {case.dx:.4g} m, h = {sim.h:.4g} m, mass "
               f"{opts['mass']}, shape {opts['shape']}, quadrature "
               f"{opts['quadrature']}, to t = {case.end_time:g} s"
@@ -107,7 +103,7 @@ def _run(argv, db, unknown: list[str]) -> int:
     except RunInterrupted as exc:
         print(f"gsph: {exc} at step {exc.step}, t = {exc.time:.6g} s; checkpoint "
               f"{exc.path}; continue with: gsph -gsph_restart {exc.path}",
-              file=sys.stderr)
+              file=_stderr())
         return 128 + exc.signum
     except (SimulationDiverged, MassSolveError) as exc:
         step = getattr(exc, "step", sim.step_count)
@@ -119,16 +115,16 @@ def _run(argv, db, unknown: list[str]) -> int:
             path = f"(could not write the failed state: {wexc})"
         print(f"gsph: run stopped at step {step}, t = {t:.6g} s: {exc}\n"
               f"gsph: failed state: {path}; earlier outputs in {out_dir} are "
-              f"intact", file=sys.stderr)
+              f"intact", file=_stderr())
         return 3
     summary["output_dir"] = os.path.abspath(out_dir)
     summary["command"] = " ".join(["gsph"] + argv[1:])
     if rdata is not None:
         summary["restarted_from"] = os.path.abspath(rdata.path)
-    output.write_json(os.path.join(out_dir, "summary.json"), summary)
+    if rank == 0:
+        output.write_json(os.path.join(out_dir, "summary.json"), summary)
     if opts["png"]:
-        output.write_png(os.path.join(out_dir, "last_frame.png"),
-                         sim.current_fields, summary["final_time"], case.name)
+        sim.write_png(os.path.join(out_dir, "last_frame.png"), summary["final_time"])
     if rank == 0:
         print(f"gsph: {summary['steps']} steps to t = {summary['final_time']:.6g} s "
               f"in {summary['wall_seconds']:.1f} s "
@@ -137,6 +133,20 @@ def _run(argv, db, unknown: list[str]) -> int:
               f"particles_*.h5, summary.json, last_frame.png)")
     sim.destroy()
     return 0
+
+
+class _Null:
+    def write(self, *_):
+        pass
+
+    def flush(self):
+        pass
+
+
+def _stderr():
+    """stderr on rank 0; the other ranks' messages (the same) are dropped."""
+    from petsc4py import PETSc
+    return sys.stderr if PETSc.COMM_WORLD.getRank() == 0 else _Null()
 
 
 def _check_end(db, case, rdata) -> None:

@@ -1,0 +1,161 @@
+"""Domain decomposition for ``mpiexec -n P gsph ...``.
+
+Decisions (documented in the README, "Running with MPI"):
+
+- **Subdomains**: slabs along x, the one-dimensional case of a recursive
+  bisection: the P-1 cut positions are the quantiles of the fluid
+  particles' x, recomputed from the particle counts whenever the most
+  loaded rank holds more than ``imbalance`` times the mean.  A fluid
+  particle belongs to the rank whose slab holds it; after every step the
+  particles that left their rank's slab are moved with ``DMSwarm.migrate``.
+- **Ghosts**: every evaluation, each rank receives copies (position,
+  velocity parameters, density, mass, fluid id, PETSc global row) of the
+  other ranks' fluid particles within ``halo`` = two kernel supports of the
+  x-extent of its own particles.  One support is what a node's quadrature
+  points reach, the second what those points' shape functions reach, so
+  every quantity of an owned row (force, row-sum mass, consistent-mass row,
+  continuity, interpolated velocity) is computed on one rank from complete
+  neighbourhoods: the ghost quadrature points are evaluated redundantly
+  and no partial sums travel back (one exchange per evaluation, not two).
+- **Walls**: the wall particles are few (O(N^(1/2)) in 2D) and move only
+  by prescription; every rank keeps all of them for the boundary forces,
+  and rank 0 owns them in the swarm (and the output).
+
+Everything here is collective on the communicator.
+"""
+from __future__ import annotations
+
+import numpy as np
+from mpi4py import MPI
+
+
+class Decomposition:
+    """Slab decomposition along x with ghost exchange (see module doc)."""
+
+    def __init__(self, comm, halo: float, imbalance: float = 1.1):
+        self.mpi = comm.tompi4py() if hasattr(comm, "tompi4py") else comm
+        self.size = self.mpi.Get_size()
+        self.rank = self.mpi.Get_rank()
+        self.halo = float(halo)
+        self.imbalance = float(imbalance)
+        self.cuts = np.array([-np.inf, np.inf])
+        self.plan: list[np.ndarray] | None = None     # send indices per rank
+        self.counts_recv: np.ndarray | None = None
+        self.n_rebalances = 0
+
+    # ------------------------------------------------------------ ownership
+    def balance(self, x: np.ndarray) -> None:
+        """Cut positions at the quantiles of every rank's fluid x
+        (``x``: this rank's positions)."""
+        allx = np.sort(np.concatenate(self.mpi.allgather(np.asarray(x)[:, 0])))
+        n = len(allx)
+        cuts = [-np.inf]
+        for r in range(1, self.size):
+            k = (r * n) // self.size
+            if n == 0:
+                cuts.append(0.0)
+            elif k <= 0:
+                cuts.append(allx[0])
+            elif k >= n:
+                cuts.append(np.nextafter(allx[-1], np.inf))
+            else:       # midway between the two particles at the quantile
+                cuts.append(0.5 * (allx[k - 1] + allx[k]))
+        cuts.append(np.inf)
+        self.cuts = np.array(cuts)
+        self.n_rebalances += 1
+
+    def owner(self, x: np.ndarray) -> np.ndarray:
+        """The rank owning each position (by its slab)."""
+        return np.searchsorted(self.cuts[1:-1], np.asarray(x)[:, 0], side="right")
+
+    def needs_rebalance(self, n_local: int) -> bool:
+        counts = np.array(self.mpi.allgather(int(n_local)))
+        mean = counts.mean() if counts.size else 0.0
+        return bool(mean > 0 and counts.max() > self.imbalance * mean)
+
+    # ---------------------------------------------------------------- ghosts
+    def exchange(self, x: np.ndarray, columns: list[np.ndarray]) -> list[np.ndarray]:
+        """Ghosts for this rank: the other ranks' rows of ``columns`` (arrays
+        with one row per local particle) whose positions ``x`` lie within
+        ``halo`` of the x-extent of this rank's particles.  Stores the plan
+        for :meth:`refresh`.  Returns the received arrays (source rank
+        order, then the source's local order)."""
+        x = np.asarray(x)
+        lo, hi = ((float(x[:, 0].min()), float(x[:, 0].max())) if len(x)
+                  else (np.inf, -np.inf))
+        ext = np.array(self.mpi.allgather((lo, hi)), dtype=float)
+        plan = []
+        for q in range(self.size):
+            if q == self.rank or not len(x) or ext[q, 0] > ext[q, 1]:
+                plan.append(np.zeros(0, dtype=np.int64))
+                continue
+            sel = (x[:, 0] >= ext[q, 0] - self.halo) & (x[:, 0] <= ext[q, 1] + self.halo)
+            plan.append(np.flatnonzero(sel))
+        self.plan = plan
+        send = np.array([len(p) for p in plan], dtype=np.int64)
+        self.counts_recv = np.array(self.mpi.alltoall(send.tolist()), dtype=np.int64)
+        return self.refresh(columns)
+
+    def refresh(self, columns: list[np.ndarray]) -> list[np.ndarray]:
+        """Send the rows of ``columns`` along the plan of the last
+        :meth:`exchange` (same particles, new values)."""
+        cols = [np.asarray(c, dtype=float).reshape(len(c), -1) for c in columns]
+        widths = [c.shape[1] for c in cols]
+        w = sum(widths)
+        idx = np.concatenate(self.plan) if self.plan else np.zeros(0, dtype=np.int64)
+        sendbuf = (np.ascontiguousarray(np.concatenate([c[idx] for c in cols], axis=1))
+                   if w else np.zeros((len(idx), 0)))
+        scount = np.array([len(p) for p in self.plan], dtype=np.int64) * w
+        rcount = self.counts_recv * w
+        sdisp = np.concatenate([[0], np.cumsum(scount)[:-1]])
+        rdisp = np.concatenate([[0], np.cumsum(rcount)[:-1]])
+        recv = np.empty(int(rcount.sum()), dtype=float)
+        self.mpi.Alltoallv([sendbuf.ravel(), (scount, sdisp), MPI.DOUBLE],
+                           [recv, (rcount, rdisp), MPI.DOUBLE])
+        recv = recv.reshape(-1, w) if w else recv.reshape(0, 0)
+        out, c0 = [], 0
+        for c, wd in zip(columns, widths):
+            a = recv[:, c0:c0 + wd]
+            c0 += wd
+            shape = (len(a),) + tuple(np.shape(c)[1:])
+            out.append(np.ascontiguousarray(a).reshape(shape))
+        return out
+
+    # ---------------------------------------------------------------- blocks
+    def offset(self, n_local: int) -> int:
+        """This rank's first PETSc global row (rows follow the ranks)."""
+        return int(self.mpi.exscan(int(n_local)) or 0)
+
+
+def by_id_blocks(mpi, ids: np.ndarray, arrays: dict[str, np.ndarray], n_total: int):
+    """Redistribute rows so that rank r holds the ids of its contiguous block
+    ``[r N/P, (r+1) N/P)`` sorted; returns (start, {name: rows})."""
+    size, rank = mpi.Get_size(), mpi.Get_rank()
+    bounds = np.array([(r * n_total) // size for r in range(size + 1)])
+    ids = np.asarray(ids, dtype=np.int64)
+    dest = np.searchsorted(bounds[1:], ids, side="right")
+    order = np.argsort(dest, kind="stable")
+    scount = np.bincount(dest, minlength=size)
+    rcount = np.array(mpi.alltoall(scount.tolist()), dtype=np.int64)
+    out = {}
+    got_ids = _alltoallv(mpi, ids[order].astype(float)[:, None], scount, rcount)[:, 0]
+    got_ids = got_ids.astype(np.int64)
+    srt = np.argsort(got_ids, kind="stable")
+    for name, a in arrays.items():
+        a = np.asarray(a)
+        flat = a.reshape(len(a), -1)[order].astype(float)
+        r = _alltoallv(mpi, flat, scount, rcount)[srt]
+        out[name] = r.reshape((len(r),) + a.shape[1:]).astype(a.dtype)
+    return int(bounds[rank]), got_ids[srt], out
+
+
+def _alltoallv(mpi, rows: np.ndarray, scount, rcount) -> np.ndarray:
+    w = rows.shape[1]
+    sc = np.asarray(scount, dtype=np.int64) * w
+    rc = np.asarray(rcount, dtype=np.int64) * w
+    sd = np.concatenate([[0], np.cumsum(sc)[:-1]])
+    rd = np.concatenate([[0], np.cumsum(rc)[:-1]])
+    recv = np.empty(int(rc.sum()), dtype=float)
+    mpi.Alltoallv([np.ascontiguousarray(rows).ravel(), (sc, sd), MPI.DOUBLE],
+                  [recv, (rc, rd), MPI.DOUBLE])
+    return recv.reshape(-1, w)
