@@ -173,6 +173,9 @@ declare("gsph_dt", float, -1.0, "fixed time step (<=0: adaptive from the three "
         "limits)", group=G)
 declare("gsph_dt_min", float, 1e-12, "stop when the adaptive dt falls below this",
         group=G, positive=True)
+declare("gsph_debug", bool, False, "check after every step that no particle "
+        "was lost or duplicated (global count, ids, total mass; always checked "
+        "at the end)", group=G)
 declare("gsph_mpi_imbalance", float, 1.1, "under mpiexec: recompute the slab "
         "cuts from the particle counts when a rank holds more than this times "
         "the mean number of fluid particles", group=G, positive=True)

@@ -127,7 +127,8 @@ class Simulation:
             self._check_parallel_support(case, opts)
             self.dd = Decomposition(comm, halo=2.0 * self.cutoff * (1.0 + 1e-9),
                                     imbalance=opts["mpi_imbalance"])
-            xall = np.asarray(case.fluid_position, dtype=float).reshape(-1, 2)
+            xall = np.asarray(case.fluid_position if restart_from is None
+                              else restart_from.fluid["position"], dtype=float).reshape(-1, 2)
             self.dd.balance(xall if comm.getRank() == 0 else xall[:0])
             self.local_ids = np.flatnonzero(self.dd.owner(xall) == comm.getRank())
         self._set_fluid_ids(fid_all[self.local_ids])
@@ -432,6 +433,9 @@ class Simulation:
     def _restore_bookkeeping(self, r: restart.RestartData) -> None:
         self.step_count = r.step
         self.next_output = float(r.attrs.get("next_output", r.time))
+        # an output file stores the output time it was written at: the next
+        # one comes after it (else a restart writes a frame one step in)
+        self._advance_output(r.time)
         self.total_mass_initial = float(r.attrs.get("total_mass_initial",
                                                     self.mass.sum()))
         self.frame_index = int(r.attrs.get("frame_index", 0))
@@ -875,6 +879,8 @@ class Simulation:
             y = self.Y.getArray()
             y[:2 * n] = self.periodic.wrap(y[:2 * n].reshape(n, 2)).ravel()
         self.check_state(t)
+        if self.opts["debug"]:
+            self.check_particles()
         if self.case.on_step is not None:
             self.case.on_step(self)
         tol = 1e-9 * min(self.case.output_every, ts.getMaxTime())
@@ -921,6 +927,25 @@ class Simulation:
             msg = found[0] if found else None
         if msg:
             raise SimulationDiverged(msg, self.step_count, t)
+
+    def check_particles(self) -> None:
+        """No fluid particle lost or duplicated (by migration): the global
+        count, the sums of the ids and of their squares, and the total
+        physical mass equal those at the start."""
+        N = self.n_fluid_global
+        ids = self.local_ids.astype(np.int64)
+        got = self.allreduce(np.array([self.n_fluid, ids.sum(), (ids * ids).sum()],
+                                      dtype=np.int64))
+        want = np.array([N, N * (N - 1) // 2, (N - 1) * N * (2 * N - 1) // 6])
+        mass = self.allreduce(float(self.mass.sum()))
+        m0 = self.total_mass_initial
+        if not (np.array_equal(got, want) and abs(mass - m0) <= 1e-12 * abs(m0)):
+            raise SimulationDiverged(
+                f"particles lost or duplicated: {got[0]} fluid particles "
+                f"(expected {N}), id sums {got[1]}/{got[2]} (expected "
+                f"{want[1]}/{want[2]}), mass {mass:.12g} kg (expected "
+                f"{m0:.12g} kg)", self.step_count,
+                self.ts.getTime() if self.ts is not None else 0.0)
 
     def _state_problem(self) -> str | None:
         x, v, rho = self.unpack(self.Y)
@@ -1092,6 +1117,7 @@ class Simulation:
             for s, h in old.items():
                 signal.signal(s, h)
         self.wall_seconds = time.perf_counter() - t0
+        self.check_particles()
         ts = self.ts
         t = ts.getTime()
         self.progress(t, self.step_count, ts.getTimeStep(), force=True)

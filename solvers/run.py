@@ -70,6 +70,7 @@ def _run(argv, db, unknown: list[str]) -> int:
         out_dir = opts["output_dir"] or (rdata.directory if rdata is not None
                                          else os.path.join("out", case.name))
         created = not os.path.exists(out_dir)
+        PETSc.COMM_WORLD.barrier()        # every rank looked before any creates
         _prepare_dir(out_dir)
     except (options.OptionError, ValueError) as exc:
         print(f"gsph: error: {exc}", file=_stderr())

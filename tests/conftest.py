@@ -23,6 +23,21 @@ def run_gsph(*args, check=True, timeout=600):
     return proc
 
 
+def run_mpi(n, *args, check=True, timeout=600):
+    """Run ``mpiexec -n n gsph ...`` (one numba thread per rank; more ranks
+    than cores allowed, idle ranks yield the core)."""
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1",
+               OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", NUMBA_NUM_THREADS="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1", OMPI_MCA_mpi_yield_when_idle="1")
+    proc = subprocess.run(["mpiexec", "-n", str(n), GSPH, *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout, env=env,
+                          cwd=ROOT)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"mpiexec -n {n} gsph {' '.join(map(str, args))} exited "
+                             f"{proc.returncode}\n{proc.stdout}\n{proc.stderr}")
+    return proc
+
+
 def make_sim(case="elliptical_drop", output_dir=None, **opts):
     """Build a Simulation with the given -gsph_* options (removed after)."""
     from petsc4py import PETSc

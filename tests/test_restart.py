@@ -143,3 +143,21 @@ def test_checkpoint_every_wall_clock_minutes(tmp_path):
     with h5py.File(tmp_path / "checkpoint.h5", "r") as f:
         assert "rates" in f["restart"] and json.loads(f["restart"].attrs["options"])[
             "gsph_case"] == "elliptical_drop"
+
+
+def test_restart_in_place_continues_the_frame_series(tmp_path):
+    """Restarting from a frame into its own directory writes the later
+    output times only (it used to write an extra frame one step in)."""
+    args = ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "6", "-gsph_shape", "shepard",
+            "-gsph_dam_break_output_every", "0.01", "-ts_max_time", "0.03") + QUIET
+    run_gsph(*args, "-gsph_output_dir", tmp_path)
+    want = [read(p)[1]["time"] for p in sorted(glob.glob(str(tmp_path / "particles_*.h5")))]
+    final = read(last_frame(tmp_path))[0]
+    for p in sorted(glob.glob(str(tmp_path / "particles_*.h5")))[2:]:
+        os.remove(p)
+    run_gsph("-gsph_restart", tmp_path / "particles_0001.h5", "-ts_max_time", "0.03")
+    got = [read(p)[1]["time"] for p in sorted(glob.glob(str(tmp_path / "particles_*.h5")))]
+    assert got == pytest.approx(want) and len(got) == 4
+    again = read(last_frame(tmp_path))[0]
+    for k in OUTPUT_FIELDS:
+        np.testing.assert_array_equal(final[k], again[k])

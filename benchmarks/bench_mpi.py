@@ -1,0 +1,125 @@
+"""Strong scaling of ``gsph`` from 1 to 2 MPI ranks on the dam break.
+
+What it measures
+----------------
+The named configuration ``dam_break-<N>k-lumped`` (default nx = 224:
+100,352 fluid + 10,753 wall particles, linear MLS, lumped mass, nodal
+quadrature) runs for a fixed number of steps, first on one rank, then under
+``mpiexec -n 2``, each under ``/usr/bin/time -v`` with ``-log_view``; the
+runs alternate ``--repeat`` times and the best loop time of each rank count
+is kept.  Printed per rank count:
+
+- particle-steps/s: (fluid + wall) x steps / loop seconds (``wall_seconds``
+  of ``summary.json``: the time-stepping loop only);
+- peak RSS MiB: the largest process's "Maximum resident set size";
+- parallel efficiency: T1 / (P TP);
+- the fraction of the loop in ghost exchange (``gsph.ghosts``) and in
+  migration (``gsph.migrate``, which includes the TS rebuild), from the
+  ``-log_view`` event table (maximum over ranks);
+- migrations and rebalances (``summary.json``).
+
+Run (from the repository root, after ``make install``)::
+
+    .venv/bin/python benchmarks/bench_mpi.py
+    .venv/bin/python benchmarks/bench_mpi.py --nx 100 --steps 20 --repeat 1
+
+Plain standard library.  Each rank runs one numba thread
+(``NUMBA_NUM_THREADS=1``), so the one-rank figure is a one-core figure.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
+TIME = "/usr/bin/time"
+EVENTS = ("gsph.ghosts", "gsph.migrate", "gsph.neighbors", "gsph.shape",
+          "gsph.forces", "gsph.rates", "gsph.walls", "gsph.output")
+
+
+def env() -> dict:
+    return dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+                OMPI_MCA_rmaps_base_oversubscribe="1", NUMBA_NUM_THREADS="1")
+
+
+def events(text: str) -> dict[str, float]:
+    """Max seconds over ranks per gsph event (-log_view event table:
+    name, count max, ratio, time max, ...)."""
+    out = {}
+    for line in text.splitlines():
+        parts = line.split()
+        if parts and parts[0] in EVENTS and len(parts) > 3:
+            try:
+                out[parts[0]] = float(parts[3])
+            except ValueError:
+                pass
+    return out
+
+
+def run(ranks: int, nx: int, steps: int, extra: list[str]) -> dict:
+    with tempfile.TemporaryDirectory(prefix="gsph_mpi_") as tmp:
+        out = os.path.join(tmp, "out")
+        cmd = [GSPH, "-gsph_case", "dam_break", "-gsph_dam_break_nx", str(nx),
+               "-gsph_output_dir", out, "-ts_max_steps", str(steps),
+               "-gsph_monitor_every", "-1", "-gsph_png", "0",
+               "-gsph_dam_break_output_every", "1e9", "-log_view", *extra]
+        if ranks > 1:
+            cmd = ["mpiexec", "-n", str(ranks), TIME, "-v", *cmd]
+        else:
+            cmd = [TIME, "-v", *cmd]
+        p = subprocess.run(cmd, capture_output=True, text=True, env=env())
+        if p.returncode != 0:
+            raise SystemExit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stderr[-2000:]}")
+        s = json.load(open(os.path.join(out, "summary.json")))
+    rss = [int(m) / 1024.0 for m in
+           re.findall(r"Maximum resident set size \(kbytes\):\s*(\d+)", p.stderr)]
+    n = s["n_fluid"] + s["n_wall"]
+    return {"ranks": ranks, "particles": n, "steps": s["steps"],
+            "seconds": s["wall_seconds"],
+            "pss": n * s["steps"] / s["wall_seconds"],
+            "rss_mb": max(rss) if rss else float("nan"),
+            "events": events(p.stdout), "migrations": s.get("migrations", 0),
+            "rebalances": s.get("rebalances", 0)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--nx", type=int, default=224, help="dam-break column resolution")
+    ap.add_argument("--steps", type=int, default=60)
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--ranks", type=int, default=2)
+    ap.add_argument("--json", help="write the records here")
+    ap.add_argument("extra", nargs="*", help="more gsph options (after --)")
+    a = ap.parse_args(argv)
+    best: dict[int, dict] = {}
+    for _ in range(a.repeat):
+        for r in (1, a.ranks):
+            rec = run(r, a.nx, a.steps, a.extra)
+            if r not in best or rec["seconds"] < best[r]["seconds"]:
+                best[r] = rec
+    one = best[1]
+    name = f"dam_break-{one['particles'] / 1000:.0f}k-lumped"
+    print(f"strong scaling, {name} (nx {a.nx}, {a.steps} steps, best of {a.repeat})")
+    print(f"{'ranks':>5} {'particles':>9} {'loop s':>8} {'p-steps/s':>10} {'eff.':>6} "
+          f"{'ghosts %':>8} {'migr. %':>8} {'migr.':>6} {'peak RSS MiB':>12}")
+    for r in sorted(best):
+        b = best[r]
+        eff = one["seconds"] / (r * b["seconds"])
+        g = 100 * b["events"].get("gsph.ghosts", 0.0) / b["seconds"]
+        m = 100 * b["events"].get("gsph.migrate", 0.0) / b["seconds"]
+        print(f"{r:>5} {b['particles']:>9} {b['seconds']:>8.2f} {b['pss']:>10.3g} "
+              f"{eff:>6.1%} {g:>8.1f} {m:>8.1f} {b['migrations']:>6} {b['rss_mb']:>12.0f}")
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(best, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

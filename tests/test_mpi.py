@@ -1,0 +1,128 @@
+"""The same solver on several ranks (gsph/parallel.py): after N steps every
+particle, matched by global id, has the position, velocity parameters,
+interpolated velocity and density of the one-rank run within 1e-10
+relative, for lumped and consistent mass, through migrations; the output
+file is the serial one; restarts work across rank counts; what is not
+distributed yet is refused with a clear message."""
+import glob
+import json
+import os
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import run_gsph, run_mpi
+from gsph.output import OUTPUT_FIELDS
+
+QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
+COMPARED = ("position", "nodal_velocity", "velocity", "density")
+
+
+def frames(d):
+    return sorted(glob.glob(os.path.join(d, "particles_*.h5")))
+
+
+def read(path):
+    with h5py.File(path, "r") as f:
+        return ({k: f[k][...] for k in f.keys() if isinstance(f[k], h5py.Dataset)},
+                dict(f.attrs))
+
+
+def assert_same_particles(a, b, rtol=1e-10):
+    fa, aa = read(a)
+    fb, ab = read(b)
+    assert aa["step"] == ab["step"] and aa["time"] == ab["time"]
+    np.testing.assert_array_equal(fa["id"], fb["id"])
+    np.testing.assert_array_equal(fa["kind"], fb["kind"])
+    for k in COMPARED:
+        scale = np.abs(fa[k]).max()
+        err = np.abs(fa[k] - fb[k]).max() / scale
+        assert err <= rtol, f"{k}: relative difference {err:.3e} > {rtol:g}"
+
+
+CONFIGS = {
+    # walls, ~50 migrations and a rebalance over 2000 steps
+    "dam_break_lumped": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
+                         "-gsph_shape", "shepard", "-ts_max_time", "0.06"),
+    "dam_break_consistent": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
+                             "-gsph_mass", "consistent", "-gsph_kernel", "wendland2",
+                             "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.05",
+                             "-mass_ksp_rtol", "1e-13", "-ts_max_steps", "40"),
+    # linear MLS, the initial solve (99) in parallel
+    "drop_lumped": ("-gsph_case", "elliptical_drop", "-ts_max_steps", "40"),
+    "drop_consistent": ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.05",
+                        "-gsph_mass", "consistent", "-gsph_kernel", "wendland2",
+                        "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.05",
+                        "-mass_ksp_rtol", "1e-13", "-ts_max_steps", "40"),
+}
+
+
+@pytest.mark.parametrize("name", list(CONFIGS))
+def test_two_ranks_equal_one_rank(tmp_path, name):
+    args = CONFIGS[name] + QUIET + ("-gsph_debug",)
+    run_gsph(*args, "-gsph_output_dir", tmp_path / "serial")
+    run_mpi(2, *args, "-gsph_output_dir", tmp_path / "mpi")
+    a, b = frames(tmp_path / "serial"), frames(tmp_path / "mpi")
+    assert len(a) == len(b)
+    assert_same_particles(a[-1], b[-1])
+    s = json.loads((tmp_path / "mpi" / "summary.json").read_text())
+    s1 = json.loads((tmp_path / "serial" / "summary.json").read_text())
+    assert s["ranks"] == 2 and s["n_fluid"] == s1["n_fluid"]
+    assert s["total_mass_final"] == pytest.approx(s1["total_mass_final"], rel=1e-13)
+    if name == "dam_break_lumped":      # particles did change ranks
+        assert s["migrations"] > 10
+        assert s["x_front_final"] == pytest.approx(s1["x_front_final"], rel=1e-12)
+
+
+def test_three_ranks_equal_one_rank(tmp_path):
+    args = ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20", "-gsph_shape",
+            "shepard", "-ts_max_time", "0.03") + QUIET
+    run_gsph(*args, "-gsph_output_dir", tmp_path / "serial")
+    run_mpi(3, *args, "-gsph_output_dir", tmp_path / "mpi")
+    assert_same_particles(frames(tmp_path / "serial")[-1], frames(tmp_path / "mpi")[-1])
+    assert json.loads((tmp_path / "mpi" / "summary.json").read_text())["migrations"] > 0
+
+
+def test_parallel_file_is_the_serial_layout(tmp_path):
+    args = ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "8", "-ts_max_steps", "5") + QUIET
+    run_gsph(*args, "-gsph_output_dir", tmp_path / "serial")
+    run_mpi(2, *args, "-gsph_output_dir", tmp_path / "mpi")
+    a, b = frames(tmp_path / "serial"), frames(tmp_path / "mpi")
+    assert [os.path.basename(p) for p in a] == [os.path.basename(p) for p in b]
+    with h5py.File(a[-1]) as fa, h5py.File(b[-1]) as fb:
+        for k in OUTPUT_FIELDS:
+            assert fa[k].shape == fb[k].shape and fa[k].dtype == fb[k].dtype, k
+        assert np.all(np.diff(fb["id"][...]) == 1)         # ordered by global id
+        assert sorted(fa["restart"].keys()) == sorted(fb["restart"].keys())
+        assert set(fa.attrs) == set(fb.attrs)
+    assert (tmp_path / "mpi" / "particles.xdmf").exists()
+
+
+def test_restart_across_rank_counts(tmp_path):
+    """2 ranks for N steps == 2 ranks N/2 + restart for N/2 (and 1 rank
+    restarting the 2-rank file), to 1e-12."""
+    args = ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "10", "-gsph_shape",
+            "shepard", "-gsph_dam_break_output_every", "0.01", "-ts_max_time", "0.04") + QUIET
+    full = tmp_path / "full"
+    run_mpi(2, *args, "-gsph_output_dir", full)
+    mid = frames(full)[2]
+    with h5py.File(mid) as f:
+        assert f.attrs["time"] == pytest.approx(0.02)
+    for n, d in ((2, "again2"), (1, "again1")):
+        extra = ("-gsph_restart", mid, "-ts_max_time", "0.04", "-gsph_output_dir", tmp_path / d)
+        (run_mpi(n, *extra) if n > 1 else run_gsph(*extra))
+        assert_same_particles(frames(full)[-1], frames(tmp_path / d)[-1], rtol=1e-12)
+
+
+@pytest.mark.parametrize("args, why", [
+    (("-gsph_case", "taylor_green"), "periodic"),
+    (("-gsph_case", "hydrostatic"), "boundary nodes"),
+    (("-gsph_case", "elliptical_drop", "-gsph_quadrature", "stress_points"), "quadrature"),
+])
+def test_what_is_not_distributed_is_refused(tmp_path, args, why):
+    p = run_mpi(2, *args, "-gsph_output_dir", tmp_path / "o", check=False)
+    assert p.returncode == 2
+    lines = [ln for ln in p.stderr.splitlines() if ln.startswith("gsph: error")]
+    assert len(lines) == 1 and why in lines[0] and "mpiexec -n 2" in lines[0], p.stderr
+    assert not (tmp_path / "o").exists()
