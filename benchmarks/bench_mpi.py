@@ -18,6 +18,11 @@ is kept.  Printed per rank count:
   ``-log_view`` event table (maximum over ranks);
 - migrations and rebalances (``summary.json``).
 
+The 100k run's 100 steps are too short for particles to change ranks, so a
+second configuration, ``dam_break-10k-lumped-to-0.05s`` (nx = 60, to
+t = 0.05 s, Shepard functions, the front crossing the cut), runs on both rank
+counts to show the cost of migration (each one rebuilds the TS).
+
 Run (from the repository root, after ``make install``)::
 
     .venv/bin/python benchmarks/bench_mpi.py
@@ -62,11 +67,12 @@ def events(text: str) -> dict[str, float]:
     return out
 
 
-def run(ranks: int, nx: int, steps: int, extra: list[str]) -> dict:
+def run(ranks: int, nx: int, steps: int, extra: list[str], t_end: float | None = None) -> dict:
     with tempfile.TemporaryDirectory(prefix="gsph_mpi_") as tmp:
         out = os.path.join(tmp, "out")
         cmd = [GSPH, "-gsph_case", "dam_break", "-gsph_dam_break_nx", str(nx),
-               "-gsph_output_dir", out, "-ts_max_steps", str(steps),
+               "-gsph_output_dir", out,
+               *(["-ts_max_steps", str(steps)] if t_end is None else ["-ts_max_time", str(t_end)]),
                "-gsph_monitor_every", "-1", "-gsph_png", "0",
                "-gsph_dam_break_output_every", "1e9", "-log_view", *extra]
         if ranks > 1:
@@ -91,9 +97,11 @@ def run(ranks: int, nx: int, steps: int, extra: list[str]) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--nx", type=int, default=224, help="dam-break column resolution")
-    ap.add_argument("--steps", type=int, default=60)
+    ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--ranks", type=int, default=2)
+    ap.add_argument("--no-migration-run", dest="migration_run", action="store_false",
+                    help="skip the 10k run to t = 0.05 s")
     ap.add_argument("--json", help="write the records here")
     ap.add_argument("extra", nargs="*", help="more gsph options (after --)")
     a = ap.parse_args(argv)
@@ -105,20 +113,33 @@ def main(argv=None) -> int:
                 best[r] = rec
     one = best[1]
     name = f"dam_break-{one['particles'] / 1000:.0f}k-lumped"
-    print(f"strong scaling, {name} (nx {a.nx}, {a.steps} steps, best of {a.repeat})")
-    print(f"{'ranks':>5} {'particles':>9} {'loop s':>8} {'p-steps/s':>10} {'eff.':>6} "
-          f"{'ghosts %':>8} {'migr. %':>8} {'migr.':>6} {'peak RSS MiB':>12}")
+    table(f"strong scaling, {name} (nx {a.nx}, {a.steps} steps, best of {a.repeat})", best)
+    mig = {}
+    if a.migration_run:
+        for r in (1, a.ranks):
+            # Shepard functions: the MLS dam break stops at the front toe
+            # before 0.1 s (README, known problems)
+            mig[r] = run(r, 60, 0, a.extra + ["-gsph_shape", "shepard"], t_end=0.05)
+        table("with migrations, dam_break-10k-lumped-to-0.05s (nx 60, Shepard, to t = 0.05 s)", mig)
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump({"scaling": best, "migration": mig}, f, indent=2)
+    return 0
+
+
+def table(title: str, best: dict[int, dict]) -> None:
+    one = best[1]
+    print(title)
+    print(f"{'ranks':>5} {'particles':>9} {'steps':>6} {'loop s':>8} {'p-steps/s':>10} "
+          f"{'eff.':>6} {'ghosts %':>8} {'migr. %':>8} {'migr.':>6} {'peak RSS MiB':>12}")
     for r in sorted(best):
         b = best[r]
         eff = one["seconds"] / (r * b["seconds"])
         g = 100 * b["events"].get("gsph.ghosts", 0.0) / b["seconds"]
         m = 100 * b["events"].get("gsph.migrate", 0.0) / b["seconds"]
-        print(f"{r:>5} {b['particles']:>9} {b['seconds']:>8.2f} {b['pss']:>10.3g} "
-              f"{eff:>6.1%} {g:>8.1f} {m:>8.1f} {b['migrations']:>6} {b['rss_mb']:>12.0f}")
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(best, f, indent=2)
-    return 0
+        print(f"{r:>5} {b['particles']:>9} {b['steps']:>6} {b['seconds']:>8.2f} "
+              f"{b['pss']:>10.3g} {eff:>6.1%} {g:>8.1f} {m:>8.1f} {b['migrations']:>6} "
+              f"{b['rss_mb']:>12.0f}")
 
 
 if __name__ == "__main__":

@@ -114,6 +114,20 @@ def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
     xs = np.ascontiguousarray(xs, dtype=np.float64)
     if xs.shape[0] == 0 or xq.shape[0] == 0:
         return np.zeros(xq.shape[0] + 1, dtype=np.int32), np.zeros(0, np.int32)
+    # only the nodes within the cutoff of the query points' box can be
+    # neighbours: the cell grid spans those alone (the walls of a whole
+    # tank against the fluid in a corner, or against one rank's slab,
+    # would otherwise make a grid of millions of empty cells)
+    qlo = xq.min(axis=0) - cutoff
+    qhi = xq.max(axis=0) + cutoff
+    near = ((xs[:, 0] >= qlo[0]) & (xs[:, 0] <= qhi[0]) &
+            (xs[:, 1] >= qlo[1]) & (xs[:, 1] <= qhi[1]))
+    if not near.all():
+        keep = np.flatnonzero(near)
+        if keep.size == 0:
+            return np.zeros(xq.shape[0] + 1, dtype=np.int32), np.zeros(0, np.int32)
+        ip, ind = neighbor_lists(xq, xs[keep], cutoff, box)
+        return ip, keep[ind].astype(np.int32)
     # cells of the cutoff searched 3 x 3 (R = 2, cells of half the cutoff
     # searched 5 x 5, tests fewer candidates but measured 1.7x slower)
     R = 1

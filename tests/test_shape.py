@@ -120,3 +120,21 @@ def test_neighbor_lists_match_brute_force(box):
         row = ind[ip[q]:ip[q + 1]]
         assert len(set(row.tolist())) == len(row)
         assert sorted(row) == sorted(np.where(near)[0])
+
+
+@pytest.mark.parametrize("box", [False, True])
+def test_neighbor_lists_equal_brute_force(box):
+    """Cell lists against all pairs, with nodes far outside the query
+    points' box (walls of a whole tank against fluid in a corner: those
+    nodes are left out of the cell grid) and query points outside the
+    nodes' box."""
+    rng = np.random.default_rng(3)
+    xs = np.concatenate([rng.uniform(0, 1, (400, 2)), rng.uniform(5, 9, (300, 2))])
+    xq = np.concatenate([rng.uniform(-0.2, 0.8, (300, 2)), [[-3.0, -3.0], [0.95, 1.05]]])
+    cut = 0.07
+    ip, ind = neighbor_lists(xq, xs, cut, box)
+    d = xq[:, None, :] - xs[None, :, :]
+    near = (np.abs(d).max(2) < cut) if box else ((d ** 2).sum(2) < cut * cut)
+    for q in range(len(xq)):
+        assert sorted(ind[ip[q]:ip[q + 1]].tolist()) == np.flatnonzero(near[q]).tolist()
+    assert ind.dtype == np.int32 and ip.dtype == np.int32
