@@ -35,6 +35,7 @@ test: install
 bench: install
 	$(VENV)/bin/python benchmarks/bench_dam_break.py
 	$(VENV)/bin/python benchmarks/compare_pysph.py
+	$(VENV)/bin/python benchmarks/bench_mpi.py
 
 clean:
 	rm -rf out .pytest_cache

@@ -79,9 +79,10 @@ def run(ranks: int, nx: int, steps: int, extra: list[str], t_end: float | None =
             cmd = ["mpiexec", "-n", str(ranks), TIME, "-v", *cmd]
         else:
             cmd = [TIME, "-v", *cmd]
-        p = subprocess.run(cmd, capture_output=True, text=True, env=env())
+        p = subprocess.run(cmd, capture_output=True, text=True, env=env(),
+                           stdin=subprocess.DEVNULL)
         if p.returncode != 0:
-            raise SystemExit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stderr[-2000:]}")
+            raise SystemExit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}")
         s = json.load(open(os.path.join(out, "summary.json")))
     rss = [int(m) / 1024.0 for m in
            re.findall(r"Maximum resident set size \(kbytes\):\s*(\d+)", p.stderr)]

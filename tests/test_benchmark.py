@@ -48,3 +48,25 @@ def test_compare_pysph_script_runs_gsph_side_tiny(tmp_path):
     for r in recs:
         assert r["status"] == "ok" and r["particle_steps_per_second"] > 0 and r["steps"] > 0
     assert recs[1]["semi_major_axis_error"] < 0.01
+
+
+def test_bench_mpi_script_runs_tiny(tmp_path):
+    """The strong-scaling script at toy size: one rank and two, its table,
+    the JSON records with the ghost-exchange time of the 2-rank run."""
+    script = os.path.join(ROOT, "benchmarks", "bench_mpi.py")
+    out = tmp_path / "mpi.json"
+    proc = subprocess.run([sys.executable, script, "--nx", "8", "--steps", "3", "--repeat", "1",
+                           "--no-migration-run", "--json", str(out)],
+                          capture_output=True, text=True, timeout=300, cwd=ROOT,
+                          # the environment of this process's start: the MPI
+                          # singleton of petsc4py.init adds PMIx variables to
+                          # the live one, and mpiexec then takes itself for a
+                          # child of a running job and exits
+                          env=dict(os.environ))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "strong scaling, dam_break-" in proc.stdout
+    recs = json.loads(out.read_text())["scaling"]
+    assert sorted(recs) == ["1", "2"]
+    for r in recs.values():
+        assert r["steps"] == 3 and r["pss"] > 0 and r["particles"] == 2 * 64 + 48 * 8 + 1
+    assert recs["2"]["events"]["gsph.ghosts"] > 0
