@@ -69,6 +69,16 @@ class CaseSetup:
     #: the case's own records for a restart file, and their restoration
     state: Callable[[], dict] | None = None
     load_state: Callable[[dict], None] | None = None
+    #: inflow and outflow (gsph.walls.Inlet, gsph.walls.Outlet): fluid
+    #: particles enter and leave after the steps, the swarm grows and
+    #: shrinks (serial, nodal quadrature)
+    inlets: list = field(default_factory=list)
+    outlets: list = field(default_factory=list)
+
+    @property
+    def open(self) -> bool:
+        """Whether fluid particles enter or leave during the run."""
+        return bool(self.inlets or self.outlets)
 
     @property
     def dim(self) -> int:

@@ -149,6 +149,11 @@ class ConsistentMass:
         ``n`` nodes to PETSc global rows, ``n_global`` the global size."""
         if self.mat is not None:
             self.mat.destroy()
+        local = n if columns is None else rows
+        if self._size is not None and self._size != local:
+            self.ksp.reset()        # new local size (migration, inflow, outflow)
+            self.ksp.setFromOptions()
+        self._size = local
         if columns is None:
             mptr, mind, mval = consistent_mass_csr(indptr, indices, N, coef, n)
             # the Mat uses the CSR arrays in place (no copy): keep them alive
@@ -159,10 +164,6 @@ class ConsistentMass:
             mptr, mind, mval = mass_rows(indptr, indices, N, coef, n, rows)
             gind, gval = global_rows(mptr, mind, mval,
                                      np.ascontiguousarray(columns, dtype=np.int64))
-            if self._size is not None and self._size != rows:
-                self.ksp.reset()        # new local size after a migration
-                self.ksp.setFromOptions()
-            self._size = rows
             self.mat = PETSc.Mat().createAIJ(size=((rows, n_global), (rows, n_global)),
                                              csr=(mptr, gind, gval), comm=self.comm)
         self.mat.assemble()

@@ -56,7 +56,8 @@ def table() -> dict[str, Option]:
 G = "method"
 declare("gsph_case", str, "dam_break", "case to run (module in cases/)",
         choices=("dam_break", "hydrostatic", "elliptical_drop", "taylor_green",
-                 "poiseuille", "two_fluid_dam_break", "gate", "drop_impact"),
+                 "poiseuille", "two_fluid_dam_break", "gate", "drop_impact",
+                 "mould_filling"),
         group="run")
 declare("gsph_output_dir", str, "", "directory for HDF5/XDMF/CSV/PNG output "
         "(default out/<case>)", group="run")
@@ -242,6 +243,19 @@ def set_default(name: str, value: Any) -> None:
     db = PETSc.Options()
     if not db.hasName(name):
         db.setValue(name, value)
+
+
+def case_default(opts: dict[str, Any], name: str, value: Any) -> None:
+    """A case's own default for a general option (``name`` without the
+    ``gsph_`` prefix): ``opts[name] = value`` unless the user gave
+    ``-gsph_<name>``.  The paper's cases use it for the shape functions and
+    the scheme that run them to the end."""
+    if PETSc.Options().hasName("gsph_" + name):
+        return
+    opt = _TABLE["gsph_" + name]
+    if opt.choices is not None and value not in opt.choices:
+        raise ValueError(f"case default -gsph_{name} {value!r} not in {opt.choices}")
+    opts[name] = opt.type(value)
 
 
 def unknown_options(options: PETSc.Options | None = None) -> list[str]:

@@ -90,6 +90,8 @@ def load(path: str) -> RestartData:
                  ("id", "position", "nodal_velocity", "density", "mass")}
         fluid["density"] = fluid["density"].ravel()
         fluid["mass"] = fluid["mass"].ravel()
+        if "fluid" in f:            # the material of each particle
+            fluid["fluid"] = np.asarray(f["fluid"][...]).ravel()[fl]
         g = f["restart"]
         arrays: dict[str, np.ndarray] = {}
         g.visititems(lambda k, o: arrays.__setitem__(k, o[...])
@@ -126,11 +128,22 @@ def run_options(db) -> dict[str, str]:
 
 
 def check_against(data: RestartData, case, n_fluid: int) -> None:
-    """The file must belong to this case set-up."""
+    """The file must belong to this case set-up (with inflow or outflow:
+    its fluid count must be the set-up's plus what entered minus what
+    left, as the file records them)."""
     if data.case != case.name:
         raise _bad(data.path, f"belongs to case {data.case!r}, not to "
                               f"-gsph_case {case.name!r}")
     n = len(data.fluid["id"])
+    if getattr(case, "open", False):
+        entered = int(data.attrs.get("n_injected", 0))
+        left = int(data.attrs.get("n_removed", 0))
+        if n != n_fluid + entered - left:
+            raise _bad(data.path, f"holds {n} fluid particles but the case set-up "
+                                  f"starts with {n_fluid}, and {entered} entered and "
+                                  f"{left} left by the file's step (resolution or "
+                                  f"geometry options differ from the run that wrote it)")
+        return
     if n != n_fluid:
         raise _bad(data.path, f"holds {n} fluid particles but the case set-up "
                               f"has {n_fluid} (resolution or geometry options "

@@ -8,7 +8,8 @@ boundary nodes the mirror quadrature of the extended domain (the wall
 traction of (44)) -> mass solve (KSP) or division by the lumped mass -> a;
 continuity (70) -> drho/dt; interpolated velocity (75) -> dx/dt.  Periodic
 directions by image points (:mod:`gsph.periodic`), several fluids by a
-material table, moving walls by prescribed velocities.
+material table, moving walls by prescribed velocities, inflow and outflow
+by a particle set that grows and shrinks between steps (``_resize``).
 """
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ from .kernels import BOX_SUPPORT, KERNELS, SUPPORT
 from .mass import ConsistentMass, MassSolveError, reason_name
 from .monitor import Progress, max_rss_mb, stage, timed
 from .neighbors import neighbor_lists
-from .parallel import Decomposition, by_id_blocks
+from .parallel import Decomposition
 from .particles import FIXED, FLUID, WALL, Particles
 from .periodic import Periodic
 from .quadrature import make_quadrature
@@ -74,7 +75,8 @@ class Evaluation:
 
 
 class Simulation:
-    """A gsph run of one case.  Serial for now (communicator ``comm``)."""
+    """A gsph run of one case, on the ranks of ``comm`` (one or several;
+    see gsph/parallel.py)."""
 
     def __init__(self, case: CaseSetup, opts: dict, output_dir: str | None = None,
                  comm=PETSc.COMM_WORLD, restart_from: restart.RestartData | None = None,
@@ -104,6 +106,11 @@ class Simulation:
             raise ValueError(f"-gsph_quadrature {opts['quadrature']}: a case with several "
                              f"fluids needs nodal quadrature (the other variants "
                              f"interpolate densities (49) across the interfaces)")
+        if case.open and opts["quadrature"] != "nodal":
+            raise ValueError(f"-gsph_quadrature {opts['quadrature']}: a case with inflow "
+                             f"or outflow (case {case.name}) needs nodal quadrature (the "
+                             f"other variants keep quadrature points of their own that "
+                             f"do not follow entering and leaving particles)")
         self.gravity = case.gravity
         # bulk viscosity zeta = alpha rho c0 h in the stress (60)
         self.zeta_per_rho = opts["bulk_viscosity"] * self.c0 * self.h
@@ -131,7 +138,20 @@ class Simulation:
                               else restart_from.fluid["position"], dtype=float).reshape(-1, 2)
             self.dd.balance(xall if comm.getRank() == 0 else xall[:0])
             self.local_ids = np.flatnonzero(self.dd.owner(xall) == comm.getRank())
-        self._set_fluid_ids(fid_all[self.local_ids])
+        # the fluid's initial arrays: the case's, or (inflow/outflow: its
+        # count changed during the run) the restart file's; ``_file_rows``
+        # are this rank's rows of the restart file's fluid (by id)
+        src = (case.fluid_position, case.fluid_density, case.fluid_mass)
+        self._file_rows = self.local_ids
+        if restart_from is not None and case.open:
+            rf = restart_from.fluid
+            self.local_ids = np.asarray(rf["id"], dtype=np.int64).ravel()
+            self._file_rows = np.arange(len(self.local_ids))
+            self.n_fluid_global = len(self.local_ids)
+            fid_all = np.asarray(rf.get("fluid", np.zeros(len(self.local_ids))),
+                                 dtype=int).ravel()
+            src = (rf["position"], rf["density"], rf["mass"])
+        self._set_fluid_ids(fid_all[self._file_rows])
 
         nf = len(self.local_ids)
         nw = len(case.wall_position)
@@ -139,6 +159,7 @@ class Simulation:
         # swarm (and so the output) has them on rank 0 only
         self.n_wall_swarm = nw if comm.getRank() == 0 else 0
         loc = self.local_ids
+        rows = self._file_rows
         mode = opts["wall_nodes"]
         self.wall_nodes = case.wall_nodes if mode == "case" else mode
         if case.fixed_mirror is None and self.wall_nodes in ("noslip", "freeslip"):
@@ -162,9 +183,9 @@ class Simulation:
         self.particles = Particles(self.dim, comm=comm)
         nws = self.n_wall_swarm
         ws = slice(0, nws)
-        fpos = np.asarray(case.fluid_position, dtype=float).reshape(-1, 2)[loc]
-        fden = np.asarray(case.fluid_density, dtype=float)[loc]
-        fmass = np.asarray(case.fluid_mass, dtype=float)[loc]
+        fpos = np.asarray(src[0], dtype=float).reshape(-1, 2)[rows]
+        fden = np.asarray(src[1], dtype=float).ravel()[rows]
+        fmass = np.asarray(src[2], dtype=float).ravel()[rows]
         pos = np.concatenate([fpos, np.asarray(case.wall_position, float).reshape(-1, 2)[ws],
                               self.fixed_x])
         kind = np.concatenate([np.full(nf, FLUID), np.full(nws, WALL), np.full(nd, FIXED)])
@@ -182,6 +203,18 @@ class Simulation:
                              "mass": mass, "volume": vol, "normal": normal, "fluid": fid,
                              "velocity": vel, "nodal_velocity": vel, "id": ids})
         self.mass = fmass.copy()
+        # inflow/outflow (case.inlets, case.outlets): what entered and left,
+        # and the ids of entering particles, above every id in use
+        self.n_injected, self.n_removed = 0, 0
+        self.mass_injected, self.mass_removed = 0.0, 0.0
+        self.next_id = nf0 + nw + nd
+        self._resize_pending = None
+        N, ids0 = self.n_fluid_global, self.local_ids.astype(np.int64)
+        # sums of the fluid ids and of their squares (check_particles)
+        self._id_sums = (np.array([(ids0).sum(), (ids0 * ids0).sum()], dtype=np.int64)
+                         if self.dd is None else
+                         np.array([N * (N - 1) // 2, (N - 1) * N * (2 * N - 1) // 6],
+                                  dtype=np.int64))
         # periodic directions (image points, gsph/periodic.py)
         self.periodic = (Periodic(case.periodic, self.cutoff)
                          if any(b is not None for b in case.periodic) else None)
@@ -200,7 +233,7 @@ class Simulation:
 
         if restart_from is not None:
             restart.check_against(restart_from, case, nf0)
-            self.mass = np.asarray(restart_from.fluid["mass"], dtype=float)[loc].copy()
+            self.mass = np.asarray(restart_from.fluid["mass"], dtype=float)[rows].copy()
             self.particles.set("mass", self.mass, where=slice(0, nf))
         self.restarted = restart_from
         self.options_used = dict(options_used or {})
@@ -229,9 +262,9 @@ class Simulation:
                     np.asarray(case.fluid_velocity, dtype=float).reshape(-1, 2)[loc]).ravel()
         else:    # the state of the file, exactly
             f = restart_from.fluid
-            y[:2 * nf] = np.asarray(f["position"], dtype=float)[loc].ravel()
-            y[2 * nf:4 * nf] = np.asarray(f["nodal_velocity"], dtype=float)[loc].ravel()
-            y[4 * nf:] = np.asarray(f["density"], dtype=float)[loc]
+            y[:2 * nf] = np.asarray(f["position"], dtype=float)[rows].ravel()
+            y[2 * nf:4 * nf] = np.asarray(f["nodal_velocity"], dtype=float)[rows].ravel()
+            y[4 * nf:] = np.asarray(f["density"], dtype=float).ravel()[rows]
         self.ts = None
         self.frames: list[tuple[float, str, int]] = []
         self.frame_index = 0          # number of the next particles_NNNN.h5
@@ -276,7 +309,10 @@ class Simulation:
         """What runs on several ranks (gsph/parallel.py); the rest is
         refused with the reason, before anything is built."""
         why = None
-        if opts["quadrature"] != "nodal":
+        if case.open:
+            why = (f"case {case.name} has inflow or outflow; the swarm grows and "
+                   f"shrinks on one rank only")
+        elif opts["quadrature"] != "nodal":
             why = (f"-gsph_quadrature {opts['quadrature']} keeps quadrature points "
                    f"of its own that do not migrate yet; use -gsph_quadrature nodal")
         elif any(b is not None for b in case.periodic):
@@ -291,9 +327,14 @@ class Simulation:
     def _set_fluid_ids(self, fid: np.ndarray) -> None:
         """This rank's fluid ids and their materials (rho0, kappa, mu)."""
         self.fluid_id = np.asarray(fid, dtype=int)
-        self.rho0_p = np.array([self.materials[f]["rho0"] for f in self.fluid_id], dtype=float)
-        self.mu_p = np.array([self.materials[f]["mu"] for f in self.fluid_id], dtype=float)
-        self.kappa_p = fluid.tait_kappa(self.rho0_p, self.c0, self.gamma)
+        if not hasattr(self, "_material_table"):
+            rho0 = np.array([m["rho0"] for m in self.materials], dtype=float)
+            self._material_table = (rho0, np.array([m["mu"] for m in self.materials], dtype=float),
+                                    fluid.tait_kappa(rho0, self.c0, self.gamma))
+        rho0, mu, kappa = self._material_table
+        self.rho0_p = rho0[self.fluid_id]
+        self.mu_p = mu[self.fluid_id]
+        self.kappa_p = kappa[self.fluid_id]
 
     def _state_vec(self, n: int) -> PETSc.Vec:
         """The TS state Y = [x, v, rho] of ``n`` local particles (an MPI Vec
@@ -412,12 +453,18 @@ class Simulation:
         if hasattr(self.quadrature, "state"):
             for k, v in self.quadrature.state().items():
                 data[f"quadrature/{k}"] = np.asarray(v)
+        for i, inlet in enumerate(self.case.inlets):
+            for k, v in inlet.state().items():
+                data[f"inlet/{i}/{k}"] = np.asarray(v)
         attrs = {"next_output": self.next_output, "frame_index": self.frame_index,
                  "conserved_initial": json.dumps(self.conserved_initial),
                  "x_ref": np.asarray(self._x_ref),
                  "scheme": self.opts["scheme"],
                  "ts_type": self.ts.getType() if self.ts is not None else "",
                  "total_mass_initial": self.total_mass_initial,
+                 "n_injected": self.n_injected, "n_removed": self.n_removed,
+                 "mass_injected": self.mass_injected, "mass_removed": self.mass_removed,
+                 "next_id": self.next_id,
                  "options": json.dumps(self.options_used, sort_keys=True)}
         return data, attrs
 
@@ -450,7 +497,14 @@ class Simulation:
             self.frames = [(float(t), nm, int(k)) for t, nm, k in
                            zip(r.arrays["frame_time"], names, r.arrays["frame_n"])]
         if "ksp_guess" in r.arrays:
-            self.acc = np.array(r.arrays["ksp_guess"], dtype=float)[self.local_ids]
+            self.acc = np.array(r.arrays["ksp_guess"], dtype=float)[self._file_rows]
+        self.n_injected = int(r.attrs.get("n_injected", 0))
+        self.n_removed = int(r.attrs.get("n_removed", 0))
+        self.mass_injected = float(r.attrs.get("mass_injected", 0.0))
+        self.mass_removed = float(r.attrs.get("mass_removed", 0.0))
+        self.next_id = int(r.attrs.get("next_id", self.next_id))
+        for i, inlet in enumerate(self.case.inlets):
+            inlet.load_state(r.prefixed(f"inlet/{i}"))
         if self.case.load_state is not None:
             self.case.load_state(r.prefixed("case"))
         if hasattr(self.quadrature, "load_state"):
@@ -878,6 +932,7 @@ class Simulation:
             n = self.n_fluid
             y = self.Y.getArray()
             y[:2 * n] = self.periodic.wrap(y[:2 * n].reshape(n, 2)).ravel()
+        self._constrain_inlets()
         self.check_state(t)
         if self.opts["debug"]:
             self.check_particles()
@@ -894,6 +949,12 @@ class Simulation:
         every = self.opts["checkpoint_every"]
         if every > 0 and time.perf_counter() - self._last_checkpoint >= 60.0 * every:
             self.write_checkpoint()
+        if self.case.open and t < t_end - tol and self.step_count < ts.getMaxSteps():
+            # particles enter or leave: the TS stops here and run() goes on
+            # with the new particle set (after the output of this state)
+            self._resize_pending = self._inflow_changes(t)
+            if self._resize_pending is not None:
+                ts.setConvergedReason(PETSc.TS.ConvergedReason.CONVERGED_USER)
         if self.dd is not None and t < t_end - tol and self.step_count < ts.getMaxSteps():
             # particles that left their slab (or a slab too full) move: the
             # TS stops here and run() goes on with the new layout
@@ -929,16 +990,17 @@ class Simulation:
             raise SimulationDiverged(msg, self.step_count, t)
 
     def check_particles(self) -> None:
-        """No fluid particle lost or duplicated (by migration): the global
-        count, the sums of the ids and of their squares, and the total
-        physical mass equal those at the start."""
+        """No fluid particle lost or duplicated (by migration, inflow or
+        outflow): the global count, the sums of the ids and of their
+        squares, and the total physical mass equal those at the start plus
+        what entered minus what left (to 1e-12)."""
         N = self.n_fluid_global
         ids = self.local_ids.astype(np.int64)
         got = self.allreduce(np.array([self.n_fluid, ids.sum(), (ids * ids).sum()],
                                       dtype=np.int64))
-        want = np.array([N, N * (N - 1) // 2, (N - 1) * N * (2 * N - 1) // 6])
+        want = np.array([N, *self._id_sums])
         mass = self.allreduce(float(self.mass.sum()))
-        m0 = self.total_mass_initial
+        m0 = self.expected_mass
         if not (np.array_equal(got, want) and abs(mass - m0) <= 1e-12 * abs(m0)):
             raise SimulationDiverged(
                 f"particles lost or duplicated: {got[0]} fluid particles "
@@ -946,6 +1008,134 @@ class Simulation:
                 f"{want[1]}/{want[2]}), mass {mass:.12g} kg (expected "
                 f"{m0:.12g} kg)", self.step_count,
                 self.ts.getTime() if self.ts is not None else 0.0)
+
+    @property
+    def expected_mass(self) -> float:
+        """The total physical mass of the fluid: initial + entered - left."""
+        return self.total_mass_initial + self.mass_injected - self.mass_removed
+
+    # ------------------------------------------------------ inflow, outflow
+    def _constrain_inlets(self) -> None:
+        """The inlets' buffer particles (gsph.walls.Inlet): velocity
+        parameters v = U, no acceleration (also in the integrator's
+        history: the predictor-corrector's rates, the last evaluation's
+        acceleration and the mass-KSP guess)."""
+        if not self.case.inlets:
+            return
+        n = self.n_fluid
+        y = self.Y.getArray()
+        x, v = y[:2 * n].reshape(n, 2), y[2 * n:4 * n].reshape(n, 2)
+        rates = getattr(getattr(self, "pc", None), "rates", None)
+        r = rates.getArray()[2 * n:4 * n].reshape(n, 2) if rates is not None else None
+        for inlet in self.case.inlets:
+            m = inlet.in_buffer(x)
+            if not m.any():
+                continue
+            v[m] = inlet.velocity
+            if r is not None:
+                r[m] = 0.0
+            if self.last is not None:
+                self.last.acceleration[m] = 0.0
+            self.acc[m] = 0.0
+
+    def _inflow_changes(self, t: float):
+        """The particles due at the inlets by time ``t`` (a dict of their
+        fields, or None) and the mask of those past an outlet (or None);
+        None if nothing enters or leaves."""
+        add = [a for a in (inlet.due(t) for inlet in self.case.inlets) if a is not None]
+        x, _, _ = self.unpack(self.Y)
+        remove = np.zeros(self.n_fluid, dtype=bool)
+        for outlet in self.case.outlets:
+            remove |= outlet.leaving(x)
+        if not add and not remove.any():
+            return None
+        new = ({k: np.concatenate([a[k] for a in add]) for k in add[0]} if add else None)
+        return new, (remove if remove.any() else None)
+
+    def _resize(self, add: dict | None, remove: np.ndarray | None) -> None:
+        """Fluid particles enter (``add``: position, velocity (parameters),
+        density, mass, fluid) and leave (``remove``: mask of the fluid
+        rows); serial.  The survivors keep their rows, in order, bit for
+        bit (state, predictor-corrector history, last acceleration and
+        motion velocity, KSP guess); the new ones follow with ids from a
+        counter above every id in use, v = U, rho, the history of a
+        particle moving at U (rates [U, 0, 0], no acceleration).  The state
+        Vec, the swarm (fluid rows first, then the walls and boundary
+        nodes), the particle shape functions of the last evaluation (the
+        leapfrog's drift uses them) and the TS are rebuilt."""
+        self._resize_pending = None
+        n = self.n_fluid
+        ts = self.ts
+        t, dt, steps = ts.getTime(), ts.getTimeStep(), self.step_count
+        keep = np.ones(n, dtype=bool) if remove is None else ~np.asarray(remove, dtype=bool)
+        na = 0 if add is None else len(add["position"])
+        z1, z2 = np.zeros(na), np.zeros((na, 2))
+        vin = z2 if add is None else np.asarray(add["velocity"], dtype=float).reshape(na, 2)
+
+        def cat(old, new):
+            return np.ascontiguousarray(np.concatenate([np.asarray(old)[keep], new]))
+
+        x, v, rho = self.unpack(self.Y)
+        x2 = cat(x, z2 if add is None else np.asarray(add["position"], dtype=float))
+        v2 = cat(v, vin)
+        r2 = cat(rho, z1 if add is None else np.asarray(add["density"], dtype=float))
+        m_in = z1 if add is None else np.asarray(add["mass"], dtype=float)
+        f_in = (np.zeros(na, dtype=int) if add is None
+                else np.asarray(add["fluid"], dtype=int))
+        ids_in = self.next_id + np.arange(na, dtype=np.int64)
+        rates = getattr(self.pc, "rates", None)
+        packed = None
+        if rates is not None:
+            ra = rates.getArray(readonly=True)
+            packed = np.concatenate([cat(ra[:2 * n].reshape(n, 2), vin).ravel(),
+                                     cat(ra[2 * n:4 * n].reshape(n, 2), z2).ravel(),
+                                     cat(ra[4 * n:], z1)])
+        # bookkeeping
+        if remove is not None:
+            gone = ~keep
+            self.n_removed += int(gone.sum())
+            self.mass_removed += float(self.mass[gone].sum())
+            ids_out = self.local_ids[gone].astype(np.int64)
+            self._id_sums -= np.array([ids_out.sum(), (ids_out * ids_out).sum()])
+        self.n_injected += na
+        self.mass_injected += float(m_in.sum())
+        self._id_sums += np.array([ids_in.sum(), (ids_in * ids_in).sum()])
+        self.next_id += na
+        n2 = int(keep.sum()) + na
+        self.n_fluid = self.n_fluid_global = n2
+        self.local_ids = cat(self.local_ids.astype(np.int64), ids_in)
+        self.mass = cat(self.mass, m_in)
+        self._set_fluid_ids(cat(self.fluid_id, f_in))
+        self.acc = cat(self.acc, z2)
+        ev = self.last
+        # the swarm: the fluid rows anew, the walls and boundary nodes as they are
+        fields = {k: self.particles.get(k) for k in self.particles.names()}
+        rest = slice(n, None)
+        fl = {"position": x2, "nodal_velocity": v2,
+              "velocity": cat(fields["velocity"][:n], vin), "density": r2,
+              "mass": self.mass, "volume": self.mass / r2,
+              "pressure": cat(fields["pressure"][:n], z1), "normal": np.zeros((n2, 2)),
+              "fluid": self.fluid_id, "kind": np.full(n2, FLUID), "id": self.local_ids,
+              "history": np.zeros((n2, fields["history"].shape[1]))}
+        self.particles.fill({k: np.concatenate([np.asarray(fl[k]).astype(fields[k].dtype),
+                                                fields[k][rest]]) for k in fields})
+        self.Y.destroy()
+        self.Y = self._state_vec(n2)
+        self.Y.getArray()[:] = np.concatenate([x2.ravel(), v2.ravel(), r2])
+        # the last evaluation, for the new particle set
+        xw = self.wrap(x2)
+        self.update_mirror(xw, r2)
+        self.last = Evaluation(self.particle_shape_functions(xw, r2),
+                               cat(ev.interpolated_velocity, vin), cat(ev.move_velocity, vin),
+                               cat(ev.acceleration, z2), cat(ev.density_rate, z1),
+                               cat(ev.force, z2), cat(ev.lumped_mass, m_in),
+                               cat(ev.pressure_q, z1), ev.n_wall_contacts)
+        if hasattr(self.pc, "reset"):     # the old set's history Vecs
+            self.pc.reset()
+        ts.destroy()
+        self._create_ts(dt, t, steps)
+        integrator.restore_history(self.pc, self.Y, packed)
+        self.n_resizes = getattr(self, "n_resizes", 0) + 1
 
     def _state_problem(self) -> str | None:
         x, v, rho = self.unpack(self.Y)
@@ -1065,7 +1255,7 @@ class Simulation:
         if self.conserved_initial is None:
             self.conserved_initial = self.conserved(x, self.last.interpolated_velocity, rho)
         if r is not None and "acceleration" in r.arrays:
-            loc = self.local_ids
+            loc = self._file_rows
             self.last.acceleration = np.array(r.arrays["acceleration"], dtype=float)[loc]
             self.last.move_velocity = np.array(r.arrays["move_velocity"], dtype=float)[loc]
             self.acc = np.array(r.arrays.get("ksp_guess", r.arrays["acceleration"]),
@@ -1079,6 +1269,7 @@ class Simulation:
             if history is not None and self.dd is not None:
                 history = self._local_packed(history)
             integrator.restore_history(self.pc, self.Y, history)
+        self._constrain_inlets()
         return self.ts
 
     def run(self) -> dict:
@@ -1097,12 +1288,20 @@ class Simulation:
         t0 = time.perf_counter()
         old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         try:
+            if self.case.open:      # a restart from a step where particles were due
+                change = self._inflow_changes(ts.getTime())
+                if change is not None:
+                    self._resize(*change)
             while True:
                 self.ts.solve(self.Y)
-                if not self._migrate_pending:
+                if self._resize_pending is not None:
+                    with timed("gsph.inflow"):  # particles entered or left
+                        self._resize(*self._resize_pending)
+                elif self._migrate_pending:
+                    with timed("gsph.migrate"):     # new layout, new TS, go on
+                        self._migrate()
+                else:
                     break
-                with timed("gsph.migrate"):     # new layout, new TS, go on
-                    self._migrate()
         except Exception as exc:
             # petsc4py hands back the callback's exception or a PETSc.Error
             self.failed = True
@@ -1192,6 +1391,8 @@ class Simulation:
         self.last.move_velocity = np.ascontiguousarray(h[:, 7:9])
         self.acc = np.ascontiguousarray(h[:, 9:11])
         self._plan_valid = False          # ghosts and shape functions afresh
+        if hasattr(self.pc, "reset"):     # the old layout's history Vecs
+            self.pc.reset()
         ts.destroy()
         self._create_ts(dt, t, steps)
         packed = (np.concatenate([h[:, 0:2].ravel(), h[:, 2:4].ravel(), h[:, 4]])
@@ -1245,6 +1446,13 @@ class Simulation:
         if self.dd is not None:
             s["migrations"] = getattr(self, "n_migrations", 0)
             s["rebalances"] = self.dd.n_rebalances
+        if self.case.open:      # inflow/outflow: what entered and what left
+            s.update({"n_fluid_initial": self.n_fluid_global - self.n_injected
+                      + self.n_removed, "n_injected": self.n_injected,
+                      "n_removed": self.n_removed, "mass_injected": self.mass_injected,
+                      "mass_removed": self.mass_removed,
+                      "total_mass_expected": self.expected_mass,
+                      "resizes": getattr(self, "n_resizes", 0)})
         s.update(self._conservation_summary())
         if hasattr(self.quadrature, "summary"):
             s.update(self.quadrature.summary())
@@ -1265,7 +1473,7 @@ class Simulation:
         else:
             vhat = self.last.interpolated_velocity
         c1 = self.conserved(x, vhat, rho)
-        m = self.total_mass_initial
+        m = self.expected_mass
         # momentum drift relative to sum m |v^| (the drop's momentum is 0)
         pscale = max(self.allreduce(float((self.mass * np.sqrt((vhat ** 2).sum(1))).sum())),
                      1e-300)

@@ -1,6 +1,8 @@
 """Boundary (wall) particles: rows of points spaced a fraction (paper: one
 third) of the fluid spacing, each with a unit normal pointing into the fluid
-(method.md section 7).  They are not part of the fluid calculation."""
+(method.md section 7).  They are not part of the fluid calculation.
+Inlets and outlets (:class:`Inlet`, :class:`Outlet`) let fluid particles
+enter and leave during a run (the mould's jet)."""
 from __future__ import annotations
 
 import numpy as np
@@ -105,3 +107,111 @@ def tank_boundary_nodes(length: float, height: float, dx: float, gap: float,
     return {"fixed_position": nodes, "fixed_mirror": mirrors, "fixed_normals": normals,
             "mirror_planes": tank_mirror_planes(length, height, inset),
             "mirror_corners": [(0, 1), (2, 1)]}
+
+
+def arc(center, radius: float, theta0: float, theta1: float, spacing: float,
+        inward: bool = True):
+    """Wall particles on the circular arc from angle ``theta0`` to
+    ``theta1`` (radians, either direction; both ends included) spaced about
+    ``spacing`` along it, with radial normals: towards the centre
+    (``inward``, the fluid inside the circle: a mould) or away from it (the
+    fluid outside: a core).  Returns (positions, normals)."""
+    c = np.asarray(center, dtype=float)
+    m = max(1, int(round(abs(theta1 - theta0) * radius / spacing)))
+    th = theta0 + (theta1 - theta0) * np.arange(m + 1) / m
+    if abs(abs(theta1 - theta0) - 2.0 * np.pi) < 1e-12:
+        th = th[:-1]                     # a full circle: the end is the start
+    radial = np.column_stack([np.cos(th), np.sin(th)])
+    return c + radius * radial, (-radial if inward else radial)
+
+
+class Inlet:
+    """An inflow boundary: fluid particles enter at the prescribed velocity
+    U across a line, one row (the positions ``row``, spacing dx across the
+    inlet) every dx/|U| of time from ``t0``; a row due at t_k and added at
+    the end of the step that passes t_k is placed at ``row + U (t - t_k)``,
+    where it would be had it entered on time, so the rows stay dx apart
+    and the inflow is exactly rho0 |U| (width) per unit time.
+
+    The particles within ``depth`` (at least a kernel support) of the line
+    form the inlet's buffer: their velocity parameters are prescribed,
+    v = U with no acceleration, so the fluid downstream sees a full support
+    of particles moving at U whatever its pressure (a velocity inlet; the
+    densities follow continuity (70))."""
+
+    def __init__(self, row, velocity, dx: float, density: float, mass: float,
+                 depth: float, t0: float = 0.0, fluid_id: int = 0):
+        self.row = np.asarray(row, dtype=float).reshape(-1, 2)
+        self.velocity = np.asarray(velocity, dtype=float).reshape(2)
+        speed = float(np.hypot(*self.velocity))
+        if speed <= 0.0:
+            raise ValueError("an inlet needs a non-zero velocity")
+        self.direction = self.velocity / speed
+        self.tangent = np.array([-self.direction[1], self.direction[0]])
+        self.period = dx / speed
+        self.dx, self.density, self.mass = dx, density, mass
+        self.depth, self.t0, self.fluid_id = depth, t0, fluid_id
+        self.rows = 0                   # rows added since t0
+        self.origin = self.row.mean(0)
+        across = (self.row - self.origin) @ self.tangent
+        self.half_width = float(np.abs(across).max(initial=0.0)) + 0.5 * dx
+
+    def initial(self, n_rows: int) -> np.ndarray:
+        """The rows already in at t0: ``n_rows`` rows dx apart downstream of
+        the line (the first on it), the last row first due at t0 + dx/|U|."""
+        k = np.arange(n_rows)
+        return (self.row[None, :, :] + (k * self.dx)[:, None, None]
+                * self.direction).reshape(-1, 2)
+
+    def in_buffer(self, x: np.ndarray) -> np.ndarray:
+        """The particles of the buffer (within ``depth`` downstream of the
+        line and across the inlet's width)."""
+        d = np.asarray(x, dtype=float) - self.origin
+        along, across = d @ self.direction, d @ self.tangent
+        return ((along > -0.5 * self.dx) & (along < self.depth)
+                & (np.abs(across) < self.half_width))
+
+    def due(self, t: float) -> dict | None:
+        """The particles due by time ``t`` that have not entered yet
+        (positions, velocity parameters, densities, masses, fluid ids), or
+        None; they count as entered from here on."""
+        k = int(np.floor((t - self.t0) / self.period + 1e-9))
+        if k <= self.rows:
+            return None
+        ks = np.arange(self.rows + 1, k + 1)
+        lag = t - (self.t0 + ks * self.period)         # >= 0: time since due
+        pos = (self.row[None, :, :] + (lag[:, None, None] * self.velocity)
+               ).reshape(-1, 2)
+        self.rows = k
+        n = len(pos)
+        return {"position": pos, "velocity": np.repeat(self.velocity[None], n, axis=0),
+                "density": np.full(n, self.density), "mass": np.full(n, self.mass),
+                "fluid": np.full(n, self.fluid_id, dtype=int)}
+
+    def state(self) -> dict:
+        return {"rows": np.array(self.rows)}
+
+    def load_state(self, d: dict) -> None:
+        if "rows" in d:
+            self.rows = int(d["rows"])
+
+
+class Outlet:
+    """An outflow boundary: the fluid particles past the line through
+    ``point`` (outward unit normal ``normal``), within ``half_width`` of
+    ``point`` along the line if given, leave the run after the step that
+    took them there (removed and counted, never silently lost)."""
+
+    def __init__(self, point, normal, half_width: float | None = None):
+        self.point = np.asarray(point, dtype=float).reshape(2)
+        n = np.asarray(normal, dtype=float).reshape(2)
+        self.normal = n / np.hypot(*n)
+        self.half_width = half_width
+
+    def leaving(self, x: np.ndarray) -> np.ndarray:
+        d = np.asarray(x, dtype=float) - self.point
+        out = d @ self.normal > 0.0
+        if self.half_width is not None:
+            t = np.array([-self.normal[1], self.normal[0]])
+            out &= np.abs(d @ t) < self.half_width
+        return out

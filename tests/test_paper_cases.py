@@ -1,11 +1,13 @@
 """The paper's examples: several fluids (each particle's own reference density,
-Tait law and viscosity; the two-fluid dam break), moving walls (the gate)."""
+Tait law and viscosity; the two-fluid dam break), moving walls (the gate),
+inflow and outflow (the mould filling: a swarm that grows and shrinks)."""
 import json
 
 import h5py
 import numpy as np
+import pytest
 
-from conftest import make_sim, run_gsph
+from conftest import make_sim, run_gsph, run_mpi
 from gsph import fluid
 
 QUIET = ("-gsph_monitor_every", "-1")
@@ -117,3 +119,169 @@ def test_drop_impact_invariants(tmp_path):
         x, rho = f["position"][...][fl], f["density"][...][fl]
         assert (x[:, 0] > 0).all() and (x[:, 0] < s["width"]).all() and (x[:, 1] > 0).all()
         assert np.all(np.abs(rho / 1000.0 - 1.0) < 0.03)
+
+
+MOULD = ("-gsph_case", "mould_filling", "-gsph_resolution", "0.25", "-gsph_shape", "shepard",
+         "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.25")
+
+
+def _mould_walls(x, s, dx):
+    """Fluid inside the core, or outside the mould and its two channels."""
+    r = np.hypot(x[:, 0], x[:, 1])
+    inlet = ((np.abs(x[:, 0]) < 0.5 * s["inlet_width"]) & (x[:, 1] < 0)
+             & (x[:, 1] > s["inlet_y"] - dx))
+    vent = (np.abs(x[:, 0]) < 0.5 * s["vent_width"]) & (x[:, 1] > 0)
+    return (r < s["core_radius"]) | ((r > s["radius"]) & ~inlet & ~vent)
+
+
+def test_mould_filling_inflow_invariants(tmp_path):
+    """Low resolution, until the jet has hit the core: particles entered at
+    the inlet (the swarm grew), the total physical mass is the initial plus
+    the injected minus the removed, no fluid particle inside the core or
+    outside the mould, densities within 3 % of the reference, the jet
+    reached the core when (distance)/(18 m/s) says, frames as HDF5 + PNG."""
+    run_gsph(*MOULD, "-ts_max_time", "0.004", "-gsph_output_dir", tmp_path, *QUIET)
+    with open(tmp_path / "summary.json") as f:
+        s = json.load(f)
+    assert s["n_injected"] > 0 and s["resizes"] > 0
+    assert s["n_fluid"] == s["n_fluid_initial"] + s["n_injected"] - s["n_removed"]
+    expected = s["total_mass_initial"] + s["mass_injected"] - s["mass_removed"]
+    assert abs(s["total_mass_final"] - expected) <= 1e-12 * expected
+    assert abs(s["mass_injected"] / s["n_injected"] - 1000.0 * s["dx"] ** 2) < 1e-12
+    assert s["wall_crossings"] == 0
+    lo, hi = s["density_ratio"]
+    assert 0.97 < lo and hi < 1.03, (lo, hi)
+    assert 0 < s["core_contact_time"] < 0.004
+    assert abs(s["core_contact_time"] - s["t_hit"]) < 0.1 * s["t_hit"]
+    frames = sorted(tmp_path.glob("particles_*.h5"))
+    with h5py.File(frames[-1], "r") as f:
+        assert abs(f.attrs["time"] - 0.004) < 1e-12
+        kind, ids = f["kind"][...], f["id"][...]
+        fl = kind == 0
+        x, rho, m = f["position"][...][fl], f["density"][...][fl], f["mass"][...][fl]
+        assert fl.sum() == s["n_fluid"] and len(np.unique(ids)) == len(ids)
+        assert abs(m.sum() - expected) <= 1e-12 * expected
+        assert not _mould_walls(x, s, s["dx"]).any()
+        assert np.all(np.abs(rho / 1000.0 - 1.0) < 0.03)
+        assert x[:, 1].max() > -s["core_radius"] - 2 * s["dx"]    # up to the core
+    with h5py.File(frames[0], "r") as f:
+        assert (f["kind"][...] == 0).sum() == s["n_fluid_initial"]
+    assert (tmp_path / "particles_0000.png").stat().st_size > 1000
+
+
+def test_resize_keeps_the_survivors_bit_for_bit():
+    """Particles entering and leaving (Simulation._resize): the survivors'
+    state, integrator history (predictor-corrector rates, last acceleration
+    and motion velocity, KSP guess), masses and ids are unchanged bit for
+    bit and in order; the new ones follow with fresh ids, v = U, rho0 and
+    the history of a particle moving at U; the swarm matches; the run goes
+    on and the particle check (count, id sums, mass) holds."""
+    from petsc4py import PETSc
+    db = PETSc.Options()
+    sim = make_sim("mould_filling", gsph_resolution=0.25, gsph_shape="shepard",
+                   gsph_scheme="pc", gsph_monitor_every=-1)    # pc: rates to keep
+    try:
+        db.setValue("ts_max_steps", "20")
+        sim.run()
+        n = sim.n_fluid
+        x, v, rho = (np.array(a) for a in sim.unpack(sim.Y))
+        rates = sim.pc.rates.getArray().copy()
+        acc, mv, guess = (np.array(a) for a in (sim.last.acceleration,
+                                                 sim.last.move_velocity, sim.acc))
+        ids, mass = sim.local_ids.copy(), sim.mass.copy()
+        remove = np.zeros(n, dtype=bool)
+        remove[::3] = True
+        keep = ~remove
+        U = np.array([0.0, 18.0])
+        add = {"position": np.array([[0.0, -0.079], [0.001, -0.079]]),
+               "velocity": np.tile(U, (2, 1)), "density": np.full(2, 1000.0),
+               "mass": np.full(2, 1000.0 * sim.case.dx ** 2), "fluid": np.zeros(2, int)}
+        walls_before = {k: sim.particles.get(k)[n:] for k in ("position", "id", "kind")}
+        next_id = sim.next_id
+        db.setValue("ts_max_steps", "40")
+        sim._resize(add, remove)
+        m = int(keep.sum())
+        assert sim.n_fluid == m + 2 and sim.n_removed == n - m and sim.n_injected == 2
+        x2, v2, rho2 = sim.unpack(sim.Y)
+        r2 = sim.pc.rates.getArray()
+        n2 = sim.n_fluid
+
+        def split(a):
+            return a[:2 * n2].reshape(n2, 2), a[2 * n2:4 * n2].reshape(n2, 2), a[4 * n2:]
+
+        old = (rates[:2 * n].reshape(n, 2), rates[2 * n:4 * n].reshape(n, 2), rates[4 * n:])
+        for new, was in zip(split(r2), old):
+            assert np.array_equal(new[:m], was[keep])
+        assert np.array_equal(split(r2)[0][m:], np.tile(U, (2, 1)))
+        assert not split(r2)[1][m:].any() and not split(r2)[2][m:].any()
+        for new, was in ((x2, x), (v2, v), (rho2, rho), (sim.last.acceleration, acc),
+                         (sim.last.move_velocity, mv), (sim.acc, guess),
+                         (sim.mass, mass), (sim.local_ids, ids)):
+            assert np.array_equal(np.asarray(new)[:m], was[keep])
+        assert np.array_equal(x2[m:], add["position"]) and np.array_equal(v2[m:], add["velocity"])
+        assert np.array_equal(sim.local_ids[m:], [next_id, next_id + 1])
+        assert sim.next_id == next_id + 2
+        sw = {k: sim.particles.get(k) for k in ("position", "id", "kind", "mass")}
+        assert np.array_equal(sw["position"][:n2], x2) and np.array_equal(sw["id"][:n2],
+                                                                          sim.local_ids)
+        assert (sw["kind"][:n2] == 0).all() and np.array_equal(sw["mass"][:n2], sim.mass)
+        for k, a in walls_before.items():
+            assert np.array_equal(sim.particles.get(k)[n2:], a)
+        sim.check_particles()
+        sim.run()                        # goes on to step 40 with the new set
+        assert sim.step_count == 40
+        sim.check_particles()
+    finally:
+        db.delValue("ts_max_steps")
+        sim.destroy()
+
+
+def test_mould_filling_restart_across_inflow_is_bit_identical(tmp_path):
+    """A run of 420 steps equals a run of 250 steps restarted for 170 more,
+    rows of particles entering before and after the restart (every ~174
+    steps here): the grown swarm, the inlet's schedule and the counters
+    come from the file."""
+    full, half = tmp_path / "full", tmp_path / "half"
+    common = (*MOULD, *QUIET, "-gsph_png", "0")
+    run_gsph(*common, "-ts_max_steps", "420", "-gsph_output_dir", full)
+    run_gsph(*common, "-ts_max_steps", "250", "-gsph_output_dir", half)
+    first = sorted(half.glob("particles_*.h5"))[-1]
+    run_gsph("-gsph_restart", first, "-ts_max_steps", "420")
+    a = sorted(full.glob("particles_*.h5"))[-1]
+    b = sorted(half.glob("particles_*.h5"))[-1]
+    with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
+        assert fa.attrs["step"] == fb.attrs["step"] == 420
+        for k in ("id", "position", "nodal_velocity", "velocity", "density", "mass", "kind"):
+            assert np.array_equal(fa[k][...], fb[k][...]), k
+    sa, sb = (json.load(open(d / "summary.json")) for d in (full, half))
+    for k in ("n_fluid", "n_injected", "n_removed", "mass_injected", "total_mass_final"):
+        assert sa[k] == sb[k], k
+    assert sa["resizes"] == 2 and sb["resizes"] == 1
+
+
+def test_mould_filling_refusals(tmp_path):
+    """Inflow/outflow runs on one rank with nodal quadrature only; other
+    set-ups are refused with one clear line and nothing written."""
+    proc = run_gsph("-gsph_case", "mould_filling", "-gsph_quadrature", "attached",
+                    "-gsph_output_dir", tmp_path / "q", *QUIET, check=False)
+    assert proc.returncode == 2
+    assert "a case with inflow or outflow (case mould_filling) needs nodal" in proc.stderr
+    assert not (tmp_path / "q").exists()
+    proc = run_mpi(2, "-gsph_case", "mould_filling", "-gsph_output_dir", tmp_path / "m",
+                   *QUIET, check=False)
+    assert proc.returncode == 2
+    assert "case mould_filling has inflow or outflow" in proc.stderr
+    assert not (tmp_path / "m").exists()
+
+
+@pytest.mark.parametrize("case", ["two_fluid_dam_break", "gate", "drop_impact", "mould_filling"])
+def test_paper_cases_default_to_shepard_and_leapfrog(case):
+    """`gsph -gsph_case NAME` runs the paper's cases with the configuration
+    that reaches their last frame; an option given by the user wins."""
+    sim = make_sim(case, gsph_resolution=0.25)
+    assert (sim.opts["shape"], sim.opts["scheme"]) == ("shepard", "leapfrog")
+    assert sim.opts["cfl"] == (0.25 if case == "mould_filling" else 0.125)
+    sim.destroy()
+    sim = make_sim(case, gsph_resolution=0.25, gsph_shape="mls", gsph_scheme="pc")
+    assert (sim.opts["shape"], sim.opts["scheme"]) == ("mls", "pc")
+    sim.destroy()
