@@ -129,7 +129,8 @@ class Decomposition:
 
 def by_id_blocks(mpi, ids: np.ndarray, arrays: dict[str, np.ndarray], n_total: int):
     """Redistribute rows so that rank r holds the ids of its contiguous block
-    ``[r N/P, (r+1) N/P)`` sorted; returns (start, {name: rows})."""
+    ``[r N/P, (r+1) N/P)`` sorted; returns (the block's first id, the ids,
+    {name: rows in id order})."""
     size, rank = mpi.Get_size(), mpi.Get_rank()
     bounds = np.array([(r * n_total) // size for r in range(size + 1)])
     ids = np.asarray(ids, dtype=np.int64)
