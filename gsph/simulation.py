@@ -738,6 +738,11 @@ class Simulation:
     def _evaluate(self, x, v, rho, t: float | None = None) -> Evaluation:
         n = self.n_fluid
         nr = n if self._own is None else self._own     # rows owned
+        if self.last is not None:
+            # the previous shape functions served the leapfrog's drift; let
+            # them go before the new ones are built (the largest per-particle
+            # arrays: two sets would be alive at the peak)
+            self.last.shape_particles = None
         if self.moving_walls:
             self.walls_at(t if t is not None else (self.ts.getTime() if self.ts else 0.0))
         x = self.wrap(x)
