@@ -104,6 +104,15 @@ def _query_binned(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R
     return indptr, indices
 
 
+@numba.njit(cache=True)
+def sort_rows(indptr, indices):
+    """Sort the column indices of every CSR row in place."""
+    for q in range(indptr.shape[0] - 1):
+        a, b = indptr[q], indptr[q + 1]
+        if b - a > 1:
+            indices[a:b] = np.sort(indices[a:b])
+
+
 def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
                    box: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """CSR lists of the nodes ``xs`` within ``cutoff`` of each point ``xq``.

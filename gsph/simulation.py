@@ -27,7 +27,7 @@ from .case import CaseSetup
 from .kernels import BOX_SUPPORT, KERNELS, SUPPORT
 from .mass import ConsistentMass, MassSolveError, reason_name
 from .monitor import Progress, max_rss_mb, stage, timed
-from .neighbors import neighbor_lists
+from .neighbors import neighbor_lists, sort_rows
 from .parallel import Decomposition
 from .particles import FIXED, FLUID, WALL, Particles
 from .periodic import Periodic
@@ -130,6 +130,7 @@ class Simulation:
         self._columns = None
         self._plan_valid = False
         self._migrate_pending = False
+        self._wall_cache = None        # (x at build, indptr, indices, skin)
         if comm.getSize() > 1:
             self._check_parallel_support(case, opts)
             self.dd = Decomposition(comm, halo=2.0 * self.cutoff * (1.0 + 1e-9),
@@ -771,7 +772,7 @@ class Simulation:
                 if self.periodic is not None:
                     wx, wsrc = self.periodic.extend(wx, self.r0)
                     wn, wv = wn[wsrc], wv[wsrc]
-                wip, wind = neighbor_lists(x, wx, self.r0)
+                wip, wind = self._wall_pairs(x, wx)
                 Fb, contacts = forces.wall_forces(
                     wip, wind, x, vmove, self.mass, wx, wn, wv, self.r0, self.wall_A, self.opts["wall_switch"],
                     self.opts["wall_friction"])
@@ -823,6 +824,26 @@ class Simulation:
         ev = Evaluation(sfp, vhat, vmove, acc, drho, f, lumped, pq, contacts)
         self.last = ev
         return ev
+
+    def _wall_pairs(self, x, wx):
+        """Candidate pairs (fluid particle, wall particle) of (111)-(113);
+        the kernel keeps those within r0.  With walls at rest, one rank and
+        a fixed particle set, a list built with a skin of r0/2 is reused
+        until some particle has moved more than the skin since it was built
+        (a wall search every few dozen steps instead of every evaluation).
+        The rows are sorted, so the sums do not depend on when the list
+        was built (restarts stay bit-identical)."""
+        if self.dd is not None or self.moving_walls or self.periodic is not None:
+            return neighbor_lists(x, wx, self.r0)
+        c = self._wall_cache
+        if (c is not None and c[0].shape == x.shape
+                and float(np.max(np.abs(x - c[0]), initial=0.0)) * np.sqrt(2.0) < c[3]):
+            return c[1], c[2]
+        skin = 0.5 * self.r0
+        ip, ind = neighbor_lists(x, wx, self.r0 + skin)
+        sort_rows(ip, ind)
+        self._wall_cache = (np.array(x), ip, ind, skin)
+        return ip, ind
 
     def _motion(self, sfp: ShapeFunctions, x, v, rho, vn=None):
         """Interpolated velocity (75), the velocity the particles move with
@@ -1069,6 +1090,7 @@ class Simulation:
         nodes), the particle shape functions of the last evaluation (the
         leapfrog's drift uses them) and the TS are rebuilt."""
         self._resize_pending = None
+        self._wall_cache = None           # another particle set
         n = self.n_fluid
         ts = self.ts
         t, dt, steps = ts.getTime(), ts.getTimeStep(), self.step_count
