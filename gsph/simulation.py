@@ -827,14 +827,27 @@ class Simulation:
 
     def _wall_pairs(self, x, wx):
         """Candidate pairs (fluid particle, wall particle) of (111)-(113);
-        the kernel keeps those within r0.  With walls at rest, one rank and
-        a fixed particle set, a list built with a skin of r0/2 is reused
-        until some particle has moved more than the skin since it was built
-        (a wall search every few dozen steps instead of every evaluation).
-        The rows are sorted, so the sums do not depend on when the list
-        was built (restarts stay bit-identical)."""
-        if self.dd is not None or self.moving_walls or self.periodic is not None:
+        the kernel keeps those within r0.  With walls at rest and a fixed
+        particle set, a list built with a skin of r0/2 is reused until some
+        particle has moved more than the skin since it was built (a wall
+        search every few dozen steps instead of every evaluation; on several
+        ranks for the rank's own particles, the ghosts searched afresh).  The
+        rows are sorted, so the sums do not depend on when the list was built
+        (restarts stay bit-identical)."""
+        if self.moving_walls or self.periodic is not None:
             return neighbor_lists(x, wx, self.r0)
+        if self.dd is not None and self._own is not None and self._own < len(x):
+            # several ranks: this rank's particles from the list, the ghosts
+            # (another set every evaluation) searched afresh
+            no = self._own
+            ip, ind = self._wall_pairs_cached(np.ascontiguousarray(x[:no]), wx)
+            gp, gi = neighbor_lists(x[no:], wx, self.r0)
+            sort_rows(gp, gi)          # the order of the owner's rows
+            return (np.concatenate([ip, (gp[1:] + ip[-1]).astype(ip.dtype)]),
+                    np.concatenate([ind, gi]).astype(np.int32))
+        return self._wall_pairs_cached(x, wx)
+
+    def _wall_pairs_cached(self, x, wx):
         c = self._wall_cache
         if (c is not None and c[0].shape == x.shape
                 and float(np.max(np.abs(x - c[0]), initial=0.0)) * np.sqrt(2.0) < c[3]):
@@ -1418,6 +1431,7 @@ class Simulation:
         self.last.move_velocity = np.ascontiguousarray(h[:, 7:9])
         self.acc = np.ascontiguousarray(h[:, 9:11])
         self._plan_valid = False          # ghosts and shape functions afresh
+        self._wall_cache = None           # another particle set
         if hasattr(self.pc, "reset"):     # the old layout's history Vecs
             self.pc.reset()
         ts.destroy()
