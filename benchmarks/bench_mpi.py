@@ -41,6 +41,8 @@ import subprocess
 import sys
 import tempfile
 
+from logview import event_seconds
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
 TIME = "/usr/bin/time"
@@ -51,20 +53,6 @@ EVENTS = ("gsph.ghosts", "gsph.migrate", "gsph.neighbors", "gsph.shape",
 def env() -> dict:
     return dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
                 OMPI_MCA_rmaps_base_oversubscribe="1", NUMBA_NUM_THREADS="1")
-
-
-def events(text: str) -> dict[str, float]:
-    """Max seconds over ranks per gsph event (-log_view event table:
-    name, count max, ratio, time max, ...)."""
-    out = {}
-    for line in text.splitlines():
-        parts = line.split()
-        if parts and parts[0] in EVENTS and len(parts) > 3:
-            try:
-                out[parts[0]] = float(parts[3])
-            except ValueError:
-                pass
-    return out
 
 
 def run(ranks: int, nx: int, steps: int, extra: list[str], t_end: float | None = None) -> dict:
@@ -91,7 +79,7 @@ def run(ranks: int, nx: int, steps: int, extra: list[str], t_end: float | None =
             "seconds": s["wall_seconds"],
             "pss": n * s["steps"] / s["wall_seconds"],
             "rss_mb": max(rss) if rss else float("nan"),
-            "events": events(p.stdout), "migrations": s.get("migrations", 0),
+            "events": event_seconds(p.stdout, EVENTS), "migrations": s.get("migrations", 0),
             "rebalances": s.get("rebalances", 0)}
 
 

@@ -51,6 +51,8 @@ import sys
 import tempfile
 import time
 
+from logview import event_seconds
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
 TIME = "/usr/bin/time"
@@ -149,23 +151,10 @@ def run_gsph(args: list[str], name: str, work: str, env: dict | None = None) -> 
                    final_time=s["final_time"])
         if "semi_major_axis" in s:
             rec["semi_major_axis"] = s["semi_major_axis"]
-        rec["phases"] = {p: t for p, t in _log_view_times(proc.stdout).items()}
+        rec["phases"] = {p: t for p, t in event_seconds(proc.stdout, PHASES).items()}
     else:
         rec["message"] = (proc.stderr.strip().splitlines() or [""])[-1]
     return rec
-
-
-def _log_view_times(text: str) -> dict:
-    """Seconds per gsph event from the -log_view event table."""
-    times = {}
-    for line in text.splitlines():
-        parts = line.split()
-        if parts and parts[0] in PHASES and len(parts) > 3:
-            try:
-                times[parts[0]] = float(parts[3])
-            except ValueError:
-                pass
-    return times
 
 
 # ------------------------------------------------------------------- table
