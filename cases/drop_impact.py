@@ -38,11 +38,7 @@ FRAMES = (0.005, 0.01, 0.02, 0.03, 0.0396, 0.05)
 
 
 def setup(opts: dict) -> CaseSetup:
-    # this case's defaults (a user's -gsph_shape/-gsph_scheme win): with
-    # Shepard functions and the leapfrog the paper's cases run to their last
-    # frame; linear MLS stops early at free surfaces (README, known problems)
-    options.case_default(opts, "shape", "shepard")
-    options.case_default(opts, "scheme", "leapfrog")
+    options.paper_case_defaults(opts)
     W, D = options.get(P + "width"), options.get(P + "depth")
     R, U = options.get(P + "radius"), options.get(P + "speed")
     dx = options.get(P + "dx") / opts["resolution"]

@@ -39,11 +39,7 @@ MU = 1e-3
 
 
 def setup(opts: dict) -> CaseSetup:
-    # this case's defaults (a user's -gsph_shape/-gsph_scheme win): with
-    # Shepard functions and the leapfrog the paper's cases run to their last
-    # frame; linear MLS stops early at free surfaces (README, known problems)
-    options.case_default(opts, "shape", "shepard")
-    options.case_default(opts, "scheme", "leapfrog")
+    options.paper_case_defaults(opts)
     w, H = options.get(P + "width"), options.get(P + "height")
     L = options.get(P + "tank_length")
     U = options.get(P + "speed")

@@ -79,11 +79,7 @@ FRAMES = (0.00576, 0.00864, 0.01224, 0.01560)
 
 
 def setup(opts: dict) -> CaseSetup:
-    # this case's defaults (a user's -gsph_shape/-gsph_scheme win): with
-    # Shepard functions and the leapfrog the paper's cases run to their last
-    # frame; linear MLS stops early at free surfaces (README, known problems)
-    options.case_default(opts, "shape", "shepard")
-    options.case_default(opts, "scheme", "leapfrog")
+    options.paper_case_defaults(opts)
     options.case_default(opts, "cfl", 0.25)
     R, rc = options.get(P + "radius"), options.get(P + "core_radius")
     W, Wv = options.get(P + "inlet_width"), options.get(P + "vent_width")

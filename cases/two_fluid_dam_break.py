@@ -47,11 +47,7 @@ FRAMES = (0.07, 0.13, 0.27, 0.35, 0.67, 0.95)
 
 
 def setup(opts: dict) -> CaseSetup:
-    # this case's defaults (a user's -gsph_shape/-gsph_scheme win): with
-    # Shepard functions and the leapfrog the paper's cases run to their last
-    # frame; linear MLS stops early at free surfaces (README, known problems)
-    options.case_default(opts, "shape", "shepard")
-    options.case_default(opts, "scheme", "leapfrog")
+    options.paper_case_defaults(opts)
     w = options.get(P + "width")
     H = options.get(P + "height")
     L = options.get(P + "tank_length")

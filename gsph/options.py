@@ -258,6 +258,15 @@ def case_default(opts: dict[str, Any], name: str, value: Any) -> None:
     opts[name] = opt.type(value)
 
 
+def paper_case_defaults(opts: dict[str, Any]) -> None:
+    """The defaults of the paper's example cases (a user's -gsph_shape and
+    -gsph_scheme win): with Shepard functions and the leapfrog they run to
+    their last frame; linear MLS stops early at free surfaces (README,
+    known problems)."""
+    case_default(opts, "shape", "shepard")
+    case_default(opts, "scheme", "leapfrog")
+
+
 def unknown_options(options: PETSc.Options | None = None) -> list[str]:
     """Messages for ``-gsph_*`` options in the database that nothing declares
     (misspellings), each with the closest declared name."""

@@ -1103,7 +1103,6 @@ class Simulation:
         nodes), the particle shape functions of the last evaluation (the
         leapfrog's drift uses them) and the TS are rebuilt."""
         self._resize_pending = None
-        self._wall_cache = None           # another particle set
         n = self.n_fluid
         ts = self.ts
         t, dt, steps = ts.getTime(), ts.getTimeStep(), self.step_count
@@ -1159,9 +1158,6 @@ class Simulation:
               "history": np.zeros((n2, fields["history"].shape[1]))}
         self.particles.fill({k: np.concatenate([np.asarray(fl[k]).astype(fields[k].dtype),
                                                 fields[k][rest]]) for k in fields})
-        self.Y.destroy()
-        self.Y = self._state_vec(n2)
-        self.Y.getArray()[:] = np.concatenate([x2.ravel(), v2.ravel(), r2])
         # the last evaluation, for the new particle set
         xw = self.wrap(x2)
         self.update_mirror(xw, r2)
@@ -1170,11 +1166,7 @@ class Simulation:
                                cat(ev.acceleration, z2), cat(ev.density_rate, z1),
                                cat(ev.force, z2), cat(ev.lumped_mass, m_in),
                                cat(ev.pressure_q, z1), ev.n_wall_contacts)
-        if hasattr(self.pc, "reset"):     # the old set's history Vecs
-            self.pc.reset()
-        ts.destroy()
-        self._create_ts(dt, t, steps)
-        integrator.restore_history(self.pc, self.Y, packed)
+        self._new_layout(x2, v2, r2, packed, t, dt, steps)
         self.n_resizes = getattr(self, "n_resizes", 0) + 1
 
     def _state_problem(self) -> str | None:
@@ -1424,22 +1416,29 @@ class Simulation:
         h = fields["history"][order][fl].reshape(nf, -1)
         x, v, rho = (fields["position"][order][fl], fields["nodal_velocity"][order][fl],
                      fields["density"][order][fl])
-        self.Y.destroy()
-        self.Y = self._state_vec(nf)
-        self.Y.getArray()[:] = np.concatenate([x.ravel(), v.ravel(), rho])
         self.last.acceleration = np.ascontiguousarray(h[:, 5:7])
         self.last.move_velocity = np.ascontiguousarray(h[:, 7:9])
         self.acc = np.ascontiguousarray(h[:, 9:11])
         self._plan_valid = False          # ghosts and shape functions afresh
+        packed = (np.concatenate([h[:, 0:2].ravel(), h[:, 2:4].ravel(), h[:, 4]])
+                  if has_rates else None)
+        self._new_layout(x, v, rho, packed, t, dt, steps)
+        self.n_migrations = getattr(self, "n_migrations", 0) + 1
+
+    def _new_layout(self, x, v, rho, packed, t: float, dt: float, steps: int) -> None:
+        """After a migration or an inflow/outflow resize: the state Vec of
+        the new particle set (x, v, rho), a new TS on it at (t, dt, steps)
+        and the integrator history ``packed`` ([x, v, rho] rates of the
+        predictor-corrector, or None); the old layout's Vecs are freed."""
+        self.Y.destroy()
+        self.Y = self._state_vec(len(rho))
+        self.Y.getArray()[:] = np.concatenate([np.ravel(x), np.ravel(v), rho])
         self._wall_cache = None           # another particle set
         if hasattr(self.pc, "reset"):     # the old layout's history Vecs
             self.pc.reset()
-        ts.destroy()
+        self.ts.destroy()
         self._create_ts(dt, t, steps)
-        packed = (np.concatenate([h[:, 0:2].ravel(), h[:, 2:4].ravel(), h[:, 4]])
-                  if has_rates else None)
         integrator.restore_history(self.pc, self.Y, packed)
-        self.n_migrations = getattr(self, "n_migrations", 0) + 1
 
     def _on_signal(self, signum, frame) -> None:
         """SIGINT/SIGTERM: finish the step, write checkpoint.h5, stop (a
