@@ -364,12 +364,7 @@ class Simulation:
         arrays themselves on one rank)."""
         x, v, rho = self.unpack(self.Y)
         d = {"x": x, "v": v, "rho": rho, "mass": self.mass, "fluid": self.fluid_id}
-        if self.dd is None:
-            return d
-        ids = np.concatenate(self.dd.mpi.allgather(self.local_ids))
-        order = np.argsort(ids, kind="stable")
-        return {k: np.concatenate(self.dd.mpi.allgather(np.asarray(a)))[order]
-                for k, a in d.items()}
+        return {k: self._by_id(np.asarray(a)) for k, a in d.items()}
 
     def _extend(self, x, v, rho):
         """This rank's particles followed by their ghosts (gsph/parallel.py):
