@@ -108,6 +108,11 @@ declare("gsph_quadrature_attached_motion", str, "rigid", "attached points keep "
 declare("gsph_mass", str, "lumped", "mass matrix: consistent (42) solved by "
         "KSP (prefix mass_), lumped row sum (56), physical (58)",
         choices=("consistent", "lumped", "physical"), group=G)
+declare("gsph_mass_solver", str, "auto", "consistent mass solve: factored "
+        "(N^T y = F, N a = y/(rho W): two KSP solves with the shape matrix, "
+        "M never formed; nodal quadrature only), assembled (M as an AIJ Mat, "
+        "CG + ICC), auto (factored with nodal quadrature, else assembled)",
+        choices=("auto", "factored", "assembled"), group=G)
 declare("gsph_move", str, "interpolated", "particle motion: interpolated "
         "velocity (75)-(76), nodal parameters, or XSPH (84)",
         choices=("interpolated", "nodal", "xsph"), group=G)

@@ -25,7 +25,7 @@ from petsc4py import PETSc
 from . import fluid, forces, integrator, output, restart
 from .case import CaseSetup
 from .kernels import BOX_SUPPORT, KERNELS, SUPPORT
-from .mass import ConsistentMass, MassSolveError, reason_name
+from .mass import ConsistentMass, MassSolveError, reason_name, shape_matrix
 from .monitor import Progress, max_rss_mb, stage, timed
 from .neighbors import neighbor_lists, sort_rows
 from .parallel import Decomposition
@@ -106,6 +106,12 @@ class Simulation:
             raise ValueError(f"-gsph_quadrature {opts['quadrature']}: a case with several "
                              f"fluids needs nodal quadrature (the other variants "
                              f"interpolate densities (49) across the interfaces)")
+        if (opts["mass"] == "consistent" and opts["mass_solver"] == "factored"
+                and opts["quadrature"] != "nodal"):
+            raise ValueError(f"-gsph_mass_solver factored: needs -gsph_quadrature nodal "
+                             f"(the quadrature points must be the nodes for a square "
+                             f"N); with -gsph_quadrature {opts['quadrature']} use "
+                             f"-gsph_mass_solver assembled or auto")
         if case.open and opts["quadrature"] != "nodal":
             raise ValueError(f"-gsph_quadrature {opts['quadrature']}: a case with inflow "
                              f"or outflow (case {case.name}) needs nodal quadrature (the "
@@ -245,7 +251,9 @@ class Simulation:
         self._x_ref = xf0[np.argmax(xf0 @ g)] if (nf0 and np.any(g)) else np.zeros(2)
         self.conserved_initial: dict | None = None
 
-        self.consistent = (ConsistentMass(comm=comm if self.dd else PETSc.COMM_SELF)
+        self.mass_solver = self._mass_solver(opts)
+        self.consistent = (ConsistentMass(comm=comm if self.dd else PETSc.COMM_SELF,
+                                          solver=self.mass_solver)
                            if opts["mass"] == "consistent" else None)
         self.acc = np.zeros((nf, 2))      # previous acceleration: KSP guess
         self.last: Evaluation | None = None
@@ -543,22 +551,15 @@ class Simulation:
         if not self.opts["init_solve"]:
             return vhat0.copy()
         n = self.n_fluid
-        comm = PETSc.COMM_SELF
+        comm, cols = PETSc.COMM_SELF, None
         if self.dd is None:
             sf = self.particle_shape_functions(x, rho)
-            size = (n, n)
         else:       # rows of this rank's particles, columns global (ghosts)
             comm = self.comm
             xe, _, re = self._extend(x, np.zeros_like(x), rho)
             with self._Extended(self):
-                sfe = self.particle_shape_functions(xe, re)
+                sf = self.particle_shape_functions(xe, re)
                 cols = self._columns
-            ip = sfe.indptr[:n + 1].astype(np.int32)
-            from .mass import global_rows
-            ind, val = global_rows(ip, sfe.indices[:ip[-1]], sfe.N[:ip[-1]],
-                                   np.ascontiguousarray(cols, dtype=np.int64))
-            sf = None
-            size = ((n, self.n_fluid_global), (n, self.n_fluid_global))
         if self.n_fixed:     # prescribed parameters of the fixed nodes to the RHS
             # (mirror nodes: the mirror of v^0 itself stands in for the mirror
             # of the unknown parameters)
@@ -568,9 +569,8 @@ class Simulation:
                                     self.with_fixed(np.zeros_like(vhat0), self.fixed_v))
             vhat0 = vhat0 - vf
             sf = sf.fluid_columns(n)
-        csr = (ip, ind, val) if sf is None else (sf.indptr, sf.indices, sf.N)
-        A = PETSc.Mat().createAIJ(size=size, csr=csr, comm=comm)
-        A.assemble()
+        A, _csr = shape_matrix(sf.indptr, sf.indices, sf.N, n, cols, self.n_fluid_global,
+                               comm)
         ksp = PETSc.KSP().create(comm=comm)
         ksp.setOptionsPrefix("init_")
         ksp.setType(PETSc.KSP.Type.GMRES)
@@ -1442,6 +1442,18 @@ class Simulation:
             raise KeyboardInterrupt
         self._signal = signum
 
+    @staticmethod
+    def _mass_solver(opts) -> str | None:
+        """The consistent-mass solve used (``None`` for the diagonal masses):
+        ``auto`` takes the factored solve wherever N is square (nodal
+        quadrature)."""
+        if opts["mass"] != "consistent":
+            return None
+        solver = opts["mass_solver"]
+        if solver == "auto":
+            solver = "factored" if opts["quadrature"] == "nodal" else "assembled"
+        return solver
+
     def summary(self) -> dict:
         ts = self.ts
         steps = self.step_count
@@ -1464,7 +1476,8 @@ class Simulation:
             "particle_steps_per_second": (n_all * ran / self.wall_seconds
                                           if getattr(self, "wall_seconds", 0) else 0.0),
             "rhs_evaluations": self.n_evaluations,
-            "mass": self.opts["mass"], "quadrature": self.opts["quadrature"],
+            "mass": self.opts["mass"], "mass_solver": self.mass_solver,
+            "quadrature": self.opts["quadrature"],
             "shape": self.opts["shape"], "weight": self.opts["weight"],
             "kernel": self.opts["kernel"], "move": self.opts["move"],
             "ts_type": ts.getType() if ts else None, "scheme": self.opts["scheme"],

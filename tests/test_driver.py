@@ -45,7 +45,8 @@ def test_elliptical_drop_consistent_wendland_within_one_percent(tmp_path):
 def test_elliptical_drop_consistent_within_one_percent(tmp_path):
     run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
              "-gsph_mass", "consistent", "-gsph_output_dir", tmp_path, "-gsph_png", "0",
-             "-mass_ksp_type", "preonly", "-mass_pc_type", "cholesky", *QUIET)
+             "-gsph_mass_solver", "assembled", "-mass_ksp_type", "preonly",
+             "-mass_pc_type", "cholesky", *QUIET)
     s = summary(tmp_path)
     assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.01 * s["semi_major_axis_exact"]
 
@@ -172,6 +173,16 @@ def test_consistent_mass_run_uses_ksp(tmp_path):
              "-ts_max_steps", "5", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
     s = summary(tmp_path)
     assert s["mass"] == "consistent" and s["mass_ksp_iterations_mean"] > 0
+    assert s["mass_solver"] == "factored"       # auto, nodal quadrature
+
+
+def test_consistent_mass_assembled_where_quadrature_is_not_nodal(tmp_path):
+    run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.2",
+             "-gsph_mass", "consistent", "-gsph_kernel", "wendland2",
+             "-gsph_quadrature", "background", "-ts_max_steps", "3",
+             "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
+    s = summary(tmp_path)
+    assert s["mass_solver"] == "assembled" and s["mass_ksp_iterations_mean"] > 0
 
 
 def test_dam_break_full_run_never_crosses_a_wall(tmp_path):

@@ -44,6 +44,12 @@ BAD = [
     (("-gsph_shape", "rbf"), "-gsph_shape 'rbf': unknown value; valid choices: sph, shepard, mls"),
     (("-gsph_move", "euler"), "-gsph_move 'euler': unknown value"),
     (("-gsph_scheme", "rk4"), "-gsph_scheme 'rk4': unknown value; valid choices: pc, leapfrog"),
+    (("-gsph_mass_solver", "lu"), "-gsph_mass_solver 'lu': unknown value; valid choices: "
+                                  "auto, factored, assembled"),
+    (("-gsph_mass", "consistent", "-gsph_mass_solver", "factored", "-gsph_quadrature",
+      "background"), "-gsph_mass_solver factored: needs -gsph_quadrature nodal"),
+    (("-gsph_mass", "consistent", "-mass_pc_type", "icc"),
+     "-mass_pc_type icc: the factored mass solve works with the shape matrix N"),
     (("-gsph_hdx", "-1"), "-gsph_hdx -1.0: must be > 0"),
     (("-gsph_hdx", "0"), "-gsph_hdx 0.0: must be > 0"),
     (("-gsph_resolution", "abc"), "-gsph_resolution 'abc': expected a float"),

@@ -49,6 +49,12 @@ CONFIGS = {
                              "-gsph_mass", "consistent", "-gsph_kernel", "wendland2",
                              "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.05",
                              "-mass_ksp_rtol", "1e-13", "-ts_max_steps", "40"),
+    # the assembled M (block Jacobi + ICC) instead of the factored solve
+    "dam_break_consistent_assembled": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
+                                       "-gsph_mass", "consistent", "-gsph_kernel", "wendland2",
+                                       "-gsph_mass_solver", "assembled",
+                                       "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.05",
+                                       "-mass_ksp_rtol", "1e-13", "-ts_max_steps", "40"),
     # linear MLS, the initial solve (99) in parallel
     "drop_lumped": ("-gsph_case", "elliptical_drop", "-ts_max_steps", "40"),
     "drop_consistent": ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.05",
@@ -70,6 +76,9 @@ def test_two_ranks_equal_one_rank(tmp_path, name):
     s1 = json.loads((tmp_path / "serial" / "summary.json").read_text())
     assert s["ranks"] == 2 and s["n_fluid"] == s1["n_fluid"]
     assert s["total_mass_final"] == pytest.approx(s1["total_mass_final"], rel=1e-13)
+    if "consistent" in name:
+        assert s["mass_solver"] == s1["mass_solver"] == (
+            "assembled" if name.endswith("assembled") else "factored")
     if name == "dam_break_lumped":      # particles did change ranks
         assert s["migrations"] > 10
         assert s["x_front_final"] == pytest.approx(s1["x_front_final"], rel=1e-12)
