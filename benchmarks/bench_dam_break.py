@@ -19,8 +19,8 @@ figures reported per configuration are:
   by the fixed cost of the interpreter and libraries, so the column
   dB/particle gives (peak RSS - peak RSS of the tiny warm-up run with the
   same mass treatment) / particles, the memory that grows with the problem;
-- mean KSP iterations: mean consistent-mass CG iterations per solve
-  (0 for lumped mass).
+- mean KSP iterations: mean consistent-mass KSP iterations per velocity
+  component (both solves of the factored solver; 0 for lumped mass).
 
 After the table it prints, for each size, the consistent/lumped ratio of the
 cost per step (wall seconds / steps) and, over the lumped runs, the log-log
@@ -33,12 +33,14 @@ the remaining configurations still run, and the script exits with status 1.
 Default configurations: ``nx`` = 60 and 130, each with lumped and
 consistent mass, with gsph's default cubic spline and with Wendland C2
 (``mass:kernel`` specs, e.g. ``--masses lumped,consistent:wendland2``): with
-the cubic spline the consistent mass of nodal quadrature is near-singular and
-its CG does not converge; with Wendland C2 it does.  The dam-break case has
-2 nx^2 fluid particles and 48 nx + 1 wall particles (default tank 8a x 4a),
-so these give 10,081 and 40,041 particles (about 10k and 40k).  Consistent
-mass is much slower per step (a CG solve with thousands of iterations per
-velocity component), so it runs fewer steps by default (5 against 100).
+the cubic spline the consistent mass of nodal quadrature is singular on the
+initial lattice and its solve stops at step 0; with Wendland C2 it runs.
+The dam-break case has 2 nx^2 fluid particles and 48 nx + 1 wall particles
+(default tank 8a x 4a), so these give 10,081 and 40,041 particles (about 10k
+and 40k).  Both mass treatments run 100 steps by default
+(``--steps-lumped``, ``--steps-consistent``); the consistent mass uses
+gsph's default solver (``-gsph_mass_solver auto``: the factored solve with
+nodal quadrature).
 
 Numba compiles its kernels on first use and caches them on disk; the first
 process after a fresh install would otherwise pay that cost.  Before
@@ -299,8 +301,8 @@ def main(argv: list[str] | None = None) -> int:
                         "no kernel = gsph's default, cubic)")
     p.add_argument("--steps-lumped", type=_positive, default=100,
                    help="-ts_max_steps for lumped (and physical) mass (default 100)")
-    p.add_argument("--steps-consistent", type=_positive, default=5,
-                   help="-ts_max_steps for consistent mass (default 5)")
+    p.add_argument("--steps-consistent", type=_positive, default=100,
+                   help="-ts_max_steps for consistent mass (default 100)")
     p.add_argument("--json", metavar="PATH", help="also write the results as JSON")
     p.add_argument("--gsph-options", default="", metavar="STR",
                    help="extra options appended to every gsph run, e.g. "
