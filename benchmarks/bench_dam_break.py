@@ -54,6 +54,11 @@ Run (from the repository root, after ``make install``)::
     .venv/bin/python benchmarks/bench_dam_break.py --sizes 60 --masses lumped \\
         --steps-lumped 200 --json out/bench.json
 
+After the table it prints each run's time per step by phase, from
+gsph's PETSc log events (``-log_view``): neighbour search, shape functions,
+forces (with the stresses), walls, rates, mass assembly, mass solve (KSP),
+integration, output.
+
 Plain standard library; the ``gsph`` executable is the one next to the
 Python interpreter running this script.
 """
@@ -71,6 +76,8 @@ import subprocess
 import sys
 import tempfile
 import time
+
+from logview import PHASES, event_seconds
 
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
 TIME = "/usr/bin/time"
@@ -105,7 +112,8 @@ def gsph_command(nx: int, spec: str, steps: int, out_dir: str,
     return [GSPH, "-gsph_case", "dam_break", "-gsph_dam_break_nx", str(nx),
             "-gsph_mass", mass, *kern, "-gsph_output_dir", out_dir,
             "-ts_max_steps", str(steps), "-gsph_monitor_every", "-1",
-            "-gsph_png", "0", "-gsph_dam_break_output_every", "1e9", *extra]
+            "-gsph_png", "0", "-gsph_dam_break_output_every", "1e9", "-log_view",
+            *extra]
 
 
 def _parse_time_v(text: str) -> dict:
@@ -174,6 +182,7 @@ def run_one(nx: int, mass: str, steps: int, extra: list[str],
             return rec
         with open(summary_path) as f:
             s = json.load(f)
+    rec["phases"] = event_seconds(stdout, PHASES)
     n = int(s["n_fluid"]) + int(s["n_wall"])
     steps_done = int(s["steps"])
     wall = float(s["wall_seconds"])
@@ -189,6 +198,21 @@ def run_one(nx: int, mass: str, steps: int, extra: list[str],
         rec["peak_rss_mb"] = rec["summary_max_rss_mb"]
     rec["bytes_per_particle"] = rec["peak_rss_mb"] * 1048576.0 / n
     return rec
+
+
+def print_phases(records: list[dict]) -> None:
+    """Milliseconds per step in each phase (PETSc -log_view events) of the
+    runs that finished."""
+    ok = [r for r in records if r["status"] == "ok" and r.get("phases")]
+    if not ok:
+        return
+    cols = [p for p in PHASES if any(r["phases"].get(p) for r in ok)]
+    print("time per step by phase, ms (-log_view events; gsph.forces includes the stresses)")
+    print(f"{'config':<36}" + "".join(f"{c.replace('gsph.', ''):>14}" for c in cols))
+    for r in ok:
+        steps = r["steps"] or 1
+        print(f"{r['config']:<36}" + "".join(
+            f"{1e3 * r['phases'].get(c, 0.0) / steps:>14.2f}" for c in cols))
 
 
 def loglog_slope(xs: list[float], ys: list[float]) -> float:
@@ -356,6 +380,8 @@ def main(argv: list[str] | None = None) -> int:
 
     print()
     print_table(records)
+    print()
+    print_phases(records)
     res = analyse(records)
     print()
     for q in res["consistent_over_lumped_cost_per_step"]:
@@ -363,7 +389,8 @@ def main(argv: list[str] | None = None) -> int:
               f"({q['particles']:,} particles): {q['ratio']:.1f}x")
     if not res["consistent_over_lumped_cost_per_step"] and \
             any(split_spec(m)[0] == "consistent" for m in args.masses):
-        print("consistent/lumped cost per step: n/a (a run failed)")
+        print("consistent/lumped cost per step: n/a (no finished lumped run with the "
+              "same kernel and size)")
     if res["lumped_loglog_slope"] is not None:
         pts = ", ".join(f"{n:,}: {s * 1e3:.2f} ms" for n, s in res["lumped_slope_points"])
         print(f"lumped cost per step vs particles, log-log slope: "

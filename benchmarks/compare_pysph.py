@@ -51,16 +51,12 @@ import sys
 import tempfile
 import time
 
-from logview import event_seconds
+from logview import PHASES, event_seconds
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
 TIME = "/usr/bin/time"
 PYSPH_VERSION = "1.0b2"
-PHASES = ("gsph.neighbors", "gsph.shape", "gsph.forces", "gsph.walls", "gsph.rates",
-          "gsph.mass.assemble", "gsph.mass.solve", "gsph.integrate", "gsph.output")
-
-
 def _env():
     return dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
 

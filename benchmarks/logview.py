@@ -2,6 +2,11 @@
 (run as scripts from this directory, so ``from logview import ...``)."""
 from __future__ import annotations
 
+#: gsph's PETSc log events, one per phase of an evaluation (the stresses are
+#: computed inside the force kernel, so ``gsph.forces`` holds both)
+PHASES = ("gsph.neighbors", "gsph.shape", "gsph.forces", "gsph.walls", "gsph.rates",
+          "gsph.mass.assemble", "gsph.mass.solve", "gsph.integrate", "gsph.output")
+
 
 def event_seconds(text: str, names) -> dict[str, float]:
     """Seconds per event of ``names`` from the -log_view event table (its

@@ -29,6 +29,10 @@ def test_bench_dam_break_tiny(tmp_path):
         assert r["command"].count("-gsph_kernel wendland2") == r["mass"].endswith("wendland2")
         assert r["particle_steps_per_second"] > 0
         assert r["peak_rss_mb"] > 0
+        # the phase profile from -log_view: the mass solve only where there is one
+        assert r["phases"]["gsph.neighbors"] > 0 and r["phases"]["gsph.shape"] > 0
+        assert (r["phases"].get("gsph.mass.solve", 0.0) > 0) == r["mass"].startswith("consistent")
+    assert "time per step by phase" in proc.stdout and "mass.solve" in proc.stdout
     # a ratio only where the lumped run of the same kernel exists
     assert [q["kernel"] for q in doc["consistent_over_lumped_cost_per_step"]] == ["cubic"]
 
