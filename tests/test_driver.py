@@ -51,6 +51,31 @@ def test_elliptical_drop_consistent_within_one_percent(tmp_path):
     assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.01 * s["semi_major_axis_exact"]
 
 
+def test_factored_and_assembled_mass_solves_give_the_same_run(tmp_path):
+    """The factored solve (two solves with N, M never formed) and the assembled
+    M are the same discretization (42): 200 leapfrog steps of the drop end in
+    the same state up to the solver tolerance (measured: 3e-13 relative in
+    the nodal velocities, 9e-16 in the positions)."""
+    out = {}
+    for solver in ("factored", "assembled"):
+        d = tmp_path / solver
+        run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+                 "-gsph_mass", "consistent", "-gsph_mass_solver", solver,
+                 "-gsph_kernel", "wendland2", "-gsph_cfl", "0.05", "-gsph_scheme", "leapfrog",
+                 "-ts_max_steps", "200", "-gsph_elliptical_drop_output_every", "1",
+                 "-gsph_output_dir", d, "-gsph_png", "0", *QUIET)
+        assert summary(d)["mass_solver"] == solver
+        last = sorted(p for p in os.listdir(d) if p.startswith("particles_"))[-1]
+        with h5py.File(d / last, "r") as f:
+            assert f.attrs["step"] == 200
+            out[solver] = {k: f[k][...] for k in ("position", "velocity", "nodal_velocity",
+                                                   "density")}
+    for k, a in out["factored"].items():
+        b = out["assembled"][k]
+        assert np.abs(a - b).max() <= 1e-9 * np.abs(b).max(), k
+    assert not np.array_equal(out["factored"]["velocity"], out["assembled"]["velocity"])
+
+
 def test_hydrostatic_tank_stays_at_rest(tmp_path):
     """The issue's check with the default configuration (linear MLS, lumped,
     free-slip boundary nodes with mirror quadrature; measured 0.53 % of
