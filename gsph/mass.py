@@ -10,8 +10,11 @@
     ``N a = D^-1 y``, two solves with the shape matrix itself (PETSc AIJ,
     ``KSPSolveTranspose`` for the first; default GMRES + ILU(0), block
     Jacobi + ILU(0) on several ranks).  M is never formed: no O(sum_k n_k^2)
-    assembly, and each solve sees cond(N) ~ cond(M)^(1/2), which is what
-    makes the cubic spline's near-singular nodal M solvable.
+    assembly, and each solve sees cond(N) ~ cond(M)^(1/2).  (The cubic
+    spline's near-singular nodal M on a 10k dam-break cloud jittered by
+    0.1 dx: CG + ICC not converged in 3000 iterations, the factored
+    GMRES + ILU in 56 per solve; on the exact lattice N is singular and
+    GMRES breaks down.)
   - ``assembled`` (every quadrature): M as a sparse AIJ Mat (CSR built in
     numba), default CG + ICC(0) (block Jacobi + ICC(0) on several ranks).
 
