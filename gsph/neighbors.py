@@ -38,11 +38,15 @@ def _bin(xs, lo0, lo1, cell, ncx, ncy):
 
 
 @numba.njit(cache=True)
-def _query_binned(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R):
-    """The neighbour query in one pass over the query points binned in the same
-    cells, the nodes copied in cell order (contiguous), into a buffer
-    bounded by the (2R+1)^2 cell counts (cells of cutoff/R), then compacted to CSR.  Row q lists
-    its nodes in cell order."""
+def _query(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R):
+    """The neighbour query, one point after the other, against the nodes
+    copied in cell order (contiguous): the ``2R+1`` cells of one column of
+    the search square are consecutive, so each column is one range.  Row q
+    lists its nodes in cell order (within a cell by node id), as the
+    binning of the nodes gives them.  The rows go straight into the CSR
+    arrays, grown when full and trimmed at the end: no per-query bound
+    buffer (it was sized by the (2R+1)^2 cell counts, about three times the
+    neighbours) and no binning of the query points."""
     nq = xq.shape[0]
     ns = xs.shape[0]
     c2 = cutoff * cutoff
@@ -50,58 +54,43 @@ def _query_binned(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R
     for p in range(ns):
         xs_s[p, 0] = xs[order[p], 0]
         xs_s[p, 1] = xs[order[p], 1]
-    qstart, qorder = _bin(xq, lo0, lo1, cell, ncx, ncy)
-    # upper bound of each query's neighbours: the nodes of its (2R+1)^2 cells
-    bound = np.zeros(nq + 1, dtype=np.int64)
-    for cx in range(ncx):
-        for cy in range(ncy):
-            c = cx * ncy + cy
-            if qstart[c] == qstart[c + 1]:
-                continue
-            tot = 0
-            for ix in range(max(cx - R, 0), min(cx + R + 1, ncx)):
-                for iy in range(max(cy - R, 0), min(cy + R + 1, ncy)):
-                    cc = ix * ncy + iy
-                    tot += start[cc + 1] - start[cc]
-            for r in range(qstart[c], qstart[c + 1]):
-                bound[qorder[r] + 1] = tot
+    indptr = np.empty(nq + 1, dtype=np.int32)
+    indptr[0] = 0
+    cap = max(1024, 24 * nq)
+    indices = np.empty(cap, dtype=np.int32)
+    k = 0
     for q in range(nq):
-        bound[q + 1] += bound[q]
-    buf = np.empty(bound[nq], dtype=np.int32)
-    cnt = np.zeros(nq, dtype=np.int32)
-    for cx in range(ncx):
-        for cy in range(ncy):
-            c = cx * ncy + cy
-            for r in range(qstart[c], qstart[c + 1]):
-                q = qorder[r]
-                x0 = xq[q, 0]
-                x1 = xq[q, 1]
-                k = bound[q]
-                m = 0
-                for ix in range(max(cx - R, 0), min(cx + R + 1, ncx)):
-                    for iy in range(max(cy - R, 0), min(cy + R + 1, ncy)):
-                        cc = ix * ncy + iy
-                        for p in range(start[cc], start[cc + 1]):
-                            d0 = x0 - xs_s[p, 0]
-                            d1 = x1 - xs_s[p, 1]
-                            if box:
-                                inside = abs(d0) < cutoff and abs(d1) < cutoff
-                            else:
-                                inside = d0 * d0 + d1 * d1 < c2
-                            if inside:
-                                buf[k + m] = order[p]
-                                m += 1
-                cnt[q] = m
-    indptr = np.zeros(nq + 1, dtype=np.int32)
-    for q in range(nq):
-        indptr[q + 1] = indptr[q] + cnt[q]
-    indices = np.empty(indptr[nq], dtype=np.int32)
-    for q in range(nq):
-        b = bound[q]
-        o = indptr[q]
-        for m in range(cnt[q]):
-            indices[o + m] = buf[b + m]
-    return indptr, indices
+        x0 = xq[q, 0]
+        x1 = xq[q, 1]
+        # the query's cell, as _bin computes it
+        cx = int((x0 - lo0) / cell)
+        cy = int((x1 - lo1) / cell)
+        cx = min(max(cx, 0), ncx - 1)
+        cy = min(max(cy, 0), ncy - 1)
+        ylo = max(cy - R, 0)
+        yhi = min(cy + R + 1, ncy)
+        for ix in range(max(cx - R, 0), min(cx + R + 1, ncx)):
+            p0 = start[ix * ncy + ylo]
+            p1 = start[ix * ncy + yhi]
+            if k + (p1 - p0) > cap:
+                cap = max(2 * cap, k + (p1 - p0))
+                grown = np.empty(cap, dtype=np.int32)
+                grown[:k] = indices[:k]
+                indices = grown
+            if box:
+                for p in range(p0, p1):
+                    if abs(x0 - xs_s[p, 0]) < cutoff and abs(x1 - xs_s[p, 1]) < cutoff:
+                        indices[k] = order[p]
+                        k += 1
+            else:
+                for p in range(p0, p1):
+                    d0 = x0 - xs_s[p, 0]
+                    d1 = x1 - xs_s[p, 1]
+                    if d0 * d0 + d1 * d1 < c2:
+                        indices[k] = order[p]
+                        k += 1
+        indptr[q + 1] = k
+    return indptr, indices[:k].copy()
 
 
 @numba.njit(cache=True)
@@ -127,11 +116,13 @@ def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
     # neighbours: the cell grid spans those alone (the walls of a whole
     # tank against the fluid in a corner, or against one rank's slab,
     # would otherwise make a grid of millions of empty cells)
-    qlo = xq.min(axis=0) - cutoff
-    qhi = xq.max(axis=0) + cutoff
-    near = ((xs[:, 0] >= qlo[0]) & (xs[:, 0] <= qhi[0]) &
-            (xs[:, 1] >= qlo[1]) & (xs[:, 1] <= qhi[1]))
-    if not near.all():
+    same = xq is xs     # the particles' own lists: every node is near
+    qmin, qmax = xq.min(axis=0), xq.max(axis=0)
+    qlo = qmin - cutoff
+    qhi = qmax + cutoff
+    near = None if same else ((xs[:, 0] >= qlo[0]) & (xs[:, 0] <= qhi[0]) &
+                              (xs[:, 1] >= qlo[1]) & (xs[:, 1] <= qhi[1]))
+    if not same and not near.all():
         keep = np.flatnonzero(near)
         if keep.size == 0:
             return np.zeros(xq.shape[0] + 1, dtype=np.int32), np.zeros(0, np.int32)
@@ -141,10 +132,10 @@ def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
     # searched 5 x 5, tests fewer candidates but measured 1.7x slower)
     R = 1
     cell = cutoff / R
-    lo = xs.min(axis=0) - 1e-9 * cutoff
-    hi = xs.max(axis=0)
+    lo = (qmin if same else xs.min(axis=0)) - 1e-9 * cutoff
+    hi = qmax if same else xs.max(axis=0)
     ncx = max(1, int((hi[0] - lo[0]) / cell) + 1)
     ncy = max(1, int((hi[1] - lo[1]) / cell) + 1)
     start, order = _bin(xs, lo[0], lo[1], cell, ncx, ncy)
-    return _query_binned(xq, xs, lo[0], lo[1], cell, ncx, ncy, start, order,
-                         cutoff, box, R)
+    return _query(xq, xs, lo[0], lo[1], cell, ncx, ncy, start, order,
+                  cutoff, box, R)
