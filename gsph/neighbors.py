@@ -38,6 +38,30 @@ def _bin(xs, lo0, lo1, cell, ncx, ncy):
 
 
 @numba.njit(cache=True)
+def _box(x):
+    """Component-wise min and max of the points ``x`` (n, 2) in one pass
+    (numpy's ``min(axis=0)`` and ``max(axis=0)`` on an (n, 2) array took
+    about 7 ms of the 30 ms search at 1.5 10^5 points)."""
+    lo = x[0].copy()
+    hi = x[0].copy()
+    nan = np.zeros(2, dtype=np.bool_)
+    for i in range(x.shape[0]):
+        for c in range(2):
+            v = x[i, c]
+            if v < lo[c]:
+                lo[c] = v
+            elif v > hi[c]:
+                hi[c] = v
+            elif v != v:
+                nan[c] = True
+    for c in range(2):      # as numpy: a NaN makes its component NaN
+        if nan[c]:
+            lo[c] = np.nan
+            hi[c] = np.nan
+    return lo, hi
+
+
+@numba.njit(cache=True)
 def _query(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R):
     """The neighbour query, one point after the other, against the nodes
     copied in cell order (contiguous): the ``2R+1`` cells of one column of
@@ -117,7 +141,7 @@ def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
     # tank against the fluid in a corner, or against one rank's slab,
     # would otherwise make a grid of millions of empty cells)
     same = xq is xs     # the particles' own lists: every node is near
-    qmin, qmax = xq.min(axis=0), xq.max(axis=0)
+    qmin, qmax = _box(xq)
     qlo = qmin - cutoff
     qhi = qmax + cutoff
     near = None if same else ((xs[:, 0] >= qlo[0]) & (xs[:, 0] <= qhi[0]) &
@@ -132,8 +156,9 @@ def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
     # searched 5 x 5, tests fewer candidates but measured 1.7x slower)
     R = 1
     cell = cutoff / R
-    lo = (qmin if same else xs.min(axis=0)) - 1e-9 * cutoff
-    hi = qmax if same else xs.max(axis=0)
+    smin, smax = (qmin, qmax) if same else _box(xs)
+    lo = smin - 1e-9 * cutoff
+    hi = smax
     ncx = max(1, int((hi[0] - lo[0]) / cell) + 1)
     ncy = max(1, int((hi[1] - lo[1]) / cell) + 1)
     start, order = _bin(xs, lo[0], lo[1], cell, ncx, ncy)
