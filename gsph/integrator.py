@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import math
 
+import numba
+import numpy as np
 from petsc4py import PETSc
 
 
@@ -115,6 +117,25 @@ def stable_dt(h: float, c0: float, vmax: float, amax: float, mu: float,
     if amax > 0.0 and math.isfinite(amax):
         dt = min(dt, c_force * math.sqrt(h / amax))
     return dt
+
+
+@numba.njit(cache=True)
+def max_norm(a) -> float:
+    """``max_i |a_i|`` over the rows of ``a`` (n >= 1 rows), for the limits
+    of :func:`stable_dt`: ``np.sqrt((a ** 2).sum(1)).max()`` in one compiled
+    pass, with the same sums (and NaN if a row is NaN); numpy's reduction
+    along the rows of an (n, 2) array costs milliseconds at 10^5 rows."""
+    m = -np.inf
+    for i in range(a.shape[0]):
+        s = a[i, 0] * a[i, 0]
+        for c in range(1, a.shape[1]):
+            s += a[i, c] * a[i, c]
+        r = math.sqrt(s)
+        if r > m:
+            m = r
+        elif r != r:
+            return np.nan
+    return m
 
 
 def restore_history(ctx, Y: PETSc.Vec, rates) -> None:

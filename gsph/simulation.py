@@ -923,8 +923,8 @@ class Simulation:
             return self.opts["dt"]
         ev = self.last
         _, _, rho = self.unpack(self.Y)
-        vmax = float(np.sqrt((ev.move_velocity ** 2).sum(1)).max()) if self.n_fluid else 0.0
-        amax = float(np.sqrt((ev.acceleration ** 2).sum(1)).max()) if self.n_fluid else 0.0
+        vmax = float(integrator.max_norm(ev.move_velocity)) if self.n_fluid else 0.0
+        amax = float(integrator.max_norm(ev.acceleration)) if self.n_fluid else 0.0
         rho_min = float(rho.min()) if self.n_fluid else self.rho0
         if self.dd is not None:     # the global limits
             vmax, amax = self.allreduce(np.array([vmax, amax]), "max")
