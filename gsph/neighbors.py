@@ -118,6 +118,23 @@ def _query(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R):
 
 
 @numba.njit(cache=True)
+def max_abs_difference(a, b) -> float:
+    """``max |a - b|`` over the entries of two (n, 2) arrays, 0 for none and
+    NaN if any is (as ``np.max(np.abs(a - b), initial=0.0)``, without the
+    two temporaries): how far the points moved since a list with a skin was
+    built."""
+    m = 0.0
+    for i in range(a.shape[0]):
+        for c in range(a.shape[1]):
+            d = abs(a[i, c] - b[i, c])
+            if d > m:
+                m = d
+            elif d != d:
+                return np.nan
+    return m
+
+
+@numba.njit(cache=True)
 def sort_rows(indptr, indices):
     """Sort the column indices of every CSR row in place."""
     for q in range(indptr.shape[0] - 1):

@@ -27,7 +27,7 @@ from .case import CaseSetup
 from .kernels import BOX_SUPPORT, KERNELS, SUPPORT
 from .mass import ConsistentMass, MassSolveError, reason_name
 from .monitor import Progress, max_rss_mb, stage, timed
-from .neighbors import neighbor_lists, sort_rows
+from .neighbors import max_abs_difference, neighbor_lists, sort_rows
 from .parallel import Decomposition
 from .particles import FIXED, FLUID, WALL, Particles
 from .periodic import Periodic
@@ -845,7 +845,7 @@ class Simulation:
     def _wall_pairs_cached(self, x, wx):
         c = self._wall_cache
         if (c is not None and c[0].shape == x.shape
-                and float(np.max(np.abs(x - c[0]), initial=0.0)) * np.sqrt(2.0) < c[3]):
+                and float(max_abs_difference(x, c[0])) * np.sqrt(2.0) < c[3]):
             return c[1], c[2]
         skin = 0.5 * self.r0
         ip, ind = neighbor_lists(x, wx, self.r0 + skin)
@@ -1168,6 +1168,8 @@ class Simulation:
         x, v, rho = self.unpack(self.Y)
         ids = self.local_ids
         arr = self.Y.getArray(readonly=True)
+        if integrator.state_in_range(arr, x, rho, self.domain, self.rho0_p):
+            return None         # the common case; the diagnosis below otherwise
         if not np.all(np.isfinite(arr)):
             bad = ~(np.isfinite(x).all(1) & np.isfinite(v).all(1) & np.isfinite(rho))
             return (f"non-finite position, velocity or density in {int(bad.sum())} "
