@@ -68,9 +68,10 @@ def _query(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R):
     the search square are consecutive, so each column is one range.  Row q
     lists its nodes in cell order (within a cell by node id), as the
     binning of the nodes gives them.  The rows go straight into the CSR
-    arrays, grown when full and trimmed at the end: no per-query bound
-    buffer (it was sized by the (2R+1)^2 cell counts, about three times the
-    neighbours) and no binning of the query points."""
+    arrays, grown when full (and copied to their size at the end only if
+    more than an eighth is unused): no per-query bound buffer (it was
+    sized by the (2R+1)^2 cell counts, about three times the neighbours)
+    and no binning of the query points."""
     nq = xq.shape[0]
     ns = xs.shape[0]
     c2 = cutoff * cutoff
@@ -114,7 +115,9 @@ def _query(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R):
                         indices[k] = order[p]
                         k += 1
         indptr[q + 1] = k
-    return indptr, indices[:k].copy()
+    if 8 * k < 7 * cap:     # trimmed when more than an eighth is unused
+        return indptr, indices[:k].copy()
+    return indptr, indices[:k]
 
 
 @numba.njit(cache=True)
