@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import math
 
+import numba
+import numpy as np
 from petsc4py import PETSc
 
 
@@ -115,6 +117,44 @@ def stable_dt(h: float, c0: float, vmax: float, amax: float, mu: float,
     if amax > 0.0 and math.isfinite(amax):
         dt = min(dt, c_force * math.sqrt(h / amax))
     return dt
+
+
+@numba.njit(cache=True)
+def max_norm(a) -> float:
+    """``max_i |a_i|`` over the rows of ``a`` (n >= 1 rows), for the limits
+    of :func:`stable_dt`: ``np.sqrt((a ** 2).sum(1)).max()`` in one compiled
+    pass, with the same sums (and NaN if a row is NaN); numpy's reduction
+    along the rows of an (n, 2) array costs milliseconds at 10^5 rows."""
+    m = -np.inf
+    for i in range(a.shape[0]):
+        s = a[i, 0] * a[i, 0]
+        for c in range(1, a.shape[1]):
+            s += a[i, c] * a[i, c]
+        r = math.sqrt(s)
+        if r > m:
+            m = r
+        elif r != r:
+            return np.nan
+    return m
+
+
+@numba.njit(cache=True)
+def state_in_range(y, x, rho, box, rho0) -> bool:
+    """True when every entry of the state ``y`` is finite, every position
+    ``x`` inside ``box`` (xmin, xmax, ymin, ymax) and every ``rho / rho0``
+    in [0.5, 2]: the per-step check of a sound state in one compiled pass
+    (the numpy expressions of the diagnosis, which names the particles,
+    made about ten temporary arrays a step)."""
+    for k in range(y.shape[0]):
+        if not math.isfinite(y[k]):
+            return False
+    for i in range(x.shape[0]):
+        if x[i, 0] < box[0] or x[i, 0] > box[1] or x[i, 1] < box[2] or x[i, 1] > box[3]:
+            return False
+        r = rho[i] / rho0[i]
+        if r < 0.5 or r > 2.0:
+            return False
+    return True
 
 
 def restore_history(ctx, Y: PETSc.Vec, rates) -> None:
