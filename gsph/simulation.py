@@ -741,6 +741,11 @@ class Simulation:
             self.last.shape_particles = None
         if self.moving_walls:
             self.walls_at(t if t is not None else (self.ts.getTime() if self.ts else 0.0))
+        # the state these shape functions belong to, for sync_swarm to reuse
+        # them (one rank, leapfrog: its steps end at the state of their last
+        # evaluation but for v)
+        self._shape_state = ((np.array(x), np.array(rho))
+                             if self.dd is None and self._drift_reuses_shape() else None)
         x = self.wrap(x)
         self.update_mirror(x, rho)
         sfp = self.particle_shape_functions(x, rho)
@@ -1191,6 +1196,30 @@ class Simulation:
         return None
 
     # ----------------------------------------------------------------- output
+    def _drift_reuses_shape(self) -> bool:
+        """Whether the next step's drift takes the last evaluation's shape
+        functions (the leapfrog of :mod:`gsph.integrator`)."""
+        ts = getattr(self, "ts", None)
+        return (ts is not None and ts.getType() == PETSc.TS.Type.PYTHON
+                and isinstance(getattr(self, "pc", None), integrator.Leapfrog))
+
+    def _output_shape_functions(self, x, rho) -> ShapeFunctions:
+        """The particle shape functions at the current state for the output
+        (one rank), without a second full set alive next to the last
+        evaluation's (about 570 B per particle at the output's peak): the
+        last evaluation's set itself where it was built at this very state
+        (the leapfrog), else that set is let go first (no other scheme uses
+        it after the step) and a new one built."""
+        last = self.last
+        key = getattr(self, "_shape_state", None)
+        if last is not None and last.shape_particles is not None:
+            if (key is not None and np.array_equal(key[0], x)
+                    and np.array_equal(key[1], rho)):
+                return last.shape_particles
+            if not self._drift_reuses_shape():
+                last.shape_particles = None
+        return self.particle_shape_functions(x, rho)
+
     def sync_swarm(self) -> dict[str, np.ndarray]:
         """Write the current state into the swarm fields; return all fields."""
         x, v, rho = self.unpack(self.Y)
@@ -1198,7 +1227,7 @@ class Simulation:
         # interpolated velocity (75) of the *current* state (the one stored
         # in the last evaluation belongs to a stage, not to this state)
         if self.dd is None:
-            sf = self.particle_shape_functions(x, rho)
+            sf = self._output_shape_functions(x, rho)
             self.update_mirror(x, rho)
             vhat, _ = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx,
                                             sf.dNy, self.nodal_velocity(v), rho)
