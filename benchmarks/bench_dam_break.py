@@ -4,9 +4,11 @@ What it measures
 ----------------
 For each named configuration (a dam-break column resolution ``nx`` times a
 mass treatment, ``lumped`` or ``consistent``) the installed ``gsph`` driver
-is run once as a subprocess under ``/usr/bin/time -v`` for a fixed number of
-time steps (``-ts_max_steps``) into a temporary output directory.  The
-figures reported per configuration are:
+is run as a subprocess under ``/usr/bin/time -v`` for a fixed number of
+time steps (``-ts_max_steps``) into a temporary output directory, once or
+``--repeat`` times (the run with the fastest loop is reported: on a shared
+machine the slower ones measure the neighbours).  The figures reported per
+configuration are:
 
 - particles: fluid + wall particles (from ``summary.json``);
 - steps, wall seconds: the steps taken and the wall time of the
@@ -24,7 +26,9 @@ figures reported per configuration are:
 
 After the table it prints, for each size, the consistent/lumped ratio of the
 cost per step (wall seconds / steps) and, over the lumped runs, the log-log
-slope of cost per step against particle count (1 = linear scaling).
+slope of cost per step against particle count (1 = linear scaling), and
+against the fluid particles alone (the walls' share shrinks from 29 % at
+10k to 7 % at 161k, and a wall particle costs far less than a fluid one).
 
 A configuration whose run fails (non-zero exit status, e.g. the consistent
 mass KSP not converging) is reported as FAILED with the driver's message;
@@ -274,12 +278,15 @@ def analyse(records: list[dict]) -> dict:
                                "ratio": co["seconds_per_step"] / lu["seconds_per_step"]})
     lumped = sorted((r for r in ok.values() if r["mass"] == "lumped"),
                     key=lambda r: r["particles"])
-    slope = None
+    slope = slope_fluid = None
     if len({r["particles"] for r in lumped}) >= 2:
         slope = loglog_slope([r["particles"] for r in lumped],
                              [r["seconds_per_step"] for r in lumped])
+        slope_fluid = loglog_slope([r["n_fluid"] for r in lumped],
+                                   [r["seconds_per_step"] for r in lumped])
     return {"consistent_over_lumped_cost_per_step": ratios,
             "lumped_loglog_slope": slope,
+            "lumped_loglog_slope_fluid": slope_fluid,
             "lumped_slope_points": [(r["particles"], r["seconds_per_step"]) for r in lumped]}
 
 
@@ -327,6 +334,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="-ts_max_steps for lumped (and physical) mass (default 100)")
     p.add_argument("--steps-consistent", type=_positive, default=100,
                    help="-ts_max_steps for consistent mass (default 100)")
+    p.add_argument("--repeat", type=_positive, default=1,
+                   help="runs per configuration; the table shows the one with the "
+                        "fastest loop (default 1)")
     p.add_argument("--json", metavar="PATH", help="also write the results as JSON")
     p.add_argument("--gsph-options", default="", metavar="STR",
                    help="extra options appended to every gsph run, e.g. "
@@ -367,8 +377,17 @@ def main(argv: list[str] | None = None) -> int:
             steps = (args.steps_consistent if split_spec(mass)[0] == "consistent"
                      else args.steps_lumped)
             print(f"bench: running {config_name(nx, mass)} (nx={nx}, "
-                  f"~{expected_particles(nx):,} particles, {steps} steps) ...", flush=True)
-            r = run_one(nx, mass, steps, extra, args.timeout)
+                  f"~{expected_particles(nx):,} particles, {steps} steps"
+                  + (f", best of {args.repeat}" if args.repeat > 1 else "") + ") ...",
+                  flush=True)
+            r = None
+            for _ in range(args.repeat):     # the fastest loop of the repeats
+                q = run_one(nx, mass, steps, extra, args.timeout)
+                if q["status"] != "ok":
+                    r = q
+                    break
+                if r is None or q["wall_seconds"] < r["wall_seconds"]:
+                    r = q
             base = warmups.get(mass, {})
             if r["status"] == "ok" and base.get("status") == "ok":
                 base_n = base["particles"]
@@ -395,6 +414,10 @@ def main(argv: list[str] | None = None) -> int:
         pts = ", ".join(f"{n:,}: {s * 1e3:.2f} ms" for n, s in res["lumped_slope_points"])
         print(f"lumped cost per step vs particles, log-log slope: "
               f"{res['lumped_loglog_slope']:.3f} ({pts})")
+        # the wall particles (48 nx + 1, a shrinking share) cost little: no
+        # shape functions of their own, only the pairs within r0 of (111)
+        print(f"lumped cost per step vs fluid particles, log-log slope: "
+              f"{res['lumped_loglog_slope_fluid']:.3f}")
     elif "lumped" in args.masses:
         print("lumped log-log slope: n/a (needs two successful lumped sizes)")
 
@@ -406,7 +429,7 @@ def main(argv: list[str] | None = None) -> int:
                "python": platform.python_version(), "gsph": GSPH,
                "extra_options": extra,
                "steps_lumped": args.steps_lumped,
-               "steps_consistent": args.steps_consistent,
+               "steps_consistent": args.steps_consistent, "repeat": args.repeat,
                "warmup": list(warmups.values()), "results": records, **res}
         d = os.path.dirname(os.path.abspath(args.json))
         os.makedirs(d, exist_ok=True)
