@@ -63,17 +63,22 @@ def run(ranks: int, nx: int, steps: int, extra: list[str], t_end: float | None =
                *(["-ts_max_steps", str(steps)] if t_end is None else ["-ts_max_time", str(t_end)]),
                "-gsph_monitor_every", "-1", "-gsph_png", "0",
                "-gsph_dam_break_output_every", "1e9", "-log_view", *extra]
+        # each process appends its report to one file (on stderr the ranks'
+        # lines can interleave and hide the figure)
+        time_file = os.path.join(tmp, "time.txt")
+        timed = [TIME, "-v", "-a", "-o", time_file]
         if ranks > 1:
-            cmd = ["mpiexec", "-n", str(ranks), TIME, "-v", *cmd]
+            cmd = ["mpiexec", "-n", str(ranks), *timed, *cmd]
         else:
-            cmd = [TIME, "-v", *cmd]
+            cmd = [*timed, *cmd]
         p = subprocess.run(cmd, capture_output=True, text=True, env=env(),
                            stdin=subprocess.DEVNULL)
         if p.returncode != 0:
             raise SystemExit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}")
         s = json.load(open(os.path.join(out, "summary.json")))
+        report = open(time_file).read() if os.path.exists(time_file) else ""
     rss = [int(m) / 1024.0 for m in
-           re.findall(r"Maximum resident set size \(kbytes\):\s*(\d+)", p.stderr)]
+           re.findall(r"Maximum resident set size \(kbytes\):\s*(\d+)", report)]
     n = s["n_fluid"] + s["n_wall"]
     return {"ranks": ranks, "particles": n, "steps": s["steps"],
             "seconds": s["wall_seconds"],
