@@ -7,7 +7,8 @@ mass treatment, ``lumped`` or ``consistent``) the installed ``gsph`` driver
 is run as a subprocess under ``/usr/bin/time -v`` for a fixed number of
 time steps (``-ts_max_steps``) into a temporary output directory, once or
 ``--repeat`` times (the run with the fastest loop is reported: on a shared
-machine the slower ones measure the neighbours).  The figures reported per
+machine the slower ones measure the neighbours; the repeats go round all
+configurations in turn).  The figures reported per
 configuration are:
 
 - particles: fluid + wall particles (from ``summary.json``);
@@ -371,31 +372,35 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bench: warm-up (not measured): nx={WARMUP_NX}, {WARMUP_STEPS} steps, "
               f"mass {mass}: {time.perf_counter() - t0:.1f} s, {status}", flush=True)
 
-    records = []
-    for nx in args.sizes:
-        for mass in args.masses:
+    # the repeats go round all configurations in turn, so that a slow spell
+    # of the shared machine does not hit every run of one configuration
+    configs = [(nx, mass) for nx in args.sizes for mass in args.masses]
+    best: dict = {}
+    for rep in range(args.repeat):
+        for nx, mass in configs:
+            if best.get((nx, mass), {}).get("status", "ok") != "ok":
+                continue            # failed once: not run again
             steps = (args.steps_consistent if split_spec(mass)[0] == "consistent"
                      else args.steps_lumped)
             print(f"bench: running {config_name(nx, mass)} (nx={nx}, "
                   f"~{expected_particles(nx):,} particles, {steps} steps"
-                  + (f", best of {args.repeat}" if args.repeat > 1 else "") + ") ...",
-                  flush=True)
-            r = None
-            for _ in range(args.repeat):     # the fastest loop of the repeats
-                q = run_one(nx, mass, steps, extra, args.timeout)
-                if q["status"] != "ok":
-                    r = q
-                    break
-                if r is None or q["wall_seconds"] < r["wall_seconds"]:
-                    r = q
-            base = warmups.get(mass, {})
-            if r["status"] == "ok" and base.get("status") == "ok":
-                base_n = base["particles"]
-                if r["particles"] > base_n:
-                    r["marginal_bytes_per_particle"] = (
-                        (r["peak_rss_mb"] - base["peak_rss_mb"]) * 1048576.0
-                        / (r["particles"] - base_n))
-            records.append(r)
+                  + (f", run {rep + 1} of {args.repeat}" if args.repeat > 1 else "")
+                  + ") ...", flush=True)
+            q = run_one(nx, mass, steps, extra, args.timeout)
+            r = best.get((nx, mass))
+            if r is None or q["status"] != "ok" or q["wall_seconds"] < r["wall_seconds"]:
+                best[(nx, mass)] = q
+    records = []
+    for nx, mass in configs:
+        r = best[(nx, mass)]
+        base = warmups.get(mass, {})
+        if r["status"] == "ok" and base.get("status") == "ok":
+            base_n = base["particles"]
+            if r["particles"] > base_n:
+                r["marginal_bytes_per_particle"] = (
+                    (r["peak_rss_mb"] - base["peak_rss_mb"]) * 1048576.0
+                    / (r["particles"] - base_n))
+        records.append(r)
 
     print()
     print_table(records)
