@@ -29,7 +29,7 @@ After the table it prints, for each size, the consistent/lumped ratio of the
 cost per step (wall seconds / steps) and, over the lumped runs, the log-log
 slope of cost per step against particle count (1 = linear scaling), and
 against the fluid particles alone (the walls' share shrinks from 29 % at
-10k to 7 % at 161k, and a wall particle costs far less than a fluid one).
+10k to 8 % at 161k, and a wall particle costs far less than a fluid one).
 
 A configuration whose run fails (non-zero exit status, e.g. the consistent
 mass KSP not converging) is reported as FAILED with the driver's message;
