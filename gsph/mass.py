@@ -253,26 +253,26 @@ class ConsistentMass:
         n, m = F.shape
         b = PETSc.Vec().createWithArray(np.empty(n), comm=self.comm)
         x = PETSc.Vec().createWithArray(np.empty(n), comm=self.comm)
+        y = b.duplicate() if self.solver == "factored" else None
         out = np.empty_like(F)
         its = 0
         for c in range(m):
             x.getArray()[:] = a[:, c]
-            if self.solver == "factored":
+            if y is not None:
                 # N^T y = F with the guess y = D N a, then N a = D^-1 y
-                y = b.duplicate()
                 self.mat.mult(x, y)
                 y.getArray()[:] *= self._d
                 b.getArray()[:] = F[:, c]
                 its += self._run(self.ksp.solveTranspose, b, y, c)
                 b.getArray()[:] = y.getArray() / self._d
-                y.destroy()
             else:
                 b.getArray()[:] = F[:, c]
             its += self._run(self.ksp.solve, b, x, c)
             out[:, c] = x.getArray()
         self.iterations.append(its / m)
-        b.destroy()
-        x.destroy()
+        for vec in (b, x, y):
+            if vec is not None:
+                vec.destroy()
         return out
 
     def _run(self, solve, b, x, c) -> int:

@@ -106,12 +106,7 @@ class Simulation:
             raise ValueError(f"-gsph_quadrature {opts['quadrature']}: a case with several "
                              f"fluids needs nodal quadrature (the other variants "
                              f"interpolate densities (49) across the interfaces)")
-        if (opts["mass"] == "consistent" and opts["mass_solver"] == "factored"
-                and opts["quadrature"] != "nodal"):
-            raise ValueError(f"-gsph_mass_solver factored: needs -gsph_quadrature nodal "
-                             f"(the quadrature points must be the nodes for a square "
-                             f"N); with -gsph_quadrature {opts['quadrature']} use "
-                             f"-gsph_mass_solver assembled or auto")
+        self.mass_solver = self._mass_solver(opts)
         if case.open and opts["quadrature"] != "nodal":
             raise ValueError(f"-gsph_quadrature {opts['quadrature']}: a case with inflow "
                              f"or outflow (case {case.name}) needs nodal quadrature (the "
@@ -251,7 +246,6 @@ class Simulation:
         self._x_ref = xf0[np.argmax(xf0 @ g)] if (nf0 and np.any(g)) else np.zeros(2)
         self.conserved_initial: dict | None = None
 
-        self.mass_solver = self._mass_solver(opts)
         self.consistent = (ConsistentMass(comm=comm if self.dd else PETSc.COMM_SELF,
                                           solver=self.mass_solver)
                            if opts["mass"] == "consistent" else None)
@@ -1477,12 +1471,17 @@ class Simulation:
     def _mass_solver(opts) -> str | None:
         """The consistent-mass solve used (``None`` for the diagonal masses):
         ``auto`` takes the factored solve wherever N is square (nodal
-        quadrature)."""
+        quadrature); ``factored`` elsewhere is refused."""
         if opts["mass"] != "consistent":
             return None
-        solver = opts["mass_solver"]
+        solver, nodal = opts["mass_solver"], opts["quadrature"] == "nodal"
         if solver == "auto":
-            solver = "factored" if opts["quadrature"] == "nodal" else "assembled"
+            solver = "factored" if nodal else "assembled"
+        elif solver == "factored" and not nodal:
+            raise ValueError(f"-gsph_mass_solver factored: needs -gsph_quadrature nodal "
+                             f"(the quadrature points must be the nodes for a square "
+                             f"N); with -gsph_quadrature {opts['quadrature']} use "
+                             f"-gsph_mass_solver assembled or auto")
         return solver
 
     def summary(self) -> dict:
