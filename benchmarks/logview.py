@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 #: gsph's PETSc log events, one per phase of an evaluation (the stresses are
-#: computed inside the force kernel, so ``gsph.forces`` holds both)
-PHASES = ("gsph.neighbors", "gsph.shape", "gsph.forces", "gsph.walls", "gsph.rates",
+#: computed inside the force kernel, so ``gsph.forces`` holds both; with nodal
+#: quadrature ``gsph.nodal`` is shape functions, stresses, forces and rates in
+#: one pass, and ``-gsph_fused 0`` times them apart)
+PHASES = ("gsph.neighbors", "gsph.shape", "gsph.nodal", "gsph.forces", "gsph.walls",
+          "gsph.rates",
           "gsph.mass.assemble", "gsph.mass.solve", "gsph.integrate", "gsph.output")
 
 

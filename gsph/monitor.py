@@ -10,7 +10,7 @@ from petsc4py import PETSc
 _EVENTS: dict[str, PETSc.Log.Event] = {}
 _STAGES: dict[str, PETSc.Log.Stage] = {}
 
-EVENT_NAMES = ("gsph.neighbors", "gsph.shape", "gsph.forces", "gsph.walls",
+EVENT_NAMES = ("gsph.neighbors", "gsph.shape", "gsph.nodal", "gsph.forces", "gsph.walls",
                "gsph.mass.assemble", "gsph.mass.solve", "gsph.rates",
                "gsph.integrate", "gsph.output", "gsph.init")
 

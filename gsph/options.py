@@ -95,6 +95,11 @@ declare("gsph_quadrature", str, "nodal", "quadrature of the weak form: nodal "
         "(48)-(51), nodal + stress points with Voronoi weights (52)-(53)",
         choices=("nodal", "background", "attached", "stress_points",
                  "nodal_stress"), group=G)
+declare("gsph_fused", bool, True, "nodal quadrature: shape functions, "
+        "stresses, forces and rates in one compiled pass over the particles "
+        "(PETSc event gsph.nodal; grad N is not stored); false: three passes, "
+        "timed apart as gsph.shape, gsph.forces and gsph.rates (same sums)",
+        group=G)
 declare("gsph_quadrature_background_order", str, "2", "Gauss points per "
         "direction in each background cell (45)", choices=("1", "2", "3"),
         group=G)

@@ -14,8 +14,9 @@ Fields (per particle, block size in brackets):
 ``fluid``           1    fluid id (material table index)
 ``kind``            1    0 fluid, 1 wall, 2 fixed (mirror) boundary node
 ``id``              1    stable global id
-``history``         11   integrator history carried by migration (MPI):
-                         predictor-corrector rates (x, v, rho), last
+``history``         11   integrator history carried by migration (on
+                         several ranks only; 88 B per particle unused on
+                         one): predictor-corrector rates (x, v, rho), last
                          acceleration, motion velocity, mass-KSP guess
 ==================  ===  ======================================================
 
@@ -60,7 +61,11 @@ class Particles:
         self.swarm = PETSc.DMSwarm().create(comm=comm)
         self.swarm.setDimension(dim)
         self.swarm.setType(PETSc.DMSwarm.Type.BASIC)
-        for name, (bs, dtype) in FIELDS.items():
+        #: the registered fields: ``history`` only where particles migrate
+        self.field_names = [name for name in FIELDS
+                            if name != "history" or comm.getSize() > 1]
+        for name in self.field_names:
+            bs, dtype = FIELDS[name]
             self.swarm.registerField(name, dim if bs == "dim" else bs, dtype=dtype)
         self.swarm.finalizeFieldRegister()
         self.swarm.setLocalSizes(0, 0)
@@ -69,9 +74,8 @@ class Particles:
         bs = FIELDS[name][0]
         return self.dim if bs == "dim" else bs
 
-    @staticmethod
-    def names() -> list[str]:
-        return list(FIELDS)
+    def names(self) -> list[str]:
+        return list(self.field_names)
 
     @property
     def n_local(self) -> int:
@@ -112,7 +116,7 @@ class Particles:
         fields (others are zero); ids are 0..n-1 unless given."""
         n = len(data["position"])
         self.swarm.setLocalSizes(n, 0)
-        for name in FIELDS:
+        for name in self.field_names:
             if name in data:
                 self.set(name, data[name])
             elif name == "id":

@@ -43,8 +43,8 @@ class ShapeFunctions:
     indptr: np.ndarray   # (nq+1,) int32
     indices: np.ndarray  # (nnz,) int32, node ids
     N: np.ndarray        # (nnz,)
-    dNx: np.ndarray      # (nnz,)
-    dNy: np.ndarray      # (nnz,)
+    dNx: np.ndarray | None   # (nnz,); None where only the values were kept
+    dNy: np.ndarray | None   # (nnz,)
     fallback: np.ndarray  # (nq,) int8: 1 where MLS fell back to Shepard
     #: (density, velocity) of the fixed boundary nodes that follow the
     #: particles as columns n.. (None: no fixed nodes)
@@ -60,151 +60,183 @@ class ShapeFunctions:
         if self.indices.size == 0 or int(self.indices.max()) < n:
             return self
         ip, keep = _column_filter(self.indptr, self.indices, n)
-        return ShapeFunctions(ip, self.indices[keep], self.N[keep], self.dNx[keep],
-                              self.dNy[keep], self.fallback)
+        grad = self.dNx is not None
+        return ShapeFunctions(ip, self.indices[keep], self.N[keep],
+                              self.dNx[keep] if grad else None,
+                              self.dNy[keep] if grad else None, self.fallback)
+
+
+@numba.njit(inline="always", fastmath=True)
+def _row(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight, cond_max,
+         N, dNx, dNy, o):
+    """The functions of one evaluation point ``(x0, x1)`` over its
+    neighbours ``indices[a:b]``: ``N[p]`` and the gradients ``dNx[p - o]``,
+    ``dNy[p - o]`` (``o = 0``: stored along the CSR; ``o = a``: a scratch
+    row, as the fused nodal pass of :mod:`gsph.nodal` uses them).  Returns
+    1 where MLS fell back to Shepard.  The one implementation of (1), the
+    Shepard functions and (8)-(15), for every caller."""
+    fb = 0
+    if shape == SPH:
+        for p in range(a, b):
+            j = indices[p]
+            w, wx, wy = kernel(kid, x0 - xs[j, 0], x1 - xs[j, 1], h)
+            N[p] = vol[j] * w
+            dNx[p - o] = vol[j] * wx
+            dNy[p - o] = vol[j] * wy
+        return 0
+    # accumulate the moment matrix and its gradient (scalars)
+    m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+    x00 = x01 = x02 = x11 = x12 = x22 = 0.0   # d/dx
+    y00 = y01 = y02 = y11 = y12 = y22 = 0.0   # d/dy
+    for p in range(a, b):
+        j = indices[p]
+        w, wx, wy = kernel(kid, x0 - xs[j, 0], x1 - xs[j, 1], h)
+        if weight == WEIGHT_RKPM:
+            w *= vol[j]
+            wx *= vol[j]
+            wy *= vol[j]
+        N[p] = w        # stash w, grad w for the second pass
+        dNx[p - o] = wx
+        dNy[p - o] = wy
+        px = (xs[j, 0] - x0) * ih
+        py = (xs[j, 1] - x1) * ih
+        m00 += w
+        m01 += w * px
+        m02 += w * py
+        m11 += w * px * px
+        m12 += w * px * py
+        m22 += w * py * py
+        x00 += wx
+        x01 += wx * px - w * ih
+        x02 += wx * py
+        x11 += wx * px * px - 2.0 * w * px * ih
+        x12 += wx * px * py - w * py * ih
+        x22 += wx * py * py
+        y00 += wy
+        y01 += wy * px
+        y02 += wy * py - w * ih
+        y11 += wy * px * px
+        y12 += wy * px * py - w * px * ih
+        y22 += wy * py * py - 2.0 * w * py * ih
+    use_shepard = shape == SHEPARD
+    if not use_shepard:
+        # explicit inverse of the symmetric 3x3 moment matrix
+        c00 = m11 * m22 - m12 * m12
+        c01 = m02 * m12 - m01 * m22
+        c02 = m01 * m12 - m02 * m11
+        c11 = m00 * m22 - m02 * m02
+        c12 = m01 * m02 - m00 * m12
+        c22 = m00 * m11 - m01 * m01
+        det = m00 * c00 + m01 * c01 + m02 * c02
+        if not (det > 0.0 and m00 > 0.0):
+            use_shepard = True
+        else:
+            idet = 1.0 / det
+            i00 = c00 * idet
+            i01 = c01 * idet
+            i02 = c02 * idet
+            i11 = c11 * idet
+            i12 = c12 * idet
+            i22 = c22 * idet
+            n1 = max(abs(m00) + abs(m01) + abs(m02),
+                     abs(m01) + abs(m11) + abs(m12),
+                     abs(m02) + abs(m12) + abs(m22))
+            n1i = max(abs(i00) + abs(i01) + abs(i02),
+                      abs(i01) + abs(i11) + abs(i12),
+                      abs(i02) + abs(i12) + abs(i22))
+            if n1 * n1i > cond_max:
+                use_shepard = True
+    if use_shepard:
+        if shape == MLS:
+            fb = 1
+        s = m00
+        if s <= 0.0:
+            for p in range(a, b):
+                N[p] = 0.0
+                dNx[p - o] = 0.0
+                dNy[p - o] = 0.0
+            return fb
+        is_ = 1.0 / s
+        for p in range(a, b):
+            w = N[p]
+            N[p] = w * is_
+            dNx[p - o] = (dNx[p - o] - w * x00 * is_) * is_
+            dNy[p - o] = (dNy[p - o] - w * y00 * is_) * is_
+        return fb
+    # c = M^-1 p(0) is the first column of M^-1
+    k0 = i00
+    k1 = i01
+    k2 = i02
+    # dc = -M^-1 (dM) c
+    t0 = x00 * k0 + x01 * k1 + x02 * k2
+    t1 = x01 * k0 + x11 * k1 + x12 * k2
+    t2 = x02 * k0 + x12 * k1 + x22 * k2
+    dk0x = -(i00 * t0 + i01 * t1 + i02 * t2)
+    dk1x = -(i01 * t0 + i11 * t1 + i12 * t2)
+    dk2x = -(i02 * t0 + i12 * t1 + i22 * t2)
+    t0 = y00 * k0 + y01 * k1 + y02 * k2
+    t1 = y01 * k0 + y11 * k1 + y12 * k2
+    t2 = y02 * k0 + y12 * k1 + y22 * k2
+    dk0y = -(i00 * t0 + i01 * t1 + i02 * t2)
+    dk1y = -(i01 * t0 + i11 * t1 + i12 * t2)
+    dk2y = -(i02 * t0 + i12 * t1 + i22 * t2)
+    for p in range(a, b):
+        j = indices[p]
+        w = N[p]
+        wx = dNx[p - o]
+        wy = dNy[p - o]
+        px = (xs[j, 0] - x0) * ih
+        py = (xs[j, 1] - x1) * ih
+        cp = k0 + k1 * px + k2 * py
+        N[p] = cp * w
+        dNx[p - o] = (dk0x + dk1x * px + dk2x * py - k1 * ih) * w + cp * wx
+        dNy[p - o] = (dk0y + dk1y * px + dk2y * py - k2 * ih) * w + cp * wy
+    return fb
 
 
 @numba.njit(cache=True, fastmath=True)
 def _shape_functions(xq, xs, vol, indptr, indices, h, kid, shape, weight,
-                     cond_max):
+                     cond_max, gradients):
     nq = xq.shape[0]
     nnz = indices.shape[0]
     N = np.empty(nnz)
-    dNx = np.empty(nnz)
-    dNy = np.empty(nnz)
+    if gradients:
+        dNx = np.empty(nnz)
+        dNy = np.empty(nnz)
+    else:       # one scratch row: the values alone are kept
+        dNx = np.empty(max_row(indptr))
+        dNy = np.empty(dNx.shape[0])
     fallback = np.zeros(nq, dtype=np.int8)
     ih = 1.0 / h
     for q in range(nq):
-        x0 = xq[q, 0]
-        x1 = xq[q, 1]
         a = indptr[q]
         b = indptr[q + 1]
         if b == a:
             continue
-        if shape == SPH:
-            for p in range(a, b):
-                j = indices[p]
-                w, wx, wy = kernel(kid, x0 - xs[j, 0], x1 - xs[j, 1], h)
-                N[p] = vol[j] * w
-                dNx[p] = vol[j] * wx
-                dNy[p] = vol[j] * wy
-            continue
-        # accumulate the moment matrix and its gradient (scalars)
-        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
-        x00 = x01 = x02 = x11 = x12 = x22 = 0.0   # d/dx
-        y00 = y01 = y02 = y11 = y12 = y22 = 0.0   # d/dy
-        for p in range(a, b):
-            j = indices[p]
-            w, wx, wy = kernel(kid, x0 - xs[j, 0], x1 - xs[j, 1], h)
-            if weight == WEIGHT_RKPM:
-                w *= vol[j]
-                wx *= vol[j]
-                wy *= vol[j]
-            N[p] = w        # stash w, grad w for the second pass
-            dNx[p] = wx
-            dNy[p] = wy
-            px = (xs[j, 0] - x0) * ih
-            py = (xs[j, 1] - x1) * ih
-            m00 += w
-            m01 += w * px
-            m02 += w * py
-            m11 += w * px * px
-            m12 += w * px * py
-            m22 += w * py * py
-            x00 += wx
-            x01 += wx * px - w * ih
-            x02 += wx * py
-            x11 += wx * px * px - 2.0 * w * px * ih
-            x12 += wx * px * py - w * py * ih
-            x22 += wx * py * py
-            y00 += wy
-            y01 += wy * px
-            y02 += wy * py - w * ih
-            y11 += wy * px * px
-            y12 += wy * px * py - w * px * ih
-            y22 += wy * py * py - 2.0 * w * py * ih
-        use_shepard = shape == SHEPARD
-        if not use_shepard:
-            # explicit inverse of the symmetric 3x3 moment matrix
-            c00 = m11 * m22 - m12 * m12
-            c01 = m02 * m12 - m01 * m22
-            c02 = m01 * m12 - m02 * m11
-            c11 = m00 * m22 - m02 * m02
-            c12 = m01 * m02 - m00 * m12
-            c22 = m00 * m11 - m01 * m01
-            det = m00 * c00 + m01 * c01 + m02 * c02
-            if not (det > 0.0 and m00 > 0.0):
-                use_shepard = True
-            else:
-                idet = 1.0 / det
-                i00 = c00 * idet
-                i01 = c01 * idet
-                i02 = c02 * idet
-                i11 = c11 * idet
-                i12 = c12 * idet
-                i22 = c22 * idet
-                n1 = max(abs(m00) + abs(m01) + abs(m02),
-                         abs(m01) + abs(m11) + abs(m12),
-                         abs(m02) + abs(m12) + abs(m22))
-                n1i = max(abs(i00) + abs(i01) + abs(i02),
-                          abs(i01) + abs(i11) + abs(i12),
-                          abs(i02) + abs(i12) + abs(i22))
-                if n1 * n1i > cond_max:
-                    use_shepard = True
-        if use_shepard:
-            if shape == MLS:
-                fallback[q] = 1
-            s = m00
-            if s <= 0.0:
-                for p in range(a, b):
-                    N[p] = 0.0
-                    dNx[p] = 0.0
-                    dNy[p] = 0.0
-                continue
-            is_ = 1.0 / s
-            for p in range(a, b):
-                w = N[p]
-                N[p] = w * is_
-                dNx[p] = (dNx[p] - w * x00 * is_) * is_
-                dNy[p] = (dNy[p] - w * y00 * is_) * is_
-            continue
-        # c = M^-1 p(0) is the first column of M^-1
-        k0 = i00
-        k1 = i01
-        k2 = i02
-        # dc = -M^-1 (dM) c
-        t0 = x00 * k0 + x01 * k1 + x02 * k2
-        t1 = x01 * k0 + x11 * k1 + x12 * k2
-        t2 = x02 * k0 + x12 * k1 + x22 * k2
-        dk0x = -(i00 * t0 + i01 * t1 + i02 * t2)
-        dk1x = -(i01 * t0 + i11 * t1 + i12 * t2)
-        dk2x = -(i02 * t0 + i12 * t1 + i22 * t2)
-        t0 = y00 * k0 + y01 * k1 + y02 * k2
-        t1 = y01 * k0 + y11 * k1 + y12 * k2
-        t2 = y02 * k0 + y12 * k1 + y22 * k2
-        dk0y = -(i00 * t0 + i01 * t1 + i02 * t2)
-        dk1y = -(i01 * t0 + i11 * t1 + i12 * t2)
-        dk2y = -(i02 * t0 + i12 * t1 + i22 * t2)
-        for p in range(a, b):
-            j = indices[p]
-            w = N[p]
-            wx = dNx[p]
-            wy = dNy[p]
-            px = (xs[j, 0] - x0) * ih
-            py = (xs[j, 1] - x1) * ih
-            cp = k0 + k1 * px + k2 * py
-            N[p] = cp * w
-            dNx[p] = (dk0x + dk1x * px + dk2x * py - k1 * ih) * w + cp * wx
-            dNy[p] = (dk0y + dk1y * px + dk2y * py - k2 * ih) * w + cp * wy
+        fallback[q] = _row(xq[q, 0], xq[q, 1], xs, vol, indices, a, b, h, ih, kid,
+                           shape, weight, cond_max, N, dNx, dNy, 0 if gradients else a)
+    if not gradients:
+        return N, dNx[:0], dNy[:0], fallback
     return N, dNx, dNy, fallback
 
 
+@numba.njit(cache=True)
+def max_row(indptr):
+    """The longest row of a CSR structure (at least 1)."""
+    m = 1
+    for q in range(indptr.shape[0] - 1):
+        m = max(m, indptr[q + 1] - indptr[q])
+    return m
+
+
 def shape_functions(xq, xs, vol, indptr, indices, h, kernel_id, shape="mls",
-                    weight="rkpm", cond_max=1e6) -> ShapeFunctions:
+                    weight="rkpm", cond_max=1e6, gradients=True) -> ShapeFunctions:
     """Evaluate N_j(x_q), grad N_j(x_q) on the CSR neighbour structure.
 
     ``xs`` node positions, ``vol`` node volumes V_j (used by SPH and by the
-    RKPM weights (11)).  Serial, no communication.
+    RKPM weights (11)).  ``gradients=False``: the values alone (``dNx`` and
+    ``dNy`` are None; 16 bytes per pair fewer, for interpolation only).
+    Serial, no communication.
     """
     N, dNx, dNy, fb = _shape_functions(
         np.ascontiguousarray(xq, dtype=np.float64),
@@ -212,7 +244,9 @@ def shape_functions(xq, xs, vol, indptr, indices, h, kernel_id, shape="mls",
         np.ascontiguousarray(vol, dtype=np.float64), indptr, indices,
         float(h), int(kernel_id), SHAPES[shape] if isinstance(shape, str)
         else int(shape), WEIGHTS[weight] if isinstance(weight, str)
-        else int(weight), float(cond_max))
+        else int(weight), float(cond_max), bool(gradients))
+    if not gradients:
+        dNx = dNy = None
     return ShapeFunctions(indptr, indices, N, dNx, dNy, fb)
 
 

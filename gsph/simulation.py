@@ -32,6 +32,7 @@ from .parallel import Decomposition
 from .particles import FIXED, FLUID, WALL, Particles
 from .periodic import Periodic
 from .quadrature import make_quadrature
+from .nodal import nodal_pass
 from .shape import ShapeFunctions, shape_functions
 
 __all__ = ["Simulation", "SimulationDiverged", "RunInterrupted", "Evaluation"]
@@ -77,6 +78,8 @@ class Evaluation:
 class Simulation:
     """A gsph run of one case, on the ranks of ``comm`` (one or several;
     see gsph/parallel.py)."""
+
+    _fields_current = False     # see current_fields
 
     def __init__(self, case: CaseSetup, opts: dict, output_dir: str | None = None,
                  comm=PETSc.COMM_WORLD, restart_from: restart.RestartData | None = None,
@@ -596,15 +599,16 @@ class Simulation:
         """Positions in the periodic box (``x`` itself without periodicity)."""
         return x if self.periodic is None else self.periodic.wrap(x)
 
-    def particle_shape_functions(self, x, rho) -> ShapeFunctions:
-        return self.shape_at(x, x, rho)
+    def particle_shape_functions(self, x, rho, gradients: bool = True) -> ShapeFunctions:
+        return self.shape_at(x, x, rho, gradients=gradients)
 
-    def shape_at(self, xq, x, rho, boundary_nodes: bool = True) -> ShapeFunctions:
+    def shape_at(self, xq, x, rho, boundary_nodes: bool = True,
+                 gradients: bool = True) -> ShapeFunctions:
         """Shape functions of the fluid particles (positions ``x``, densities
         ``rho``) at the points ``xq`` (1)/(14)/(15); with periodic directions
         against the particles and their images, columns mapped back; the
         boundary nodes follow as columns n.. unless ``boundary_nodes`` is
-        false (the fluid alone)."""
+        false (the fluid alone); ``gradients=False``: the values alone."""
         vol = self.mass / rho
         fixed = boundary_nodes and self.n_fixed > 0
         if fixed:               # columns n.. are the fixed boundary nodes
@@ -620,7 +624,7 @@ class Simulation:
         with timed("gsph.shape"):
             sf = shape_functions(xq, x, vol, ip, ind, self.h, self.kernel_id,
                                  self.opts["shape"], self.opts["weight"],
-                                 self.opts["mls_cond_max"])
+                                 self.opts["mls_cond_max"], gradients)
         if src is not None:
             sf.indices = Periodic.remap(sf.indices, src)
         if fixed:
@@ -731,8 +735,13 @@ class Simulation:
         if self.last is not None:
             # the previous shape functions served the leapfrog's drift; let
             # them go before the new ones are built (the largest per-particle
-            # arrays: two sets would be alive at the peak)
-            self.last.shape_particles = None
+            # arrays: two sets would be alive at the peak), and the rates the
+            # TS has copied already, as the forces (kept: the acceleration,
+            # the KSP guess and the leapfrog's kick; the motion velocity for
+            # the restart data; v^ and the row sums for the summary)
+            last = self.last
+            last.shape_particles = last.force = last.pressure_q = None
+            last.density_rate = None
         if self.moving_walls:
             self.walls_at(t if t is not None else (self.ts.getTime() if self.ts else 0.0))
         # the state these shape functions belong to, for sync_swarm to reuse
@@ -742,23 +751,24 @@ class Simulation:
                              if self.dd is None and self._drift_reuses_shape() else None)
         x = self.wrap(x)
         self.update_mirror(x, rho)
-        sfp = self.particle_shape_functions(x, rho)
-        q = self.quadrature.points(self, x, rho, sfp)
         nodes = n + self.n_fixed
         vn = self.nodal_velocity(v)       # with the boundary nodes' parameters
-        with timed("gsph.forces"):
-            if self.multi:      # nodal quadrature: the points are the particles
-                r0q, kq, muq = self.rho0_p, self.kappa_p, self.mu_p
-            else:
-                nq = q.shape.n_points
-                r0q, kq, muq = (np.full(nq, self.rho0, dtype=float),
-                                np.full(nq, self.kappa, dtype=float),
-                                np.full(nq, self.mu, dtype=float))
-            f, lumped, pq = forces.galerkin_forces_materials(
-                q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx, q.shape.dNy,
-                q.weights, q.density, vn, r0q, kq, self.gamma, muq, self.gravity[0],
-                self.gravity[1], nodes, self.zeta_per_rho, self.p_back)
-        vhat, vmove, drho = self._motion(sfp, x, v, rho, vn)
+        if self._fused():
+            # nodal quadrature in one pass: shape functions, stresses, forces,
+            # row-sum mass and rates point by point (gsph.nodal)
+            sfp, f, lumped, pq, vhat, drho = self._nodal_pass(x, rho, vn)
+            q = self.quadrature.points(self, x, rho, sfp)
+            _, vmove, _ = self._motion(sfp, x, v, rho, vn, rates=(vhat, drho))
+        else:
+            sfp = self.particle_shape_functions(x, rho)
+            q = self.quadrature.points(self, x, rho, sfp)
+            with timed("gsph.forces"):
+                r0q, kq, muq = self._materials(q.shape.n_points)
+                f, lumped, pq = forces.galerkin_forces_materials(
+                    q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx, q.shape.dNy,
+                    q.weights, q.density, vn, r0q, kq, self.gamma, muq, self.gravity[0],
+                    self.gravity[1], nodes, self.zeta_per_rho, self.p_back)
+            vhat, vmove, drho = self._motion(sfp, x, v, rho, vn)
         contacts = 0
         if self.n_wall:
             with timed("gsph.walls"):
@@ -852,17 +862,62 @@ class Simulation:
         self._wall_cache = (np.array(x), ip, ind, skin)
         return ip, ind
 
-    def _motion(self, sfp: ShapeFunctions, x, v, rho, vn=None):
+    def _fused(self) -> bool:
+        """Whether this evaluation takes the one-pass nodal kernel
+        (-gsph_fused, nodal quadrature; not with periodic images, whose
+        columns are mapped back after the shape functions)."""
+        return (self.opts["fused"] and self.quadrature.name == "nodal"
+                and self.periodic is None)
+
+    def _materials(self, nq: int):
+        """Reference density, Tait constant and viscosity at ``nq``
+        quadrature points: the particles' own with several fluids (nodal
+        quadrature only), else the one fluid's."""
+        if self.multi:      # nodal quadrature: the points are the particles
+            return self.rho0_p, self.kappa_p, self.mu_p
+        return (np.full(nq, self.rho0, dtype=float), np.full(nq, self.kappa, dtype=float),
+                np.full(nq, self.mu, dtype=float))
+
+    def _nodal_pass(self, x, rho, vn):
+        """:func:`gsph.nodal.nodal_pass` at the particles ``x`` against the
+        particles and the fixed boundary nodes (the columns of
+        :meth:`shape_at`).  The gradients are kept only for the leapfrog,
+        whose drift takes them again."""
+        n = len(x)
+        vol = self.mass / rho
+        xs = x
+        if self.n_fixed:
+            xs = np.concatenate([x, self.fixed_x])
+            vol = np.concatenate([vol, self.fixed_vol])
+        with timed("gsph.neighbors"):
+            ip, ind = neighbor_lists(x, xs, self.cutoff, self.box)
+        # the points are the particles: their own materials (every
+        # particle's table lookup, no per-evaluation copies)
+        r0q, kq, muq = self.rho0_p, self.kappa_p, self.mu_p
+        with timed("gsph.nodal"):
+            sf, f, lumped, pq, vhat, drho = nodal_pass(
+                xs, vol, ip, ind, self.h, self.kernel_id, self.opts["shape"],
+                self.opts["weight"], self.opts["mls_cond_max"], vn, rho, r0q, kq,
+                self.gamma, muq, self.gravity, self.zeta_per_rho, self.p_back,
+                gradients=self.opts["scheme"] == "leapfrog")
+        if self.n_fixed:
+            sf.fixed = (self.fixed_rho, self.fixed_v)
+        return sf, f, lumped, pq, vhat, drho
+
+    def _motion(self, sfp: ShapeFunctions, x, v, rho, vn=None, rates=None):
         """Interpolated velocity (75), the velocity the particles move with
         (-gsph_move: (75), nodal, or XSPH (84)) and the density rate (70),
         from the particle shape functions ``sfp`` at positions ``x``; ``vn``:
-        ``v`` with the boundary nodes' parameters, if already at hand."""
+        ``v`` with the boundary nodes' parameters, if already at hand;
+        ``rates``: (75) and (70) if already computed (the fused pass)."""
         if vn is None:
             vn = self.nodal_velocity(v)
         with timed("gsph.rates"):
-            vhat, drho = forces.particle_rates(sfp.indptr, sfp.indices, sfp.N,
-                                               sfp.dNx, sfp.dNy,
-                                               vn, rho)
+            if rates is not None:
+                vhat, drho = rates
+            else:
+                vhat, drho = forces.particle_rates(sfp.indptr, sfp.indices, sfp.N,
+                                                   sfp.dNx, sfp.dNy, vn, rho)
             move = self.opts["move"]
             if move == "interpolated":
                 vmove = vhat
@@ -888,7 +943,11 @@ class Simulation:
         at positions ``x``; on several ranks the ghosts' new ``v`` come along
         the last exchange, or after a migration everything afresh)."""
         if self.dd is None:
-            _, vmove, drho = self._motion(self.last.shape_particles, x, v, rho)
+            sf = self.last.shape_particles
+            if sf is None or sf.dNx is None:    # values alone (the fused pass)
+                sf = self.last.shape_particles = self.particle_shape_functions(
+                    self.wrap(x), rho)
+            _, vmove, drho = self._motion(sf, x, v, rho)
             return vmove, drho
         n = self.n_fluid
         if self._plan_valid:
@@ -896,6 +955,8 @@ class Simulation:
             xe, re = self._ext_state
             ve = np.ascontiguousarray(np.concatenate([v, gv]))
             sf = self.last.shape_particles
+            if sf is not None and sf.dNx is None:   # values alone (the fused pass)
+                sf = None
         else:
             xe, ve, re = self._extend(x, v, rho)
             sf = None
@@ -1148,8 +1209,10 @@ class Simulation:
               "velocity": cat(fields["velocity"][:n], vin), "density": r2,
               "mass": self.mass, "volume": self.mass / r2,
               "pressure": cat(fields["pressure"][:n], z1), "normal": np.zeros((n2, 2)),
-              "fluid": self.fluid_id, "kind": np.full(n2, FLUID), "id": self.local_ids,
-              "history": np.zeros((n2, fields["history"].shape[1]))}
+              "fluid": self.fluid_id, "kind": np.full(n2, FLUID), "id": self.local_ids}
+        if "history" in fields:         # several ranks only
+            fl["history"] = np.zeros((n2, fields["history"].shape[1]))
+        self._fields_current = False
         self.particles.fill({k: np.concatenate([np.asarray(fl[k]).astype(fields[k].dtype),
                                                 fields[k][rest]]) for k in fields})
         # the last evaluation, for the new particle set
@@ -1203,7 +1266,8 @@ class Simulation:
         evaluation's (about 570 B per particle at the output's peak): the
         last evaluation's set itself where it was built at this very state
         (the leapfrog), else that set is let go first (no other scheme uses
-        it after the step) and a new one built."""
+        it after the step) and a new one built, of the values alone (the
+        output interpolates v^ (75) only)."""
         last = self.last
         key = getattr(self, "_shape_state", None)
         if last is not None and last.shape_particles is not None:
@@ -1212,7 +1276,7 @@ class Simulation:
                 return last.shape_particles
             if not self._drift_reuses_shape():
                 last.shape_particles = None
-        return self.particle_shape_functions(x, rho)
+        return self.particle_shape_functions(x, rho, gradients=False)
 
     def sync_swarm(self) -> dict[str, np.ndarray]:
         """Write the current state into the swarm fields; return all fields."""
@@ -1223,14 +1287,14 @@ class Simulation:
         if self.dd is None:
             sf = self._output_shape_functions(x, rho)
             self.update_mirror(x, rho)
-            vhat, _ = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx,
-                                            sf.dNy, self.nodal_velocity(v), rho)
+            vhat = forces.interpolate(sf.indptr, sf.indices, sf.N, self.nodal_velocity(v))
+            del sf
         else:
             xe, ve, re = self._extend(np.array(x), np.array(v), np.array(rho))
             with self._Extended(self):
-                sf = self.particle_shape_functions(xe, re)
-                vhat, _ = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx,
-                                                sf.dNy, ve, re)
+                sf = self.particle_shape_functions(xe, re, gradients=False)
+                vhat = forces.interpolate(sf.indptr, sf.indices, sf.N, ve)
+                del sf
             vhat = vhat[:nf]
             self._plan_valid = False   # the leapfrog's shape functions are not these
         p = fluid.tait_pressure(rho, self.rho0_p, self.kappa_p, self.gamma)
@@ -1254,19 +1318,31 @@ class Simulation:
                 wl = slice(nf, nf + self.n_wall_swarm)
                 X[wl] = self.wall_x[:self.n_wall_swarm]
                 VH[wl] = self.wall_v[:self.n_wall_swarm]
+        self._fields_current = True
+        return {name: self.particles.get(name) for name in output.OUTPUT_FIELDS}
+
+    @property
+    def current_fields(self) -> dict[str, np.ndarray] | None:
+        """The output fields of the last frame, this rank's (for the cases'
+        output hooks, the PNG and the summary): read from the swarm, which
+        is written at the outputs alone, rather than kept as a copy (about
+        110 B per particle) between them; None before the first output or
+        after the swarm was refilled (inflow, outflow, migration)."""
+        if not self._fields_current:
+            return None
         return {name: self.particles.get(name) for name in output.OUTPUT_FIELDS}
 
     def write_output(self, t: float, dt: float) -> None:
         with timed("gsph.output"):
             if self.output_dir is None:
-                self.current_fields = self.sync_swarm()
+                self.sync_swarm()
                 self._advance_output(t)
                 return
             name = f"particles_{self.frame_index:04d}.h5"
             # the file's restart data lists itself among the frames
             self.frame_index += 1
             self.frames.append((t, name, self.n_fluid_global + self.n_wall + self.n_fixed))
-            self.current_fields = self.write_state(os.path.join(self.output_dir, name))
+            self.write_state(os.path.join(self.output_dir, name))
             if self.case.png_frames and self.opts["png"]:
                 self.write_png(os.path.join(self.output_dir, name.replace(".h5", ".png")),
                                t, color_by="fluid")
@@ -1398,6 +1474,7 @@ class Simulation:
         corrector rates, last acceleration and motion velocity, KSP guess),
         then rebuild the state Vec and the TS and restore the history."""
         self._migrate_pending = False
+        self._fields_current = False
         dd, n = self.dd, self.n_fluid
         ts = self.ts
         t, dt, steps = ts.getTime(), ts.getTimeStep(), self.step_count

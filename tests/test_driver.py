@@ -282,6 +282,20 @@ def test_output_every_option_and_log_view(tmp_path):
     frames = sorted(f for f in os.listdir(tmp_path) if f.startswith("particles_"))
     times = [h5py.File(os.path.join(tmp_path, f), "r").attrs["time"] for f in frames]
     np.testing.assert_allclose(times, [0.0, 0.002, 0.004, 0.006], atol=1e-12)
-    for event in ("gsph.neighbors", "gsph.shape", "gsph.forces", "gsph.rates",
+    for event in ("gsph.neighbors", "gsph.shape", "gsph.nodal", "gsph.rates",
                   "gsph.output", "gsph.timestepping"):
         assert event in proc.stdout, event
+    # the three passes timed apart; the same frames to round-off
+    sep = tmp_path / "separate"
+    proc = run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.2",
+                    "-gsph_output_every", "0.002", "-ts_max_time", "0.006",
+                    "-gsph_output_dir", sep, "-gsph_png", "0", "-log_view",
+                    "-gsph_fused", "0", *QUIET)
+    for event in ("gsph.shape", "gsph.forces", "gsph.rates"):
+        assert event in proc.stdout, event
+    assert "gsph.nodal" not in proc.stdout
+    for name in frames:
+        with h5py.File(os.path.join(tmp_path, name)) as a, h5py.File(sep / name) as b:
+            for key in ("position", "nodal_velocity", "velocity", "density"):
+                np.testing.assert_allclose(a[key][...], b[key][...], rtol=0,
+                                           atol=1e-12 * np.abs(b[key][...]).max())

@@ -93,6 +93,55 @@ def test_body_force_total(drop):
     np.testing.assert_allclose(f.sum(0), sim.mass.sum() * np.array(g), rtol=1e-12)  # (68)
 
 
+@pytest.mark.parametrize("shape", ["sph", "shepard", "mls"])
+def test_fused_nodal_pass_equals_the_three_passes(shape):
+    """gsph.nodal.nodal_pass against shape_functions + galerkin_forces_materials
+    + particle_rates, on a disordered cloud with extra (fixed) nodes after the
+    particles, varying densities, viscosity and bulk viscosity, two fluids'
+    materials: the same sums to round-off, the values alone or with the
+    gradients, and the gradients themselves."""
+    from gsph.neighbors import neighbor_lists
+    from gsph.nodal import nodal_pass
+    from gsph.shape import shape_functions
+    rng = np.random.default_rng(3)
+    dx, h = 0.1, 0.13
+    g = np.arange(16) * dx
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    xs = np.column_stack([X.ravel(), Y.ravel()]) + 0.2 * dx * rng.uniform(-1, 1, (256, 2))
+    n = 200                                     # the last 56 are fixed nodes
+    vol = dx * dx * (1 + 0.1 * rng.uniform(-1, 1, 256))
+    v = rng.normal(size=(256, 2))
+    rho = 1000 * (1 + 0.01 * rng.uniform(-1, 1, n))
+    r0q = np.where(np.arange(n) % 2, 1000.0, 800.0)
+    kq = np.where(np.arange(n) % 2, 5e4, 3e4)
+    muq = np.where(np.arange(n) % 2, 1e-3, 0.05)
+    grav = (0.2, -9.81)
+    ip, ind = neighbor_lists(xs[:n], xs, 2 * h)
+    sf = shape_functions(xs[:n], xs, vol, ip, ind, h, 1, shape, "rkpm", 1e4)
+    f, lumped, pq = forces.galerkin_forces_materials(
+        ip, ind, sf.N, sf.dNx, sf.dNy, vol[:n], rho, v, r0q, kq, 7.0, muq,
+        grav[0], grav[1], 256, 0.3, 10.0)
+    vhat, drho = forces.particle_rates(ip, ind, sf.N, sf.dNx, sf.dNy, v, rho)
+    for gradients in (False, True):
+        s2, f2, l2, p2, vh2, dr2 = nodal_pass(xs, vol, ip, ind, h, 1, shape, "rkpm",
+                                              1e4, v, rho, r0q, kq, 7.0, muq, grav,
+                                              0.3, 10.0, gradients=gradients)
+        np.testing.assert_allclose(s2.N, sf.N, rtol=0, atol=1e-14)
+        np.testing.assert_array_equal(s2.fallback, sf.fallback)
+        if gradients:
+            np.testing.assert_allclose(s2.dNx, sf.dNx, rtol=0, atol=1e-12 / h)
+            np.testing.assert_allclose(s2.dNy, sf.dNy, rtol=0, atol=1e-12 / h)
+        else:
+            assert s2.dNx is None and s2.dNy is None
+        scale = np.abs(f).max()
+        assert scale > 0 and f2.shape == (256, 2)
+        np.testing.assert_allclose(f2, f, rtol=0, atol=1e-12 * scale)      # (67)-(68)
+        np.testing.assert_allclose(l2, lumped, rtol=1e-13, atol=0)          # (56)
+        np.testing.assert_allclose(p2, pq, rtol=1e-14)                      # (64)
+        np.testing.assert_allclose(vh2, vhat, rtol=0, atol=1e-13 * np.abs(v).max())  # (75)
+        np.testing.assert_allclose(dr2, drho, rtol=0, atol=1e-12 * np.abs(drho).max())  # (70)
+
+
 def test_wall_force_law_switch_and_distribution(drop):
     sim = drop
     r0, A = 0.05, 3.0

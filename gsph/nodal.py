@@ -1,0 +1,127 @@
+"""The nodal-quadrature evaluation in one compiled pass over the particles.
+
+With nodal quadrature (41)-(44) the quadrature points are the particles
+(``W_k = M_k / rho_k``) and the particle shape functions serve the forces
+and the rates alike.  :func:`nodal_pass` therefore does, point after point,
+what :func:`gsph.shape.shape_functions`, :func:`gsph.forces.galerkin_forces_materials`
+and :func:`gsph.forces.particle_rates` do in three passes:
+
+- the shape functions of the point (1), Shepard or (8)-(15), by the same
+  row routine :func:`gsph.shape._row`;
+- the velocity gradient (31)/(62), the Tait pressure (64) and the stress
+  (60)-(62), the internal (67) and body (68) forces and the row-sum mass (56);
+- the interpolated velocity (75) and the density rate (70).
+
+The gradients of a point live in a scratch row while its forces are
+summed, so only ``N`` (12 bytes per pair with its column) is kept along
+the CSR: 16 bytes per pair less memory than storing ``grad N``, and the
+functions are read from cache rather than memory.  ``gradients=True`` keeps
+them as well (the leapfrog's drift uses them again).  The sums are the
+three-pass ones, term for term, in the same order.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .shape import SHAPES, WEIGHTS, ShapeFunctions, _row, max_row
+
+
+@numba.njit(cache=True, fastmath=True)
+def _nodal_pass(xs, vol, indptr, indices, h, kid, shape, weight, cond_max,
+                gradients, v, rho, rho0q, kappaq, gamma, muq, gx, gy, n_nodes,
+                zeta_per_rho, p_back):
+    nq = indptr.shape[0] - 1
+    nnz = indices.shape[0]
+    N = np.empty(nnz)
+    if gradients:
+        dNx = np.empty(nnz)
+        dNy = np.empty(nnz)
+    else:
+        dNx = np.empty(max_row(indptr))
+        dNy = np.empty(dNx.shape[0])
+    fallback = np.zeros(nq, dtype=np.int8)
+    f = np.zeros((n_nodes, 2))
+    lumped = np.zeros(n_nodes)
+    pq = np.empty(nq)
+    vhat = np.zeros((nq, 2))
+    drho = np.zeros(nq)
+    ih = 1.0 / h
+    for k in range(nq):
+        a = indptr[k]
+        b = indptr[k + 1]
+        o = 0 if gradients else a
+        if b > a:
+            fallback[k] = _row(xs[k, 0], xs[k, 1], xs, vol, indices, a, b, h, ih,
+                               kid, shape, weight, cond_max, N, dNx, dNy, o)
+        # (75), (70) and the velocity gradient L_ab = d v_a / d x_b (31)/(62)
+        s0 = s1 = div = 0.0
+        l00 = l01 = l10 = l11 = 0.0
+        for p in range(a, b):
+            j = indices[p]
+            gxp = dNx[p - o]
+            gyp = dNy[p - o]
+            s0 += N[p] * v[j, 0]
+            s1 += N[p] * v[j, 1]
+            div += v[j, 0] * gxp + v[j, 1] * gyp
+            l00 += v[j, 0] * gxp
+            l01 += v[j, 0] * gyp
+            l10 += v[j, 1] * gxp
+            l11 += v[j, 1] * gyp
+        rk = rho[k]
+        vhat[k, 0] = s0
+        vhat[k, 1] = s1
+        drho[k] = -rk * div
+        pk = kappaq[k] * ((rk / rho0q[k]) ** gamma - 1.0) + p_back  # (64) + background
+        pq[k] = pk
+        mu = muq[k]
+        tr2 = 0.5 * (l00 + l11)           # d' = d - tr(d)/2 I (61)
+        bulk = zeta_per_rho * rk * (l00 + l11)
+        s00 = -pk + 2.0 * mu * (l00 - tr2) + bulk           # (60)
+        s11 = -pk + 2.0 * mu * (l11 - tr2) + bulk
+        s01 = mu * (l01 + l10)
+        wk = vol[k]                       # W_k = M_k / rho_k (41)
+        bx = rk * gx * wk
+        by = rk * gy * wk
+        rw = rk * wk
+        for p in range(a, b):
+            i = indices[p]
+            gxp = dNx[p - o]
+            gyp = dNy[p - o]
+            f[i, 0] += -(s00 * gxp + s01 * gyp) * wk + N[p] * bx    # (67), (68)
+            f[i, 1] += -(s01 * gxp + s11 * gyp) * wk + N[p] * by
+            lumped[i] += rw * N[p]                                 # (56)
+    if not gradients:
+        return N, dNx[:0], dNy[:0], fallback, f, lumped, pq, vhat, drho
+    return N, dNx, dNy, fallback, f, lumped, pq, vhat, drho
+
+
+def nodal_pass(xs, vol, indptr, indices, h, kernel_id, shape, weight, cond_max,
+               v, rho, rho0q, kappaq, gamma, muq, gravity, zeta_per_rho=0.0,
+               p_back=0.0, gradients=False):
+    """Shape functions, forces, row-sum mass and rates of nodal quadrature.
+
+    ``xs``, ``vol``: the nodes (the ``nq = len(indptr) - 1`` particles
+    first, whose volumes are the weights ``W_k``, then any fixed boundary
+    nodes); ``indptr``, ``indices``: each particle's neighbour nodes;
+    ``v``: every node's velocity parameters; ``rho``, ``rho0q``, ``kappaq``,
+    ``muq``: the particles' density and material.  Returns the shape
+    functions (``dNx``/``dNy`` None unless ``gradients``), the nodal forces
+    and row-sum masses (one row per node), the particles' pressure,
+    interpolated velocity and density rate.
+    """
+    nq = indptr.shape[0] - 1
+    N, dNx, dNy, fb, f, lumped, pq, vhat, drho = _nodal_pass(
+        np.ascontiguousarray(xs, dtype=np.float64),
+        np.ascontiguousarray(vol, dtype=np.float64), indptr, indices, float(h),
+        int(kernel_id), SHAPES[shape] if isinstance(shape, str) else int(shape),
+        WEIGHTS[weight] if isinstance(weight, str) else int(weight),
+        float(cond_max), bool(gradients), np.ascontiguousarray(v, dtype=np.float64),
+        np.ascontiguousarray(rho[:nq], dtype=np.float64),
+        np.ascontiguousarray(rho0q, dtype=np.float64),
+        np.ascontiguousarray(kappaq, dtype=np.float64), float(gamma),
+        np.ascontiguousarray(muq, dtype=np.float64), float(gravity[0]),
+        float(gravity[1]), len(xs), float(zeta_per_rho), float(p_back))
+    sf = ShapeFunctions(indptr, indices, N, dNx if gradients else None,
+                        dNy if gradients else None, fb)
+    return sf, f, lumped, pq, vhat, drho
