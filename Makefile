@@ -35,10 +35,11 @@ test: install
 # The README's performance tables come from these commands (best of N runs:
 # the machine is shared).
 bench: install
-	$(VENV)/bin/python benchmarks/bench_dam_break.py --repeat 3
-	$(VENV)/bin/python benchmarks/bench_dam_break.py --sizes 60,130,272 --masses lumped --repeat 3
-	$(VENV)/bin/python benchmarks/compare_pysph.py --repeat 2
-	$(VENV)/bin/python benchmarks/bench_mpi.py --repeat 3
+	-$(VENV)/bin/python benchmarks/bench_dam_break.py --repeat 3
+	-$(VENV)/bin/python benchmarks/bench_dam_break.py --sizes 60,130,272 --masses lumped --repeat 3
+	-$(VENV)/bin/python benchmarks/bench_dam_break.py --sizes 60,272 --masses lumped --repeat 3 --gsph-options "-gsph_fused 0"
+	-$(VENV)/bin/python benchmarks/compare_pysph.py --repeat 2
+	-$(VENV)/bin/python benchmarks/bench_mpi.py --repeat 3
 
 clean:
 	rm -rf out .pytest_cache

@@ -62,7 +62,10 @@ Run (from the repository root, after ``make install``)::
 After the table it prints each run's time per step by phase, from
 gsph's PETSc log events (``-log_view``): neighbour search, shape functions,
 forces (with the stresses), walls, rates, mass assembly, mass solve (KSP),
-integration, output.
+integration, output.  With nodal quadrature gsph computes the shape
+functions, stresses, forces and rates in one pass (``gsph.nodal``); run with
+``--gsph-options "-gsph_fused 0"`` for those four apart (``make bench`` does
+so once at 10k).
 
 Plain standard library; the ``gsph`` executable is the one next to the
 Python interpreter running this script.
@@ -212,7 +215,8 @@ def print_phases(records: list[dict]) -> None:
     if not ok:
         return
     cols = [p for p in PHASES if any(r["phases"].get(p) for r in ok)]
-    print("time per step by phase, ms (-log_view events; gsph.forces includes the stresses)")
+    print("time per step by phase, ms (-log_view events; gsph.forces includes the stresses, "
+          "gsph.nodal is shape functions + stresses + forces + rates in one pass)")
     print(f"{'config':<36}" + "".join(f"{c.replace('gsph.', ''):>14}" for c in cols))
     for r in ok:
         steps = r["steps"] or 1

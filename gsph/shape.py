@@ -66,7 +66,7 @@ class ShapeFunctions:
                               self.dNy[keep] if grad else None, self.fallback)
 
 
-@numba.njit(inline="always", fastmath=True)
+@numba.njit(fastmath=True)
 def _row(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight, cond_max,
          N, dNx, dNy, o):
     """The functions of one evaluation point ``(x0, x1)`` over its

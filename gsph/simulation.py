@@ -28,11 +28,11 @@ from .kernels import BOX_SUPPORT, KERNELS, SUPPORT
 from .mass import ConsistentMass, MassSolveError, reason_name, shape_matrix
 from .monitor import Progress, max_rss_mb, stage, timed
 from .neighbors import max_abs_difference, neighbor_lists, sort_rows
+from .nodal import nodal_pass
 from .parallel import Decomposition
 from .particles import FIXED, FLUID, WALL, Particles
 from .periodic import Periodic
 from .quadrature import make_quadrature
-from .nodal import nodal_pass
 from .shape import ShapeFunctions, shape_functions
 
 __all__ = ["Simulation", "SimulationDiverged", "RunInterrupted", "Evaluation"]
@@ -1263,7 +1263,7 @@ class Simulation:
     def _output_shape_functions(self, x, rho) -> ShapeFunctions:
         """The particle shape functions at the current state for the output
         (one rank), without a second full set alive next to the last
-        evaluation's (about 570 B per particle at the output's peak): the
+        evaluation's (its N and grad N, about 570 B per particle): the
         last evaluation's set itself where it was built at this very state
         (the leapfrog), else that set is let go first (no other scheme uses
         it after the step) and a new one built, of the values alone (the
