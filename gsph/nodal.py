@@ -7,7 +7,7 @@ what :func:`gsph.shape.shape_functions`, :func:`gsph.forces.galerkin_forces_mate
 and :func:`gsph.forces.particle_rates` do in three passes:
 
 - the shape functions of the point (1), Shepard or (8)-(15), by the same
-  row routine :func:`gsph.shape._row` (compiled once, called per point);
+  row routine :func:`gsph.shape._row`;
 - the velocity gradient (31)/(62), the Tait pressure (64) and the stress
   (60)-(62), the internal (67) and body (68) forces and the row-sum mass (56);
 - the interpolated velocity (75) and the density rate (70).

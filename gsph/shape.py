@@ -66,15 +66,17 @@ class ShapeFunctions:
                               self.dNy[keep] if grad else None, self.fallback)
 
 
-@numba.njit(fastmath=True)
-def _row(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight, cond_max,
+def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight, cond_max,
          N, dNx, dNy, o):
     """The functions of one evaluation point ``(x0, x1)`` over its
     neighbours ``indices[a:b]``: ``N[p]`` and the gradients ``dNx[p - o]``,
     ``dNy[p - o]`` (``o = 0``: stored along the CSR; ``o = a``: a scratch
     row, as the fused nodal pass of :mod:`gsph.nodal` uses them).  Returns
     1 where MLS fell back to Shepard.  The one implementation of (1), the
-    Shepard functions and (8)-(15), for every caller."""
+    Shepard functions and (8)-(15), for every caller (compiled as
+    :func:`_row`, and as :func:`_row_inline` inlined into
+    :func:`_shape_functions`, about 10 % faster there; inlining it into the
+    nodal pass too gained nothing and cost 2.4 s of first-run compilation)."""
     fb = 0
     if shape == SPH:
         for p in range(a, b):
@@ -194,6 +196,10 @@ def _row(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight, cond_max,
     return fb
 
 
+_row = numba.njit(fastmath=True)(_row_source)
+_row_inline = numba.njit(inline="always", fastmath=True)(_row_source)
+
+
 @numba.njit(cache=True, fastmath=True)
 def _shape_functions(xq, xs, vol, indptr, indices, h, kid, shape, weight,
                      cond_max, gradients):
@@ -213,7 +219,7 @@ def _shape_functions(xq, xs, vol, indptr, indices, h, kid, shape, weight,
         b = indptr[q + 1]
         if b == a:
             continue
-        fallback[q] = _row(xq[q, 0], xq[q, 1], xs, vol, indices, a, b, h, ih, kid,
+        fallback[q] = _row_inline(xq[q, 0], xq[q, 1], xs, vol, indices, a, b, h, ih, kid,
                            shape, weight, cond_max, N, dNx, dNy, 0 if gradients else a)
     if not gradients:
         return N, dNx[:0], dNy[:0], fallback
