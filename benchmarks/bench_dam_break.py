@@ -49,8 +49,8 @@ nodal quadrature).
 
 Numba compiles its kernels on first use and caches them on disk; the first
 process after a fresh install would otherwise pay that cost.  Before
-measuring, one warm-up run per mass treatment at nx = 4 for 2 steps fills
-the cache (and gives the baseline RSS for dB/particle).  The loop time in
+measuring, two warm-up runs per mass treatment at nx = 4 for 2 steps fill
+the cache; the second gives the baseline RSS for dB/particle.  The loop time in
 ``summary.json`` excludes compilation of kernels that are already cached.
 
 Run (from the repository root, after ``make install``)::
@@ -365,9 +365,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bench: extra gsph options: {' '.join(extra)}")
 
     # Warm-up: fills numba's on-disk kernel cache (first process after a
-    # fresh install compiles everything) and gives the baseline RSS.
+    # fresh install or a change of the sources compiles everything), then
+    # a second tiny run gives the baseline RSS (a compiling process's peak
+    # holds the compiler's memory: it made dB/particle negative)
     warmups = {}
     for mass in args.masses:
+        run_one(WARMUP_NX, mass, WARMUP_STEPS, extra, args.timeout)
         t0 = time.perf_counter()
         w = run_one(WARMUP_NX, mass, WARMUP_STEPS, extra, args.timeout)
         w["config"] = f"warm-up-{mass}"

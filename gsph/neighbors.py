@@ -69,9 +69,12 @@ def _query(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R):
     lists its nodes in cell order (within a cell by node id), as the
     binning of the nodes gives them.  The rows go straight into the CSR
     arrays, grown when full (and copied to their size at the end only if
-    more than an eighth is unused): no per-query bound buffer (it was
+    more than a quarter is unused): no per-query bound buffer (it was
     sized by the (2R+1)^2 cell counts, about three times the neighbours)
-    and no binning of the query points."""
+    and no binning of the query points.  The first guess, 24 per point,
+    holds the 21 of h = 1.3 dx with the round supports; the copy that trims
+    a guess more than a quarter too large took 6 % of the search at 1.5e5
+    points with an eighth."""
     nq = xq.shape[0]
     ns = xs.shape[0]
     c2 = cutoff * cutoff
@@ -98,7 +101,8 @@ def _query(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R):
             p0 = start[ix * ncy + ylo]
             p1 = start[ix * ncy + yhi]
             if k + (p1 - p0) > cap:
-                cap = max(2 * cap, k + (p1 - p0))
+                # grown to the rows so far extrapolated to all, plus 10 %
+                cap = max(k + (p1 - p0), (11 * k * nq) // (10 * (q + 1)) + 1024)
                 grown = np.empty(cap, dtype=np.int32)
                 grown[:k] = indices[:k]
                 indices = grown
@@ -115,7 +119,7 @@ def _query(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R):
                         indices[k] = order[p]
                         k += 1
         indptr[q + 1] = k
-    if 8 * k < 7 * cap:     # trimmed when more than an eighth is unused
+    if 4 * k < 3 * cap:     # trimmed when more than a quarter is unused
         return indptr, indices[:k].copy()
     return indptr, indices[:k]
 

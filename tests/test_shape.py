@@ -138,3 +138,17 @@ def test_neighbor_lists_equal_brute_force(box):
     for q in range(len(xq)):
         assert sorted(ind[ip[q]:ip[q + 1]].tolist()) == np.flatnonzero(near[q]).tolist()
     assert ind.dtype == np.int32 and ip.dtype == np.int32
+
+
+def test_neighbor_lists_grow_past_their_first_guess():
+    """Far more neighbours per point than the lists' first guess (24):
+    they grow while the rows are written, and still equal all pairs."""
+    rng = np.random.default_rng(4)
+    xs = rng.uniform(0, 1, (900, 2))
+    xq = xs[:300]
+    cut = 0.25                      # about 180 neighbours per point
+    ip, ind = neighbor_lists(xq, xs, cut)
+    assert ip[-1] > 24 * len(xq) + 1024
+    near = ((xq[:, None, :] - xs[None, :, :]) ** 2).sum(2) < cut * cut
+    for q in range(len(xq)):
+        assert sorted(ind[ip[q]:ip[q + 1]].tolist()) == np.flatnonzero(near[q]).tolist()
