@@ -66,8 +66,8 @@ class ShapeFunctions:
                               self.dNy[keep] if grad else None, self.fallback)
 
 
-def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight, cond_max,
-         N, dNx, dNy, o):
+def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight,
+                cond_max, N, dNx, dNy, o):
     """The functions of one evaluation point ``(x0, x1)`` over its
     neighbours ``indices[a:b]``: ``N[p]`` and the gradients ``dNx[p - o]``,
     ``dNy[p - o]`` (``o = 0``: stored along the CSR; ``o = a``: a scratch
