@@ -24,7 +24,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .shape import SHAPES, WEIGHTS, ShapeFunctions, _row, max_row
+from .shape import SHAPES, WEIGHTS, ShapeFunctions, _row, row_buffers
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -32,14 +32,7 @@ def _nodal_pass(xs, vol, indptr, indices, h, kid, shape, weight, cond_max,
                 gradients, v, rho, rho0q, kappaq, gamma, muq, gx, gy, n_nodes,
                 zeta_per_rho, p_back):
     nq = indptr.shape[0] - 1
-    nnz = indices.shape[0]
-    N = np.empty(nnz)
-    if gradients:
-        dNx = np.empty(nnz)
-        dNy = np.empty(nnz)
-    else:
-        dNx = np.empty(max_row(indptr))
-        dNy = np.empty(dNx.shape[0])
+    N, dNx, dNy = row_buffers(indptr, indices.shape[0], gradients)
     fallback = np.zeros(nq, dtype=np.int8)
     f = np.zeros((n_nodes, 2))
     lumped = np.zeros(n_nodes)

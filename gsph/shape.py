@@ -204,14 +204,7 @@ _row_inline = numba.njit(inline="always", fastmath=True)(_row_source)
 def _shape_functions(xq, xs, vol, indptr, indices, h, kid, shape, weight,
                      cond_max, gradients):
     nq = xq.shape[0]
-    nnz = indices.shape[0]
-    N = np.empty(nnz)
-    if gradients:
-        dNx = np.empty(nnz)
-        dNy = np.empty(nnz)
-    else:       # one scratch row: the values alone are kept
-        dNx = np.empty(max_row(indptr))
-        dNy = np.empty(dNx.shape[0])
+    N, dNx, dNy = row_buffers(indptr, indices.shape[0], gradients)
     fallback = np.zeros(nq, dtype=np.int8)
     ih = 1.0 / h
     for q in range(nq):
@@ -227,12 +220,17 @@ def _shape_functions(xq, xs, vol, indptr, indices, h, kid, shape, weight,
 
 
 @numba.njit(cache=True)
-def max_row(indptr):
-    """The longest row of a CSR structure (at least 1)."""
+def row_buffers(indptr, nnz, gradients):
+    """``N`` along the CSR and the gradient arrays for :func:`_row`: along
+    the CSR too (``o = 0``), or one scratch row as long as the longest row
+    (``o = a``; the values alone are kept)."""
+    N = np.empty(nnz)
+    if gradients:
+        return N, np.empty(nnz), np.empty(nnz)
     m = 1
     for q in range(indptr.shape[0] - 1):
         m = max(m, indptr[q + 1] - indptr[q])
-    return m
+    return N, np.empty(m), np.empty(m)
 
 
 def shape_functions(xq, xs, vol, indptr, indices, h, kernel_id, shape="mls",

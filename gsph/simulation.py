@@ -599,6 +599,16 @@ class Simulation:
         """Positions in the periodic box (``x`` itself without periodicity)."""
         return x if self.periodic is None else self.periodic.wrap(x)
 
+    def _nodes(self, x, rho, fixed: bool):
+        """Positions and volumes of the nodes of the approximation: the
+        fluid particles, then (``fixed``) the fixed boundary nodes as
+        columns n.."""
+        vol = self.mass / rho
+        if fixed:
+            x = np.concatenate([x, self.fixed_x])
+            vol = np.concatenate([vol, self.fixed_vol])
+        return x, vol
+
     def particle_shape_functions(self, x, rho, gradients: bool = True) -> ShapeFunctions:
         return self.shape_at(x, x, rho, gradients=gradients)
 
@@ -609,11 +619,8 @@ class Simulation:
         against the particles and their images, columns mapped back; the
         boundary nodes follow as columns n.. unless ``boundary_nodes`` is
         false (the fluid alone); ``gradients=False``: the values alone."""
-        vol = self.mass / rho
         fixed = boundary_nodes and self.n_fixed > 0
-        if fixed:               # columns n.. are the fixed boundary nodes
-            x = np.concatenate([x, self.fixed_x])
-            vol = np.concatenate([vol, self.fixed_vol])
+        x, vol = self._nodes(x, rho, fixed)
         src = None
         if self.periodic is not None:
             xq = self.periodic.wrap(xq)
@@ -740,8 +747,7 @@ class Simulation:
             # the KSP guess and the leapfrog's kick; the motion velocity for
             # the restart data; v^ and the row sums for the summary)
             last = self.last
-            last.shape_particles = last.force = last.pressure_q = None
-            last.density_rate = None
+            last.shape_particles = last.force = last.pressure_q = last.density_rate = None
         if self.moving_walls:
             self.walls_at(t if t is not None else (self.ts.getTime() if self.ts else 0.0))
         # the state these shape functions belong to, for sync_swarm to reuse
@@ -871,9 +877,10 @@ class Simulation:
 
     def _materials(self, nq: int):
         """Reference density, Tait constant and viscosity at ``nq``
-        quadrature points: the particles' own with several fluids (nodal
-        quadrature only), else the one fluid's."""
-        if self.multi:      # nodal quadrature: the points are the particles
+        quadrature points: with nodal quadrature (which several fluids
+        need) the points are the particles, with their own (their table
+        lookups, no copies); else the one fluid's."""
+        if self.quadrature.name == "nodal":
             return self.rho0_p, self.kappa_p, self.mu_p
         return (np.full(nq, self.rho0, dtype=float), np.full(nq, self.kappa, dtype=float),
                 np.full(nq, self.mu, dtype=float))
@@ -883,17 +890,10 @@ class Simulation:
         particles and the fixed boundary nodes (the columns of
         :meth:`shape_at`).  The gradients are kept only for the leapfrog,
         whose drift takes them again."""
-        n = len(x)
-        vol = self.mass / rho
-        xs = x
-        if self.n_fixed:
-            xs = np.concatenate([x, self.fixed_x])
-            vol = np.concatenate([vol, self.fixed_vol])
+        xs, vol = self._nodes(x, rho, self.n_fixed > 0)
         with timed("gsph.neighbors"):
             ip, ind = neighbor_lists(x, xs, self.cutoff, self.box)
-        # the points are the particles: their own materials (every
-        # particle's table lookup, no per-evaluation copies)
-        r0q, kq, muq = self.rho0_p, self.kappa_p, self.mu_p
+        r0q, kq, muq = self._materials(len(x))
         with timed("gsph.nodal"):
             sf, f, lumped, pq, vhat, drho = nodal_pass(
                 xs, vol, ip, ind, self.h, self.kernel_id, self.opts["shape"],
@@ -1319,7 +1319,7 @@ class Simulation:
                 X[wl] = self.wall_x[:self.n_wall_swarm]
                 VH[wl] = self.wall_v[:self.n_wall_swarm]
         self._fields_current = True
-        return {name: self.particles.get(name) for name in output.OUTPUT_FIELDS}
+        return self.current_fields
 
     @property
     def current_fields(self) -> dict[str, np.ndarray] | None:
