@@ -1,4 +1,5 @@
-"""Dam-break throughput and memory benchmark for the ``gsph`` driver.
+"""Dam-break (and elliptical-drop) throughput and memory benchmark for the
+``gsph`` driver.
 
 What it measures
 ----------------
@@ -47,10 +48,17 @@ and 40k).  Both mass treatments run 100 steps by default
 gsph's default solver (``-gsph_mass_solver auto``: the factored solve with
 nodal quadrature).
 
+``--case elliptical_drop`` runs the elliptical drop instead (no walls: every
+particle is a fluid particle, so the slope against all particles measures
+the cost per particle without the walls' shrinking share); its sizes are the
+particles across the diameter, ``-gsph_elliptical_drop_dx`` = 2/size: 113,
+226 and 452 give 10,029, 40,128 and 160,480 particles.
+
 Numba compiles its kernels on first use and caches them on disk; the first
 process after a fresh install would otherwise pay that cost.  Before
-measuring, two warm-up runs per mass treatment at nx = 4 for 2 steps fill
-the cache; the second gives the baseline RSS for dB/particle.  The loop time in
+measuring, two warm-up runs per mass treatment at nx = 4 (the drop: 16) for
+2 steps fill the cache; the second gives the baseline RSS for dB/particle.
+The loop time in
 ``summary.json`` excludes compilation of kernels that are already cached.
 
 Run (from the repository root, after ``make install``)::
@@ -58,6 +66,8 @@ Run (from the repository root, after ``make install``)::
     .venv/bin/python benchmarks/bench_dam_break.py
     .venv/bin/python benchmarks/bench_dam_break.py --sizes 60 --masses lumped \\
         --steps-lumped 200 --json out/bench.json
+    .venv/bin/python benchmarks/bench_dam_break.py --case elliptical_drop \\
+        --sizes 113,226,452 --masses lumped --repeat 3
 
 After the table it prints each run's time per step by phase, from
 gsph's PETSc log events (``-log_view``): neighbour search, shape functions,
@@ -89,7 +99,8 @@ from logview import PHASES, event_seconds
 
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
 TIME = "/usr/bin/time"
-DEFAULT_SIZES = (60, 130)          # 10,081 and 40,041 particles
+# 10,081 and 40,041 particles; the drop 10,029 and 40,128
+DEFAULT_SIZES = {"dam_break": (60, 130), "elliptical_drop": (113, 226)}
 MASSES = ("lumped", "consistent", "physical")
 KERNELS = ("cubic", "cubic_tensor", "wendland2")
 
@@ -98,29 +109,43 @@ def split_spec(spec: str) -> tuple[str, str | None]:
     """A configuration spec is ``mass`` or ``mass:kernel``."""
     mass, _, kernel = spec.partition(":")
     return mass, (kernel or None)
-WARMUP_NX, WARMUP_STEPS = 4, 2
+WARMUP_STEPS = 2
+CASES = ("dam_break", "elliptical_drop")
+# the tiny warm-up size per case (the drop needs a few particles across its
+# kernel support to have shape functions)
+WARMUP_SIZE = {"dam_break": 4, "elliptical_drop": 16}
 
 
-def expected_particles(nx: int) -> int:
-    """Fluid + wall particles of the default dam-break tank at ``nx``."""
-    return 2 * nx * nx + 48 * nx + 1
+def expected_particles(nx: int, case: str = "dam_break") -> int:
+    """Particles of size ``nx``: for the dam break, fluid + wall particles
+    of the default tank (2 nx^2 + 48 nx + 1); for the elliptical drop, the
+    lattice points of spacing 2/nx inside the unit circle (as the case
+    builds them: ``nx`` particles across the diameter)."""
+    if case == "dam_break":
+        return 2 * nx * nx + 48 * nx + 1
+    dx = 2.0 / nx
+    xs = [-1.0 + (i + 0.5) * dx for i in range(nx)]
+    sq = [x * x for x in xs]
+    return sum(1 for a in sq for b in sq if a + b <= 1.0)
 
 
-def config_name(nx: int, mass: str) -> str:
-    n = expected_particles(nx)
+def config_name(nx: int, mass: str, case: str = "dam_break") -> str:
+    n = expected_particles(nx, case)
     label = (f"{n / 1000:.0f}k" if n >= 10000 else
              f"{n / 1000:.1f}k" if n >= 1000 else str(n))
-    return f"dam_break-{label}-{mass.replace(':', '-')}"
+    return f"{case}-{label}-{mass.replace(':', '-')}"
 
 
 def gsph_command(nx: int, spec: str, steps: int, out_dir: str,
-                 extra: list[str]) -> list[str]:
+                 extra: list[str], case: str = "dam_break") -> list[str]:
     mass, kernel = split_spec(spec)
     kern = ["-gsph_kernel", kernel] if kernel else []
-    return [GSPH, "-gsph_case", "dam_break", "-gsph_dam_break_nx", str(nx),
+    size = (["-gsph_dam_break_nx", str(nx)] if case == "dam_break" else
+            ["-gsph_elliptical_drop_dx", repr(2.0 / nx)])
+    return [GSPH, "-gsph_case", case, *size,
             "-gsph_mass", mass, *kern, "-gsph_output_dir", out_dir,
             "-ts_max_steps", str(steps), "-gsph_monitor_every", "-1",
-            "-gsph_png", "0", "-gsph_dam_break_output_every", "1e9", "-log_view",
+            "-gsph_png", "0", f"-gsph_{case}_output_every", "1e9", "-log_view",
             *extra]
 
 
@@ -148,15 +173,15 @@ def _error_message(stderr: str) -> str:
 
 
 def run_one(nx: int, mass: str, steps: int, extra: list[str],
-            timeout: float) -> dict:
+            timeout: float, case: str = "dam_break") -> dict:
     """Run ``gsph`` once; returns a result record (``status`` ok/failed)."""
-    rec = {"config": config_name(nx, mass), "nx": nx, "mass": mass,
-           "steps_requested": steps}
+    rec = {"config": config_name(nx, mass, case), "case": case, "nx": nx,
+           "mass": mass, "steps_requested": steps}
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1",
                OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
     with tempfile.TemporaryDirectory(prefix="gsph_bench_") as tmp:
         out_dir = os.path.join(tmp, "out")
-        cmd = gsph_command(nx, mass, steps, out_dir, extra)
+        cmd = gsph_command(nx, mass, steps, out_dir, extra, case)
         rec["command"] = " ".join(shlex.quote(c) for c in
                                   ["gsph"] + cmd[1:]).replace(out_dir, "<tmp>")
         time_file = os.path.join(tmp, "time.txt")
@@ -327,9 +352,14 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         description="Dam-break throughput/memory benchmark of the gsph driver "
                     "(see the module docstring).")
-    p.add_argument("--sizes", type=_int_list, default=list(DEFAULT_SIZES),
-                   help="comma list of -gsph_dam_break_nx values (default "
-                        f"{','.join(map(str, DEFAULT_SIZES))}: ~10k and ~40k particles)")
+    p.add_argument("--case", choices=CASES, default="dam_break",
+                   help="the case run (default dam_break; elliptical_drop: all "
+                        "particles fluid, no walls)")
+    p.add_argument("--sizes", type=_int_list, default=None,
+                   help="comma list of sizes: -gsph_dam_break_nx values (default "
+                        f"{','.join(map(str, DEFAULT_SIZES['dam_break']))}: ~10k and ~40k "
+                        "particles), or for the drop the particles across its diameter "
+                        f"(default {','.join(map(str, DEFAULT_SIZES['elliptical_drop']))})")
     p.add_argument("--masses", type=_mass_list,
                    default=["lumped", "consistent", "lumped:wendland2", "consistent:wendland2"],
                    help="comma list of mass[:kernel] configurations (default "
@@ -349,6 +379,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timeout", type=float, default=3600.0,
                    help="seconds allowed per run (default 3600)")
     args = p.parse_args(argv)
+    case = args.case
+    sizes = args.sizes or list(DEFAULT_SIZES[case])
+    warm_nx = WARMUP_SIZE[case]
 
     if not os.access(GSPH, os.X_OK):
         print(f"bench: no gsph executable at {GSPH} (run `make install`)", file=sys.stderr)
@@ -370,18 +403,18 @@ def main(argv: list[str] | None = None) -> int:
     # holds the compiler's memory: it made dB/particle negative)
     warmups = {}
     for mass in args.masses:
-        run_one(WARMUP_NX, mass, WARMUP_STEPS, extra, args.timeout)
+        run_one(warm_nx, mass, WARMUP_STEPS, extra, args.timeout, case)
         t0 = time.perf_counter()
-        w = run_one(WARMUP_NX, mass, WARMUP_STEPS, extra, args.timeout)
+        w = run_one(warm_nx, mass, WARMUP_STEPS, extra, args.timeout, case)
         w["config"] = f"warm-up-{mass}"
         warmups[mass] = w
         status = "ok" if w["status"] == "ok" else f"FAILED: {w.get('error')}"
-        print(f"bench: warm-up (not measured): nx={WARMUP_NX}, {WARMUP_STEPS} steps, "
+        print(f"bench: warm-up (not measured): nx={warm_nx}, {WARMUP_STEPS} steps, "
               f"mass {mass}: {time.perf_counter() - t0:.1f} s, {status}", flush=True)
 
     # the repeats go round all configurations in turn, so that a slow spell
     # of the shared machine does not hit every run of one configuration
-    configs = [(nx, mass) for nx in args.sizes for mass in args.masses]
+    configs = [(nx, mass) for nx in sizes for mass in args.masses]
     best: dict = {}
     for rep in range(args.repeat):
         for nx, mass in configs:
@@ -389,11 +422,11 @@ def main(argv: list[str] | None = None) -> int:
                 continue            # failed once: not run again
             steps = (args.steps_consistent if split_spec(mass)[0] == "consistent"
                      else args.steps_lumped)
-            print(f"bench: running {config_name(nx, mass)} (nx={nx}, "
-                  f"~{expected_particles(nx):,} particles, {steps} steps"
+            print(f"bench: running {config_name(nx, mass, case)} (nx={nx}, "
+                  f"~{expected_particles(nx, case):,} particles, {steps} steps"
                   + (f", run {rep + 1} of {args.repeat}" if args.repeat > 1 else "")
                   + ") ...", flush=True)
-            q = run_one(nx, mass, steps, extra, args.timeout)
+            q = run_one(nx, mass, steps, extra, args.timeout, case)
             r = best.get((nx, mass))
             if r is None or q["status"] != "ok" or q["wall_seconds"] < r["wall_seconds"]:
                 best[(nx, mass)] = q
@@ -428,14 +461,15 @@ def main(argv: list[str] | None = None) -> int:
               f"{res['lumped_loglog_slope']:.3f} ({pts})")
         # the wall particles (48 nx + 1, a shrinking share) cost little: no
         # shape functions of their own, only the pairs within r0 of (111)
-        print(f"lumped cost per step vs fluid particles, log-log slope: "
-              f"{res['lumped_loglog_slope_fluid']:.3f}")
+        if case == "dam_break":
+            print(f"lumped cost per step vs fluid particles, log-log slope: "
+                  f"{res['lumped_loglog_slope_fluid']:.3f}")
     elif "lumped" in args.masses:
         print("lumped log-log slope: n/a (needs two successful lumped sizes)")
 
     failed = [r["config"] for r in records if r["status"] != "ok"]
     if args.json:
-        doc = {"benchmark": "dam_break",
+        doc = {"benchmark": case,
                "date": datetime.datetime.now().isoformat(timespec="seconds"),
                "host": platform.node(), "cpus": os.cpu_count(),
                "python": platform.python_version(), "gsph": GSPH,

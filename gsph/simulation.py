@@ -549,13 +549,15 @@ class Simulation:
             return vhat0.copy()
         n = self.n_fluid
         comm, cols = PETSc.COMM_SELF, None
+        # (99) needs the values N only: no gradients (16 B a pair less at the
+        # run's peak memory, which this set-up solve can be)
         if self.dd is None:
-            sf = self.particle_shape_functions(x, rho)
+            sf = self.particle_shape_functions(x, rho, gradients=False)
         else:       # rows of this rank's particles, columns global (ghosts)
             comm = self.comm
             xe, _, re = self._extend(x, np.zeros_like(x), rho)
             with self._Extended(self):
-                sf = self.particle_shape_functions(xe, re)
+                sf = self.particle_shape_functions(xe, re, gradients=False)
                 cols = self._columns
         if self.n_fixed:     # prescribed parameters of the fixed nodes to the RHS
             # (mirror nodes: the mirror of v^0 itself stands in for the mirror
@@ -568,6 +570,7 @@ class Simulation:
             sf = sf.fluid_columns(n)
         A, _csr = shape_matrix(sf.indptr, sf.indices, sf.N, n, cols, self.n_fluid_global,
                                comm)
+        del sf          # the Mat has its own sorted copy
         ksp = PETSc.KSP().create(comm=comm)
         ksp.setOptionsPrefix("init_")
         ksp.setType(PETSc.KSP.Type.GMRES)

@@ -37,6 +37,33 @@ def test_bench_dam_break_tiny(tmp_path):
     assert [q["kernel"] for q in doc["consistent_over_lumped_cost_per_step"]] == ["cubic"]
 
 
+def test_bench_elliptical_drop_tiny_slope(tmp_path):
+    """``--case elliptical_drop``: sizes are the particles across the
+    diameter, the particle count is the case's own, the slope over two sizes
+    is printed against all particles (no walls, so no fluid-only line)."""
+    sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
+    try:
+        from bench_dam_break import expected_particles
+    finally:
+        sys.path.pop(0)
+    out = tmp_path / "bench.json"
+    proc = subprocess.run(
+        [sys.executable, SCRIPT, "--case", "elliptical_drop", "--sizes", "16,24",
+         "--steps-lumped", "3", "--masses", "lumped", "--json", str(out)],
+        capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    doc = json.loads(out.read_text())
+    assert doc["benchmark"] == "elliptical_drop"
+    recs = doc["results"]
+    assert [r["nx"] for r in recs] == [16, 24]
+    for r in recs:
+        assert r["status"] == "ok" and r["case"] == "elliptical_drop", r
+        assert r["n_wall"] == 0 and r["particles"] == expected_particles(r["nx"], "elliptical_drop")
+        assert r["config"].startswith("elliptical_drop-") and "-gsph_elliptical_drop_dx" in r["command"]
+    assert "log-log slope" in proc.stdout and "vs fluid particles" not in proc.stdout
+    assert doc["lumped_loglog_slope"] > 0
+
+
 def test_compare_pysph_script_runs_gsph_side_tiny(tmp_path):
     """The comparison script at toy size, gsph side only (no network): its
     table, ratios line and phase breakdown come out, records are written."""
