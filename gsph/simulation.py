@@ -13,10 +13,12 @@ by a particle set that grows and shrinks between steps (``_resize``).
 """
 from __future__ import annotations
 
+import atexit
 import json
 import os
 import signal
 import time
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +40,19 @@ from .shape import ShapeFunctions, shape_functions
 __all__ = ["Simulation", "SimulationDiverged", "RunInterrupted", "Evaluation"]
 
 _FAILED_CALLBACKS: list[BaseException] = []
+
+# Simulations not destroyed by their owner: a TS still alive at PETSc's
+# finalize (its callbacks hold the Simulation) crashed the interpreter at exit
+# with SEGV and an MPI_ABORT, after a script or notebook that ran a case and
+# never called destroy().  Python's atexit handlers run before petsc4py's
+# finalize (a C-level exit function), so they are destroyed here first.
+_LIVE: "weakref.WeakSet[Simulation]" = weakref.WeakSet()
+
+
+@atexit.register
+def _destroy_live() -> None:
+    for sim in list(_LIVE):
+        sim.destroy()
 
 
 class SimulationDiverged(RuntimeError):
@@ -279,6 +294,7 @@ class Simulation:
         self.total_mass_initial = self.allreduce(float(self.mass.sum()))
         self._signal: int | None = None
         self.failed = False
+        _LIVE.add(self)      # destroyed at exit unless its owner does it
         self._last_checkpoint = time.perf_counter()
         if self.fixed_mirror is not None:      # the boundary nodes' initial values
             x0, _, rho0 = self.unpack(self.Y)
@@ -1647,6 +1663,10 @@ class Simulation:
                 "mass_drift": (lumped - m) / m}
 
     def destroy(self):
+        """Free the PETSc objects (TS, state vector, swarm, mass KSP); a
+        second call does nothing.  Called at interpreter exit for the
+        simulations still alive."""
+        _LIVE.discard(self)
         if self.failed:
             # after a TS solve that raised from a callback, destroying the
             # TS by hand crashes PETSc at exit (see _FAILED_CALLBACKS); its
@@ -1654,8 +1674,10 @@ class Simulation:
             return
         if self.consistent is not None:
             self.consistent.destroy()
+            self.consistent = None
         if self.ts is not None:
             self.ts.destroy()
+            self.ts = None
         self.Y.destroy()
         self.particles.destroy()
 

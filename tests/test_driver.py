@@ -299,3 +299,32 @@ def test_output_every_option_and_log_view(tmp_path):
             for key in ("position", "nodal_velocity", "velocity", "density"):
                 np.testing.assert_allclose(a[key][...], b[key][...], rtol=0,
                                            atol=1e-12 * np.abs(b[key][...]).max())
+
+
+def test_library_run_without_destroy_exits_cleanly(tmp_path):
+    """A script that runs a case through the library and never calls
+    ``destroy()`` exits with status 0: the simulations still alive are
+    destroyed before PETSc's finalize (a TS alive at finalize crashed the
+    interpreter with SEGV)."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+    script = tmp_path / "run.py"
+    (tmp_path / "out").mkdir()
+    script.write_text(
+        "import sys\n"
+        f"sys.path[:0] = [{os.path.join(ROOT, 'tests')!r}, {ROOT!r}]\n"
+        "import petsc4py; petsc4py.init(sys.argv[:1])\n"
+        "from petsc4py import PETSc\n"
+        "from conftest import make_sim\n"
+        "PETSc.Options().setValue('ts_max_steps', '2')\n"
+        f"sim = make_sim('dam_break', output_dir={str(tmp_path / 'out')!r}, "
+        "gsph_dam_break_nx=6, gsph_monitor_every=-1, gsph_png=0)\n"
+        "print('steps', sim.run()['steps'])\n")
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=120, env=env)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "steps 2" in proc.stdout
+    assert "SEGV" not in proc.stderr and "MPI_ABORT" not in proc.stderr
