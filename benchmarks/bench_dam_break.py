@@ -58,8 +58,8 @@ Numba compiles its kernels on first use and caches them on disk; the first
 process after a fresh install would otherwise pay that cost.  Before
 measuring, two warm-up runs per mass treatment at nx = 4 (the drop: 16) for
 2 steps fill the cache; the second gives the baseline RSS for dB/particle.
-The loop time in
-``summary.json`` excludes compilation of kernels that are already cached.
+The loop time in ``summary.json`` excludes compilation of kernels that are
+already cached.
 
 Run (from the repository root, after ``make install``)::
 

@@ -2,13 +2,15 @@
 -help, bad input, divergence, other TS types."""
 import json
 import os
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 
 import h5py
 import numpy as np
 import pytest
 
-from conftest import run_gsph
+from conftest import ROOT, run_gsph
 from gsph.output import OUTPUT_FIELDS
 
 QUIET = ("-gsph_monitor_every", "-1")
@@ -306,10 +308,6 @@ def test_library_run_without_destroy_exits_cleanly(tmp_path):
     ``destroy()`` exits with status 0: the simulations still alive are
     destroyed before PETSc's finalize (a TS alive at finalize crashed the
     interpreter with SEGV)."""
-    import subprocess
-    import sys
-
-    from conftest import ROOT
     script = tmp_path / "run.py"
     (tmp_path / "out").mkdir()
     script.write_text(
