@@ -61,8 +61,8 @@ def setup(opts: dict) -> CaseSetup:
     state = {"crossings": 0}
 
     def on_step(sim):
-        xf, _, _ = sim.unpack(sim.Y)      # this rank's particles
-        front.append((sim.ts.getTime(),
+        xf, _, _ = sim.state()      # this rank's particles
+        front.append((sim.time,
                       float(sim.allreduce(float(xf[:, 0].max(initial=-np.inf)), "max"))))
         out = (xf[:, 0] < 0.0) | (xf[:, 0] > L) | (xf[:, 1] < 0.0)
         state["crossings"] = max(state["crossings"], int(sim.allreduce(int(out.sum()))))

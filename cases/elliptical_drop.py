@@ -56,8 +56,8 @@ def setup(opts: dict) -> CaseSetup:
     y0 = float(np.abs(x[:, 1]).max())
 
     def summary(sim):
-        xf, _, _ = sim.unpack(sim.Y)      # this rank's particles
-        t = sim.ts.getTime()
+        xf, _, _ = sim.state()      # this rank's particles
+        t = sim.time
         b = float(sim.allreduce(float(np.abs(xf[:, 1]).max(initial=0.0)), "max")) / y0 * R
         ex = exact_semi_major_axis(t)
         return {"semi_major_axis": b, "semi_major_axis_exact": ex,

@@ -73,8 +73,8 @@ def setup(opts: dict) -> CaseSetup:
     state = {"crossings": 0, "front": float(x[:, 0].max())}
 
     def on_step(sim):
-        xf, _, _ = sim.unpack(sim.Y)
-        t = sim.ts.getTime()
+        xf, _, _ = sim.state()
+        t = sim.time
         bottom = U * t                         # the gate's lower end
         inside = ((xf[:, 0] > xg) & (xf[:, 0] < xg + ws) & (xf[:, 1] > bottom))
         out = (xf[:, 0] < 0.0) | (xf[:, 0] > L) | (xf[:, 1] < 0.0) | inside
@@ -82,7 +82,7 @@ def setup(opts: dict) -> CaseSetup:
         state["front"] = float(sim.allreduce(float(xf[:, 0].max(initial=-np.inf)), "max"))
 
     def summary(sim):
-        t = sim.ts.getTime() if sim.ts is not None else 0.0
+        t = sim.time
         return {"gate_lift": U * t, "gate_x": xg, "x_front_final": state["front"],
                 "wall_crossings": state["crossings"], "tank_length": L}
 

@@ -55,14 +55,14 @@ def setup(opts: dict) -> CaseSetup:
     state = {"max_speed": 0.0}
 
     def on_step(sim):
-        ev = sim.last
+        vm = sim.move_velocity
         state["max_speed"] = float(sim.allreduce(
-            float(np.sqrt((ev.move_velocity ** 2).sum(1)).max(initial=0.0)), "max"))
+            float(np.sqrt((vm ** 2).sum(1)).max(initial=0.0)), "max"))
 
     def summary(sim):
         g = sim.gather_fluid()              # every rank's, by id
         xf, r = g["x"], g["rho"]
-        p = fluid.tait_pressure(r, rho0, sim.kappa, sim.gamma)
+        p = fluid.tait_pressure(r, rho0, sim.cfg.kappa, sim.cfg.gamma)
         # least-squares line p(y) through the particles of the middle half of
         # the tank, without the rows within 1.5 dx of the bottom and of the
         # free surface (their pressure carries the boundary error of nodal
@@ -72,8 +72,8 @@ def setup(opts: dict) -> CaseSetup:
         slope, icpt = np.polyfit(xf[inner, 1], p[inner], 1)
         bottom_row = mid & (xf[:, 1] < y_bottom + dx)
         # interpolated velocity of the final state, computed by its output
-        fl = sim.current_fields["kind"] == 0
-        vel = sim.current_fields["velocity"][fl]
+        fl = sim.fields["kind"] == 0
+        vel = sim.fields["velocity"][fl]
         pb = float(icpt + slope * y_bottom)
         return {"bottom_pressure": pb,
                 "error": abs(pb - rho0 * G * H) / (rho0 * G * H),

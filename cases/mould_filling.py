@@ -151,17 +151,17 @@ def setup(opts: dict) -> CaseSetup:
     rec = {"crossings": 0, "rho_min": 1.0, "rho_max": 1.0, "contact": -1.0}
 
     def on_step(sim):
-        xf, _, r = sim.unpack(sim.Y)
+        xf, _, r = sim.state()
         rec["crossings"] = max(rec["crossings"], int(in_wall(xf).sum()))
         if len(r):
             rec["rho_min"] = min(rec["rho_min"], float(r.min()) / RHO0)
             rec["rho_max"] = max(rec["rho_max"], float(r.max()) / RHO0)
         if rec["contact"] < 0 and len(xf) and \
-                (np.hypot(xf[:, 0], xf[:, 1]) - rc).min() < sim.r0:
-            rec["contact"] = sim.ts.getTime()
+                (np.hypot(xf[:, 0], xf[:, 1]) - rc).min() < sim.cfg.r0:
+            rec["contact"] = sim.time
 
     def summary(sim):
-        _, _, r = sim.unpack(sim.Y)
+        _, _, r = sim.state()
         return {"t_hit": t_hit, "core_contact_time": rec["contact"],
                 "frame_times": frames, "frame_times_after_hit": list(FRAMES),
                 "wall_crossings": rec["crossings"],

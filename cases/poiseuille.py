@@ -113,10 +113,10 @@ def setup(opts: dict) -> CaseSetup:
     rows_out: list[tuple[float, float, float, float]] = []
 
     def record(sim):
-        fl = sim.current_fields["kind"] == 0
-        xf = sim.current_fields["position"][fl]
-        u = sim.current_fields["velocity"][fl, 0]
-        t = sim.ts.getTime() if sim.ts is not None else 0.0
+        fl = sim.fields["kind"] == 0
+        xf = sim.fields["position"][fl]
+        u = sim.fields["velocity"][fl, 0]
+        t = sim.time
         ue = exact_u(xf[:, 1], t, d, F, nu)
         centre = float(exact_u(np.array([0.5 * d]), t, d, F, nu)[0])
         l2 = float(np.sqrt(((u - ue) ** 2).mean()) / umax)

@@ -65,10 +65,10 @@ def setup(opts: dict) -> CaseSetup:
     rows: list[tuple[float, float, float, float]] = []
 
     def record(sim):
-        fl = sim.current_fields["kind"] == 0
-        xf = sim.current_fields["position"][fl]
-        vh = sim.current_fields["velocity"][fl]
-        t = sim.ts.getTime() if sim.ts is not None else 0.0
+        fl = sim.fields["kind"] == 0
+        xf = sim.fields["position"][fl]
+        vh = sim.fields["velocity"][fl]
+        t = sim.time
         ex = exact_velocity(xf, t, L, U, nu)
         amp = U * np.exp(-2.0 * k * k * nu * t)
         l2 = float(np.sqrt(((vh - ex) ** 2).sum(1).mean()) / amp)

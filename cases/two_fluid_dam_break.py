@@ -81,7 +81,7 @@ def setup(opts: dict) -> CaseSetup:
     def record(sim):
         g = sim.gather_fluid()              # every rank's, by id
         xf, mass = g["x"], g["mass"]
-        t = sim.ts.getTime() if sim.ts is not None else 0.0
+        t = sim.time
         if rec["t"] and abs(rec["t"][-1] - t) < 1e-12:
             return
         rec["t"].append(t)

@@ -80,28 +80,34 @@ class Leapfrog:
     Stoermer-Verlet scheme, neutrally stable for oscillations with
     omega dt < 2, where (108)-(110) with the economy amplifies them."""
 
-    def __init__(self, sim):
-        self.sim = sim
+    def __init__(self, evaluate, drift, last_acceleration, dim: int = 2):
+        # evaluate(x, v, rho, t) -> the evaluation (its .acceleration);
+        # drift(x, v, rho) -> (dx/dt, drho/dt) with the last shape functions;
+        # last_acceleration() -> a^k, or None before the first evaluation
+        self.evaluate, self.drift = evaluate, drift
+        self.last_acceleration = last_acceleration
+        self.dim = dim
         self.evaluations = 0
 
     def step(self, ts: PETSc.TS) -> None:
-        sim = self.sim
         t = ts.getTime()
         dt = ts.getTimeStep()
         Y = ts.getSolution()
         y = Y.getArray()
-        n = sim.n_fluid
-        x = y[:2 * n].reshape(n, 2)
-        v = y[2 * n:4 * n].reshape(n, 2)
-        rho = y[4 * n:]
-        if self.evaluations == 0 or sim.last is None:
-            sim.evaluate(x, v, rho, t)
+        a = self.last_acceleration()
+        d = self.dim
+        n = len(y) // (2 * d + 1)
+        x = y[:d * n].reshape(n, d)
+        v = y[d * n:2 * d * n].reshape(n, d)
+        rho = y[2 * d * n:]
+        if self.evaluations == 0 or a is None:
+            a = self.evaluate(x, v, rho, t).acceleration
             self.evaluations += 1
-        v += 0.5 * dt * sim.last.acceleration                 # kick
-        vmove, drho = sim.drift_rates(x, v, rho)
+        v += 0.5 * dt * a                                      # kick
+        vmove, drho = self.drift(x, v, rho)
         x += dt * vmove                                         # drift
         rho += dt * drho
-        ev = sim.evaluate(x, v, rho, t + dt)
+        ev = self.evaluate(x, v, rho, t + dt)
         self.evaluations += 1
         v += 0.5 * dt * ev.acceleration                        # kick
         ts.setTime(t + dt)
@@ -172,16 +178,17 @@ def restore_history(ctx, Y: PETSc.Vec, rates) -> None:
 
 
 def create_ts(comm, rhs, Y: PETSc.Vec, t_end: float, dt0: float,
-              prestep, poststep, scheme: str = "pc", sim=None,
+              prestep, poststep, scheme: str = "pc", leapfrog=None,
               t0: float = 0.0, step0: int = 0):
     """Create and configure the TS (``setFromOptions`` called once here);
     ``t0``/``step0`` continue a restarted run (``-ts_max_steps`` counts the
-    steps of the whole run)."""
+    steps of the whole run); ``leapfrog``: the (evaluate, drift,
+    last_acceleration) callables of :class:`Leapfrog`."""
     ts = PETSc.TS().create(comm=comm)
     ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)
     F = Y.duplicate()
     ts.setRHSFunction(rhs, F)
-    ctx = PredictorCorrector() if scheme == "pc" else Leapfrog(sim)
+    ctx = PredictorCorrector() if scheme == "pc" else Leapfrog(*leapfrog)
     ts.setType(PETSc.TS.Type.PYTHON)
     ts.setPythonContext(ctx)
     ts.setTime(t0)

@@ -39,9 +39,12 @@ the particles **[choice]**: attached points keep their offsets to the
 particle, dual-cloud points move by the interpolated particle displacement
 ``x^s + sum_j N_j(x^s) (x_j - x_j(t))`` (shape functions of the step's start).
 
-Hooks (all optional, called by :class:`gsph.simulation.Simulation`):
-``setup(sim)`` once after the particles exist; ``pre_step(sim, t, dt)``
-before and ``post_step(sim, t, dt)`` after every time step (a variant whose
+Every method takes ``sim``, a read-only :class:`gsph.view.RunView` of the
+run (its state, masses, options, ``dx`` and ``shape_at``); ``points(sim,
+x, rho, mass, shape_particles)`` gets the evaluation's nodes.  Hooks (all
+optional): ``setup(sim)`` once after the particles exist;
+``pre_step(sim, t, dt)`` before and ``post_step(sim, t, dt)`` after every
+time step (a variant whose
 points move advances them here); ``state() -> dict[str, ndarray]`` and
 ``load_state(dict)`` for the checkpoint/restart files; ``summary() -> dict``
 figures for ``summary.json``.
@@ -78,7 +81,7 @@ def _option(sim, name: str):
 def shape_at(sim, xq, x, rho) -> ShapeFunctions:
     """Shape functions of the fluid particles (positions ``x``, densities
     ``rho``) at the points ``xq`` (14)/(15), boundary nodes and periodic
-    images included: :meth:`gsph.simulation.Simulation.shape_at`."""
+    images included: :meth:`gsph.view.RunView.shape_at`."""
     return sim.shape_at(xq, x, rho)
 
 
@@ -137,7 +140,7 @@ class _Advected:
     def _begin_step(self, sim, xs):
         """Shape functions at the points ``xs`` in the configuration of the
         step's start; keeps what the stages and ``post_step`` need."""
-        x, v, rho = sim.unpack(sim.Y)
+        x, v, rho = sim.state()
         sf = shape_at(sim, xs, x, rho)
         self._ref = (np.array(x), np.array(xs), sf, interpolated_velocity(sf, v))
 
@@ -159,7 +162,7 @@ class _Advected:
     def _end_step(self, sim, dt) -> np.ndarray:
         """(48) by the trapezoidal rule; returns the new point positions."""
         _, xs, _, vs = self._reference(sim)
-        x, v, rho = sim.unpack(sim.Y)
+        x, v, rho = sim.state()
         pred = xs + dt * vs
         vs_new = interpolated_velocity(shape_at(sim, pred, x, rho), v)
         self._ref = None
@@ -173,8 +176,8 @@ class NodalQuadrature:
 
     name = "nodal"
 
-    def points(self, sim, x, rho, shape_particles: ShapeFunctions) -> QuadraturePoints:
-        return QuadraturePoints(shape_particles, sim.mass / rho, np.asarray(rho),
+    def points(self, sim, x, rho, mass, shape_particles: ShapeFunctions) -> QuadraturePoints:
+        return QuadraturePoints(shape_particles, mass / rho, np.asarray(rho),
                                 np.asarray(x))
 
 
@@ -201,8 +204,8 @@ class BackgroundQuadrature:
         if self.order not in (1, 2, 3):
             raise ValueError(f"-gsph_quadrature_background_order {self.order}: "
                              "valid choices: 1, 2, 3")
-        self.cell = float(sim.case.dx)
-        x, _, _ = sim.unpack(sim.Y)
+        self.cell = sim.dx
+        x, _, _ = sim.state()
         self.origin = lattice_origin(x, self.cell)
         g, w = np.polynomial.legendre.leggauss(self.order)
         u = 0.5 * (g + 1.0)                       # Gauss abscissae in [0, 1]
@@ -212,7 +215,7 @@ class BackgroundQuadrature:
         self.n_points = 0
         self.area = 0.0
 
-    def points(self, sim, x, rho, shape_particles: ShapeFunctions) -> QuadraturePoints:
+    def points(self, sim, x, rho, mass, shape_particles: ShapeFunctions) -> QuadraturePoints:
         if not hasattr(self, "origin"):
             self.setup(sim)
         cells = occupied_cells(x, self.origin, self.cell)
@@ -257,23 +260,23 @@ class AttachedQuadrature(_Advected):
             raise ValueError(f"-gsph_quadrature_attached_motion {self.motion!r}: "
                              "valid choices: rigid, interpolated")
         self.ns = ns
-        s = ((np.arange(m) + 0.5) / m - 0.5) * sim.case.dx
+        s = ((np.arange(m) + 0.5) / m - 0.5) * sim.dx
         A, B = np.meshgrid(s, s, indexing="ij")
         self.offset0 = np.column_stack([A.ravel(), B.ravel()])      # (ns, 2)
         self.offsets = np.tile(self.offset0, (sim.n_fluid, 1, 1))   # (n, ns, 2)
         r0 = float(np.sqrt((self.offset0 ** 2).sum(1).mean()))
-        self.scale = r0 if r0 > 0 else float(sim.case.dx)
+        self.scale = r0 if r0 > 0 else sim.dx
         self._ref = None
 
     def _positions_at_step(self, sim):
-        x, _, _ = sim.unpack(sim.Y)
+        x, _, _ = sim.state()
         return (x[:, None, :] + self.offsets).reshape(-1, 2)
 
-    def points(self, sim, x, rho, shape_particles: ShapeFunctions) -> QuadraturePoints:
+    def points(self, sim, x, rho, mass, shape_particles: ShapeFunctions) -> QuadraturePoints:
         if not hasattr(self, "offsets"):
             self.setup(sim)
         xq = (np.asarray(x)[:, None, :] + self.offsets).reshape(-1, 2)
-        wq = np.repeat(sim.mass / rho / self.ns, self.ns)           # (54)
+        wq = np.repeat(mass / rho / self.ns, self.ns)           # (54)
         sf = shape_at(sim, xq, x, rho)
         return QuadraturePoints(sf, wq, interpolated_density(sf, rho), xq)  # (49)
 
@@ -284,7 +287,7 @@ class AttachedQuadrature(_Advected):
     def post_step(self, sim, t, dt):
         if self.motion == "interpolated":
             xs = self._end_step(sim, dt).reshape(sim.n_fluid, self.ns, 2)
-            x, _, _ = sim.unpack(sim.Y)
+            x, _, _ = sim.state()
             self.offsets = xs - np.asarray(x)[:, None, :]
 
     def distortion(self) -> float:
@@ -491,8 +494,8 @@ class StressPointQuadrature(_Advected):
     name = "stress_points"
 
     def setup(self, sim):
-        x, _, rho = sim.unpack(sim.Y)
-        dx = float(sim.case.dx)
+        x, _, rho = sim.state()
+        dx = sim.dx
         self.origin = lattice_origin(x, dx)
         self.cells = occupied_cells(x, self.origin, dx)
         xs, area, _ = dual_cloud(self.cells, self.origin, dx)
@@ -502,7 +505,7 @@ class StressPointQuadrature(_Advected):
 
     def _initial_masses(self, sim, xs, area):
         """``M_s = rho_s W_s`` at the start, ``rho_s`` from (49)."""
-        x, _, rho = sim.unpack(sim.Y)
+        x, _, rho = sim.state()
         return interpolated_density(shape_at(sim, xs, x, rho), rho) * area
 
     def _positions_at_step(self, sim):
@@ -517,7 +520,7 @@ class StressPointQuadrature(_Advected):
         self.orphans = int((np.diff(sf.indptr) == 0).sum())
         return sf, ws, rs, xq
 
-    def points(self, sim, x, rho, shape_particles: ShapeFunctions) -> QuadraturePoints:
+    def points(self, sim, x, rho, mass, shape_particles: ShapeFunctions) -> QuadraturePoints:
         if not hasattr(self, "xs"):
             self.setup(sim)
         sf, ws, rs, xq = self._stress_points(sim, x, rho)
@@ -563,8 +566,8 @@ class NodalStressQuadrature(StressPointQuadrature):
     name = "nodal_stress"
 
     def setup(self, sim):
-        x, _, rho = sim.unpack(sim.Y)
-        dx = float(sim.case.dx)
+        x, _, rho = sim.state()
+        dx = sim.dx
         self.origin = lattice_origin(x, dx)
         self.cells = occupied_cells(x, self.origin, dx)
         _, _, corners = dual_cloud(self.cells, self.origin, dx)
@@ -572,17 +575,17 @@ class NodalStressQuadrature(StressPointQuadrature):
                                        self.origin, dx)
         n = sim.n_fluid
         xs = centroid[n:]
-        self.ratio = area[:n] / (sim.mass / rho)
+        self.ratio = area[:n] / (np.asarray(sim.mass) / rho)
         self.xs, self.ms = xs, self._initial_masses(sim, xs, area[n:])
         self.area0 = area
         self.volume = float(area.sum())
         self._ref = None
 
-    def points(self, sim, x, rho, shape_particles: ShapeFunctions) -> QuadraturePoints:
+    def points(self, sim, x, rho, mass, shape_particles: ShapeFunctions) -> QuadraturePoints:
         if not hasattr(self, "xs"):
             self.setup(sim)
         sf, ws, rs, xq = self._stress_points(sim, x, rho)
-        wp = self.ratio * sim.mass / rho                              # (52)
+        wp = self.ratio * mass / rho                              # (52)
         self.volume += float(wp.sum())
         return QuadraturePoints(_concat_shape(shape_particles, sf),
                                 np.concatenate([wp, ws]),

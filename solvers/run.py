@@ -95,7 +95,7 @@ def _run(argv, db, unknown: list[str]) -> int:
         start = (f"restart from {rdata.path} (step {rdata.step}, t = {rdata.time:.6g} s)"
                  if rdata is not None else "")
         print(f"gsph: case {case.name}: {sim.n_fluid_global} fluid + {sim.n_wall} wall "
-              f"particles, dx = {case.dx:.4g} m, h = {sim.h:.4g} m, mass "
+              f"particles, dx = {case.dx:.4g} m, h = {sim.cfg.h:.4g} m, mass "
               f"{opts['mass']}, shape {opts['shape']}, quadrature "
               f"{opts['quadrature']}, to t = {case.end_time:g} s"
               + (f"; {start}" if start else ""), flush=True)
@@ -111,7 +111,7 @@ def _run(argv, db, unknown: list[str]) -> int:
         t = sim.ts.getTime() if sim.ts is not None else 0.0
         path = os.path.join(out_dir, f"failed_{step:06d}.h5")
         try:
-            sim.write_state(path, failed=str(exc))
+            sim.frames.write_state(path, failed=str(exc))
         except Exception as wexc:  # noqa: BLE001 - report and keep going
             path = f"(could not write the failed state: {wexc})"
         print(f"gsph: run stopped at step {step}, t = {t:.6g} s: {exc}\n"
@@ -125,7 +125,7 @@ def _run(argv, db, unknown: list[str]) -> int:
     if rank == 0:
         output.write_json(os.path.join(out_dir, "summary.json"), summary)
     if opts["png"]:
-        sim.write_png(os.path.join(out_dir, "last_frame.png"), summary["final_time"])
+        sim.frames.write_png(os.path.join(out_dir, "last_frame.png"), summary["final_time"])
     if rank == 0:
         print(f"gsph: {summary['steps']} steps to t = {summary['final_time']:.6g} s "
               f"in {summary['wall_seconds']:.1f} s "

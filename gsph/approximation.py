@@ -1,0 +1,81 @@
+"""The approximation: shape functions of the nodes at any points.
+
+The nodes are the fluid particles (columns 0..n-1, volumes M/rho) followed
+by the boundary nodes, if any (columns n..).  Periodic directions are taken
+by image points whose columns map back to their particle
+(:mod:`gsph.periodic`).  :meth:`Approximation.shape_at` evaluates SPH,
+Shepard or linear MLS functions (1)/(14)/(15) with the switch to a constant
+basis (:mod:`gsph.shape`); :meth:`Approximation.nodal_pass` is the one-pass
+nodal evaluation of :mod:`gsph.nodal`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .monitor import timed
+from .neighbors import neighbor_lists
+from .nodal import nodal_pass
+from .periodic import Periodic
+from .shape import ShapeFunctions, shape_functions
+
+
+class Approximation:
+    """Shape functions of one run (kernel, basis, periodicity)."""
+
+    def __init__(self, cfg, opts: dict, periodic: Periodic | None):
+        self.cfg = cfg
+        self.shape, self.weight = opts["shape"], opts["weight"]
+        self.cond_max = opts["mls_cond_max"]
+        self.periodic = periodic
+
+    def wrap(self, x) -> np.ndarray:
+        """Positions in the periodic box (``x`` itself without periodicity)."""
+        return x if self.periodic is None else self.periodic.wrap(x)
+
+    @staticmethod
+    def _nodes(x, vol, boundary):
+        """Positions and volumes of the nodes: the particles, then the
+        boundary nodes' (if ``boundary`` has any)."""
+        if boundary is not None and boundary.n:
+            return np.concatenate([x, boundary.x]), np.concatenate([vol, boundary.vol])
+        return x, vol
+
+    def shape_at(self, xq, x, vol, boundary=None, gradients: bool = True) -> ShapeFunctions:
+        """Shape functions of the particles (positions ``x``, volumes
+        ``vol``) and of ``boundary``'s nodes at the points ``xq``;
+        ``gradients=False``: the values alone."""
+        c = self.cfg
+        xs, vs = self._nodes(x, vol, boundary)
+        src = None
+        if self.periodic is not None:
+            xq = self.periodic.wrap(xq)
+            xs, src = self.periodic.extend(self.periodic.wrap(xs))
+            vs = vs[src]
+        with timed("gsph.neighbors"):
+            ip, ind = neighbor_lists(xq, xs, c.cutoff, c.box)
+        with timed("gsph.shape"):
+            sf = shape_functions(xq, xs, vs, ip, ind, c.h, c.kernel_id, self.shape,
+                                 self.weight, self.cond_max, gradients)
+        if src is not None:
+            sf.indices = Periodic.remap(sf.indices, src)
+        if boundary is not None and boundary.n:
+            sf.fixed = (boundary.rho, boundary.v)
+        return sf
+
+    def nodal_pass(self, x, vol, boundary, vn, rho, materials, gravity,
+                   gradients: bool):
+        """:func:`gsph.nodal.nodal_pass` at the particles ``x`` against the
+        nodes: shape functions, stresses, forces, row sums and rates in one
+        pass (no periodic images: their columns are remapped afterwards)."""
+        c = self.cfg
+        xs, vs = self._nodes(x, vol, boundary)
+        with timed("gsph.neighbors"):
+            ip, ind = neighbor_lists(x, xs, c.cutoff, c.box)
+        r0q, kq, muq = materials
+        with timed("gsph.nodal"):
+            out = nodal_pass(xs, vs, ip, ind, c.h, c.kernel_id, self.shape, self.weight,
+                             self.cond_max, vn, rho, r0q, kq, c.gamma, muq, gravity,
+                             c.zeta_per_rho, c.p_back, gradients=gradients)
+        if boundary.n:
+            out[0].fixed = (boundary.rho, boundary.v)
+        return out

@@ -1,0 +1,172 @@
+"""Boundary nodes: fixed nodes of the approximation behind the walls.
+
+With ``-gsph_wall_nodes noslip|freeslip`` (or the case's choice) the wall
+rows of boundary nodes are nodes of the approximation with prescribed
+velocity parameters and no equations of their own; they follow the fluid
+particles as columns ``n..`` of the shape functions.  Mirror nodes take
+their parameters from the antisymmetric (no slip) or reflected (free slip)
+extension of the fluid's interpolated velocity at their mirror point, and
+the fluid nodes' functions are integrated over the extended domain by the
+reflections of the particles near a wall (:meth:`BoundaryNodes.mirror_points`).
+
+Without boundary nodes the run has :data:`NO_BOUNDARY_NODES`, whose every
+method leaves the fluid's arrays as they are.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import fluid, forces
+
+
+class NoBoundaryNodes:
+    """The null object: no columns beyond the fluid's."""
+
+    n = 0
+    mode = "none"
+    x = np.zeros((0, 2))
+    v = np.zeros((0, 2))
+    rho = np.zeros(0)
+    vol = np.zeros(0)
+
+    def update_mirror(self, approx, x, vol, rho, rho0_p, kappa_p) -> None:
+        pass
+
+    def nodal_velocity(self, v):
+        return v
+
+    def with_fixed(self, a, fixed):
+        return a
+
+    def mirror_forces(self, approx, x, rho, vn, nodes, cfg, gravity, f) -> None:
+        pass
+
+
+NO_BOUNDARY_NODES = NoBoundaryNodes()
+
+
+class BoundaryNodes(NoBoundaryNodes):
+    """The boundary nodes of a case (see module doc)."""
+
+    def __init__(self, case, mode: str, n: int, rho0: float, kappa: float,
+                 gamma: float, gravity):
+        self.mode, self.n = mode, n
+        self.x = np.ascontiguousarray(case.fixed_position, dtype=float).reshape(-1, 2)[:n]
+        self.v = (np.zeros((n, 2)) if case.fixed_velocity is None else
+                  np.ascontiguousarray(case.fixed_velocity, dtype=float).reshape(-1, 2)[:n])
+        # mirror nodes (no-slip by antisymmetric extension): v_d = 2 v_w - v^(x_m)
+        self.mirror = (None if case.fixed_mirror is None or not n else
+                       np.ascontiguousarray(case.fixed_mirror, dtype=float).reshape(-1, 2)[:n])
+        # the (up to two) wall normals of each mirror node, for free slip
+        self.normals = (np.zeros((n, 2, 2)) if case.fixed_normals is None else
+                        np.asarray(case.fixed_normals, dtype=float).reshape(-1, 2, 2)[:n])
+        self.planes, self.corners = case.mirror_planes, case.mirror_corners
+        self.rho = np.full(n, rho0)
+        self.vol = np.full(n, case.dx * case.dx)
+        self.rho0, self.kappa, self.gamma = rho0, kappa, gamma
+        self.gravity = np.asarray(gravity, dtype=float)
+        self._mirror_sf = None
+
+    def wrap(self, periodic) -> None:
+        if periodic is not None:
+            self.x = periodic.wrap(self.x)
+
+    def update_mirror(self, approx, x, vol, rho, rho0_p, kappa_p) -> None:
+        """Fluid-only shape functions at the mirror points, for
+        :meth:`nodal_velocity`, and the mirror nodes' densities: the mirror
+        point's pressure plus ``rho0 g.(x_d - x_m)`` (once per evaluation)."""
+        if self.mirror is None:
+            return
+        sf = approx.shape_at(self.mirror, x, vol, None)
+        self._mirror_sf = sf
+        p = fluid.tait_pressure(rho, rho0_p, kappa_p, self.gamma)
+        pm = forces.interpolate(sf.indptr, sf.indices, sf.N,
+                                np.ascontiguousarray(p, dtype=float)[:, None])[:, 0]
+        seen = np.diff(sf.indptr) > 0
+        pd = np.where(seen, pm + self.rho0 * ((self.x - self.mirror) @ self.gravity), 0.0)
+        self.rho = fluid.tait_density(pd, self.rho0, self.kappa, self.gamma)
+
+    def nodal_velocity(self, v) -> np.ndarray:
+        """The fluid's velocity parameters followed by the boundary nodes':
+        prescribed, or for mirror nodes the extension ``v_d = 2 v_w -
+        sum_j N_j(x_m) v_j`` (no slip, walls at rest; Morris et al. 1997 in
+        Galerkin form) or ``v_m - 2 (v_m.n) n`` per wall normal (free slip)."""
+        if self.mirror is not None and self._mirror_sf is not None:
+            sf = self._mirror_sf
+            vm = forces.interpolate(sf.indptr, sf.indices, sf.N,
+                                    np.ascontiguousarray(v, dtype=float))
+            if self.mode == "freeslip":
+                for k in range(2):
+                    nrm = self.normals[:, k, :]
+                    vm = vm - 2.0 * (vm * nrm).sum(1)[:, None] * nrm
+                self.v = vm
+            else:
+                self.v = -vm
+        return self.with_fixed(v, self.v)
+
+    def with_fixed(self, a, fixed) -> np.ndarray:
+        """A fluid-particle array followed by the boundary nodes' values."""
+        return np.ascontiguousarray(np.concatenate([np.asarray(a, dtype=float), fixed]))
+
+    def mirror_points(self, x, rho, mass, rho0_p, kappa_p, reach: float):
+        """Reflections of the fluid particles within ``reach`` of a mirror
+        line (twice for the corners): positions, weights (the particles'
+        volumes), densities (the particle's pressure plus ``rho0 g.(x_g -
+        x_i)``, through the inverse of (64)) and the source particles."""
+        planes = self.planes
+        if not planes:
+            return np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=int)
+        near, dist = [], []
+        for p0, nrm, ext in planes:
+            p0, nrm = np.asarray(p0, float), np.asarray(nrm, float)
+            d = (x - p0) @ nrm
+            m = (d < reach) & (d > -reach)
+            if ext is not None:
+                t = (x - p0) @ np.array([-nrm[1], nrm[0]])
+                m &= (t > ext[0] - reach) & (t < ext[1] + reach)
+            near.append(m)
+            dist.append(d)
+        pts, src = [], []
+        for k, (p0, nrm, _) in enumerate(planes):
+            idx = np.where(near[k])[0]
+            pts.append(x[idx] - 2.0 * dist[k][idx, None] * np.asarray(nrm, float))
+            src.append(idx)
+        for a, b in self.corners:
+            idx = np.where(near[a] & near[b])[0]
+            na, nb = (np.asarray(planes[a][1], float), np.asarray(planes[b][1], float))
+            pts.append(x[idx] - 2.0 * dist[a][idx, None] * na - 2.0 * dist[b][idx, None] * nb)
+            src.append(idx)
+        xg = np.concatenate(pts)
+        src = np.concatenate(src)
+        r0, kap = rho0_p[src], kappa_p[src]
+        p = fluid.tait_pressure(rho[src], r0, kap, self.gamma)
+        pg = p + r0 * ((xg - x[src]) @ self.gravity)
+        rg = fluid.tait_density(pg, r0, kap, self.gamma)
+        return np.ascontiguousarray(xg), mass[src] / rho[src], rg, src
+
+    def mirror_forces(self, approx, x, rho, vn, nodes, cfg, gravity, f) -> None:
+        """Quadrature of the extended domain, added to ``f``: the stress of
+        the extended field and the body force at the reflections of the
+        particles near a wall, so the fluid nodes' functions are integrated
+        over their whole support (the wall traction of (44) in volume form)."""
+        xg, wg, rg, src = self.mirror_points(x, rho, nodes.mass, nodes.rho0, nodes.kappa,
+                                             cfg.cutoff)
+        if not len(xg):
+            return
+        sfg = approx.shape_at(xg, x, nodes.mass / rho, self)
+        mug = nodes.mu[src] if self.mode != "freeslip" else np.zeros(len(src))
+        fg, _, _ = forces.galerkin_forces_materials(
+            sfg.indptr, sfg.indices, sfg.N, sfg.dNx, sfg.dNy, wg, rg, vn,
+            nodes.rho0[src], nodes.kappa[src], cfg.gamma, np.asarray(mug, dtype=float),
+            gravity[0], gravity[1], nodes.n + self.n, cfg.zeta_per_rho, cfg.p_back)
+        f += fg
+
+
+def make_boundary_nodes(case, cfg, gravity, periodic):
+    """The case's boundary nodes under ``cfg.wall_nodes``, or the null object."""
+    n = len(case.fixed_position) if cfg.wall_nodes != "none" else 0
+    if not n:
+        return NO_BOUNDARY_NODES
+    b = BoundaryNodes(case, cfg.wall_nodes, n, cfg.rho0, cfg.kappa, cfg.gamma, gravity)
+    b.wrap(periodic)
+    return b

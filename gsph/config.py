@@ -1,0 +1,127 @@
+"""The run's resolved configuration and what it refuses.
+
+:class:`Config` turns a case and the ``-gsph_*`` options into the numbers
+the method uses (h, the support, the Tait constant, the wall constants...),
+once.  :data:`CAPABILITIES` is the one table of combinations that do not
+run, each with the reason; :func:`refusal` returns the first that applies,
+before anything is built (the driver turns it into exit status 2).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import fluid
+from .case import CaseSetup
+from .kernels import BOX_SUPPORT, KERNELS, SUPPORT
+
+
+@dataclass(frozen=True)
+class Config:
+    """Scalars of the method for one run (read-only)."""
+    dim: int
+    kernel_id: int
+    box: float            # the kernel's support in the max-norm (cell lists)
+    h: float              # smoothing length (-gsph_hdx times dx)
+    cutoff: float         # support radius SUPPORT * h
+    gamma: float          # Tait exponent (64)
+    rho0: float
+    c0: float
+    mu: float
+    kappa: float          # Tait constant rho0 c0^2 / gamma (64)
+    zeta_per_rho: float   # bulk viscosity zeta = alpha rho c0 h in (60), over rho
+    p_back: float         # background pressure of the stress (64)
+    r0: float             # Lennard-Jones reach (113)
+    wall_A: float         # Lennard-Jones strength (113)
+    mass_solver: str | None
+    wall_nodes: str       # none, fixed, noslip, freeslip
+
+    @classmethod
+    def resolve(cls, case: CaseSetup, opts: dict) -> "Config":
+        kid = KERNELS[opts["kernel"]]
+        h = opts["hdx"] * case.dx
+        pb = opts["background_pressure"]
+        A = opts["wall_strength"]
+        mode = case.wall_nodes if opts["wall_nodes"] == "case" else opts["wall_nodes"]
+        if case.fixed_mirror is None and mode in ("noslip", "freeslip"):
+            mode = "fixed" if len(case.fixed_position) else "none"
+        return cls(dim=2, kernel_id=kid, box=BOX_SUPPORT[kid], h=h, cutoff=SUPPORT * h,
+                   gamma=opts["gamma"], rho0=case.rho0, c0=case.c0, mu=case.mu,
+                   kappa=fluid.tait_kappa(case.rho0, case.c0, opts["gamma"]),
+                   zeta_per_rho=opts["bulk_viscosity"] * case.c0 * h,
+                   p_back=case.background_pressure if pb < 0 else pb,
+                   r0=opts["wall_r0"] * h, wall_A=A if A > 0 else 0.1 * case.c0 ** 2,
+                   mass_solver=mass_solver(opts), wall_nodes=mode)
+
+
+def mass_solver(opts) -> str | None:
+    """The consistent-mass solve used (``None`` for the diagonal masses):
+    ``auto`` takes the factored solve wherever N is square (nodal
+    quadrature)."""
+    if opts["mass"] != "consistent":
+        return None
+    if opts["mass_solver"] == "auto":
+        return "factored" if opts["quadrature"] == "nodal" else "assembled"
+    return opts["mass_solver"]
+
+
+def _boundary_nodes_used(case, opts) -> bool:
+    return bool(len(case.fixed_position)) and (opts["wall_nodes"] != "none" and not (
+        opts["wall_nodes"] == "case" and case.wall_nodes == "none"))
+
+
+# (applies(case, opts, ranks), message(case, opts, ranks)): what does not run.
+CAPABILITIES = [
+    (lambda c, o, r: len(c.materials or [1]) > 1 and o["quadrature"] != "nodal",
+     lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: a case with several fluids "
+                     f"needs nodal quadrature (the other variants interpolate densities "
+                     f"(49) across the interfaces)"),
+    (lambda c, o, r: o["mass"] == "consistent" and o["mass_solver"] == "factored"
+     and o["quadrature"] != "nodal",
+     lambda c, o, r: f"-gsph_mass_solver factored: needs -gsph_quadrature nodal (the "
+                     f"quadrature points must be the nodes for a square N); with "
+                     f"-gsph_quadrature {o['quadrature']} use -gsph_mass_solver "
+                     f"assembled or auto"),
+    (lambda c, o, r: bool(c.open) and o["quadrature"] != "nodal",
+     lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: a case with inflow or outflow "
+                     f"(case {c.name}) needs nodal quadrature (the other variants keep "
+                     f"quadrature points of their own that do not follow entering and "
+                     f"leaving particles)"),
+    # several ranks (gsph/layout.py): what is not distributed yet
+    (lambda c, o, r: r > 1 and bool(c.open),
+     lambda c, o, r: f"mpiexec -n {r}: case {c.name} has inflow or outflow; the swarm "
+                     f"grows and shrinks on one rank only, or run on one rank"),
+    (lambda c, o, r: r > 1 and o["quadrature"] != "nodal",
+     lambda c, o, r: f"mpiexec -n {r}: -gsph_quadrature {o['quadrature']} keeps "
+                     f"quadrature points of their own that do not migrate yet; use "
+                     f"-gsph_quadrature nodal, or run on one rank"),
+    (lambda c, o, r: r > 1 and any(b is not None for b in c.periodic),
+     lambda c, o, r: f"mpiexec -n {r}: case {c.name} is periodic; image points cross "
+                     f"no ranks yet, or run on one rank"),
+    (lambda c, o, r: r > 1 and _boundary_nodes_used(c, o),
+     lambda c, o, r: f"mpiexec -n {r}: boundary nodes (-gsph_wall_nodes "
+                     f"noslip|freeslip) are not distributed yet; use -gsph_wall_nodes "
+                     f"none (the paper's walls), or run on one rank"),
+]
+
+
+def refusal(case: CaseSetup, opts: dict, ranks: int) -> str | None:
+    """The reason this combination does not run, or None."""
+    for applies, message in CAPABILITIES:
+        if applies(case, opts, ranks):
+            return message(case, opts, ranks)
+    return None
+
+
+def domain_box(case: CaseSetup) -> np.ndarray:
+    """The domain bounding box (xmin, xmax, ymin, ymax) of the check
+    "particle outside the domain": the case's, or the box of the initial
+    fluid and wall particles enlarged by its own size on every side (a
+    splash above an open tank stays inside; a blow-up leaves it)."""
+    if case.domain is not None:
+        return np.asarray(case.domain, dtype=float)
+    pts = np.concatenate([case.fluid_position, case.wall_position])
+    lo, hi = pts.min(0), pts.max(0)
+    ext = np.maximum(hi - lo, case.dx)
+    return np.array([lo[0] - ext[0], hi[0] + ext[0], lo[1] - ext[1], hi[1] + ext[1]])

@@ -1,0 +1,199 @@
+"""One evaluation of the discrete equations: the method's terms in order.
+
+At a state (x, v^, rho) of a :class:`gsph.layout.NodeSet` (this rank's
+particles, then their ghosts), :meth:`Evaluator.evaluate` computes, in the
+order of method.md sections 1-8:
+
+1. shape functions N, grad N at the particles and at the quadrature points
+   (1)/(14)/(15), the quadrature of the variant (41)-(54);
+2. grad v, the Cauchy stress (60)-(64) at the quadrature points and the
+   internal and body forces (67)-(68), the row-sum masses (56);
+3. the wall forces (111)-(113) spread by (94); with boundary nodes, the
+   quadrature of the extended domain (the wall traction of (44));
+4. the mass solve: consistent (35)/(42) with KSP, or lumped (56)/(58);
+5. continuity by collocation (70) and the interpolated velocity (75) (or
+   the nodal velocity, or XSPH (84)) the particles move with.
+
+Steps 1-2 and the rates of 5 run in one compiled pass with nodal quadrature
+(:mod:`gsph.nodal`, ``-gsph_fused``).  Only the owned rows leave.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import forces
+from .monitor import timed
+from .neighbors import neighbor_lists
+from .shape import ShapeFunctions
+
+
+@dataclass
+class Evaluation:
+    """Everything one RHS evaluation computed (kept for output and dt)."""
+    shape_particles: ShapeFunctions
+    interpolated_velocity: np.ndarray   # v^ (75)
+    move_velocity: np.ndarray           # what dx/dt uses
+    acceleration: np.ndarray
+    density_rate: np.ndarray
+    force: np.ndarray                   # F = f_int + f_ext + f_boundary
+    lumped_mass: np.ndarray             # (56) row sums
+    pressure_q: np.ndarray
+    n_wall_contacts: int
+
+
+class Evaluator:
+    """The terms of one evaluation (module doc) for one run's parts."""
+
+    def __init__(self, cfg, opts: dict, approx, boundary, walls, quadrature,
+                 consistent, gravity, qctx, table):
+        self.cfg, self.opts = cfg, opts
+        self.approx, self.boundary, self.walls = approx, boundary, walls
+        self.quadrature, self.consistent, self.qctx = quadrature, consistent, qctx
+        self.gravity = gravity
+        self.table = table          # the owned rows' KSP guess lives there
+        self.last: Evaluation | None = None
+        self.n_evaluations = 0
+        self.fallback_fraction = 0.0
+        self.lumped_boundary = 0.0
+        self.shape_state = None     # (x, rho) the last shape functions belong to
+        self.keep_shape_state = False   # set when the drift reuses them (leapfrog)
+
+    def fused(self) -> bool:
+        """Whether the one-pass nodal kernel runs (-gsph_fused, nodal
+        quadrature; not with periodic images, whose columns are remapped)."""
+        return (self.opts["fused"] and self.quadrature.name == "nodal"
+                and self.approx.periodic is None)
+
+    def materials(self, nodes, nq: int):
+        """rho0, Tait constant and viscosity at ``nq`` quadrature points: the
+        particles' own with nodal quadrature (which several fluids need),
+        else the one fluid's."""
+        if self.quadrature.name == "nodal":
+            return nodes.rho0, nodes.kappa, nodes.mu
+        c = self.cfg
+        return (np.full(nq, c.rho0, dtype=float), np.full(nq, c.kappa, dtype=float),
+                np.full(nq, c.mu, dtype=float))
+
+    def particle_shape(self, x, nodes, gradients: bool = True) -> ShapeFunctions:
+        return self.approx.shape_at(x, x, nodes.mass / nodes.rho, self.boundary,
+                                    gradients=gradients)
+
+    def evaluate(self, nodes, t: float) -> Evaluation:
+        cfg, b = self.cfg, self.boundary
+        n, nr = nodes.n, nodes.n_own
+        self._release_last()
+        self.walls.at(t)
+        self.shape_state = ((np.array(nodes.x), np.array(nodes.rho))
+                            if nodes.columns is None and self.keep_shape_state else None)
+        x, v, rho = self.approx.wrap(nodes.x), nodes.v, nodes.rho
+        b.update_mirror(self.approx, x, nodes.mass / rho, rho, nodes.rho0, nodes.kappa)
+        vn = b.nodal_velocity(v)          # with the boundary nodes' parameters
+        g = self.gravity
+        if self.fused():                  # 1, 2 and the rates of 5 in one pass
+            sfp, f, lumped, pq, vhat, drho = self.approx.nodal_pass(
+                x, nodes.mass / rho, b, vn, rho, self.materials(nodes, n), g,
+                gradients=self.opts["scheme"] == "leapfrog")
+            q = self.quadrature.points(self.qctx, x, rho, nodes.mass, sfp)
+            _, vmove, _ = self.motion(sfp, x, v, rho, nodes, vn, rates=(vhat, drho))
+        else:
+            sfp = self.particle_shape(x, nodes)                                # 1
+            q = self.quadrature.points(self.qctx, x, rho, nodes.mass, sfp)
+            with timed("gsph.forces"):                                         # 2
+                r0q, kq, muq = self.materials(nodes, q.shape.n_points)
+                f, lumped, pq = forces.galerkin_forces_materials(
+                    q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx, q.shape.dNy,
+                    q.weights, q.density, vn, r0q, kq, cfg.gamma, muq, g[0], g[1],
+                    n + b.n, cfg.zeta_per_rho, cfg.p_back)
+            vhat, vmove, drho = self.motion(sfp, x, v, rho, nodes, vn)         # 5
+        contacts = self.walls.add_forces(x, vmove, nodes.mass, nr, sfp, f)     # 3
+        if b.n:
+            with timed("gsph.forces"):
+                b.mirror_forces(self.approx, x, rho, vn, nodes, cfg, g, f)
+        # the boundary nodes' rows are not unknowns (their acceleration is 0);
+        # their share of the row sums (56) completes (57)
+        self.lumped_boundary = float(lumped[n:].sum())
+        f, lumped = f[:nr], lumped[:nr]
+        acc = self.solve_mass(q, f, lumped, nodes)                             # 4
+        if nr < n:          # the ghosts' rates were only means to the owned rows
+            vhat, vmove, drho = vhat[:nr], vmove[:nr], drho[:nr]
+        self.table.acc = acc
+        self.n_evaluations += 1
+        self.fallback_fraction = float(sfp.fallback[:nr].mean()) if nr else 0.0
+        self.last = Evaluation(sfp, vhat, vmove, acc, drho, f, lumped, pq, contacts)
+        return self.last
+
+    def _release_last(self) -> None:
+        """The previous shape functions served the leapfrog's drift; let them
+        go before the new ones are built (the largest per-particle arrays: two
+        sets would be alive at the peak), and the rates the TS has copied
+        already, as the forces (kept: the acceleration, the KSP guess and the
+        leapfrog's kick; the motion velocity for the restart data; v^ and the
+        row sums for the summary)."""
+        last = self.last
+        if last is not None:
+            last.shape_particles = last.force = last.pressure_q = None
+            last.density_rate = None
+
+    def solve_mass(self, q, f, lumped, nodes) -> np.ndarray:
+        """``M a = F``: consistent (35)/(42) by KSP, lumped (56) or physical (58)."""
+        mtype, nr = self.opts["mass"], nodes.n_own
+        if mtype == "consistent":
+            with timed("gsph.mass.assemble"):
+                qs = q.shape.fluid_columns(nodes.n)      # M_ff; M_fd a_d = 0
+                self.consistent.assemble(qs.indptr, qs.indices, qs.N,
+                                         q.density * q.weights, nodes.n, rows=nr,
+                                         columns=nodes.columns, n_global=nodes.n_global)
+            with timed("gsph.mass.solve"):
+                return self.consistent.solve(f, self.table.acc)
+        if mtype == "lumped":
+            return f / lumped[:, None]
+        return f / nodes.mass[:nr, None]
+
+    def motion(self, sfp, x, v, rho, nodes, vn=None, rates=None):
+        """Interpolated velocity (75), the velocity the particles move with
+        (-gsph_move: (75), nodal, or XSPH (84)) and the density rate (70),
+        from the particle shape functions ``sfp``; ``vn``: ``v`` with the
+        boundary nodes' parameters if at hand; ``rates``: (75) and (70) if
+        already computed (the fused pass)."""
+        b, cfg = self.boundary, self.cfg
+        if vn is None:
+            vn = b.nodal_velocity(v)
+        with timed("gsph.rates"):
+            if rates is not None:
+                vhat, drho = rates
+            else:
+                vhat, drho = forces.particle_rates(sfp.indptr, sfp.indices, sfp.N,
+                                                   sfp.dNx, sfp.dNy, vn, rho)
+            move = self.opts["move"]
+            if move == "interpolated":
+                vmove = vhat
+            elif move == "nodal":
+                vmove = np.array(v)
+            else:
+                ip, ind = sfp.indptr, sfp.indices
+                xs = b.with_fixed(x, b.x)
+                vs = vn
+                rs = b.with_fixed(rho, b.rho)
+                ms = b.with_fixed(nodes.mass, b.rho * b.vol)
+                per = self.approx.periodic
+                if per is not None:      # pairs need the image positions
+                    xs, src = per.extend(per.wrap(xs))
+                    vs, rs, ms = (np.ascontiguousarray(a[src]) for a in (vs, rs, ms))
+                    ip, ind = neighbor_lists(xs[:len(x)], xs, cfg.cutoff, cfg.box)
+                vmove = forces.xsph_velocity(ip, ind, xs, vs, rs, ms, cfg.h,
+                                             cfg.kernel_id, self.opts["xsph_eps"])
+        return vhat, vmove, drho
+
+    def drift(self, nodes, fresh: bool):
+        """Motion velocity and density rate for the node set's velocity
+        parameters with the shape functions of the last evaluation (at the
+        same positions; built anew if they were values only or the ghosts
+        are ``fresh``).  Returns the owned rows."""
+        sf = self.last.shape_particles
+        if fresh or sf is None or sf.dNx is None:
+            sf = self.last.shape_particles = self.particle_shape(
+                self.approx.wrap(nodes.x), nodes)
+        _, vmove, drho = self.motion(sf, nodes.x, nodes.v, nodes.rho, nodes)
+        return vmove[:nodes.n_own], drho[:nodes.n_own]

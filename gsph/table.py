@@ -1,0 +1,100 @@
+"""The fluid particles' own arrays, one row per particle of this rank.
+
+The state Vec holds x, v, rho; everything else that belongs to a fluid
+particle lives here: its global id, physical mass, fluid id (and through
+:class:`Materials` its rho0, Tait constant and viscosity), the mass KSP's
+guess, and the integrator history (the predictor-corrector's rates, the last
+evaluation's acceleration and motion velocity).  Inflow/outflow resizing,
+migration and restart all move rows with the same three operations:
+:meth:`FluidTable.take`, :meth:`FluidTable.append` and the packed history
+(:func:`pack_history` / :func:`unpack_history`).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import fluid
+
+
+class Materials:
+    """The fluids of a case (one or several): per fluid rho0, mu and the
+    Tait constant kappa (64), looked up per particle by fluid id."""
+
+    def __init__(self, materials: list[dict], c0: float, gamma: float):
+        self.names = [m["name"] for m in materials]
+        self.rho0 = np.array([m["rho0"] for m in materials], dtype=float)
+        self.mu = np.array([m["mu"] for m in materials], dtype=float)
+        self.kappa = fluid.tait_kappa(self.rho0, c0, gamma)
+
+    def __len__(self) -> int:
+        return len(self.rho0)
+
+    def lookup(self, fid: np.ndarray):
+        """(rho0, kappa, mu) of each particle of fluid ids ``fid``."""
+        return self.rho0[fid], self.kappa[fid], self.mu[fid]
+
+
+class FluidTable:
+    """Per-particle arrays of this rank's fluid rows (see module doc)."""
+
+    def __init__(self, materials: Materials, ids, mass, fid, dim: int = 2):
+        self.materials = materials
+        self.dim = dim
+        self.ids = np.asarray(ids)
+        self.mass = np.asarray(mass, dtype=float)
+        self.set_fluid(fid)
+        self.acc = np.zeros((len(self.mass), dim))      # the mass KSP's guess
+
+    def __len__(self) -> int:
+        return len(self.mass)
+
+    def set_fluid(self, fid) -> None:
+        """Fluid ids and the materials that follow from them."""
+        self.fluid_id = np.asarray(fid, dtype=int)
+        self.rho0_p, self.kappa_p, self.mu_p = self.materials.lookup(self.fluid_id)
+
+    def take(self, rows) -> None:
+        """Keep the rows ``rows`` (mask or index array), in that order."""
+        self.ids = self.ids[rows]
+        self.mass = np.ascontiguousarray(self.mass[rows])
+        self.set_fluid(self.fluid_id[rows])
+        self.acc = np.ascontiguousarray(self.acc[rows])
+
+    def append(self, ids, mass, fid) -> None:
+        """New rows after the old ones (no history: KSP guess 0)."""
+        cat = lambda a, b: np.ascontiguousarray(np.concatenate([a, b]))  # noqa: E731
+        self.ids = cat(self.ids.astype(np.int64), np.asarray(ids, dtype=np.int64))
+        self.mass = cat(self.mass, np.asarray(mass, dtype=float))
+        self.set_fluid(cat(self.fluid_id, np.asarray(fid, dtype=int)))
+        self.acc = cat(self.acc, np.zeros((len(ids), self.dim)))
+
+
+# The packed history: one row per particle, the columns below (dim = 2:
+# 11 columns, the swarm's "history" field).
+HISTORY = ("rate_x", "rate_v", "rate_rho", "acceleration", "move_velocity", "ksp_guess")
+
+
+def history_width(dim: int) -> int:
+    return 5 * dim + 1
+
+
+def pack_history(rates: np.ndarray | None, n: int, acceleration, move_velocity,
+                 ksp_guess, dim: int = 2) -> np.ndarray:
+    """(n, 5 dim + 1): the predictor-corrector's rates [x, v, rho] (zeros
+    without them), the last acceleration and motion velocity, the KSP guess."""
+    r = rates if rates is not None else np.zeros((2 * dim + 1) * n)
+    d = dim * n
+    return np.column_stack([r[:d].reshape(n, dim), r[d:2 * d].reshape(n, dim),
+                            r[2 * d:], acceleration, move_velocity, ksp_guess])
+
+
+def unpack_history(h: np.ndarray, dim: int = 2):
+    """The inverse of :func:`pack_history`: (rates packed as the state Vec,
+    acceleration, move velocity, KSP guess)."""
+    h = h.reshape(len(h), -1)
+    d = dim
+    rates = np.concatenate([h[:, 0:d].ravel(), h[:, d:2 * d].ravel(), h[:, 2 * d]])
+    a = 2 * d + 1
+    return (rates, np.ascontiguousarray(h[:, a:a + d]),
+            np.ascontiguousarray(h[:, a + d:a + 2 * d]),
+            np.ascontiguousarray(h[:, a + 2 * d:a + 3 * d]))

@@ -1,0 +1,92 @@
+"""The walls of boundary particles and their Lennard-Jones forces (111)-(113).
+
+Every rank keeps all wall particles (they are few, O(N^(1/2)) in 2D, and
+move only by prescription: a gate's walls at ``x_w0 + v_w t``).  The force
+on a fluid particle is spread onto the nodes through its shape functions
+(94) unless ``-gsph_wall_distribute 0``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import forces
+from .monitor import timed
+from .neighbors import max_abs_difference, neighbor_lists, sort_rows
+
+
+class WallSet:
+    """Wall particles: positions, normals into the fluid, velocities."""
+
+    def __init__(self, case, cfg, opts: dict, periodic):
+        self.x = np.ascontiguousarray(case.wall_position, dtype=float)
+        if periodic is not None and len(self.x):
+            self.x = periodic.wrap(self.x)
+        self.n = len(self.x)
+        self.normal = np.ascontiguousarray(case.wall_normal, dtype=float)
+        self.v = (np.zeros_like(self.x) if case.wall_velocity is None else
+                  np.ascontiguousarray(case.wall_velocity, dtype=float).reshape(self.n, 2))
+        self.x0 = self.x.copy()
+        self.moving = bool(np.any(self.v))
+        self.periodic = periodic
+        self.r0, self.A = cfg.r0, cfg.wall_A
+        self.switch, self.friction = opts["wall_switch"], opts["wall_friction"]
+        self.distribute = opts["wall_distribute"]
+        self._cache = None        # (x at build, indptr, indices, skin)
+
+    def at(self, t: float) -> None:
+        """Moving walls to their positions at time ``t``."""
+        if self.moving:
+            self.x = np.ascontiguousarray(self.x0 + t * self.v)
+
+    def reset_pairs(self) -> None:
+        """Another particle set: the cached pair list no longer applies."""
+        self._cache = None
+
+    def add_forces(self, x, vmove, mass, n_own: int, sfp, f) -> int:
+        """The boundary forces (111)-(113) on the particles ``x`` (moving with
+        ``vmove``) added to the nodal forces ``f``, spread by (94) through the
+        particle shape functions ``sfp``; returns the number of contacts."""
+        if not self.n:
+            return 0
+        with timed("gsph.walls"):
+            wx, wn, wv = self.x, self.normal, self.v
+            if self.periodic is not None:
+                wx, wsrc = self.periodic.extend(wx, self.r0)
+                wn, wv = wn[wsrc], wv[wsrc]
+            wip, wind = self._pairs(x, wx, n_own)
+            Fb, contacts = forces.wall_forces(wip, wind, x, vmove, mass, wx, wn, wv,
+                                              self.r0, self.A, self.switch, self.friction)
+            if self.distribute:
+                forces.distribute(sfp.indptr, sfp.indices, sfp.N, Fb, f)       # (94)
+            else:
+                f[:len(x)] += Fb
+        return contacts
+
+    def _pairs(self, x, wx, n_own: int):
+        """Candidate pairs (fluid particle, wall particle); the kernel keeps
+        those within r0.  With walls at rest, a list built with a skin of
+        r0/2 is reused until some particle has moved more than the skin (a
+        wall search every few dozen steps instead of every evaluation); the
+        ghosts (another set every evaluation) are searched afresh.  The rows
+        are sorted, so the sums do not depend on when the list was built
+        (restarts stay bit-identical)."""
+        if self.moving or self.periodic is not None:
+            return neighbor_lists(x, wx, self.r0)
+        if n_own < len(x):
+            ip, ind = self._cached(np.ascontiguousarray(x[:n_own]), wx)
+            gp, gi = neighbor_lists(x[n_own:], wx, self.r0)
+            sort_rows(gp, gi)          # the order of the owner's rows
+            return (np.concatenate([ip, (gp[1:] + ip[-1]).astype(ip.dtype)]),
+                    np.concatenate([ind, gi]).astype(np.int32))
+        return self._cached(x, wx)
+
+    def _cached(self, x, wx):
+        c = self._cache
+        if (c is not None and c[0].shape == x.shape
+                and float(max_abs_difference(x, c[0])) * np.sqrt(2.0) < c[3]):
+            return c[1], c[2]
+        skin = 0.5 * self.r0
+        ip, ind = neighbor_lists(x, wx, self.r0 + skin)
+        sort_rows(ip, ind)
+        self._cache = (np.array(x), ip, ind, skin)
+        return ip, ind
