@@ -1,7 +1,10 @@
 """Fluid constitutive model (60)-(65): Tait equation of state, hydrostatic
 initialisation and the Newtonian stress with the deviatoric rate of
-deformation.  The stress loop itself is fused into the force loop of
-:mod:`gsph.forces` (compiled); the functions here are its reference form.
+deformation, numpy-level: the initialisation, outputs and mirror
+pressures.  The kernels evaluate (64) and (60)-(62) point by point with
+the compiled forms of :mod:`gsph.pointwise`; these stay numpy (numpy's
+vectorised power rounds otherwise than the compiled one, so calling the
+compiled function here would change results).
 """
 from __future__ import annotations
 

@@ -9,9 +9,11 @@
   and the row-sum lumped mass (56) ``M_i += rho_k N_i(x_k) W_k``;
   :func:`galerkin_forces_materials` the same with each quadrature point's
   own material (several fluids) -- the one compiled kernel of both.
+  Its per-point terms are those of :mod:`gsph.pointwise`, as in the fused
+  nodal pass (:mod:`gsph.nodal`).
 - :func:`particle_rates`: interpolated velocity (72)/(75)
   ``v^_i = sum_j N_j(x_i) v_j`` and continuity by collocation (70)
-  ``drho_i/dt = -rho_i sum_j v_j . grad N_j(x_i)``.
+  ``drho_i/dt = -rho_i sum_j v_j . grad N_j(x_i)`` (:mod:`gsph.pointwise` too).
 - :func:`xsph_velocity`: XSPH (84), for comparison only.
 - :func:`wall_forces` and :func:`distribute`: normal Lennard-Jones boundary
   forces (111)-(113) on fluid particles near wall particles, then spread to
@@ -26,6 +28,8 @@ import numba
 import numpy as np
 
 from .kernels import kernel
+from .pointwise import (add_forces_and_mass, density_rate, newtonian_stress, tait_pressure,
+                        velocity_terms)
 
 
 def galerkin_forces(indptr, indices, N, dNx, dNy, wq, rhoq, v, rho0, kappa,
@@ -56,34 +60,16 @@ def galerkin_forces_materials(indptr, indices, N, dNx, dNy, wq, rhoq, v, rho0q,
     for k in range(nq):
         a = indptr[k]
         b = indptr[k + 1]
-        # velocity gradient L_ab = d v_a / d x_b (31)/(62)
-        l00 = l01 = l10 = l11 = 0.0
-        for p in range(a, b):
-            j = indices[p]
-            l00 += v[j, 0] * dNx[p]
-            l01 += v[j, 0] * dNy[p]
-            l10 += v[j, 1] * dNx[p]
-            l11 += v[j, 1] * dNy[p]
+        # the rates' sums are unused here, and compiled away
+        _, _, _, l00, l01, l10, l11 = velocity_terms(indices, a, b, N, dNx, dNy, 0,
+                                                     v)                   # (31)/(62)
         rk = rhoq[k]
-        pk = kappaq[k] * ((rk / rho0q[k]) ** gamma - 1.0) + p_back  # (64) + background
+        pk = tait_pressure(rk, rho0q[k], kappaq[k], gamma) + p_back       # (64)
         pq[k] = pk
-        mu = muq[k]
-        # deviatoric rate of deformation d' = d - tr(d)/2 I (61)
-        tr2 = 0.5 * (l00 + l11)
-        # optional bulk viscosity zeta = alpha rho c0 h: sigma += zeta div(v) I
-        bulk = zeta_per_rho * rk * (l00 + l11)
-        s00 = -pk + 2.0 * mu * (l00 - tr2) + bulk           # (60)
-        s11 = -pk + 2.0 * mu * (l11 - tr2) + bulk
-        s01 = mu * (l01 + l10)
-        wk = wq[k]
-        bx = rk * gx * wk
-        by = rk * gy * wk
-        rw = rk * wk
-        for p in range(a, b):
-            i = indices[p]
-            f[i, 0] += -(s00 * dNx[p] + s01 * dNy[p]) * wk + N[p] * bx
-            f[i, 1] += -(s01 * dNx[p] + s11 * dNy[p]) * wk + N[p] * by
-            lumped[i] += rw * N[p]
+        s00, s01, s11 = newtonian_stress(l00, l01, l10, l11, pk, muq[k],
+                                         zeta_per_rho, rk)                # (60)-(62)
+        add_forces_and_mass(f, lumped, indices, a, b, N, dNx, dNy, 0, s00, s01, s11,
+                            wq[k], rk, gx, gy)                    # (67), (68), (56)
     return f, lumped, pq
 
 
@@ -94,15 +80,12 @@ def particle_rates(indptr, indices, N, dNx, dNy, v, rho):
     vhat = np.zeros((n, 2))
     drho = np.zeros(n)
     for i in range(n):
-        s0 = s1 = div = 0.0
-        for p in range(indptr[i], indptr[i + 1]):
-            j = indices[p]
-            s0 += N[p] * v[j, 0]
-            s1 += N[p] * v[j, 1]
-            div += v[j, 0] * dNx[p] + v[j, 1] * dNy[p]
+        # the velocity gradient's sums are unused here, and compiled away
+        s0, s1, div, _, _, _, _ = velocity_terms(indices, indptr[i], indptr[i + 1], N,
+                                                 dNx, dNy, 0, v)          # (75), (70)
         vhat[i, 0] = s0
         vhat[i, 1] = s1
-        drho[i] = -rho[i] * div
+        drho[i] = density_rate(rho[i], div)
     return vhat, drho
 
 

@@ -10,20 +10,24 @@ and :func:`gsph.forces.particle_rates` do in three passes:
   row routine :func:`gsph.shape._row`;
 - the velocity gradient (31)/(62), the Tait pressure (64) and the stress
   (60)-(62), the internal (67) and body (68) forces and the row-sum mass (56);
-- the interpolated velocity (75) and the density rate (70).
+- the interpolated velocity (75) and the density rate (70);
+
+the last two by the per-point terms of :mod:`gsph.pointwise`, which the
+three-pass kernels use too: the sums are theirs, term for term.
 
 The gradients of a point live in a scratch row while its forces are
 summed, so only ``N`` (12 bytes per pair with its column) is kept along
 the CSR: 16 bytes per pair less memory than storing ``grad N``, and the
 functions are read from cache rather than memory.  ``gradients=True`` keeps
-them as well (the leapfrog's drift uses them again).  The sums are the
-three-pass ones, term for term, in the same order.
+them as well (the leapfrog's drift uses them again).
 """
 from __future__ import annotations
 
 import numba
 import numpy as np
 
+from .pointwise import (add_forces_and_mass, density_rate, newtonian_stress, tait_pressure,
+                        velocity_terms)
 from .shape import SHAPES, WEIGHTS, ShapeFunctions, _row, row_buffers
 
 
@@ -47,43 +51,19 @@ def _nodal_pass(xs, vol, indptr, indices, h, kid, shape, weight, cond_max,
         if b > a:
             fallback[k] = _row(xs[k, 0], xs[k, 1], xs, vol, indices, a, b, h, ih,
                                kid, shape, weight, cond_max, N, dNx, dNy, o)
-        # (75), (70) and the velocity gradient L_ab = d v_a / d x_b (31)/(62)
-        s0 = s1 = div = 0.0
-        l00 = l01 = l10 = l11 = 0.0
-        for p in range(a, b):
-            j = indices[p]
-            gxp = dNx[p - o]
-            gyp = dNy[p - o]
-            s0 += N[p] * v[j, 0]
-            s1 += N[p] * v[j, 1]
-            div += v[j, 0] * gxp + v[j, 1] * gyp
-            l00 += v[j, 0] * gxp
-            l01 += v[j, 0] * gyp
-            l10 += v[j, 1] * gxp
-            l11 += v[j, 1] * gyp
+        s0, s1, div, l00, l01, l10, l11 = velocity_terms(indices, a, b, N, dNx, dNy,
+                                                          o, v)   # (75), (70), (31)/(62)
         rk = rho[k]
         vhat[k, 0] = s0
         vhat[k, 1] = s1
-        drho[k] = -rk * div
-        pk = kappaq[k] * ((rk / rho0q[k]) ** gamma - 1.0) + p_back  # (64) + background
+        drho[k] = density_rate(rk, div)                                   # (70)
+        pk = tait_pressure(rk, rho0q[k], kappaq[k], gamma) + p_back       # (64)
         pq[k] = pk
-        mu = muq[k]
-        tr2 = 0.5 * (l00 + l11)           # d' = d - tr(d)/2 I (61)
-        bulk = zeta_per_rho * rk * (l00 + l11)
-        s00 = -pk + 2.0 * mu * (l00 - tr2) + bulk           # (60)
-        s11 = -pk + 2.0 * mu * (l11 - tr2) + bulk
-        s01 = mu * (l01 + l10)
-        wk = vol[k]                       # W_k = M_k / rho_k (41)
-        bx = rk * gx * wk
-        by = rk * gy * wk
-        rw = rk * wk
-        for p in range(a, b):
-            i = indices[p]
-            gxp = dNx[p - o]
-            gyp = dNy[p - o]
-            f[i, 0] += -(s00 * gxp + s01 * gyp) * wk + N[p] * bx    # (67), (68)
-            f[i, 1] += -(s01 * gxp + s11 * gyp) * wk + N[p] * by
-            lumped[i] += rw * N[p]                                 # (56)
+        s00, s01, s11 = newtonian_stress(l00, l01, l10, l11, pk, muq[k],
+                                         zeta_per_rho, rk)                # (60)-(62)
+        # W_k = M_k / rho_k (41); (67), (68), (56)
+        add_forces_and_mass(f, lumped, indices, a, b, N, dNx, dNy, o, s00, s01, s11,
+                            vol[k], rk, gx, gy)
     if not gradients:
         return N, dNx[:0], dNy[:0], fallback, f, lumped, pq, vhat, drho
     return N, dNx, dNy, fallback, f, lumped, pq, vhat, drho
