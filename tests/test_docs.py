@@ -1,0 +1,102 @@
+"""The documentation stays true to the tree: the functions that
+docs/equations.md names exist, the README stays a quick start, every relative
+link leads to a file (and heading) that exists, and the README's two commands
+are the ones the Makefile and CI run.  No simulation."""
+import glob
+import importlib
+import os
+import re
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+README = os.path.join(ROOT, "README.md")
+EQUATIONS = os.path.join(ROOT, "docs", "equations.md")
+PAGES = [README] + sorted(glob.glob(os.path.join(ROOT, "docs", "*.md")))
+
+PATH = re.compile(r"`(gsph(?:\.\w+)+)`")
+LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+CELL = re.compile(r"(?<!\\)\|")       # table cells; "\|" is a literal bar
+
+
+def read(path):
+    with open(path, encoding="utf-8") as f:
+        return f.read()
+
+
+def resolve(dotted):
+    """The object at ``dotted``: the longest importable module prefix, then
+    attributes down the rest."""
+    parts = dotted.split(".")
+    for i in range(len(parts), 0, -1):
+        name = ".".join(parts[:i])
+        try:
+            obj = importlib.import_module(name)
+        except ModuleNotFoundError as e:
+            if not (name + ".").startswith(e.name + "."):
+                raise                    # a real import error inside the module
+            continue
+        for attr in parts[i:]:
+            obj = getattr(obj, attr)
+        return obj
+    raise ModuleNotFoundError(dotted)
+
+
+def implemented_rows():
+    """The rows of the table under "## Implemented" of docs/equations.md."""
+    text = read(EQUATIONS).split("## Implemented", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in text.splitlines() if line.startswith("| ")]
+    return [[c.strip() for c in CELL.split(r)[1:-1]] for r in rows[1:]]   # no header
+
+
+def slug(heading):
+    """GitHub's anchor of a heading."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def anchors(path):
+    return {slug(m) for m in re.findall(r"^#+ (.*)$", read(path), flags=re.M)}
+
+
+@pytest.mark.parametrize("dotted", sorted(set(PATH.findall(read(EQUATIONS)))))
+def test_equation_functions_resolve(dotted):
+    assert callable(resolve(dotted)), f"{dotted} is not a function"
+
+
+def test_each_implemented_equation_names_one_function():
+    rows = implemented_rows()
+    assert len(rows) > 30
+    for cells in rows:
+        assert len(cells) == 4, cells
+        assert re.fullmatch(r"`gsph(\.\w+)+`", cells[2]), f"{cells[0]}: {cells[2]}"
+
+
+def test_readme_is_a_quick_start():
+    assert len(read(README).splitlines()) <= 250
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: os.path.relpath(p, ROOT))
+def test_relative_links_exist(page):
+    base = os.path.dirname(page)
+    bad = []
+    for target in LINK.findall(read(page)):
+        if re.match(r"[a-z]+:", target):          # http:, https:, mailto:
+            continue
+        path, _, frag = target.partition("#")
+        dest = os.path.normpath(os.path.join(base, path)) if path else page
+        if not os.path.exists(dest):
+            bad.append(target)
+        elif frag and dest.endswith(".md") and frag not in anchors(dest):
+            bad.append(target + " (no such heading)")
+    assert not bad, f"{os.path.relpath(page, ROOT)}: broken links {bad}"
+
+
+def test_the_two_commands():
+    blocks = re.findall(r"^```[^\n]*\n(.*?)^```", read(README), flags=re.M | re.S)
+    commands = {" ".join(line.split("#")[0].split()) for b in blocks
+                for line in b.splitlines() if line.startswith("make")}
+    assert commands == {"make run", "make test"}
+    make = read(os.path.join(ROOT, "Makefile"))
+    assert re.search(r"^run:", make, flags=re.M) and re.search(r"^test:", make, flags=re.M)
+    ci = [line.strip() for line in read(os.path.join(ROOT, ".ci", "run")).splitlines()]
+    assert "make test" in ci
