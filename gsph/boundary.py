@@ -49,17 +49,18 @@ class BoundaryNodes(NoBoundaryNodes):
     """The boundary nodes of a case (see module doc)."""
 
     def __init__(self, case, mode: str, n: int, rho0: float, kappa: float,
-                 gamma: float, gravity):
+                 gamma: float, gravity, dim: int = 2):
         self.mode, self.n = mode, n
-        self.x = np.ascontiguousarray(case.fixed_position, dtype=float).reshape(-1, 2)[:n]
-        self.v = (np.zeros((n, 2)) if case.fixed_velocity is None else
-                  np.ascontiguousarray(case.fixed_velocity, dtype=float).reshape(-1, 2)[:n])
+        d = dim
+        self.x = np.ascontiguousarray(case.fixed_position, dtype=float).reshape(-1, d)[:n]
+        self.v = (np.zeros((n, d)) if case.fixed_velocity is None else
+                  np.ascontiguousarray(case.fixed_velocity, dtype=float).reshape(-1, d)[:n])
         # mirror nodes (no-slip by antisymmetric extension): v_d = 2 v_w - v^(x_m)
         self.mirror = (None if case.fixed_mirror is None or not n else
-                       np.ascontiguousarray(case.fixed_mirror, dtype=float).reshape(-1, 2)[:n])
-        # the (up to two) wall normals of each mirror node, for free slip
-        self.normals = (np.zeros((n, 2, 2)) if case.fixed_normals is None else
-                        np.asarray(case.fixed_normals, dtype=float).reshape(-1, 2, 2)[:n])
+                       np.ascontiguousarray(case.fixed_mirror, dtype=float).reshape(-1, d)[:n])
+        # the (up to ``dim``) wall normals of each mirror node, for free slip
+        self.normals = (np.zeros((n, d, d)) if case.fixed_normals is None else
+                        np.asarray(case.fixed_normals, dtype=float).reshape(-1, d, d)[:n])
         self.planes, self.corners = case.mirror_planes, case.mirror_corners
         self.rho = np.full(n, rho0)
         self.vol = np.full(n, case.dx * case.dx)
@@ -96,7 +97,7 @@ class BoundaryNodes(NoBoundaryNodes):
             vm = forces.interpolate(sf.indptr, sf.indices, sf.N,
                                     np.ascontiguousarray(v, dtype=float))
             if self.mode == "freeslip":
-                for k in range(2):
+                for k in range(self.normals.shape[1]):
                     nrm = self.normals[:, k, :]
                     vm = vm - 2.0 * (vm * nrm).sum(1)[:, None] * nrm
                 self.v = vm
@@ -167,6 +168,7 @@ def make_boundary_nodes(case, cfg, gravity, periodic):
     n = len(case.fixed_position) if cfg.wall_nodes != "none" else 0
     if not n:
         return NO_BOUNDARY_NODES
-    b = BoundaryNodes(case, cfg.wall_nodes, n, cfg.rho0, cfg.kappa, cfg.gamma, gravity)
+    b = BoundaryNodes(case, cfg.wall_nodes, n, cfg.rho0, cfg.kappa, cfg.gamma, gravity,
+                      cfg.dim)
     b.wrap(periodic)
     return b

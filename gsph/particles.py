@@ -126,3 +126,30 @@ class Particles:
 
     def destroy(self) -> None:
         self.swarm.destroy()
+
+
+def run_swarm(comm, case, dim: int, fpos, fden, fmass, table, n_wall_swarm: int,
+              boundary) -> Particles:
+    """The swarm of a run: this rank's fluid rows first, then its walls
+    (rank 0 holds them all), then the boundary nodes; global ids: fluid
+    0..nf-1 (the case's order), walls, boundary nodes."""
+    nf, nws, nd = len(fpos), n_wall_swarm, boundary.n
+    nf0, nw = len(case.fluid_position), len(case.wall_position)
+    ws = slice(0, nws)
+    rho0 = case.rho0
+    p = Particles(dim, comm=comm)
+    xd = np.ascontiguousarray(case.fixed_position, dtype=float).reshape(-1, dim)[:nd]
+    zf = np.zeros((nf + nws, dim))
+    p.fill({"position": np.concatenate([fpos, np.asarray(case.wall_position, float)
+                                        .reshape(-1, dim)[ws], xd]),
+            "kind": np.concatenate([np.full(nf, FLUID), np.full(nws, WALL), np.full(nd, FIXED)]),
+            "density": np.concatenate([fden, np.full(nws, rho0), boundary.rho]),
+            "mass": np.concatenate([fmass, np.zeros(nws), rho0 * boundary.vol]),
+            "volume": np.concatenate([fmass / fden, np.zeros(nws), boundary.vol]),
+            "normal": np.concatenate([np.zeros((nf, dim)), np.asarray(
+                case.wall_normal, float).reshape(-1, dim)[ws], np.zeros((nd, dim))]),
+            "fluid": np.concatenate([table.fluid_id, np.full(nws + nd, -1)]),
+            "velocity": np.concatenate([zf, boundary.v]),
+            "nodal_velocity": np.concatenate([zf, boundary.v]),
+            "id": np.concatenate([table.ids, nf0 + np.arange(nws), nf0 + nw + np.arange(nd)])})
+    return p

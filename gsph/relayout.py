@@ -56,11 +56,11 @@ class Relayout:
         r = self.run
         if not r.case.inlets:
             return
-        n = r.n_fluid
+        n, d = r.n_fluid, r.dim
         y = r.Y.getArray()
-        x, v = y[:2 * n].reshape(n, 2), y[2 * n:4 * n].reshape(n, 2)
+        x, v = y[:d * n].reshape(n, d), y[d * n:2 * d * n].reshape(n, d)
         rates = r.stepper.rates(writable=True)
-        rv = rates[2 * n:4 * n].reshape(n, 2) if rates is not None else None
+        rv = rates[d * n:2 * d * n].reshape(n, d) if rates is not None else None
         for inlet in r.case.inlets:
             m = inlet.in_buffer(x)
             if not m.any():
@@ -93,11 +93,11 @@ class Relayout:
         The state Vec, the swarm (fluid rows first, then the walls and
         boundary nodes) and the last evaluation are rebuilt for the new set."""
         r = self.run
-        n, t, led, tab = r.n_fluid, r.table, r.ledger, r.table
+        n, d, led, tab = r.n_fluid, r.dim, r.ledger, r.table
         keep = np.ones(n, dtype=bool) if remove is None else ~np.asarray(remove, dtype=bool)
         na = 0 if add is None else len(add["position"])
-        z1, z2 = np.zeros(na), np.zeros((na, 2))
-        vin = z2 if add is None else np.asarray(add["velocity"], dtype=float).reshape(na, 2)
+        z1, z2 = np.zeros(na), np.zeros((na, d))
+        vin = z2 if add is None else np.asarray(add["velocity"], dtype=float).reshape(na, d)
 
         def cat(old, new):
             return np.ascontiguousarray(np.concatenate([np.asarray(old)[keep], new]))
@@ -113,9 +113,9 @@ class Relayout:
         rates = r.stepper.rates()
         # the history of a particle moving at U: rates [U, 0, 0], no acceleration
         hist = np.concatenate([pack_history(rates, n, ev.acceleration, ev.move_velocity,
-                                            tab.acc)[keep],
+                                            tab.acc, d)[keep],
                                pack_history(np.concatenate([vin.ravel(), z2.ravel(), z1]),
-                                            na, z2, vin, z2)])
+                                            na, z2, vin, z2, d)])
         if remove is not None:
             gone = ~keep
             led.n_removed += int(gone.sum())
@@ -130,14 +130,14 @@ class Relayout:
         r.n_fluid_global = n2
         tab.take(keep)
         tab.append(ids_in, m_in, f_in)
-        packed, acc, vmove, tab.acc = unpack_history(hist)
+        packed, acc, vmove, tab.acc = unpack_history(hist, d)
         # the swarm: the fluid rows anew, the walls and boundary nodes as they are
         p = r.particles
         fields = {k: p.get(k) for k in p.names()}
         fl = {"position": x2, "nodal_velocity": v2,
               "velocity": cat(fields["velocity"][:n], vin), "density": r2,
               "mass": tab.mass, "volume": tab.mass / r2,
-              "pressure": cat(fields["pressure"][:n], z1), "normal": np.zeros((n2, 2)),
+              "pressure": cat(fields["pressure"][:n], z1), "normal": np.zeros((n2, d)),
               "fluid": tab.fluid_id, "kind": np.full(n2, FLUID), "id": tab.ids}
         if "history" in fields:         # several ranks only
             fl["history"] = np.zeros((n2, fields["history"].shape[1]))
@@ -167,7 +167,7 @@ class Relayout:
         x, v, rho = (np.array(a) for a in r.unpack(r.Y))
         rates = r.stepper.rates()
         has_rates = r.layout.allreduce(int(rates is not None), "max")
-        hist = pack_history(rates, n, ev.acceleration, ev.move_velocity, tab.acc)
+        hist = pack_history(rates, n, ev.acceleration, ev.move_velocity, tab.acc, r.dim)
         p = r.particles
         with p.fields("position", "nodal_velocity", "density", "mass", "history") as (
                 X, V, R, M, H):
@@ -184,7 +184,7 @@ class Relayout:
         tab.mass = fields["mass"][order][fl].copy()
         tab.set_fluid(fields["fluid"][order][fl])
         packed, ev.acceleration, ev.move_velocity, tab.acc = unpack_history(
-            fields["history"][order][fl])
+            fields["history"][order][fl], r.dim)
         self.new_layout(fields["position"][order][fl],
                         fields["nodal_velocity"][order][fl],
                         fields["density"][order][fl], packed if has_rates else None)

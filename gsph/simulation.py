@@ -25,7 +25,7 @@ import weakref
 import numpy as np
 from petsc4py import PETSc
 
-from . import checkpoint, diagnostics, integrator, restart
+from . import checkpoint, diagnostics, restart
 from .boundary import make_boundary_nodes
 from .case import CaseSetup
 from .checks import SimulationDiverged, particles_problem, state_problem
@@ -38,12 +38,12 @@ from .initial import initial_velocity_parameters
 from .layout import Layout
 from .mass import ConsistentMass
 from .monitor import timed
-from .particles import FIXED, FLUID, WALL, Particles
+from .particles import run_swarm
 from .periodic import Periodic
 from .quadrature import make_quadrature
 from .relayout import Ledger, Relayout
 from .stepping import RunInterrupted, Stepper
-from .table import FluidTable, Materials
+from .table import FluidTable, Materials, initial_fluid
 from .view import RunView
 from .wallset import WallSet
 
@@ -78,30 +78,12 @@ class Simulation:
         self.options_used = dict(options_used or {})
         self.layout = Layout(comm, halo=2.0 * cfg.cutoff * (1.0 + 1e-9),
                              imbalance=opts["mpi_imbalance"])
-        # the fluid's initial arrays: the case's, or (inflow/outflow: its
-        # count changed during the run) the restart file's; ``file_rows``
-        # are this rank's rows of them
-        nf0 = len(case.fluid_position)
-        src = (case.fluid_position, case.fluid_density, case.fluid_mass)
-        fid_all = (np.zeros(nf0, dtype=int) if case.fluid_id is None
-                   else np.asarray(case.fluid_id, dtype=int))
-        x_all = np.asarray(case.fluid_position if restart_from is None
-                           else restart_from.fluid["position"], dtype=float).reshape(-1, 2)
-        self.file_rows = ids = self.layout.initial_rows(x_all)
-        self.n_fluid_global = nf0
-        if restart_from is not None and case.open:
-            rf = restart_from.fluid
-            ids = np.asarray(rf["id"], dtype=np.int64).ravel()
-            self.file_rows = np.arange(len(ids))
-            self.n_fluid_global = len(ids)
-            fid_all = np.asarray(rf.get("fluid", np.zeros(len(ids))), dtype=int).ravel()
-            src = (rf["position"], rf["density"], rf["mass"])
-        rows = self.file_rows
+        init = initial_fluid(case, restart_from, self.layout, cfg.dim)
+        self.file_rows, self.n_fluid_global = init.rows, init.n_global
+        ids, rows, nf0 = init.ids, init.rows, len(case.fluid_position)
         materials = Materials(case.materials or [{"name": "fluid", "rho0": case.rho0,
                                                   "mu": case.mu}], cfg.c0, cfg.gamma)
-        mass = np.asarray((src[2] if restart_from is None else restart_from.fluid["mass"]),
-                          dtype=float).ravel()[rows].copy()
-        self.table = FluidTable(materials, ids, mass, fid_all[rows], cfg.dim)
+        self.table = FluidTable(materials, ids, init.mass, init.fluid, cfg.dim)
         if restart_from is not None:
             restart.check_against(restart_from, case, nf0)
         periodic = (Periodic(case.periodic, cfg.cutoff)
@@ -111,9 +93,9 @@ class Simulation:
         self.n_wall, self.n_fixed = self.walls.n, self.boundary.n
         # every rank keeps all walls for the forces; rank 0 has them in the swarm
         self.n_wall_swarm = self.n_wall if self.layout.rank == 0 else 0
-        fpos = np.asarray(src[0], dtype=float).reshape(-1, 2)[rows]
-        fden = np.asarray(src[1], dtype=float).ravel()[rows]
-        self.particles = self._fill_swarm(comm, fpos, fden, np.asarray(src[2], float).ravel()[rows])
+        fpos, fden = init.position, init.density
+        self.particles = run_swarm(comm, case, cfg.dim, fpos, fden, init.source_mass,
+                                   self.table, self.n_wall_swarm, self.boundary)
         if restart_from is not None:
             self.particles.set("mass", self.table.mass, where=slice(0, len(rows)))
         self.domain = domain_box(case)
@@ -135,20 +117,20 @@ class Simulation:
         self.step_count = 0
         self.init_iterations: list[int] = []
         # state Vec Y = [x, v, rho]
-        nf = len(rows)
-        self.Y = self.layout.state_vec(nf, 2 * cfg.dim + 1)
+        dn = cfg.dim * len(rows)
+        self.Y = self.layout.state_vec(len(rows), 2 * cfg.dim + 1)
         y = self.Y.getArray()
-        y[:2 * nf] = fpos.ravel()
-        y[4 * nf:] = fden
+        y[:dn] = fpos.ravel()
+        y[2 * dn:] = fden
         if restart_from is None:
             with timed("gsph.init"):
-                y[2 * nf:4 * nf] = self.initial_velocity_parameters(
-                    np.asarray(case.fluid_velocity, dtype=float).reshape(-1, 2)[ids]).ravel()
+                y[dn:2 * dn] = self.initial_velocity_parameters(np.asarray(
+                    case.fluid_velocity, dtype=float).reshape(-1, cfg.dim)[ids]).ravel()
         else:    # the state of the file, exactly
             f = restart_from.fluid
-            y[:2 * nf] = np.asarray(f["position"], dtype=float)[rows].ravel()
-            y[2 * nf:4 * nf] = np.asarray(f["nodal_velocity"], dtype=float)[rows].ravel()
-            y[4 * nf:] = np.asarray(f["density"], dtype=float).ravel()[rows]
+            y[:dn] = np.asarray(f["position"], dtype=float)[rows].ravel()
+            y[dn:2 * dn] = np.asarray(f["nodal_velocity"], dtype=float)[rows].ravel()
+            y[2 * dn:] = np.asarray(f["density"], dtype=float).ravel()[rows]
         self.ledger.total_mass_initial = self.layout.allreduce(float(self.table.mass.sum()))
         _LIVE.add(self)      # destroyed at exit unless its owner does it
         if self.boundary.n:      # the boundary nodes' initial values
@@ -162,31 +144,6 @@ class Simulation:
             self.quadrature.setup(self.view)
         if restart_from is not None:
             checkpoint.restore_bookkeeping(self, restart_from)
-
-    def _fill_swarm(self, comm, fpos, fden, fmass) -> Particles:
-        """The DMSwarm: fluid rows first, then this rank's walls, then the
-        boundary nodes; global ids fluid 0..nf-1, walls, boundary nodes."""
-        case, b, nf = self.case, self.boundary, len(fpos)
-        nws, nd, nf0 = self.n_wall_swarm, self.n_fixed, len(case.fluid_position)
-        ws = slice(0, nws)
-        rho0 = self.cfg.rho0
-        p = Particles(self.dim, comm=comm)
-        xd = np.ascontiguousarray(case.fixed_position, dtype=float).reshape(-1, 2)[:nd]
-        p.fill({"position": np.concatenate([fpos, np.asarray(case.wall_position,
-                                                              float).reshape(-1, 2)[ws], xd]),
-                "kind": np.concatenate([np.full(nf, FLUID), np.full(nws, WALL),
-                                        np.full(nd, FIXED)]),
-                "density": np.concatenate([fden, np.full(nws, rho0), b.rho]),
-                "mass": np.concatenate([fmass, np.zeros(nws), rho0 * b.vol]),
-                "volume": np.concatenate([fmass / fden, np.zeros(nws), b.vol]),
-                "normal": np.concatenate([np.zeros((nf, 2)), np.asarray(
-                    case.wall_normal, float).reshape(-1, 2)[ws], np.zeros((nd, 2))]),
-                "fluid": np.concatenate([self.table.fluid_id, np.full(nws + nd, -1)]),
-                "velocity": np.concatenate([np.zeros((nf + nws, 2)), b.v]),
-                "nodal_velocity": np.concatenate([np.zeros((nf + nws, 2)), b.v]),
-                "id": np.concatenate([self.table.ids, nf0 + np.arange(nws),
-                                      nf0 + self.n_wall + np.arange(nd)])})
-        return p
 
     # --------------------------------------------------------------- state
     @property
@@ -290,32 +247,14 @@ class Simulation:
 
     # ------------------------------------------------------------------ run
     def setup_ts(self):
-        """The first evaluation (the rates for the first dt) and the TS; on
-        restart the evaluation's history and the integrator's from the file."""
+        """The first evaluation (the rates of the first dt) and the TS."""
         x, v, rho = self.unpack(self.Y)
-        r = self.restarted
         ev = self.evaluate(x, v, rho)
-        d = self.diagnostics
+        d, t = self.diagnostics, self.table
         if d.initial is None:
-            t = self.table
             d.initial = d.conserved(x, ev.interpolated_velocity, rho, t.mass, t.rho0_p,
                                     t.kappa_p)
-        if r is not None and "acceleration" in r.arrays:
-            rows = self.file_rows
-            ev.acceleration = np.array(r.arrays["acceleration"], dtype=float)[rows]
-            ev.move_velocity = np.array(r.arrays["move_velocity"], dtype=float)[rows]
-            self.table.acc = np.array(r.arrays.get("ksp_guess", r.arrays["acceleration"]),
-                                      dtype=float)[rows]
-        dt0 = r.dt if (r is not None and r.dt > 0) else self.stepper.stable_dt()
-        self.stepper.create(dt0, r.time if r is not None else 0.0,
-                            r.step if r is not None else 0)
-        if r is not None:
-            history = (r.arrays.get("rates") if r.attrs.get("scheme") == self.opts["scheme"]
-                       else None)
-            if history is not None and self.layout.parallel:
-                history = checkpoint.local_packed(history, self.n_fluid_global,
-                                                  self.table.ids, self.dim)
-            integrator.restore_history(self.stepper.ctx, self.Y, history)
+        self.stepper.setup(self.restarted)
         self.relayout.constrain_inlets()
         return self.stepper.ts
 

@@ -17,7 +17,7 @@ import time
 import numpy as np
 from petsc4py import PETSc
 
-from . import integrator
+from . import checkpoint, integrator
 from .checks import SimulationDiverged, worst
 from .monitor import Progress, stage, timed
 
@@ -68,6 +68,27 @@ class Stepper:
         # the leapfrog's drift takes the last evaluation's shape functions
         r.evaluator.keep_shape_state = (self.ts.getType() == PETSc.TS.Type.PYTHON
                                         and isinstance(self.ctx, integrator.Leapfrog))
+
+    def setup(self, r) -> None:
+        """The TS after the first evaluation; on restart (``r``, the file)
+        the evaluation's history and the integrator's from the file."""
+        run = self.run
+        ev = run.evaluator.last
+        if r is not None and "acceleration" in r.arrays:
+            rows = run.file_rows
+            ev.acceleration = np.array(r.arrays["acceleration"], dtype=float)[rows]
+            ev.move_velocity = np.array(r.arrays["move_velocity"], dtype=float)[rows]
+            run.table.acc = np.array(r.arrays.get("ksp_guess", r.arrays["acceleration"]),
+                                     dtype=float)[rows]
+        dt0 = r.dt if (r is not None and r.dt > 0) else self.stable_dt()
+        self.create(dt0, r.time if r is not None else 0.0, r.step if r is not None else 0)
+        if r is not None:
+            history = (r.arrays.get("rates") if r.attrs.get("scheme") == run.opts["scheme"]
+                       else None)
+            if history is not None and run.layout.parallel:
+                history = checkpoint.local_packed(history, run.n_fluid_global,
+                                                  run.table.ids, run.dim)
+            integrator.restore_history(self.ctx, run.Y, history)
 
     def rates(self, writable: bool = False) -> np.ndarray | None:
         """The predictor-corrector's F^(k-1/2) (the integrator history)."""

@@ -11,6 +11,8 @@ migration and restart all move rows with the same three operations:
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from . import fluid
@@ -98,3 +100,42 @@ def unpack_history(h: np.ndarray, dim: int = 2):
     return (rates, np.ascontiguousarray(h[:, a:a + d]),
             np.ascontiguousarray(h[:, a + d:a + 2 * d]),
             np.ascontiguousarray(h[:, a + 2 * d:a + 3 * d]))
+
+
+@dataclass
+class InitialFluid:
+    """This rank's fluid rows at the start of a run."""
+    ids: np.ndarray          # global ids
+    rows: np.ndarray         # this rank's rows of the source arrays
+    n_global: int
+    position: np.ndarray
+    density: np.ndarray
+    mass: np.ndarray         # the physical masses (the restart file's on restart)
+    source_mass: np.ndarray  # the source's masses (the swarm's volumes)
+    fluid: np.ndarray
+
+
+def initial_fluid(case, restart_from, layout, dim: int = 2) -> InitialFluid:
+    """The fluid's initial arrays: the case's, or (inflow/outflow: its count
+    changed during the run) the restart file's; this rank's rows of them."""
+    nf0 = len(case.fluid_position)
+    src = (case.fluid_position, case.fluid_density, case.fluid_mass)
+    fid = (np.zeros(nf0, dtype=int) if case.fluid_id is None
+           else np.asarray(case.fluid_id, dtype=int))
+    x_all = np.asarray(case.fluid_position if restart_from is None
+                       else restart_from.fluid["position"], dtype=float).reshape(-1, dim)
+    rows = ids = layout.initial_rows(x_all)
+    n_global = nf0
+    if restart_from is not None and case.open:
+        rf = restart_from.fluid
+        ids = np.asarray(rf["id"], dtype=np.int64).ravel()
+        rows = np.arange(len(ids))
+        n_global = len(ids)
+        fid = np.asarray(rf.get("fluid", np.zeros(len(ids))), dtype=int).ravel()
+        src = (rf["position"], rf["density"], rf["mass"])
+    mass = (src[2] if restart_from is None else restart_from.fluid["mass"])
+    return InitialFluid(ids, rows, n_global,
+                        np.asarray(src[0], dtype=float).reshape(-1, dim)[rows],
+                        np.asarray(src[1], dtype=float).ravel()[rows],
+                        np.asarray(mass, dtype=float).ravel()[rows].copy(),
+                        np.asarray(src[2], dtype=float).ravel()[rows], fid[rows])

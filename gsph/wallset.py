@@ -24,7 +24,7 @@ class WallSet:
         self.n = len(self.x)
         self.normal = np.ascontiguousarray(case.wall_normal, dtype=float)
         self.v = (np.zeros_like(self.x) if case.wall_velocity is None else
-                  np.ascontiguousarray(case.wall_velocity, dtype=float).reshape(self.n, 2))
+                  np.ascontiguousarray(case.wall_velocity, dtype=float).reshape(self.x.shape))
         self.x0 = self.x.copy()
         self.moving = bool(np.any(self.v))
         self.periodic = periodic

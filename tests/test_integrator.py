@@ -71,7 +71,7 @@ def test_leapfrog_keeps_acoustic_energy_bounded():
         x, v, rho = sim.unpack(sim.Y)
         ev = sim.evaluate(x, v, rho)
         kin = 0.5 * (ev.lumped_mass * (v ** 2).sum(1)).sum()
-        return kin + (sim.mass * tait_energy(rho, sim.rho0, sim.kappa, sim.gamma)).sum()
+        return kin + (sim.mass * tait_energy(rho, sim.cfg.rho0, sim.cfg.kappa, sim.cfg.gamma)).sum()
 
     e0 = energy()
     sim.case.end_time = 1.0
@@ -81,6 +81,6 @@ def test_leapfrog_keeps_acoustic_energy_bounded():
     sim.run()
     e1 = energy()
     assert sim.step_count == 400
-    assert sim.pc.evaluations == 401
+    assert sim.stepper.ctx.evaluations == 401
     assert abs(e1 - e0) < 0.03 * e0
     sim.destroy()

@@ -22,14 +22,14 @@ def test_each_particle_uses_its_own_material():
     sim = make_sim("two_fluid_dam_break", gsph_resolution=0.4, gsph_shape="shepard")
     try:
         x, v, rho = sim.unpack(sim.Y)
-        fid = sim.fluid_id
-        assert set(np.unique(fid)) == {0, 1} and sim.multi
-        p = fluid.tait_pressure(rho, sim.rho0_p, sim.kappa_p, sim.gamma)
+        fid = sim.table.fluid_id
+        assert set(np.unique(fid)) == {0, 1} and (len(sim.table.materials) > 1)
+        p = fluid.tait_pressure(rho, sim.table.rho0_p, sim.table.kappa_p, sim.cfg.gamma)
         y0 = x[:, 1].min()
         bottom = x[:, 1] < y0 + 1e-9
         pl, ph = p[bottom & (fid == 0)].mean(), p[bottom & (fid == 1)].mean()
         assert abs(ph / pl - 2.0) < 1e-9
-        assert np.all(np.abs(rho / sim.rho0_p - 1.0) < 0.03)
+        assert np.all(np.abs(rho / sim.table.rho0_p - 1.0) < 0.03)
         ev = sim.evaluate(np.array(x), np.array(v), np.array(rho))
         a = np.sqrt((ev.acceleration ** 2).sum(1))
         dx = sim.case.dx
@@ -170,7 +170,7 @@ def test_mould_filling_inflow_invariants(tmp_path):
 
 
 def test_resize_keeps_the_survivors_bit_for_bit():
-    """Particles entering and leaving (Simulation._resize): the survivors'
+    """Particles entering and leaving (gsph.relayout.Relayout.resize): the survivors'
     state, integrator history (predictor-corrector rates, last acceleration
     and motion velocity, KSP guess), masses and ids are unchanged bit for
     bit and in order; the new ones follow with fresh ids, v = U, rho0 and
@@ -185,10 +185,10 @@ def test_resize_keeps_the_survivors_bit_for_bit():
         sim.run()
         n = sim.n_fluid
         x, v, rho = (np.array(a) for a in sim.unpack(sim.Y))
-        rates = sim.pc.rates.getArray().copy()
+        rates = sim.stepper.ctx.rates.getArray().copy()
         acc, mv, guess = (np.array(a) for a in (sim.last.acceleration,
-                                                 sim.last.move_velocity, sim.acc))
-        ids, mass = sim.local_ids.copy(), sim.mass.copy()
+                                                 sim.last.move_velocity, sim.table.acc))
+        ids, mass = sim.table.ids.copy(), sim.mass.copy()
         remove = np.zeros(n, dtype=bool)
         remove[::3] = True
         keep = ~remove
@@ -197,13 +197,13 @@ def test_resize_keeps_the_survivors_bit_for_bit():
                "velocity": np.tile(U, (2, 1)), "density": np.full(2, 1000.0),
                "mass": np.full(2, 1000.0 * sim.case.dx ** 2), "fluid": np.zeros(2, int)}
         walls_before = {k: sim.particles.get(k)[n:] for k in ("position", "id", "kind")}
-        next_id = sim.next_id
-        db.setValue("ts_max_steps", "40")
-        sim._resize(add, remove)
+        next_id = sim.ledger.next_id
+        sim.ts.setMaxSteps(40)     # the run goes on, on the same TS
+        sim.relayout.resize(add, remove)
         m = int(keep.sum())
-        assert sim.n_fluid == m + 2 and sim.n_removed == n - m and sim.n_injected == 2
+        assert sim.n_fluid == m + 2 and sim.ledger.n_removed == n - m and sim.ledger.n_injected == 2
         x2, v2, rho2 = sim.unpack(sim.Y)
-        r2 = sim.pc.rates.getArray()
+        r2 = sim.stepper.ctx.rates.getArray()
         n2 = sim.n_fluid
 
         def split(a):
@@ -215,15 +215,15 @@ def test_resize_keeps_the_survivors_bit_for_bit():
         assert np.array_equal(split(r2)[0][m:], np.tile(U, (2, 1)))
         assert not split(r2)[1][m:].any() and not split(r2)[2][m:].any()
         for new, was in ((x2, x), (v2, v), (rho2, rho), (sim.last.acceleration, acc),
-                         (sim.last.move_velocity, mv), (sim.acc, guess),
-                         (sim.mass, mass), (sim.local_ids, ids)):
+                         (sim.last.move_velocity, mv), (sim.table.acc, guess),
+                         (sim.mass, mass), (sim.table.ids, ids)):
             assert np.array_equal(np.asarray(new)[:m], was[keep])
         assert np.array_equal(x2[m:], add["position"]) and np.array_equal(v2[m:], add["velocity"])
-        assert np.array_equal(sim.local_ids[m:], [next_id, next_id + 1])
-        assert sim.next_id == next_id + 2
+        assert np.array_equal(sim.table.ids[m:], [next_id, next_id + 1])
+        assert sim.ledger.next_id == next_id + 2
         sw = {k: sim.particles.get(k) for k in ("position", "id", "kind", "mass")}
         assert np.array_equal(sw["position"][:n2], x2) and np.array_equal(sw["id"][:n2],
-                                                                          sim.local_ids)
+                                                                          sim.table.ids)
         assert (sw["kind"][:n2] == 0).all() and np.array_equal(sw["mass"][:n2], sim.mass)
         for k, a in walls_before.items():
             assert np.array_equal(sim.particles.get(k)[n2:], a)

@@ -35,15 +35,15 @@ def test_periodic_shape_functions_equal_a_tiled_lattice(shape):
         x = np.array(x)
         rng = np.random.default_rng(3)
         x += rng.uniform(-0.2, 0.2, x.shape) * sim.case.dx     # not a lattice
-        x = sim.wrap(x)
+        x = sim.evaluator.approx.wrap(x)
         n = len(x)
         sf = sim.shape_at(x, x, rho)
         L = 1.0
         tiles = [x + (i * L, j * L) for i in (-1, 0, 1) for j in (-1, 0, 1)]
         xs = np.concatenate(tiles)
         vol = np.tile(sim.mass / rho, 9)
-        ip, ind = neighbor_lists(x, xs, sim.cutoff, sim.box)
-        ref = shape_functions(x, xs, vol, ip, ind, sim.h, sim.kernel_id, shape,
+        ip, ind = neighbor_lists(x, xs, sim.cfg.cutoff, sim.cfg.box)
+        ref = shape_functions(x, xs, vol, ip, ind, sim.cfg.h, sim.cfg.kernel_id, shape,
                               sim.opts["weight"], sim.opts["mls_cond_max"])
         ref.indices = (ref.indices % n).astype(ref.indices.dtype)
         A, B = dense(sf, n), dense(ref, n)

@@ -65,18 +65,18 @@ def test_linear_field_exact_rates_and_initial_parameters(drop):
 def test_uniform_pressure_internal_force(drop):
     sim = drop
     x, v, rho = sim.unpack(sim.Y)
-    rho = np.full_like(rho, 1.01 * sim.rho0)          # uniform p != 0
+    rho = np.full_like(rho, 1.01 * sim.cfg.rho0)          # uniform p != 0
     sf = sim.particle_shape_functions(x, rho)
     W = sim.mass / rho
     f, lumped, pq = forces.galerkin_forces(
         sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy, W, rho, np.zeros_like(v),
-        sim.rho0, sim.kappa, sim.gamma, 0.0, 0.0, 0.0, sim.n_fluid)
+        sim.cfg.rho0, sim.cfg.kappa, sim.cfg.gamma, 0.0, 0.0, 0.0, sim.n_fluid)
     p = pq[0]
     assert p > 0
-    scale = p * W.sum() / sim.h
+    scale = p * W.sum() / sim.cfg.h
     assert np.abs(f.sum(0)).max() < 1e-12 * scale                     # sums to zero
     # interior particles of the regular lattice feel no force
-    interior = np.hypot(*x.T) < 1.0 - 4.0 * sim.h - 0.5 * sim.case.dx
+    interior = np.hypot(*x.T) < 1.0 - 4.0 * sim.cfg.h - 0.5 * sim.case.dx
     assert interior.sum() > 20
     assert np.abs(f[interior]).max() < 1e-10 * p * sim.case.dx
 
@@ -89,7 +89,7 @@ def test_body_force_total(drop):
     g = (0.3, -9.81)
     f, _, _ = forces.galerkin_forces(
         sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy, W, rho, np.zeros_like(v),
-        sim.rho0, 0.0, sim.gamma, 0.0, g[0], g[1], sim.n_fluid)
+        sim.cfg.rho0, 0.0, sim.cfg.gamma, 0.0, g[0], g[1], sim.n_fluid)
     np.testing.assert_allclose(f.sum(0), sim.mass.sum() * np.array(g), rtol=1e-12)  # (68)
 
 

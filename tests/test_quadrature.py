@@ -21,7 +21,8 @@ MOVING = {"attached": {"gsph_quadrature_attached_motion": "interpolated"},
 def quadrature_points(sim, x=None, rho=None):
     if x is None:
         x, _, rho = sim.unpack(sim.Y)
-    return sim.quadrature.points(sim, x, rho, sim.particle_shape_functions(x, rho))
+    return sim.quadrature.points(sim.view, x, rho, sim.mass,
+                                 sim.particle_shape_functions(x, rho))
 
 
 @pytest.fixture(scope="module", params=VARIANTS)
@@ -103,17 +104,17 @@ def test_uniform_stress_interior_equilibrium(drop):
     zero over all particles (sum_i grad N_i = 0)."""
     sim = drop
     x, v, rho = sim.unpack(sim.Y)
-    rho = np.full_like(rho, 1.01 * sim.rho0)
+    rho = np.full_like(rho, 1.01 * sim.cfg.rho0)
     q = quadrature_points(sim, x, rho)
     f, lumped, pq = forces.galerkin_forces(
         q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx, q.shape.dNy,
-        q.weights, q.density, np.zeros_like(v), sim.rho0, sim.kappa, sim.gamma,
+        q.weights, q.density, np.zeros_like(v), sim.cfg.rho0, sim.cfg.kappa, sim.cfg.gamma,
         0.0, 0.0, 0.0, sim.n_fluid)
-    p = sim.kappa * (1.01 ** sim.gamma - 1.0)
+    p = sim.cfg.kappa * (1.01 ** sim.cfg.gamma - 1.0)
     np.testing.assert_allclose(pq, p, rtol=1e-12)         # (49) of a constant
-    scale = p * q.weights.sum() / sim.h
+    scale = p * q.weights.sum() / sim.cfg.h
     assert np.abs(f.sum(0)).max() < 1e-12 * scale
-    interior = np.hypot(*x.T) < 1.0 - 4.0 * sim.h - 0.5 * sim.case.dx
+    interior = np.hypot(*x.T) < 1.0 - 4.0 * sim.cfg.h - 0.5 * sim.case.dx
     assert interior.sum() > 20
     assert np.abs(f[interior]).max() < 1e-10 * p * sim.case.dx
     # boundary particles do feel the pressure (the test can fail)
@@ -141,7 +142,7 @@ def test_consistent_mass_with_quadrature_rows(drop):
     np.testing.assert_allclose(M, ref, atol=1e-14 * np.abs(ref).max())
     _, lumped, _ = forces.galerkin_forces(
         q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx, q.shape.dNy,
-        q.weights, q.density, np.zeros_like(v), sim.rho0, 0.0, sim.gamma,
+        q.weights, q.density, np.zeros_like(v), sim.cfg.rho0, 0.0, sim.cfg.gamma,
         0.0, 0.0, 0.0, n)
     np.testing.assert_allclose(ref.sum(1), lumped, rtol=1e-11, atol=1e-15)
 
