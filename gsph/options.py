@@ -29,7 +29,9 @@ class Option:
     help: str
     choices: Sequence[str] | None = None
     group: str = "general"
-    positive: bool = False         # must be > 0 (lengths, times, counts)
+    #: a value given must be > 0 (lengths, times, counts), or >= 0; the
+    #: default need not be (-1: "not given", the case's own value)
+    positive: bool = False
     nonnegative: bool = False
 
 
@@ -62,7 +64,7 @@ declare("gsph_case", str, "dam_break", "case to run (module in cases/)",
 declare("gsph_output_dir", str, "", "directory for HDF5/XDMF/CSV/PNG output "
         "(default out/<case>)", group="run")
 declare("gsph_output_every", float, -1.0, "simulated seconds between HDF5 "
-        "outputs (<=0: the case's default)", group="run")
+        "outputs, > 0 (not given: the case's default)", group="run", positive=True)
 declare("gsph_resolution", float, 1.0, "scale factor on the case's particle "
         "density per direction (2 = half the spacing)", group="run", positive=True)
 declare("gsph_monitor_every", float, 2.0, "wall-clock seconds between progress "
@@ -215,7 +217,8 @@ def get(name: str, options: PETSc.Options | None = None) -> Any:
     """Read and validate one declared option."""
     opt = _TABLE[name]
     db = options if options is not None else PETSc.Options()
-    if db.hasName(name):
+    given = db.hasName(name)
+    if given:
         raw = db.getString(name, "")
         try:
             value = _convert(opt, raw)
@@ -230,9 +233,9 @@ def get(name: str, options: PETSc.Options | None = None) -> Any:
     if opt.type in (int, float):
         if not math.isfinite(value):
             raise OptionError(f"-{name} {value!r}: must be a finite number")
-        if opt.positive and value <= 0:
+        if given and opt.positive and value <= 0:
             raise OptionError(f"-{name} {value!r}: must be > 0")
-        if opt.nonnegative and value < 0:
+        if given and opt.nonnegative and value < 0:
             raise OptionError(f"-{name} {value!r}: must be >= 0")
     return value
 
