@@ -14,7 +14,8 @@ import os
 import numpy as np
 
 from gsph import fluid, options
-from gsph.case import CaseSetup, lattice, wall_gap
+from gsph.case import (CaseSetup, lattice, lattice_count, tank_count, tank_nodes_count,
+                       wall_gap)
 from gsph.output import write_csv
 from gsph.walls import tank, tank_boundary_nodes
 
@@ -31,6 +32,24 @@ options.declare(P + "rho0", float, 1000.0, "water density [kg/m^3]", group=GRP, 
 options.declare(P + "mu", float, 1e-3, "dynamic viscosity [kg/(m s)]", group=GRP, nonnegative=True)
 
 G = 9.81
+#: the options that set the particle count (with -gsph_resolution)
+SIZE = (P + "nx",)
+
+
+def particle_count(opts: dict) -> int:
+    """Fluid and wall particles and boundary nodes of :func:`setup`."""
+    a = options.get(P + "a")
+    L = options.get(P + "tank_length")
+    L = 8.0 * a if L <= 0 else L
+    Ht = options.get(P + "tank_height")
+    Ht = 4.0 * a if Ht <= 0 else Ht
+    nx = int(round(options.get(P + "nx") * opts["resolution"]))
+    if nx < 1:
+        return 0
+    dx = a / nx
+    return (lattice_count(0.0, a, 0.0, 2.0 * a, dx)
+            + tank_count(L, Ht, dx * opts["wall_spacing_ratio"])
+            + tank_nodes_count(L, Ht, dx, wall_gap(opts, dx), opts["hdx"]))
 
 
 def setup(opts: dict) -> CaseSetup:

@@ -17,7 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 from gsph import fluid, options
-from gsph.case import CaseSetup, lattice, wall_gap
+from gsph.case import (CaseSetup, lattice, lattice_count, tank_count, tank_nodes_count,
+                       wall_gap)
 from gsph.walls import tank, tank_boundary_nodes
 
 P = "gsph_drop_impact_"
@@ -35,6 +36,21 @@ options.declare(P + "end_time", float, 0.05, "final time [s]", group=GRP, positi
 G = 9.81
 RHO0 = 1000.0
 FRAMES = (0.005, 0.01, 0.02, 0.03, 0.0396, 0.05)
+#: the options that set the particle count (with -gsph_resolution)
+SIZE = (P + "dx",)
+
+
+def particle_count(opts: dict) -> int:
+    """Fluid and wall particles and boundary nodes of :func:`setup` (the
+    drop: its area over dx^2)."""
+    W, D = options.get(P + "width"), options.get(P + "depth")
+    R = options.get(P + "radius")
+    dx = options.get(P + "dx") / opts["resolution"]
+    gap = wall_gap(opts, dx)
+    W = max(1, int(round((W - 2.0 * gap + dx) / dx))) * dx + 2.0 * gap - dx
+    return (lattice_count(0.0, W - 2.0 * gap + dx, 0.0, D, dx) + int(np.pi * R * R / (dx * dx))
+            + tank_count(W, 2.0 * D, dx * opts["wall_spacing_ratio"])
+            + tank_nodes_count(W, 2.0 * D, dx, gap, opts["hdx"]))
 
 
 def setup(opts: dict) -> CaseSetup:

@@ -23,6 +23,15 @@ options.declare(P + "output_every", float, 0.0019, "output interval [s]",
                 group="case elliptical_drop", positive=True)
 options.declare(P + "c0", float, 1400.0, "sound speed [m/s] (as PySPH's example)",
                 group="case elliptical_drop", positive=True)
+#: the options that set the particle count (with -gsph_resolution)
+SIZE = (P + "dx",)
+
+
+def particle_count(opts: dict) -> int:
+    """The particles of :func:`setup`: the lattice points in the unit disc
+    (its area over dx^2, to a perimeter's worth)."""
+    dx = options.get(P + "dx") / opts["resolution"]
+    return int(np.pi / (dx * dx))
 
 
 def exact_semi_major_axis(t: float, A0: float = 100.0, n: int = 20000) -> float:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from gsph import fluid, options
-from gsph.case import CaseSetup, lattice, wall_gap
+from gsph.case import CaseSetup, lattice, lattice_count, polyline_count, tank_count, wall_gap
 from gsph.walls import tank, wall_polyline
 
 P = "gsph_gate_"
@@ -36,6 +36,21 @@ options.declare(P + "output_every", float, 0.02, "output interval [s]", group=GR
 G = 9.81
 RHO0 = 1000.0
 MU = 1e-3
+#: the options that set the particle count (with -gsph_resolution)
+SIZE = (P + "nx",)
+
+
+def particle_count(opts: dict) -> int:
+    """Fluid and wall particles of :func:`setup` (tank and gate)."""
+    w, H = options.get(P + "width"), options.get(P + "height")
+    nx = int(round(options.get(P + "nx") * opts["resolution"]))
+    if nx < 1:
+        return 0
+    dx = w / nx
+    ws = dx * opts["wall_spacing_ratio"]
+    return (lattice_count(0.0, w, 0.0, H, dx)
+            + tank_count(options.get(P + "tank_length"), 1.5 * H, ws)
+            + polyline_count((1.5 * H, ws, 1.5 * H), ws))
 
 
 def setup(opts: dict) -> CaseSetup:

@@ -13,7 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from gsph import fluid, options
-from gsph.case import CaseSetup, lattice, wall_gap
+from gsph.case import (CaseSetup, lattice, lattice_count, tank_count, tank_nodes_count,
+                       wall_gap)
 from gsph.walls import tank, tank_boundary_nodes
 
 P = "gsph_hydrostatic_"
@@ -27,6 +28,22 @@ options.declare(P + "rho0", float, 1000.0, "water density [kg/m^3]", group="case
 options.declare(P + "mu", float, 1e-3, "dynamic viscosity [kg/(m s)]", group="case hydrostatic", nonnegative=True)
 
 G = 9.81
+#: the options that set the particle count (with -gsph_resolution)
+SIZE = (P + "ny",)
+
+
+def particle_count(opts: dict) -> int:
+    """Fluid and wall particles and boundary nodes of :func:`setup`."""
+    W, H = options.get(P + "width"), options.get(P + "depth")
+    ny = int(round(options.get(P + "ny") * opts["resolution"]))
+    if ny < 1:
+        return 0
+    dx = H / ny
+    gap = wall_gap(opts, dx)
+    W = max(1, int(round((W - 2.0 * gap + dx) / dx))) * dx + 2.0 * gap - dx
+    return (lattice_count(0.0, W - 2.0 * gap + dx, 0.0, H, dx)
+            + tank_count(W, 1.2 * H, dx * opts["wall_spacing_ratio"])
+            + tank_nodes_count(W, 1.2 * H, dx, gap, opts["hdx"]))
 
 
 def setup(opts: dict) -> CaseSetup:

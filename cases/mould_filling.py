@@ -76,6 +76,28 @@ G = 9.81
 RHO0 = 1000.0
 #: the paper's frames, after the jet hits the core [s]
 FRAMES = (0.00576, 0.00864, 0.01224, 0.01560)
+#: the options that set the particle count (with -gsph_resolution)
+SIZE = (P + "dx",)
+
+
+def particle_count(opts: dict) -> int:
+    """Fluid and wall particles of :func:`setup` at the end of the run (the
+    most it holds: the inlet channel's and what the jet brings by the end
+    time, at most a full mould and channels)."""
+    R, rc = options.get(P + "radius"), options.get(P + "core_radius")
+    W, Wv = options.get(P + "inlet_width"), options.get(P + "vent_width")
+    y_in, y_out = options.get(P + "inlet_y"), options.get(P + "outlet_y")
+    U = options.get(P + "speed")
+    dx = options.get(P + "dx") / opts["resolution"]
+    y_mouth = -np.sqrt(max(0.0, R * R - 0.25 * W * W))
+    inlet = max(0.0, y_mouth - y_in)
+    vent = max(0.0, y_out - np.sqrt(max(0.0, R * R - 0.25 * Wv * Wv)))
+    end = options.get(P + "end_time")
+    end = (max(0.0, -rc - y_mouth) / U + FRAMES[-1]) if end <= 0 else end   # t_hit + frames
+    ncol = max(0, int(round((W - 2.0 * wall_gap(opts, dx) + dx) / dx)))
+    full = (np.pi * max(0.0, R * R - rc * rc) + W * inlet + Wv * vent) / (dx * dx)
+    walls = (2.0 * np.pi * (R + rc) + 2.0 * (inlet + vent)) / (dx * opts["wall_spacing_ratio"])
+    return int(min(full, ncol * (inlet + U * end) / dx) + walls)
 
 
 def setup(opts: dict) -> CaseSetup:

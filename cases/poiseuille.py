@@ -50,6 +50,22 @@ options.declare(P + "nu", float, 1e-6, "kinematic viscosity [m^2/s]", group=GRP,
 options.declare(P + "rho0", float, 1000.0, "density [kg/m^3]", group=GRP, positive=True)
 options.declare(P + "end_time", float, 1.0, "final time [s]", group=GRP, positive=True)
 options.declare(P + "output_every", float, 0.05, "output interval [s]", group=GRP, positive=True)
+#: the options that set the particle count (with -gsph_resolution)
+SIZE = (P + "ny",)
+
+
+def particle_count(opts: dict) -> int:
+    """Fluid and wall particles and boundary nodes of :func:`setup`."""
+    d = options.get(P + "width")
+    ny = int(round(options.get(P + "ny") * opts["resolution"]))
+    if ny < 1:
+        return 0
+    dx = d / ny
+    given = options.get(P + "length")
+    nx = max(int(round((0.5 * d if given <= 0 else given) / dx)),
+             int(math.ceil(4.0 * opts["hdx"])) + 1)
+    walls = 2 * max(1, int(round(nx * dx / (dx * opts["wall_spacing_ratio"]))))
+    return nx * ny + walls + 2 * int(math.ceil(2.0 * opts["hdx"])) * nx
 
 
 def exact_u(y, t, d, F, nu, terms: int = 200):

@@ -33,6 +33,13 @@ options.declare(P + "nx", int, 50, "particles per side (times -gsph_resolution)"
                 positive=True)
 options.declare(P + "end_time", float, 1.0, "final time [s]", group=GRP, positive=True)
 options.declare(P + "output_every", float, 0.05, "output interval [s]", group=GRP, positive=True)
+#: the options that set the particle count (with -gsph_resolution)
+SIZE = (P + "nx",)
+
+
+def particle_count(opts: dict) -> int:
+    """The particles of :func:`setup` (no walls)."""
+    return max(0, int(round(options.get(P + "nx") * opts["resolution"]))) ** 2
 
 
 def exact_velocity(x, t, L, U, nu):

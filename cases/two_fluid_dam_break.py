@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from gsph import fluid, options
-from gsph.case import CaseSetup, lattice, wall_gap
+from gsph.case import CaseSetup, lattice, lattice_count, tank_count, wall_gap
 from gsph.walls import tank
 
 P = "gsph_two_fluid_dam_break_"
@@ -44,6 +44,17 @@ options.declare(P + "end_time", float, 0.95, "final time [s]", group=GRP, positi
 
 G = 9.81
 FRAMES = (0.07, 0.13, 0.27, 0.35, 0.67, 0.95)
+#: the options that set the particle count (with -gsph_resolution)
+SIZE = (P + "dx",)
+
+
+def particle_count(opts: dict) -> int:
+    """Fluid and wall particles of :func:`setup` (both columns)."""
+    w, H = options.get(P + "width"), options.get(P + "height")
+    L, Ht = options.get(P + "tank_length"), options.get(P + "tank_height")
+    dx = options.get(P + "dx") / opts["resolution"]
+    return (2 * lattice_count(0.0, min(w, 0.5 * L), 0.0, H, dx)
+            + tank_count(L, Ht, dx * opts["wall_spacing_ratio"]))
 
 
 def setup(opts: dict) -> CaseSetup:

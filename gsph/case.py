@@ -2,6 +2,7 @@
 its own figures for ``summary.json``.  Case modules live in ``cases/``."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -101,3 +102,33 @@ def wall_gap(opts: dict, dx: float) -> float:
     Lennard-Jones cut-off r0 = wall_r0 * h (113), where the wall force is
     zero, but at least half a spacing."""
     return max(0.5 * dx, opts["wall_r0"] * opts["hdx"] * dx)
+
+
+# ------------------------------------------------ particle counts, unbuilt
+# Each case module's ``particle_count(opts)`` gives the particles and nodes
+# of its ``setup(opts)`` from these, without allocating any of them: the
+# driver's memory check (solvers/limits.py) runs before the set-up.
+def lattice_count(x0, x1, y0, y1, dx) -> int:
+    """The number of points of :func:`lattice`."""
+    return max(1, int(round((x1 - x0) / dx))) * max(1, int(round((y1 - y0) / dx)))
+
+
+def polyline_count(lengths, spacing: float) -> int:
+    """The wall particles of :func:`gsph.walls.wall_polyline` along
+    segments of ``lengths``."""
+    return sum(max(1, int(round(length / spacing))) for length in lengths) + 1
+
+
+def tank_count(length: float, height: float, spacing: float) -> int:
+    """The wall particles of :func:`gsph.walls.tank`."""
+    return polyline_count((height, length, height), spacing)
+
+
+def tank_nodes_count(length: float, height: float, dx: float, gap: float,
+                     hdx: float) -> int:
+    """The boundary nodes of :func:`gsph.walls.tank_boundary_nodes` (to a
+    row or so)."""
+    rows = int(math.ceil(2.0 * hdx)) + 1
+    inset = gap - 0.5 * dx
+    along = max(0.0, length - 2.0 * inset) / dx + 2.0 * max(0.0, height - inset) / dx
+    return int(rows * along) + 2 * rows * rows
