@@ -46,6 +46,7 @@ def _run(argv, db, unknown: list[str]) -> int:
     from gsph import options, output, restart
     from gsph.mass import MassSolveError
     from gsph.simulation import RunInterrupted, Simulation, SimulationDiverged
+    from solvers import limits
 
     try:
         rdata = None
@@ -60,8 +61,14 @@ def _run(argv, db, unknown: list[str]) -> int:
         used = restart.run_options(db)
         opts = options.read([k for k in options.table()
                              if not any(k.startswith(f"gsph_{c}_") for c in cases.CASES)])
-        case = cases.load(opts["case"]).setup(opts)
-        if opts["output_every"] > 0:
+        module = cases.load(opts["case"])
+        # before the set-up allocates anything; the CFL limit after it,
+        # since a case may choose the scheme (options.paper_case_defaults)
+        limits.check_memory(module.particle_count(opts), opts,
+                            _size_options(db, module, opts), PETSc.COMM_WORLD)
+        case = module.setup(opts)
+        limits.check_cfl(opts, db)
+        if opts["output_every"] > 0:        # given (the default -1: the case's)
             case.output_every = opts["output_every"]
             case.output_times = None
         if rdata is not None:
@@ -171,6 +178,14 @@ def _check_end(db, case, rdata) -> None:
             raise OptionError(f"-ts_max_steps {raw!r}: must be larger than "
                               + (f"the restart step {s0} (it counts the steps of "
                                  f"the whole run)" if rdata is not None else "0"))
+
+
+def _size_options(db, module, opts) -> str:
+    """The options given that set the particle count, as on the command
+    line (or the case, where none is given)."""
+    given = [n for n in (*module.SIZE, "gsph_resolution") if db.hasName(n)]
+    return (" ".join(f"-{n} {db.getString(n)}" for n in given)
+            or f"-gsph_case {opts['case']}")
 
 
 def _number(db, name: str, conv, what: str):

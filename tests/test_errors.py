@@ -1,6 +1,7 @@
 """Bad input gets one clear line and exit status 2 with nothing written;
 a diverging run stops with exit status 3, names the step, time, cause and
 worst particles, and writes failed_<step>.h5 next to intact outputs."""
+import contextlib
 import hashlib
 import os
 import shutil
@@ -8,8 +9,13 @@ import shutil
 import h5py
 import numpy as np
 import pytest
+from petsc4py import PETSc
 
+import cases
 from conftest import make_sim, run_gsph
+from gsph import options
+from gsph.options import OptionError
+from solvers import limits
 
 QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
 DROP = ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1")
@@ -81,6 +87,17 @@ BAD = [
      "the final time must be after the restart time"),
     (("-gsph_restart", "{prev}/particles_0001.h5"), "-ts_max_steps '5': must be larger "
                                                     "than the restart step 5"),
+    (("-gsph_output_every", "0"), "-gsph_output_every 0.0: must be > 0"),
+    (("-gsph_output_every", "-0.5"), "-gsph_output_every -0.5: must be > 0"),
+    (("-gsph_dam_break_nx", "100000"), "-gsph_dam_break_nx 100000: 20011200026 particles "
+                                       "need an estimated"),
+    (("-gsph_resolution", "5000"), "-gsph_resolution 5000: 20011200026 particles"),
+    (("-gsph_cfl", "5"), "-gsph_cfl 5: above the stability limit 0.4 of -gsph_scheme pc; "
+                         "valid: 0 < C <= 0.4"),
+    (("-gsph_cfl", "5", "-gsph_scheme", "leapfrog"), "-gsph_cfl 5: above the stability "
+                                                     "limit 2 of -gsph_scheme leapfrog"),
+    (("-gsph_cfl", "5", "-ts_type", "rk"), "-gsph_cfl 5: above the stability limit 2 of "
+                                           "-ts_type rk"),
 ]
 
 
@@ -177,3 +194,101 @@ def test_failed_run_keeps_outputs_and_restart_data(tmp_path):
     run_gsph("-gsph_restart", copy / frames[-1], "-gsph_dt", "-1", "-ts_max_time",
              "0.001", *QUIET)
     assert good.exists()
+
+
+# ------------------------------------------------ refused before any output
+@pytest.mark.parametrize("args, needle", [
+    (("-gsph_output_every", "0"), "-gsph_output_every 0.0: must be > 0"),
+    (("-gsph_dam_break_nx", "100000"), "of memory available (MemAvailable"),
+    (("-gsph_cfl", "5"), "-gsph_cfl 5: above the stability limit"),
+], ids=["output_every", "memory", "cfl"])
+def test_refused_with_one_line_and_no_output_directory(tmp_path, args, needle):
+    out = tmp_path / "out"
+    proc = run_gsph(*args, "-gsph_output_dir", out, *QUIET, check=False)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("gsph: error: ") and needle in lines[0]
+    assert not out.exists() and not proc.stdout.strip()
+
+
+@contextlib.contextmanager
+def given(**opts):
+    """-gsph_* options in the database while the block runs."""
+    db = PETSc.Options()
+    for k, v in opts.items():
+        db.setValue(k, str(v))
+    try:
+        yield db
+    finally:
+        for k in opts:
+            db.delValue(k)
+
+
+def general_options() -> dict:
+    cases.declare_all()
+    return options.read([k for k in options.table()
+                         if not any(k.startswith(f"gsph_{c}_") for c in cases.CASES)])
+
+
+def test_output_every_given_must_be_positive_not_given_is_the_cases():
+    for bad in ("0", "-1"):
+        with given(gsph_output_every=bad), pytest.raises(OptionError) as exc:
+            options.get("gsph_output_every")
+        assert str(exc.value) == f"-gsph_output_every {float(bad)!r}: must be > 0"
+    assert options.get("gsph_output_every") == -1.0        # the case's interval
+    with given(gsph_output_every="0.01"):
+        assert options.get("gsph_output_every") == 0.01
+
+
+@pytest.mark.parametrize("case", cases.CASES)
+def test_particle_count_without_the_set_up(case):
+    """Each case counts the particles of its set-up (fluid, walls, boundary
+    nodes) from its options; the mould the most it holds, at the end."""
+    for res in (1.0, 2.0):
+        with given(gsph_case=case, gsph_resolution=res):
+            opts = general_options()
+            module = cases.load(case)
+            n = module.particle_count(opts)
+            s = module.setup(opts)
+        built = len(s.fluid_position) + len(s.wall_position) + len(s.fixed_position)
+        tol = 0.03
+        if case == "mould_filling":      # the jet brings about 14280 by the end
+            built += 14280 * res ** 2 - len(s.fluid_position)
+            tol = 0.1
+        assert abs(n - built) <= tol * built, (n, built)
+
+
+def test_memory_estimate_refuses_before_allocating(monkeypatch):
+    monkeypatch.setattr(limits, "mem_available", lambda: 8 * 1024 ** 3)
+    with given(gsph_case="dam_break", gsph_dam_break_nx=100000):
+        opts = general_options()
+        n = cases.load("dam_break").particle_count(opts)
+    nx = 100000      # fluid 2 nx^2, walls 48 nx + 1, four rows of nodes along 16 nx
+    assert n == 2 * nx ** 2 + 48 * nx + 1 + 64 * nx + 25
+    with pytest.raises(OptionError) as exc:
+        limits.check_memory(n, opts, "-gsph_dam_break_nx 100000")
+    msg = str(exc.value)
+    assert "\n" not in msg and msg.startswith(f"-gsph_dam_break_nx 100000: {n} particles "
+                                              f"need an estimated 37.3 TiB, more than the "
+                                              f"8 GiB of memory available (MemAvailable")
+    fit = (8 * 1024 ** 3 - limits.BASE_BYTES) / limits.BYTES_PER_PARTICLE
+    assert f"at most about {fit:.3g} particles fit" in msg
+    limits.check_memory(int(0.99 * fit), opts, "fits")     # below the estimate: runs
+    consistent = dict(opts, mass="consistent", quadrature="stress_points")
+    assert limits.bytes_per_particle(consistent) == 8 * limits.bytes_per_particle(opts)
+
+
+@pytest.mark.parametrize("extra, limit, scheme", [
+    ({}, limits.CFL_LIMITS["pc"], "-gsph_scheme pc"),
+    ({"gsph_scheme": "leapfrog"}, limits.CFL_LIMITS["leapfrog"], "-gsph_scheme leapfrog"),
+    ({"ts_type": "ssp"}, limits.CFL_GENERIC, "-ts_type ssp"),
+])
+def test_cfl_above_the_schemes_stability_limit(extra, limit, scheme):
+    with given(**extra, gsph_cfl=limit) as db:
+        limits.check_cfl(general_options(), db)          # the limit itself runs
+    with given(**extra, gsph_cfl=1.01 * limit) as db, pytest.raises(OptionError) as exc:
+        limits.check_cfl(general_options(), db)
+    assert str(exc.value) == (f"-gsph_cfl {1.01 * limit:g}: above the stability limit "
+                              f"{limit:g} of {scheme}; valid: 0 < C <= {limit:g}")
+    with given(**extra) as db:
+        limits.check_cfl(general_options(), db)          # the default 0.125
