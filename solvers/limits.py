@@ -47,6 +47,10 @@ SHARED = 0.55
 # can be lower: the default is 0.125).
 CFL_LIMITS = {"pc": 0.4, "leapfrog": 2.0}
 CFL_GENERIC = 2.0               # any other -ts_type
+# Warned at the start, not refused: above the largest C that ran stably on
+# every case measured (pc: the MLS dam break's 0.15, the drop's 0.175;
+# leapfrog: the drop's 0.8).
+CFL_SAFE = {"pc": 0.15, "leapfrog": 0.8}
 
 
 def _size(b: float) -> str:
@@ -132,3 +136,16 @@ def check_cfl(opts: dict, db) -> None:
     if opts["cfl"] > limit:
         raise OptionError(f"-gsph_cfl {opts['cfl']:g}: above the stability limit "
                           f"{limit:g} of {scheme}; valid: 0 < C <= {limit:g}")
+
+
+def cfl_warning(opts: dict, db) -> str | None:
+    """A warning when the CFL constant lies above what ran stably on every
+    measured case with the scheme (but below its refusal limit)."""
+    if db.hasName("ts_type") and db.getString("ts_type", "python") != "python":
+        return None
+    safe = CFL_SAFE[opts["scheme"]]
+    if opts["cfl"] <= safe:
+        return None
+    return (f"-gsph_cfl {opts['cfl']:g}: above {safe:g}, the largest value that ran "
+            f"stably on every measured case with -gsph_scheme {opts['scheme']} "
+            f"(docs/guide.md); the run may diverge")

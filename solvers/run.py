@@ -68,6 +68,9 @@ def _run(argv, db, unknown: list[str]) -> int:
                             _size_options(db, module, opts), PETSc.COMM_WORLD)
         case = module.setup(opts)
         limits.check_cfl(opts, db)
+        warning = limits.cfl_warning(opts, db)
+        if warning is not None:
+            print(f"gsph: warning: {warning}", file=_stderr())
         if opts["output_every"] > 0:        # given (the default -1: the case's)
             case.output_every = opts["output_every"]
             case.output_times = None

@@ -292,3 +292,19 @@ def test_cfl_above_the_schemes_stability_limit(extra, limit, scheme):
                               f"{limit:g} of {scheme}; valid: 0 < C <= {limit:g}")
     with given(**extra) as db:
         limits.check_cfl(general_options(), db)          # the default 0.125
+
+
+@pytest.mark.parametrize("scheme", ["pc", "leapfrog"])
+def test_cfl_above_the_measured_stable_range_warns(scheme):
+    """Between the stable range measured on every case and the refusal
+    limit the run starts, with a warning naming the value and the range."""
+    safe = limits.CFL_SAFE[scheme]
+    with given(gsph_scheme=scheme, gsph_cfl=safe) as db:
+        assert limits.cfl_warning(general_options(), db) is None
+    with given(gsph_scheme=scheme, gsph_cfl=1.2 * safe) as db:
+        limits.check_cfl(general_options(), db)                 # not refused
+        msg = limits.cfl_warning(general_options(), db)
+    assert msg.startswith(f"-gsph_cfl {1.2 * safe:g}: above {safe:g}, the largest value")
+    assert f"-gsph_scheme {scheme}" in msg
+    with given(ts_type="rk", gsph_cfl=1.0) as db:
+        assert limits.cfl_warning(general_options(), db) is None   # only refused above 2
