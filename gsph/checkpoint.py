@@ -25,9 +25,9 @@ def restart_data(run) -> tuple[dict[str, np.ndarray], dict]:
     g = lambda a: lay.by_id(ids, a)     # noqa: E731 - rows in global id order
     rates = run.stepper.rates()
     if rates is not None:
-        data["rates"] = (rates.copy() if not lay.parallel else np.concatenate(
-            [g(rates[:d * n].reshape(n, d)).ravel(),
-             g(rates[d * n:2 * d * n].reshape(n, d)).ravel(), g(rates[2 * d * n:])]))
+        data["rates"] = np.concatenate([g(rates[:d * n].reshape(n, d)).ravel(),
+                                        g(rates[d * n:2 * d * n].reshape(n, d)).ravel(),
+                                        g(rates[2 * d * n:])])
     last = run.evaluator.last
     if last is not None:
         data["acceleration"] = g(np.asarray(last.acceleration))

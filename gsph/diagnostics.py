@@ -35,11 +35,9 @@ class Diagnostics:
         inner = float((m * fluid.tait_internal_energy(rho, rho0_p, kappa_p,
                                                       self.gamma)).sum())
         mom = (m[:, None] * vhat).sum(0)
-        if self.layout.parallel:
-            mom0, mom1, kin, pot, inner = self.layout.allreduce(
-                np.array([mom[0], mom[1], kin, pot, inner]))
-            mom = np.array([mom0, mom1])
-        return {"momentum": mom.tolist(), "kinetic": kin,
+        *mom, kin, pot, inner = (float(a) for a in self.layout.allreduce(
+            np.array([*mom, kin, pot, inner])))
+        return {"momentum": mom, "kinetic": kin,
                 "potential": pot, "internal": inner, "energy": kin + pot + inner}
 
 

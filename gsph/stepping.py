@@ -85,9 +85,9 @@ class Stepper:
         if r is not None:
             history = (r.arrays.get("rates") if r.attrs.get("scheme") == run.opts["scheme"]
                        else None)
-            if history is not None and run.layout.parallel:
+            if history is not None:       # the file's rows by id -> this rank's
                 history = checkpoint.local_packed(history, run.n_fluid_global,
-                                                  run.table.ids, run.dim)
+                                                  run.file_rows, run.dim)
             integrator.restore_history(self.ctx, run.Y, history)
 
     def rates(self, writable: bool = False) -> np.ndarray | None:
