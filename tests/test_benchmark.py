@@ -1,6 +1,7 @@
 """The dam-break benchmark script runs end to end at a tiny size and writes
 one JSON record per (size, mass) configuration."""
 import json
+import math
 import os
 import subprocess
 import sys
@@ -61,7 +62,9 @@ def test_bench_elliptical_drop_tiny_slope(tmp_path):
         assert r["n_wall"] == 0 and r["particles"] == expected_particles(r["nx"], "elliptical_drop")
         assert r["config"].startswith("elliptical_drop-") and "-gsph_elliptical_drop_dx" in r["command"]
     assert "log-log slope" in proc.stdout and "vs fluid particles" not in proc.stdout
-    assert doc["lumped_loglog_slope"] > 0
+    # a figure, not a timing assertion: 3 steps at these sizes are noise
+    # (-0.43 under load on 2026-12-15)
+    assert math.isfinite(doc["lumped_loglog_slope"])
 
 
 def test_compare_pysph_script_runs_gsph_side_tiny(tmp_path):
