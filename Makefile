@@ -9,7 +9,7 @@ export OMPI_ALLOW_RUN_AS_ROOT := 1
 export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM := 1
 export OMPI_MCA_rmaps_base_oversubscribe := 1
 
-.PHONY: install run test bench clean
+.PHONY: install run test test-long bench clean
 
 install: $(STAMP)
 
@@ -25,14 +25,18 @@ $(STAMP): setup.py constraints.txt
 	@touch $(STAMP)
 
 # Shepard functions: the linear-MLS dam break is still unstable at the front
-# toe (README, known problems); drop the option to run the MLS default.
+# toe (docs/known-problems.md); drop the option to run the MLS default.
 run: install
 	$(VENV)/bin/gsph -gsph_case dam_break -gsph_shape shepard -gsph_output_dir out/dam_break
 
 test: install
 	$(VENV)/bin/python -m pytest -q tests
 
-# The README's performance tables come from these commands (best of N runs:
+# Every case with its defaults to its own end (docs/validation.md: how long).
+test-long: install
+	$(VENV)/bin/python -m pytest -q --long -rxXs tests/test_long.py
+
+# The performance tables of docs/benchmarks.md come from these commands (best of N runs:
 # the machine is shared).
 bench: install
 	-$(VENV)/bin/python benchmarks/bench_dam_break.py --repeat 3

@@ -112,7 +112,7 @@ def main(argv=None) -> int:
     if a.migration_run:
         for r in (1, a.ranks):
             # Shepard functions: the MLS dam break stops at the front toe
-            # before 0.1 s (README, known problems)
+            # before 0.1 s (docs/known-problems.md)
             mig[r] = run(r, 60, 0, a.extra + ["-gsph_shape", "shepard"], t_end=0.05)
         table("with migrations, dam_break-10k-lumped-to-0.05s (nx 60, Shepard, to t = 0.05 s)", mig)
     if a.json:

@@ -13,8 +13,7 @@ What it does
      #384) against gsph's ``dam_break`` with the same column (a = 1 m, so the
      same 1 m x 2 m column, 2 m/s scale and 0.9 s) at ``nx = 34`` (3945
      particles, the nearest count), lumped mass, nodal quadrature, Shepard
-     functions (linear MLS does not finish the dam break yet, README
-     "Known problems");
+     functions (linear MLS does not finish the dam break yet, docs/known-problems.md);
    - PySPH ``elliptical_drop`` (5025 particles) to ``--tf-drop`` (0.0076 s)
      against gsph's ``elliptical_drop`` at dx = 0.025 (5024 particles),
      lumped mass, MLS, and for both the semi-major-axis error against the

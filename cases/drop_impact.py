@@ -2,12 +2,12 @@
 Figures 7-9: rho = 1000, mu = 0.5, about 5539 particles in a domain about
 0.1 m wide; detail frame at t = 0.0396 s).
 
-**Chosen** (documented in the README): a tank 0.1 m wide with 0.1 m walls
+**Chosen** (documented in docs/cases.md): a tank 0.1 m wide with 0.1 m walls
 holding a pool 0.05 m deep (hydrostatic (65)); a circular drop of radius
 0.01 m whose lowest point is 0.005 m above the surface, falling at 2 m/s;
 dx = 0.001 m (4950 + 316 = 5266 fluid particles; ``-gsph_resolution``
 scales it); boundary nodes with free slip at the walls (the tank's default,
-README "Boundaries"); c0 = 40 U (80 m/s): the impact's water hammer
+docs/guide.md, "Boundaries"); c0 = 40 U (80 m/s): the impact's water hammer
 drho/rho ~ U/c0; frames at 0.005, 0.01, 0.02, 0.03, 0.0396 and 0.05 s.
 summary.json: the depth of the crater (the lowest fluid particle of the
 drop) and the highest splash at the end.

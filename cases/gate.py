@@ -1,7 +1,7 @@
 """Water released by a rising gate (the paper's Figure 10, whose labels
 read 0.06 m and 0.08 m).
 
-**Chosen** (documented in the README): a water block 0.06 m wide and
+**Chosen** (documented in docs/cases.md): a water block 0.06 m wide and
 0.08 m high at the left wall of a tank 0.3 m long with 0.12 m walls, held
 by a vertical gate (a plate 0.12 m tall and one wall spacing thick, standing
 on the bottom, boundary particles with outward normals on its faces and its

@@ -17,7 +17,7 @@ Walls: the paper's boundary particles (normal Lennard-Jones forces
 support reaches): nodes of the approximation whose velocity parameters are
 the antisymmetric extension of the fluid's across the wall, and the
 reflections of the particles near a wall as extra quadrature points
-(-gsph_wall_nodes, README "Boundaries"): the essential condition through the
+(-gsph_wall_nodes, docs/guide.md, "Boundaries"): the essential condition through the
 approximation instead of the penalty (90)-(98).
 
 ``profile.csv``: ``t, l2_error, u_max, u_max_exact`` at each output (x

@@ -3,7 +3,7 @@ rho = 1000 and 2000 kg/m^3, both mu = 0.5 kg/(m s), initially confined by
 walls that vanish at t = 0, collapsing in an open tank.
 
 The paper gives no dimensions; its axes suggest a box about 1 m wide.
-**Chosen** (documented in the README): a tank 1.0 m long with walls 0.8 m
+**Chosen** (documented in docs/cases.md): a tank 1.0 m long with walls 0.8 m
 high, filled to 0.5 m: the light column at x in [0, 0.5] m, the heavy one at
 x in [0.5, 1.0] m (a lock exchange; a first choice of two 0.2 m columns in
 the corner splashed over the far wall); particle spacing 0.0125 m (3200

@@ -274,8 +274,7 @@ def case_default(opts: dict[str, Any], name: str, value: Any) -> None:
 def paper_case_defaults(opts: dict[str, Any]) -> None:
     """The defaults of the paper's example cases (a user's -gsph_shape and
     -gsph_scheme win): with Shepard functions and the leapfrog they run to
-    their last frame; linear MLS stops early at free surfaces (README,
-    known problems)."""
+    their last frame; linear MLS stops early at free surfaces (docs/known-problems.md)."""
     case_default(opts, "shape", "shepard")
     case_default(opts, "scheme", "leapfrog")
 

@@ -1,6 +1,6 @@
 """Domain decomposition for ``mpiexec -n P gsph ...``.
 
-Decisions (documented in the README, "Running with MPI"):
+Decisions (documented in docs/mpi.md):
 
 - **Subdomains**: slabs along x, the one-dimensional case of a recursive
   bisection: the P-1 cut positions are the quantiles of the fluid

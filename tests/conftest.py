@@ -60,3 +60,23 @@ def make_sim(case="elliptical_drop", output_dir=None, **opts):
     finally:
         for k in opts:
             db.delValue(k)
+
+
+def pytest_addoption(parser):
+    parser.addoption("--long", action="store_true", default=False,
+                     help="run the long lane too: every case with its defaults to "
+                          "its own end (tests marked long; make test-long)")
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "long: a case run to its own end (make test-long)")
+
+
+def pytest_collection_modifyitems(config, items):
+    import pytest
+    if config.getoption("--long"):
+        return
+    skip = pytest.mark.skip(reason="the long lane: make test-long (pytest --long)")
+    for item in items:
+        if "long" in item.keywords:
+            item.add_marker(skip)

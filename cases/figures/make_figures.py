@@ -1,11 +1,11 @@
-"""The README's frame panels from a run's output directory.
+"""The frame panels of the README and docs/cases.md from a run's output directory.
 
     .venv/bin/gsph -gsph_case two_fluid_dam_break -gsph_shape shepard -gsph_scheme leapfrog \\
         -gsph_output_dir out/two_fluid
     .venv/bin/python cases/figures/make_figures.py two_fluid_dam_break out/two_fluid
 
 (likewise ``gate out/gate``, ``drop_impact out/drop_impact`` and
-``mould_filling out/mould_filling``, with the commands of the README).  Six
+``mould_filling out/mould_filling``, with the commands of docs/cases.md).  Six
 frames after t = 0 in a 2 x 3 panel (the mould's four in 2 x 2), written to
 ``cases/figures/<case>.png``.
 """

@@ -1,0 +1,210 @@
+"""The long lane (``make test-long``, ``pytest --long``): every case run as a
+new user runs it, ``gsph -gsph_case NAME`` with its defaults, to its own
+end, and its physical figures checked at their measured precision.
+
+A case that does not reach its end yet, or misses its target, is a strict
+xfail that expects exactly the documented failure (:class:`KnownFailure`:
+exit status 3 with the documented cause inside a time window, or the
+documented figure out of its target); any other failure (a traceback, a
+refusal, another cause, another time) fails the test, and a fix turns the
+xfail into an XPASS, which fails too: update the docs and the mark then.
+How long the lane takes is in docs/validation.md.
+"""
+import json
+import math
+import re
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_gsph
+
+pytestmark = pytest.mark.long
+
+G = 9.81
+
+
+class KnownFailure(AssertionError):
+    """The documented failure of a case (docs/known-problems.md)."""
+
+
+def run_case(name, out, stop=None):
+    """``gsph -gsph_case name`` into ``out``; its summary.  ``stop``:
+    (cause, t_min, t_max) of the documented divergence, raised as
+    :class:`KnownFailure` when the run stops exactly so."""
+    proc = run_gsph("-gsph_case", name, "-gsph_output_dir", out, check=False,
+                    timeout=3600)
+    if proc.returncode == 3 and stop is not None:
+        m = re.search(r"run stopped at step (\d+), t = ([0-9.eE+-]+) s: (.*)", proc.stderr)
+        if m and stop[0] in m.group(3) and stop[1] <= float(m.group(2)) <= stop[2]:
+            raise KnownFailure(f"{name}: {m.group(0)}")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return json.loads((out / "summary.json").read_text())
+
+
+def default(name):
+    """The declared default of an option (the case's parameter)."""
+    import cases
+    from gsph import options
+    cases.declare_all()
+    return options.table()[name].default
+
+
+def ends(s, case_end):
+    assert math.isclose(s["final_time"], case_end, rel_tol=1e-9), s["final_time"]
+    assert abs(s["mass_drift"]) < 1e-9, s["mass_drift"]    # (57): 1e-16..1e-13 measured
+
+
+def last_frame(out):
+    frames = sorted(out.glob("particles_*.h5"))
+    with h5py.File(frames[-1]) as f:
+        return {k: f[k][()] for k in ("position", "pressure", "kind", "density", "velocity")}
+
+
+def front_error(out, a):
+    """max |Z - Z_exp| of the surge front against Koshizuka & Oka (1996)
+    (Z = x/a against T = t sqrt(2g/a)), over the data within the run."""
+    ref_path = ROOT + "/../shared/validation/koshizuka_oka_1996_front.csv"
+    rows = [l for l in open(ref_path) if l[0] not in "#T"]
+    ref = np.array([[float(x) for x in l.split(",")] for l in rows])
+    f = np.genfromtxt(out / "front.csv", delimiter=",", names=True)
+    T, Z = f["t"] * np.sqrt(2 * G / a), f["x_front"] / a
+    m = ref[:, 0] <= T.max()
+    return float(np.max(np.abs(np.interp(ref[m, 0], T, Z) - ref[m, 1])))
+
+
+@pytest.mark.xfail(strict=True, raises=KnownFailure,
+                   reason="linear MLS: the front toe stops the run at t = 0.055 s "
+                          "(docs/known-problems.md 2)")
+def test_dam_break(tmp_path):
+    s = run_case("dam_break", tmp_path, ("density outside [0.5, 2] rho0", 0.045, 0.065))
+    ends(s, 0.3)
+    assert s["wall_crossings"] == 0
+    # the front leads the experiment, whose gate took time to lift: with
+    # Shepard functions (make run) by at most 0.51 a (2026-12-15)
+    assert front_error(tmp_path, s["a"]) < 0.6
+
+
+def test_elliptical_drop(tmp_path):
+    s = run_case("elliptical_drop", tmp_path)
+    ends(s, 0.0076)
+    assert s["error"] < 1e-3            # 3.39e-4 measured (2026-12-15)
+    assert abs(s["energy_drift"]) < 2.1e-3   # 7.07e-4 measured
+
+
+@pytest.mark.xfail(strict=True, raises=KnownFailure,
+                   reason="the Lagrangian lattice distorts at the stagnation points: "
+                          "the density check stops the run at t = 0.174 s "
+                          "(docs/known-problems.md 4)")
+def test_taylor_green(tmp_path):
+    s = run_case("taylor_green", tmp_path, ("density outside [0.5, 2] rho0", 0.16, 0.19))
+    ends(s, 1.0)
+    assert s["error"] < 0.03
+
+
+def raw_pressure_rms(out, depth, rho0):
+    """RMS of the particle pressures against rho0 g (H - y) over the fluid,
+    in units of rho0 g H (y from the initial bottom of the water), at the
+    last frame: the raw field, not a fitted line."""
+    first = sorted(out.glob("particles_*.h5"))[0]
+    with h5py.File(first) as f:
+        fl = f["kind"][()].ravel() == 0
+        y_bottom = f["position"][()][fl, 1].min()
+    fr = last_frame(out)
+    fl = fr["kind"].ravel() == 0
+    y = fr["position"][fl, 1]
+    dy = np.diff(np.unique(np.round(y, 9)))
+    y0 = y_bottom - 0.5 * np.median(dy[dy > 0]) if len(dy) else y_bottom
+    exact = rho0 * G * (depth - (y - y0))
+    return float(np.sqrt(np.mean((fr["pressure"].ravel()[fl] - exact) ** 2)) / (rho0 * G * depth))
+
+
+@pytest.mark.xfail(strict=True, raises=KnownFailure,
+                   reason="the tank drifts after 0.5 s: raw pressures 41 % RMS off "
+                          "rho0 g (H - y) at 1 s, max speed 6.7 % of sqrt(gH) "
+                          "(docs/known-problems.md 2)")
+def test_hydrostatic(tmp_path):
+    s = run_case("hydrostatic", tmp_path)
+    ends(s, 1.0)
+    rms = raw_pressure_rms(tmp_path, s["depth"], default("gsph_hydrostatic_rho0"))
+    # the targets: a clean field (0.018 at 0.5 s, 0.41 at 1 s measured on
+    # 2026-12-15) and the fluid at rest (1 % of sqrt(gH))
+    if rms > 0.03 or s["max_speed"] > 0.01 * s["sqrt_gH"]:
+        raise KnownFailure(f"raw pressure RMS {rms:.3f} rho0 g H, max speed "
+                           f"{s['max_speed'] / s['sqrt_gH']:.3%} of sqrt(gH)")
+    assert abs(s["bottom_pressure"] / s["bottom_pressure_exact"] - 1.0) < 0.01
+
+
+def test_poiseuille(tmp_path):
+    s = run_case("poiseuille", tmp_path)
+    ends(s, 1.0)
+    assert s["error"] < 0.018          # 5.86e-3 measured (2026-12-15)
+    assert abs(s["u_max"] / s["u_max_exact"] - 1.0) < 0.013     # 4.2e-3 measured
+
+
+def test_gate(tmp_path):
+    s = run_case("gate", tmp_path)
+    ends(s, 0.2)
+    assert s["wall_crossings"] == 0
+    assert math.isclose(s["gate_lift"], 0.7 * 0.2, rel_tol=1e-12)    # 0.7 m/s for 0.2 s
+    # the water has run out under the gate: front at 0.246 m (2026-12-15),
+    # past the gate and inside the tank
+    assert s["gate_x"] < s["x_front_final"] < s["tank_length"]
+
+
+def test_two_fluid_dam_break(tmp_path):
+    s = run_case("two_fluid_dam_break", tmp_path)
+    ends(s, 0.95)
+    assert s["com_time"] == [0.0, 0.07, 0.13, 0.27, 0.35, 0.67, 0.95]
+    assert abs(s["mass_heavy"] / s["mass_light"] - 2.0) < 1e-9
+    # the heavy fluid runs under the light one: centre-of-mass heights from
+    # 0.255 m both to 0.138 m and 0.334 m at 0.95 s (2026-12-15)
+    heavy, light = s["com_height_heavy"], s["com_height_light"]
+    assert heavy[-1] < heavy[0] - 0.09 and light[-1] > light[0] + 0.05
+    # densities from continuity alone, each fluid against its own rho0:
+    # [0.938, 1.053] and [0.965, 1.037] measured over the frames
+    for name in ("light", "heavy"):
+        lo, hi = s[f"density_ratio_{name}"]
+        assert 0.9 < lo and hi < 1.1, (name, lo, hi)
+    fr = last_frame(tmp_path)
+    assert np.isfinite(fr["position"]).all()
+
+
+def frame_density_range(out):
+    """(min, max) of rho/rho0 over the fluid at every output frame but the first."""
+    lo, hi = np.inf, -np.inf
+    for path in sorted(out.glob("particles_*.h5"))[1:]:
+        with h5py.File(path) as f:
+            fl = f["kind"][()].ravel() == 0
+            r = f["density"][()].ravel()[fl] / 1000.0
+        lo, hi = min(lo, r.min()), max(hi, r.max())
+    return lo, hi
+
+
+def test_drop_impact(tmp_path):
+    s = run_case("drop_impact", tmp_path)
+    ends(s, 0.05)
+    # the drop opens a crater below the pool's surface (bottom 0.031 m under
+    # the surface at 0.050 m, recorded 2026-12-14)
+    assert s["crater_bottom"] < s["pool_surface_initial"] - 0.01
+    lo, hi = frame_density_range(tmp_path)
+    assert 0.97 < lo and hi < 1.03, (lo, hi)     # [0.990, 1.010] recorded
+
+
+def test_mould_filling(tmp_path):
+    s = run_case("mould_filling", tmp_path)
+    assert s["final_time"] > 0.018             # the last of the paper's frames (18.1 ms)
+    assert abs(s["mass_drift"]) < 1e-9
+    # inflow and outflow: 13,860 entered and 359 left (recorded 2026-12-14);
+    # the count and the mass identity hold exactly
+    assert s["n_fluid"] == s["n_fluid_initial"] + s["n_injected"] - s["n_removed"]
+    expected = s["total_mass_initial"] + s["mass_injected"] - s["mass_removed"]
+    assert abs(s["total_mass_final"] - expected) <= 1e-12 * expected
+    assert s["n_injected"] > 13000 and s["n_removed"] > 0
+    assert s["wall_crossings"] == 0
+    # the jet reaches the core when the kinematics say it does (2.498 ms
+    # against the computed t_hit 2.507 ms)
+    assert abs(s["core_contact_time"] - s["t_hit"]) < 0.02 * s["t_hit"]
+    lo, hi = s["density_ratio"]
+    assert 0.9 < lo and hi < 1.1, (lo, hi)      # 0.936-1.063 over every step
