@@ -12,8 +12,9 @@ from conftest import make_sim, run_gsph
 from gsph import forces, options
 from gsph.cells import dual_cloud, lattice_origin, occupied_cells
 from gsph.mass import consistent_mass_csr
-from gsph.quadrature import QUADRATURES
+from gsph.quadrature import quadratures
 
+QUADRATURES = quadratures()
 VARIANTS = list(QUADRATURES)
 MOVING = {"attached": {"gsph_quadrature_attached_motion": "interpolated"},
           "stress_points": {}, "nodal_stress": {}}
