@@ -1,5 +1,6 @@
 """Shared test helpers.  petsc4py is initialised once with no options."""
 import os
+import re
 import subprocess
 import sys
 
@@ -21,6 +22,32 @@ def run_gsph(*args, check=True, timeout=600):
         raise AssertionError(f"gsph {' '.join(map(str, args))} exited "
                              f"{proc.returncode}\n{proc.stdout}\n{proc.stderr}")
     return proc
+
+
+class DocumentedFailure(Exception):
+    """A run stopped the way docs/known-problems.md says.  The strict xfails
+    expect this class only (``xfail(strict=True, raises=DocumentedFailure)``):
+    a traceback, a refusal, another cause or another time is a real failure."""
+
+
+_STOPPED = re.compile(r"^gsph: run stopped at step (\d+), t = (\S+) s: (.*)$", re.M)
+
+
+def stopped_as_documented(proc, cause, t_window):
+    """Raise :class:`DocumentedFailure` if the run ``proc`` ended with exit
+    status 3, the check's message ``cause`` and a time in ``t_window``
+    (s, inclusive); an AssertionError if it failed in any other way.  A run
+    that ends normally returns: the test's own checks decide then (a strict
+    xfail that passes is reported)."""
+    if proc.returncode == 0:
+        return
+    m = _STOPPED.search(proc.stderr)
+    if proc.returncode == 3 and m is not None and cause in m.group(3):
+        step, t = int(m.group(1)), float(m.group(2))
+        if t_window[0] <= t <= t_window[1]:
+            raise DocumentedFailure(f"step {step}, t = {t:g} s: {m.group(3)}")
+    raise AssertionError(f"not the documented failure ({cause!r} at t in {t_window} s): "
+                         f"exit status {proc.returncode}\n{proc.stderr[-3000:]}")
 
 
 def run_mpi(n, *args, check=True, timeout=600):

@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_gsph
+from conftest import ROOT, DocumentedFailure, run_gsph, stopped_as_documented
 from gsph.output import OUTPUT_FIELDS
 
 QUIET = ("-gsph_monitor_every", "-1")
@@ -41,15 +41,22 @@ def test_elliptical_drop_consistent_wendland_within_one_percent(tmp_path):
     assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.01 * s["semi_major_axis_exact"]
 
 
-@pytest.mark.xfail(strict=True, reason="consistent mass with nodal quadrature is "
-                   "unstable at the default CFL: the interpolation matrix N_j(x_i) "
-                   "is near-singular for the cubic spline at h = 1.3 dx (see README)")
+DENSITY_CHECK = "density outside [0.5, 2] rho0"
+
+
+@pytest.mark.xfail(strict=True, raises=DocumentedFailure,
+                   reason="consistent mass with nodal quadrature and the cubic spline "
+                   "at h = 1.3 dx: N_j(x_i) is near-singular, the density check stops "
+                   "the drop at step 125, t = 0.000245 s (known problems 1)")
 def test_elliptical_drop_consistent_within_one_percent(tmp_path):
-    run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
-             "-gsph_mass", "consistent", "-gsph_output_dir", tmp_path, "-gsph_png", "0",
-             "-gsph_mass_solver", "assembled", "-mass_ksp_type", "preonly",
-             "-mass_pc_type", "cholesky", *QUIET)
+    """The default consistent configuration: -gsph_mass consistent alone
+    (cubic spline, factored solve, CFL 0.125)."""
+    proc = run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+                    "-gsph_mass", "consistent", "-gsph_output_dir", tmp_path, "-gsph_png", "0",
+                    *QUIET, check=False)
+    stopped_as_documented(proc, DENSITY_CHECK, (1.5e-4, 4e-4))
     s = summary(tmp_path)
+    assert s["mass"] == "consistent" and s["kernel"] == "cubic"
     assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.01 * s["semi_major_axis_exact"]
 
 
@@ -223,12 +230,15 @@ def test_dam_break_full_run_never_crosses_a_wall(tmp_path):
     assert s["x_front_final"] > 0.9 * s["tank_length"]
 
 
-@pytest.mark.xfail(strict=True, reason="linear MLS: particles clump at the front toe "
-                   "and the density check stops the run (README, known problems 2)")
+@pytest.mark.xfail(strict=True, raises=DocumentedFailure,
+                   reason="linear MLS: particles clump at the front toe and the density "
+                   "check stops the run, at nx 10 at step 1746, t = 0.1028 s "
+                   "(known problems 2)")
 def test_dam_break_default_mls_runs_to_the_end(tmp_path):
     proc = run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "10",
                     "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET, check=False)
-    assert proc.returncode == 0 and summary(tmp_path)["wall_crossings"] == 0
+    stopped_as_documented(proc, DENSITY_CHECK, (0.07, 0.14))
+    assert summary(tmp_path)["wall_crossings"] == 0
 
 
 def test_misspelled_option_is_reported(tmp_path):

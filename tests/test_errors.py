@@ -3,6 +3,7 @@ a diverging run stops with exit status 3, names the step, time, cause and
 worst particles, and writes failed_<step>.h5 next to intact outputs."""
 import contextlib
 import hashlib
+import json
 import os
 import shutil
 
@@ -181,19 +182,59 @@ def test_check_state_names_cause_and_worst_particle(spoil, cause, worst):
 
 
 def test_failed_run_keeps_outputs_and_restart_data(tmp_path):
-    """The last good output of a diverging run stays readable and restartable."""
+    """The last good output of a diverging run stays readable and restartable:
+    a copy of it continues with the adaptive step to the end, the run's own
+    directory is left as it was."""
     out = tmp_path / "run"
     proc = run_gsph(*DROP, "-gsph_dt", "1e-4", "-gsph_elliptical_drop_output_every",
                     "0.0002", "-gsph_output_dir", out, *QUIET, check=False)
     assert proc.returncode == 3
     frames = sorted(p for p in os.listdir(out) if p.startswith("particles_"))
-    good = out / frames[-1]
+    with h5py.File(out / frames[-1], "r") as f:
+        good_step, good_time = int(f.attrs["step"]), float(f.attrs["time"])
+        assert np.isfinite(f["position"][...]).all() and "restart" in f
+    assert good_step > 0
     copy = tmp_path / "copy"
     shutil.copytree(out, copy)
+    before = snapshot(out)
     # continue the last good state with the adaptive step: it runs
     run_gsph("-gsph_restart", copy / frames[-1], "-gsph_dt", "-1", "-ts_max_time",
              "0.001", *QUIET)
-    assert good.exists()
+    s = json.loads((copy / "summary.json").read_text())
+    assert s["restarted_from"] == str(copy / frames[-1])
+    assert s["final_time"] == pytest.approx(0.001, abs=1e-12)
+    assert s["steps"] > good_step and s["steps_this_run"] == s["steps"] - good_step
+    last = sorted(p for p in os.listdir(copy) if p.startswith("particles_"))[-1]
+    assert last > frames[-1]                       # it wrote on from the good frame
+    with h5py.File(copy / last, "r") as f:
+        assert f.attrs["time"] > good_time and np.isfinite(f["velocity"][...]).all()
+    assert snapshot(out) == before                 # the failed run's files untouched
+
+
+def test_documented_failure_is_only_the_documented_one():
+    """The strict xfails expect DocumentedFailure: exit status 3 with the
+    cause and a time in the window; a traceback, a refusal, another cause or
+    another time is an AssertionError (a real failure); a finished run
+    returns (the test's checks decide)."""
+    from types import SimpleNamespace
+
+    from conftest import DocumentedFailure, stopped_as_documented
+    stop = ("gsph: case x\ngsph: run stopped at step 89, t = 0.000815248 s: density "
+            "outside [0.5, 2] rho0 in 12 particles; worst particles (ids) [29]\n")
+    cause = "density outside [0.5, 2] rho0"
+    with pytest.raises(DocumentedFailure, match="step 89, t = 0.000815248 s"):
+        stopped_as_documented(SimpleNamespace(returncode=3, stderr=stop), cause,
+                              (0.0006, 0.0011))
+    for rc, err, window in ((1, "Traceback (most recent call last):\n", (0.0006, 0.0011)),
+                            (2, "gsph: error: -gsph_cfl 5: above the stability limit\n",
+                             (0.0006, 0.0011)),
+                            (3, stop.replace("density outside", "non-finite"), (0.0006, 0.0011)),
+                            (3, stop, (0.001, 0.002)),
+                            (1, stop, (0.0006, 0.0011))):
+        with pytest.raises(AssertionError, match="not the documented failure"):
+            stopped_as_documented(SimpleNamespace(returncode=rc, stderr=err), cause, window)
+    assert stopped_as_documented(SimpleNamespace(returncode=0, stderr=""), cause,
+                                 (0.0, 1.0)) is None
 
 
 # ------------------------------------------------ refused before any output

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import make_sim, run_gsph
+from conftest import DocumentedFailure, make_sim, run_gsph, stopped_as_documented
 from gsph.neighbors import neighbor_lists
 from gsph.periodic import Periodic
 from gsph.shape import shape_functions
@@ -116,12 +116,15 @@ def test_taylor_green_decay_until_the_lattice_distorts(tmp_path):
     assert np.all(np.abs(decay[:, 1] / decay[:, 2] - 1) < 0.01)
 
 
-@pytest.mark.xfail(strict=True, reason="Lagrangian MLS: the stagnation-point strain "
-                   "stretches the lattice beyond the kernel support (README, known problems)")
+@pytest.mark.xfail(strict=True, raises=DocumentedFailure,
+                   reason="Lagrangian MLS: the stagnation-point strain stretches the "
+                   "lattice beyond the kernel support, the density check stops the "
+                   "30 x 30 run at step 569, t = 0.2816 s (known problems 4)")
 def test_taylor_green_runs_to_half_a_second(tmp_path):
     proc = run_gsph("-gsph_case", "taylor_green", "-gsph_taylor_green_nx", "30",
                     "-ts_max_time", "0.5", "-gsph_output_dir", tmp_path, *QUIET, check=False)
-    assert proc.returncode == 0
+    stopped_as_documented(proc, "density outside [0.5, 2] rho0", (0.2, 0.35))
+    assert summary(tmp_path)["final_time"] == pytest.approx(0.5)
 
 
 @pytest.mark.parametrize("nodes, bound", [("freeslip", 0.1), ("none", None)])

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import make_sim, run_gsph
+from conftest import DocumentedFailure, make_sim, run_gsph, stopped_as_documented
 from gsph import forces, options
 from gsph.cells import dual_cloud, lattice_origin, occupied_cells
 from gsph.mass import consistent_mass_csr
@@ -211,42 +211,50 @@ def test_moving_points_state_round_trip(variant):
     other.destroy()
 
 
+# the documented stop of the two unstable variants (known problems 5): the
+# reason, and the window of simulated time the density check stops them in
 DROP_XFAIL = {
-    "background": "occupied-cell area falls from 3.16 to 2.84 (-10 %) by step 75 "
-                  "as particles change cells; density check fails at step 89 "
-                  "(t = 0.0008 s), also at CFL 0.05 and with the leapfrog",
-    "nodal_stress": "mode of the free-surface rows at the drop's tips grows from "
-                    "t ~ 0.005 s; density check fails at step 649 (t = 0.0069 s), "
-                    "at the same time with CFL 0.05 and the leapfrog",
+    "background": ("occupied-cell area falls from 3.16 to 2.84 (-10 %) by step 75 "
+                   "as particles change cells; density check fails at step 89 "
+                   "(t = 0.000815 s), also at CFL 0.05 and with the leapfrog",
+                   (0.0006, 0.0011)),
+    "nodal_stress": ("mode of the free-surface rows at the drop's tips grows from "
+                     "t ~ 0.005 s; density check fails at step 649 (t = 0.00688 s), "
+                     "at the same time with CFL 0.05 and the leapfrog", (0.006, 0.0075)),
 }
 
 
-def _drop_case(variant, extra):
-    return pytest.param(variant, extra, id=variant + "".join(
+def _drop_case(variant, extra, tol=None):
+    return pytest.param(variant, extra, tol, id=variant + "".join(
         f"-{v}" for v in extra.values()), marks=(
-        [pytest.mark.xfail(strict=True, reason=DROP_XFAIL[variant])]
+        [pytest.mark.xfail(strict=True, raises=DocumentedFailure,
+                           reason=DROP_XFAIL[variant][0])]
         if variant in DROP_XFAIL else []))
 
 
-@pytest.mark.parametrize("variant,extra", [
-    _drop_case("background", {}),
-    _drop_case("attached", {}),
-    _drop_case("attached", {"gsph_quadrature_attached_motion": "interpolated"}),
-    _drop_case("stress_points", {}),
-    _drop_case("nodal_stress", {}),
+@pytest.mark.parametrize("variant,extra,tol", [
+    _drop_case("background", {}, 0.01),
+    # tolerances: 3x the measured error of the semi-major axis (2026-12-15)
+    _drop_case("attached", {}, 0.001),                 # measured -0.032 %
+    _drop_case("attached", {"gsph_quadrature_attached_motion": "interpolated"},
+               0.009),                                 # measured +0.30 %
+    _drop_case("stress_points", {}, 0.0035),           # measured -0.11 %
+    _drop_case("nodal_stress", {}, 0.01),
 ])
-def test_elliptical_drop(variant, extra, tmp_path):
-    """Monaghan's drop (316 particles) to t = 0.0076 s: semi-major axis
-    within 1 % of the exact one.  Run by the driver (a failed run ends its
-    own process)."""
+def test_elliptical_drop(variant, extra, tol, tmp_path):
+    """Monaghan's drop (316 particles) to t = 0.0076 s: the semi-major axis
+    within ``tol`` of the exact one (the target: 1 %).  Run by the driver (a
+    failed run ends its own process)."""
     args = ["-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
             "-gsph_quadrature", variant, "-gsph_output_dir", tmp_path,
             "-gsph_png", "0", "-gsph_monitor_every", "-1"]
     for k, v in extra.items():
         args += [f"-{k}", v]
     proc = run_gsph(*args, check=False)
+    if variant in DROP_XFAIL:
+        stopped_as_documented(proc, "density outside [0.5, 2] rho0", DROP_XFAIL[variant][1])
     assert proc.returncode == 0, proc.stderr[-2000:]
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["quadrature"] == variant
-    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.01 * s["semi_major_axis_exact"]
+    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < tol * s["semi_major_axis_exact"]
     assert s["semi_major_axis"] > 1.9
