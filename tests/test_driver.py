@@ -145,8 +145,9 @@ def test_dam_break_runs_and_stays_in_the_tank(dam_break):
     assert s["n_fluid"] == 200 and s["steps"] > 10
     assert abs(s["final_time"] - 0.06) < 1e-12
     assert s["wall_crossings"] == 0
-    assert s["total_mass_final"] == pytest.approx(s["total_mass_initial"], rel=1e-14)
-    assert s["total_lumped_mass_final"] == pytest.approx(s["total_mass_initial"], rel=1e-10)
+    # (57): the row sums of the final evaluation carry the physical mass
+    # (measured 0; 2 ulps allowed)
+    assert abs(s["mass_drift"]) < 5e-16
     assert "step" in proc.stdout and "ETA" in proc.stdout     # progress line
     front = np.loadtxt(os.path.join(d, "front.csv"), delimiter=",", skiprows=1)
     with open(os.path.join(d, "front.csv")) as f:

@@ -7,6 +7,8 @@ from petsc4py import PETSc
 
 from conftest import make_sim
 from gsph.mass import ConsistentMass, MassSolveError, consistent_mass_csr
+from gsph.neighbors import neighbor_lists
+from gsph.shape import shape_functions
 
 
 @pytest.fixture(scope="module")
@@ -21,18 +23,30 @@ def drop():
     sim.destroy()
 
 
-def dense_mass(sim, ev, rho):
-    sf = ev.shape_particles
-    n = sim.n_fluid
+def shape_matrix(sim, x, rho):
+    """Dense N_kj = N_j(x_k) from gsph.shape for the same points, apart from
+    the evaluation that made ``ev.shape_particles`` (the fused nodal pass)."""
+    vol = sim.mass / rho
+    ip, ind = neighbor_lists(x, x, sim.cfg.cutoff, sim.cfg.box)
+    sf = shape_functions(x, x, vol, ip, ind, sim.cfg.h, sim.cfg.kernel_id, sim.opts["shape"],
+                         sim.opts["weight"], sim.opts["mls_cond_max"])
+    n = len(x)
     N = np.zeros((n, n))
     for k in range(n):
         s = slice(sf.indptr[k], sf.indptr[k + 1])
         N[k, sf.indices[s]] = sf.N[s]
+    return N
+
+
+def dense_mass(sim, x, rho):
+    N = shape_matrix(sim, x, rho)
     W = sim.mass / rho
     return N.T @ np.diag(rho * W) @ N       # (42) m_ij = sum_k rho_k N_i N_j W_k
 
 
 def test_consistent_mass_matches_definition(drop):
+    """The CSR of (42) from the run's shape functions against N^T D N of an
+    independent dense N (measured 1.9e-16 of max |m_ij|)."""
     sim, x, rho, ev = drop
     sf = ev.shape_particles
     n = sim.n_fluid
@@ -42,77 +56,85 @@ def test_consistent_mass_matches_definition(drop):
     M = np.zeros((n, n))
     for i in range(n):
         M[i, mi[mp[i]:mp[i + 1]]] = mv[mp[i]:mp[i + 1]]
-    ref = dense_mass(sim, ev, rho)
-    np.testing.assert_allclose(M, ref, atol=1e-14 * np.abs(ref).max())
-    np.testing.assert_allclose(M, M.T, atol=1e-14 * np.abs(ref).max())
+    ref = dense_mass(sim, x, rho)
+    np.testing.assert_allclose(M, ref, rtol=0, atol=1e-15 * np.abs(ref).max())
+    np.testing.assert_allclose(M, M.T, rtol=0, atol=1e-15 * np.abs(ref).max())
 
 
 def test_row_sums_equal_lumped_and_total_mass(drop):
+    """The evaluation's row-sum masses (56) against the row sums of the
+    independent (42) (measured 6.7e-16 relative), their total against the
+    physical mass (57) (measured 1.4e-16)."""
     sim, x, rho, ev = drop
-    ref = dense_mass(sim, ev, rho)
-    np.testing.assert_allclose(ref.sum(1), ev.lumped_mass, rtol=1e-12)   # (56)
-    assert abs(ev.lumped_mass.sum() - sim.mass.sum()) < 1e-12 * sim.mass.sum()  # (57)
+    ref = dense_mass(sim, x, rho)
+    np.testing.assert_allclose(ref.sum(1), ev.lumped_mass, rtol=2e-15, atol=0)   # (56)
+    assert abs(ev.lumped_mass.sum() - sim.mass.sum()) < 5e-16 * sim.mass.sum()  # (57)
 
 
 def test_ksp_solves_consistent_system(drop):
+    """The default (assembled) solve from a zero guess: residual against the
+    independent M (measured 7.8e-13 of max |F|)."""
     sim, x, rho, ev = drop
     sf = ev.shape_particles
     n = sim.n_fluid
     cm = ConsistentMass()
     M = cm.assemble(sf.indptr, sf.indices, sf.N, sim.mass, n)
     assert M.getType() in ("seqaij", "aij")
-    ref = dense_mass(sim, ev, rho)
+    ref = dense_mass(sim, x, rho)
     a_true = np.column_stack([np.sin(3 * x[:, 0]), np.cos(2 * x[:, 1])])
     F = ref @ a_true
     a = cm.solve(F, np.zeros_like(F))
-    np.testing.assert_allclose(ref @ a, F, atol=1e-9 * np.abs(F).max())
+    np.testing.assert_allclose(ref @ a, F, rtol=0, atol=2.5e-12 * np.abs(F).max())
     assert cm.iterations[-1] > 0
     cm.destroy()
 
 
-@pytest.mark.parametrize("solver", ["factored", "assembled"])
-def test_both_solvers_give_the_exact_acceleration(drop, solver):
-    """M a = F with F = M a_true for a smooth a_true: the factored solve
-    (N^T y = F, N a = y / (rho W), M never formed) and the assembled one
-    recover a_true, and their M a equals F (dense M of (42))."""
+# measured (2026-12-15): relative residual of M a = F, error of a
+SOLVE_TOL = {"factored": (2e-13, 3e-10),      # 6.0e-14, 9.8e-11 (32 iterations)
+             "assembled": (2.5e-12, 4e-10)}   # 7.8e-13, 1.2e-10 (825 iterations)
+
+
+@pytest.mark.parametrize("solver, guess", [("factored", 0.1), ("assembled", None)])
+def test_both_solvers_give_the_exact_acceleration(drop, solver, guess):
+    """M a = F with F = M a_true for a smooth a_true, M of (42) from an
+    independent dense N: the factored solve (N^T y = F, N a = y / (rho W),
+    M never formed) from a guess off by 0.1 and the assembled one from zero
+    recover a_true, and their M a equals F."""
     sim, x, rho, ev = drop
     sf = ev.shape_particles
     n = sim.n_fluid
-    ref = dense_mass(sim, ev, rho)
+    ref = dense_mass(sim, x, rho)
     a_true = np.column_stack([np.sin(3 * x[:, 0]), np.cos(2 * x[:, 1])])
     F = ref @ a_true
     cm = ConsistentMass(solver=solver)
     op = cm.assemble(sf.indptr, sf.indices, sf.N, sim.mass, n)
     assert op.getSize() == (n, n)
-    guess = a_true + 0.1       # the previous acceleration stands in as the guess
-    a = cm.solve(F, guess)
-    np.testing.assert_allclose(ref @ a, F, atol=1e-10 * np.abs(F).max())
-    np.testing.assert_allclose(a, a_true, atol=1e-8 * np.abs(a_true).max())
+    g = np.zeros_like(a_true) if guess is None else a_true + guess
+    g0 = g.copy()
+    a = cm.solve(F, g)
+    res, err = SOLVE_TOL[solver]
+    np.testing.assert_allclose(ref @ a, F, rtol=0, atol=res * np.abs(F).max())
+    np.testing.assert_allclose(a, a_true, rtol=0, atol=err * np.abs(a_true).max())
     assert cm.iterations[-1] > 0
-    np.testing.assert_array_equal(guess, a_true + 0.1)      # the guess is not touched
+    np.testing.assert_array_equal(g, g0)      # the guess is not touched
     cm.destroy()
 
 
 def test_factored_operator_is_the_shape_matrix(drop):
-    """The factored solver's Mat holds N_kj = N_j(x_k), rows sorted, so
-    N^T diag(rho W) N is (42)'s M."""
+    """The factored solver's Mat holds N_kj = N_j(x_k) of an independent
+    dense N, rows sorted, so N^T diag(rho W) N is (42)'s M."""
     sim, x, rho, ev = drop
     sf = ev.shape_particles
     n = sim.n_fluid
     cm = ConsistentMass(solver="factored")
     A = cm.assemble(sf.indptr, sf.indices, sf.N, sim.mass, n)
-    Nd = np.zeros((n, n))
-    for k in range(n):
-        s = slice(sf.indptr[k], sf.indptr[k + 1])
-        Nd[k, sf.indices[s]] = sf.N[s]
+    Nd = shape_matrix(sim, x, rho)
     ip, ind, val = A.getValuesCSR()
     got = np.zeros((n, n))
     for k in range(n):
         assert np.all(np.diff(ind[ip[k]:ip[k + 1]]) > 0)
         got[k, ind[ip[k]:ip[k + 1]]] = val[ip[k]:ip[k + 1]]
     np.testing.assert_array_equal(got, Nd)
-    np.testing.assert_allclose(Nd.T @ np.diag(sim.mass) @ Nd, dense_mass(sim, ev, rho),
-                               atol=1e-14 * np.abs(Nd).max() * sim.mass.max())
     cm.destroy()
 
 

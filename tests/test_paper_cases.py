@@ -45,7 +45,8 @@ def test_each_particle_uses_its_own_material():
 
 
 def test_two_fluid_dam_break_invariants(tmp_path):
-    """A few hundred steps at low resolution: each fluid's mass constant, no
+    """A few hundred steps at low resolution: the row-sum masses carry each
+    fluid's mass, no
     particle inside a wall, each fluid's densities within 3 % of its
     reference, frames as HDF5 + PNG with the fluid id, centre-of-mass
     heights reported."""
@@ -55,7 +56,8 @@ def test_two_fluid_dam_break_invariants(tmp_path):
     with open(tmp_path / "summary.json") as f:
         s = json.load(f)
     assert s["com_time"][-1] == 0.07 and len(s["com_height_light"]) == 2
-    assert s["total_mass_final"] == s["total_mass_initial"]
+    # (57): the lumped row sums carry the physical mass (measured 1.6e-16)
+    assert abs(s["mass_drift"]) < 5e-16
     assert abs(s["mass_heavy"] / s["mass_light"] - 2.0) < 1e-9
     for name in ("light", "heavy"):
         lo, hi = s[f"density_ratio_{name}"]
@@ -81,13 +83,15 @@ def test_several_fluids_need_nodal_quadrature(tmp_path):
 def test_gate_rises_and_the_water_runs_out_under_it(tmp_path):
     """Moving walls: the gate's boundary particles are written where they
     are (lifted 0.7 t), the water passes under the gate and nothing crosses
-    a wall; densities within 3 % of the reference, mass constant."""
+    a wall; densities within 3 % of the reference, the row-sum masses carry
+    the mass (57)."""
     run_gsph("-gsph_case", "gate", "-gsph_resolution", "0.5", "-gsph_shape", "shepard",
              "-gsph_scheme", "leapfrog", "-ts_max_time", "0.06", "-gsph_gate_output_every",
              "0.03", "-gsph_output_dir", tmp_path, *QUIET)
     with open(tmp_path / "summary.json") as f:
         s = json.load(f)
-    assert s["wall_crossings"] == 0 and s["total_mass_final"] == s["total_mass_initial"]
+    assert s["wall_crossings"] == 0
+    assert abs(s["mass_drift"]) < 5e-16        # (57), measured 0 (2 ulps allowed)
     assert abs(s["gate_lift"] - 0.7 * 0.06) < 1e-12
     with h5py.File(tmp_path / "particles_0000.h5", "r") as f0, \
             h5py.File(tmp_path / "particles_0002.h5", "r") as f2:
@@ -103,7 +107,8 @@ def test_gate_rises_and_the_water_runs_out_under_it(tmp_path):
 
 
 def test_drop_impact_invariants(tmp_path):
-    """Low resolution, through the impact: mass constant, no particle in a
+    """Low resolution, through the impact: the row-sum masses carry the
+    mass (57), no particle in a
     wall, densities within 3 % of the reference, the drop below the
     initial pool surface (it hit the water)."""
     run_gsph("-gsph_case", "drop_impact", "-gsph_resolution", "0.4", "-gsph_shape",
@@ -111,7 +116,7 @@ def test_drop_impact_invariants(tmp_path):
              "-gsph_output_dir", tmp_path, *QUIET)
     with open(tmp_path / "summary.json") as f:
         s = json.load(f)
-    assert s["total_mass_final"] == s["total_mass_initial"]
+    assert abs(s["mass_drift"]) < 5e-16        # (57), measured 1.7e-16
     assert s["crater_bottom"] < s["pool_surface_initial"]
     with h5py.File(tmp_path / "particles_0002.h5", "r") as f:
         assert abs(f.attrs["time"] - 0.01) < 1e-12
@@ -147,6 +152,9 @@ def test_mould_filling_inflow_invariants(tmp_path):
     assert s["n_fluid"] == s["n_fluid_initial"] + s["n_injected"] - s["n_removed"]
     expected = s["total_mass_initial"] + s["mass_injected"] - s["mass_removed"]
     assert abs(s["total_mass_final"] - expected) <= 1e-12 * expected
+    # (57) across the resizes: the row sums carry the grown swarm's mass
+    # (measured 9.1e-16)
+    assert abs(s["mass_drift"]) < 3e-15
     assert abs(s["mass_injected"] / s["n_injected"] - 1000.0 * s["dx"] ** 2) < 1e-12
     assert s["wall_crossings"] == 0
     lo, hi = s["density_ratio"]

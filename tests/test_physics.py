@@ -42,24 +42,31 @@ def test_linear_field_exact_rates_and_initial_parameters(drop):
     x, _, rho = sim.unpack(sim.Y)
     G = np.array([[0.3, -1.2], [0.7, 0.4]])
     vhat0 = x @ G.T + np.array([0.5, -0.25])
-    # (99) through the KSP: parameters equal the field (100)-(101); from
-    # the default guess v^0 to round-off, from a zero guess to the KSP
-    # tolerance times the condition number of N
-    v0 = sim.initial_velocity_parameters(vhat0)
-    np.testing.assert_allclose(v0, vhat0, atol=1e-13 * np.abs(vhat0).max())
+    # (99) through the KSP from a zero guess: the parameters of a linear
+    # field are the field (100)-(101), to the KSP tolerance times the
+    # condition number of N (measured 6.4e-13 at rtol 1e-15)
     from petsc4py import PETSc
     PETSc.Options().setValue("init_ksp_rtol", "1e-15")
     try:
         v0 = sim.initial_velocity_parameters(vhat0, zero_guess=True)
     finally:
         PETSc.Options().delValue("init_ksp_rtol")
-    assert max(sim.init_iterations) > 0
-    np.testing.assert_allclose(v0, vhat0, atol=1e-10 * np.abs(vhat0).max())
+    assert min(sim.init_iterations) > 0
+    np.testing.assert_allclose(v0, vhat0, rtol=0, atol=2e-12 * np.abs(vhat0).max())
+    # a field N does not reproduce: from the default guess v^0 (not the
+    # answer: the parameters differ from it by 0.021) the system (99) holds
+    # to the KSP's rtol 1e-12 (measured residual 2.4e-12 of max |v^0|)
     sf = sim.particle_shape_functions(x, rho)
+    w = np.column_stack([np.sin(2 * x[:, 1]), x[:, 0] ** 2])
+    vw = sim.initial_velocity_parameters(w)
+    assert min(sim.init_iterations) > 0 and np.abs(vw - w).max() > 0.01
+    r = forces.interpolate(sf.indptr, sf.indices, sf.N, vw) - w
+    assert np.abs(r).max() < 7e-12 * np.abs(w).max()
     vhat, drho = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy,
                                        vhat0, rho)
-    np.testing.assert_allclose(vhat, vhat0, atol=1e-12)               # (75)
-    np.testing.assert_allclose(drho, -rho * np.trace(G), rtol=1e-11)  # (70)
+    # (75), (70) of a linear field (measured 6.7e-16 and 1.4e-14 relative)
+    np.testing.assert_allclose(vhat, vhat0, rtol=0, atol=2e-15)
+    np.testing.assert_allclose(drho, -rho * np.trace(G), rtol=5e-14)
 
 
 def test_uniform_pressure_internal_force(drop):
@@ -74,11 +81,13 @@ def test_uniform_pressure_internal_force(drop):
     p = pq[0]
     assert p > 0
     scale = p * W.sum() / sim.cfg.h
-    assert np.abs(f.sum(0)).max() < 1e-12 * scale                     # sums to zero
-    # interior particles of the regular lattice feel no force
+    assert np.abs(f.sum(0)).max() < 1e-16 * scale       # sums to zero (measured 3e-17)
+    # interior particles of the regular lattice feel no force (measured
+    # 8.4e-16 p dx); the boundary rows do (2.1 p dx)
     interior = np.hypot(*x.T) < 1.0 - 4.0 * sim.cfg.h - 0.5 * sim.case.dx
     assert interior.sum() > 20
-    assert np.abs(f[interior]).max() < 1e-10 * p * sim.case.dx
+    assert np.abs(f[interior]).max() < 2.5e-15 * p * sim.case.dx
+    assert np.abs(f).max() > p * sim.case.dx
 
 
 def test_body_force_total(drop):
