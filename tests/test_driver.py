@@ -22,23 +22,25 @@ def summary(d):
 
 
 def test_elliptical_drop_lumped_within_one_percent(tmp_path):
+    """The target is 1 %; the check is 3x the measured error (+0.118 %)."""
     run_gsph("-gsph_case", "elliptical_drop", "-gsph_resolution", "0.5",
              "-gsph_mass", "lumped", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
     s = summary(tmp_path)
     assert abs(s["final_time"] - 0.0076) < 1e-12
-    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.01 * s["semi_major_axis_exact"]
+    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.0035 * s["semi_major_axis_exact"]
     assert s["semi_major_axis"] > 1.9          # it did deform (exact 1.9445)
 
 
 def test_elliptical_drop_consistent_wendland_within_one_percent(tmp_path):
     """Consistent mass needs a positive definite kernel and a small CFL with
-    nodal quadrature (README, known problems)."""
+    nodal quadrature (README, known problems).  The target is 1 %; the check
+    is 3x the measured error (-0.268 %)."""
     run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
              "-gsph_mass", "consistent", "-gsph_kernel", "wendland2", "-gsph_cfl", "0.05",
              "-gsph_scheme", "leapfrog", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
     s = summary(tmp_path)
     assert s["mass"] == "consistent" and s["mass_ksp_iterations_mean"] > 10
-    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.01 * s["semi_major_axis_exact"]
+    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.008 * s["semi_major_axis_exact"]
 
 
 DENSITY_CHECK = "density outside [0.5, 2] rho0"
@@ -63,8 +65,10 @@ def test_elliptical_drop_consistent_within_one_percent(tmp_path):
 def test_factored_and_assembled_mass_solves_give_the_same_run(tmp_path):
     """The factored solve (two solves with N, M never formed) and the assembled
     M are the same discretization (42): 200 leapfrog steps of the drop end in
-    the same state up to the solver tolerance (measured: 3e-13 relative in
-    the nodal velocities, 9e-16 in the positions)."""
+    the same state up to the solver tolerance (measured, relative to the
+    largest value: 2.4e-13 in the nodal velocities, 3.1e-14 in the
+    interpolated ones, 2.9e-15 in the densities, 1.1e-15 in the positions;
+    the checks are 3x these)."""
     out = {}
     for solver in ("factored", "assembled"):
         d = tmp_path / solver
@@ -79,9 +83,11 @@ def test_factored_and_assembled_mass_solves_give_the_same_run(tmp_path):
             assert f.attrs["step"] == 200
             out[solver] = {k: f[k][...] for k in ("position", "velocity", "nodal_velocity",
                                                    "density")}
+    tol = {"position": 3.5e-15, "velocity": 1e-13, "nodal_velocity": 7e-13,
+           "density": 9e-15}
     for k, a in out["factored"].items():
         b = out["assembled"][k]
-        assert np.abs(a - b).max() <= 1e-9 * np.abs(b).max(), k
+        assert np.abs(a - b).max() <= tol[k] * np.abs(b).max(), k
     assert not np.array_equal(out["factored"]["velocity"], out["assembled"]["velocity"])
 
 
@@ -191,16 +197,52 @@ def test_help_lists_every_option():
             assert "|".join(opt.choices) in out
 
 
+DROP20 = ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+          "-ts_max_steps", "20", "-gsph_png", "0", *QUIET)
+
+
+def final_frame(d):
+    with h5py.File(os.path.join(d, "particles_0001.h5"), "r") as f:
+        assert f.attrs["step"] == 20
+        return {k: f[k][...] for k in ("position", "velocity", "nodal_velocity", "density")}
+
+
+@pytest.fixture(scope="module")
+def drop_default(tmp_path_factory):
+    """20 steps of the drop with the defaults (MLS, RKPM weights, cubic
+    spline, lumped mass, interpolated motion, predictor-corrector): what
+    each variant must differ from."""
+    d = tmp_path_factory.mktemp("drop_default")
+    run_gsph(*DROP20, "-gsph_output_dir", d)
+    s = summary(d)
+    assert (s["shape"], s["weight"], s["kernel"], s["mass"], s["move"], s["scheme"]) == (
+        "mls", "rkpm", "cubic", "lumped", "interpolated", "pc")
+    return final_frame(d)
+
+
+def differs_from(frame, ref):
+    """The largest relative change of the interpolated velocity; every field
+    finite.  Round-off cannot make it: the runs are deterministic, an option
+    without effect gives exactly 0 (the smallest variant measured:
+    -gsph_weight mls, 3.2e-8)."""
+    for k, a in frame.items():
+        assert a.shape == ref[k].shape and np.isfinite(a).all(), k
+    return np.abs(frame["velocity"] - ref["velocity"]).max() / np.abs(ref["velocity"]).max()
+
+
 @pytest.mark.parametrize("ts", [("-ts_type", "rk", "-ts_rk_type", "2b"),
                                 ("-ts_type", "ssp"), ("-ts_type", "euler"),
                                 ("-gsph_scheme", "leapfrog")])
-def test_other_ts_types_run_the_drop(tmp_path, ts):
-    run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
-             "-gsph_mass", "lumped", "-ts_max_steps", "20", "-gsph_output_dir", tmp_path,
-             "-gsph_png", "0", *ts, *QUIET)
+def test_other_ts_types_run_the_drop(tmp_path, drop_default, ts):
+    """Each TS steps the drop 20 steps to a state of its own (measured
+    change of v^ against the default predictor-corrector: rk 2b 7.8e-6,
+    ssp 1.2e-5, euler 4.6e-4, leapfrog 2.9e-4)."""
+    run_gsph(*DROP20, "-gsph_mass", "lumped", "-gsph_output_dir", tmp_path, *ts)
     s = summary(tmp_path)
     assert s["steps"] == 20
     assert s["ts_type"] == (ts[1] if ts[0] == "-ts_type" else "python")
+    assert s["scheme"] == (ts[1] if ts[0] == "-gsph_scheme" else "pc")
+    assert differs_from(final_frame(tmp_path), drop_default) > 1e-6
 
 
 def test_consistent_mass_run_uses_ksp(tmp_path):
@@ -250,17 +292,32 @@ def test_misspelled_option_is_reported(tmp_path):
     assert summary(tmp_path)["mass"] == "lumped"       # the misspelling changed nothing
 
 
-@pytest.mark.parametrize("args", [("-gsph_move", "xsph"), ("-gsph_move", "nodal"),
-                                  ("-gsph_shape", "sph", "-gsph_init_solve", "0", "-gsph_mass", "physical"),
-                                  ("-gsph_shape", "shepard"), ("-gsph_kernel", "cubic_tensor"),
-                                  ("-gsph_weight", "mls"), ("-gsph_bulk_viscosity", "0.5")])
-def test_method_variants_run(tmp_path, args):
-    run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
-             "-ts_max_steps", "20", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *args, *QUIET)
+# each variant: its options, what summary.json names (where it does) and
+# the measured change of v^ after 20 steps against the default run
+VARIANTS = [
+    (("-gsph_move", "xsph"), {"move": "xsph"}, 2.0e-4),
+    (("-gsph_move", "nodal"), {"move": "nodal"}, 8.8e-6),
+    (("-gsph_shape", "sph", "-gsph_init_solve", "0", "-gsph_mass", "physical"),
+     {"shape": "sph", "mass": "physical"}, 0.45),
+    (("-gsph_shape", "shepard"), {"shape": "shepard"}, 0.015),
+    (("-gsph_kernel", "cubic_tensor"), {"kernel": "cubic_tensor"}, 7.4e-5),
+    (("-gsph_weight", "mls"), {"weight": "mls"}, 3.2e-8),
+    (("-gsph_bulk_viscosity", "0.5"), {}, 1.4e-3),      # not in summary.json
+]
+
+
+@pytest.mark.parametrize("args, named, measured", VARIANTS,
+                         ids=[" ".join(a) for a, _, _ in VARIANTS])
+def test_method_variants_run(tmp_path, drop_default, args, named, measured):
+    """Each option takes effect: summary.json names it and the state after
+    20 steps differs from the default run's (checked at a tenth of the
+    measured change)."""
+    run_gsph(*DROP20, "-gsph_output_dir", tmp_path, *args)
     s = summary(tmp_path)
     assert s["steps"] == 20
-    data = h5py.File(os.path.join(tmp_path, "particles_0001.h5"), "r")
-    assert np.isfinite(data["velocity"][...]).all()
+    for k, v in named.items():
+        assert s[k] == v, k
+    assert differs_from(final_frame(tmp_path), drop_default) > 0.1 * measured
 
 
 def test_setup_failure_is_reported(tmp_path):
