@@ -81,6 +81,31 @@ def test_internal_forces_of_a_periodic_cloud_sum_to_zero():
         sim.destroy()
 
 
+def test_poiseuille_body_and_viscous_forces_in_the_channel():
+    """At rest at rho0 the channel's interior particles (six spacings from
+    the walls) accelerate by the body force F (68) over the row-sum mass
+    (56); u = ((y - d/2)^2, 0) adds 2 nu along x (the viscous term of (67),
+    exact on the lattice's interior rows).  Periodic: the three passes
+    (measured 4.4e-16 and 2.4e-14 relative)."""
+    sim = make_sim("poiseuille")
+    try:
+        x, _, rho = (np.array(a) for a in sim.unpack(sim.Y))
+        assert not sim.evaluator.fused() and np.all(rho == sim.cfg.rho0)
+        F, nu, dx = sim.case.gravity[0], sim.cfg.mu / sim.cfg.rho0, sim.case.dx
+        assert F > 0 and sim.case.gravity[1] == 0
+        inner = (x[:, 1] > x[:, 1].min() + 6 * dx) & (x[:, 1] < x[:, 1].max() - 6 * dx)
+        assert inner.sum() >= 40
+        a0 = sim.evaluate(x, np.zeros_like(x), rho).acceleration
+        np.testing.assert_allclose(a0[inner, 0], F, rtol=1.5e-15)
+        assert not a0[:, 1].any()
+        u = np.column_stack([(x[:, 1] - 0.5e-3) ** 2, np.zeros(len(x))])
+        da = sim.evaluate(x, u, rho).acceleration - a0
+        np.testing.assert_allclose(da[inner, 0], 2.0 * nu, rtol=7e-14)
+        assert np.abs(da[inner, 1]).max() < 7e-14 * 2.0 * nu
+    finally:
+        sim.destroy()
+
+
 def summary(d):
     with open(d / "summary.json") as f:
         return json.load(f)
@@ -88,7 +113,9 @@ def summary(d):
 
 def test_poiseuille_start_up_against_the_series(tmp_path):
     """L2 error of u (over the particles, relative to the steady u_max) at
-    t = 0.2 s below 2 % at 10 particles across and 1 % at 20, converging."""
+    t = 0.2 s below 2 % at 10 particles across and 1 % at 20 (measured
+    1.77 % and 0.52 %), converging at order 1.6 or more (measured 1.76;
+    docs/validation.md: 1.9 and 1.75 at t = 1 s)."""
     errs = []
     for ny in (10, 20):
         d = tmp_path / f"ny{ny}"
@@ -100,7 +127,7 @@ def test_poiseuille_start_up_against_the_series(tmp_path):
         prof = np.loadtxt(d / "profile.csv", delimiter=",", skiprows=1)
         assert prof[-1, 0] == pytest.approx(0.2)
     assert errs[0] < 0.02 and errs[1] < 0.01
-    assert errs[1] < 0.6 * errs[0]
+    assert errs[1] < 2 ** -1.6 * errs[0]
 
 
 def test_taylor_green_decay_until_the_lattice_distorts(tmp_path):

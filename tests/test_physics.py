@@ -6,6 +6,8 @@ import pytest
 
 from conftest import make_sim
 from gsph import fluid, forces
+from gsph.neighbors import neighbor_lists
+from gsph.shape import shape_functions
 
 
 @pytest.fixture(scope="module")
@@ -100,6 +102,67 @@ def test_body_force_total(drop):
         sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy, W, rho, np.zeros_like(v),
         sim.cfg.rho0, 0.0, sim.cfg.gamma, 0.0, g[0], g[1], sim.n_fluid)
     np.testing.assert_allclose(f.sum(0), sim.mass.sum() * np.array(g), rtol=1e-12)  # (68)
+
+
+@pytest.fixture(scope="module")
+def viscous_drop():
+    """The drop with a viscosity: the run's evaluation (the fused nodal pass)
+    on its lattice, whose interior rows are translation invariant."""
+    sim = make_sim("elliptical_drop", gsph_elliptical_drop_dx=0.1, gsph_viscosity=0.5)
+    x, _, rho = (np.array(a) for a in sim.unpack(sim.Y))
+    interior = np.hypot(*x.T) < 1.0 - 4.0 * sim.cfg.h - 0.5 * sim.case.dx
+    assert sim.evaluator.fused() and interior.sum() > 20
+    yield sim, x, rho, interior
+    sim.destroy()
+
+
+def test_evaluation_uniform_pressure_is_p_times_the_geometry(viscous_drop):
+    """v = 0, uniform rho: the evaluation's force is -sigma grad N_i W = p
+    sum_k grad N_i(x_k) W_k (67) with p of (64) and the geometric sums from
+    gsph.shape, apart from the run (measured 4.4e-16 of the largest)."""
+    sim, x, _, _ = viscous_drop
+    rho = np.full(len(x), 1.01 * sim.cfg.rho0)
+    ev = sim.evaluate(x, np.zeros_like(x), rho)
+    p = fluid.tait_pressure(rho[0], sim.cfg.rho0, sim.cfg.kappa, sim.cfg.gamma)
+    vol = sim.mass / rho
+    ip, ind = neighbor_lists(x, x, sim.cfg.cutoff, sim.cfg.box)
+    sf = shape_functions(x, x, vol, ip, ind, sim.cfg.h, sim.cfg.kernel_id, sim.opts["shape"],
+                         sim.opts["weight"], sim.opts["mls_cond_max"])
+    G = np.zeros_like(x)
+    for k in range(len(x)):
+        s = slice(sf.indptr[k], sf.indptr[k + 1])
+        np.add.at(G, sf.indices[s], np.column_stack([sf.dNx[s], sf.dNy[s]]) * vol[k])
+    assert np.abs(G).max() > sim.case.dx          # the boundary rows (2.1 dx)
+    np.testing.assert_allclose(ev.force, p * G, rtol=0, atol=1.5e-15 * np.abs(p * G).max())
+
+
+def test_evaluation_quadratic_shear_viscous_force(viscous_drop):
+    """u = (y^2, 0) at rho0 (p = 0): the viscous stress mu du/dy = 2 mu y
+    is exact at the interior points, so the interior force (67) is
+    mu laplace(u) V_i = 2 mu V_i along x and the acceleration 2 mu/rho0
+    (measured 2.6e-15 relative)."""
+    sim, x, _, interior = viscous_drop
+    rho = np.full(len(x), sim.cfg.rho0)
+    u = np.column_stack([x[:, 1] ** 2, np.zeros(len(x))])
+    ev = sim.evaluate(x, u, rho)
+    mu = sim.cfg.mu
+    expect = 2.0 * mu * sim.mass[interior] / rho[interior]
+    np.testing.assert_allclose(ev.force[interior, 0], expect, rtol=8e-15)
+    assert np.abs(ev.force[interior, 1]).max() < 8e-15 * expect.max()
+    np.testing.assert_allclose(ev.acceleration[interior, 0], 2.0 * mu / sim.cfg.rho0,
+                               rtol=8e-15)
+
+
+def test_evaluation_uniform_compression_density_rate(viscous_drop):
+    """v = -eps x: div v = -2 eps everywhere (a linear field), so the
+    evaluation's continuity rate (70) is 2 eps rho at every particle and
+    v^ = v (75) (measured 8.8e-15 and 6.2e-16 relative)."""
+    sim, x, rho, _ = viscous_drop
+    eps = 3.0
+    ev = sim.evaluate(x, -eps * x, rho)
+    np.testing.assert_allclose(ev.density_rate, 2.0 * eps * rho, rtol=3e-14)
+    np.testing.assert_allclose(ev.interpolated_velocity, -eps * x, rtol=0,
+                               atol=2e-15 * eps * np.abs(x).max())
 
 
 @pytest.mark.parametrize("shape", ["sph", "shepard", "mls"])
