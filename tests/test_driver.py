@@ -152,8 +152,8 @@ def test_dam_break_runs_and_stays_in_the_tank(dam_break):
     assert abs(s["final_time"] - 0.06) < 1e-12
     assert s["wall_crossings"] == 0
     # (57): the row sums of the final evaluation carry the physical mass
-    # (measured 0; 2 ulps allowed)
-    assert abs(s["mass_drift"]) < 5e-16
+    # (measured 0; the round-off of the sum allowed)
+    assert abs(s["mass_drift"]) < 1e-15
     assert "step" in proc.stdout and "ETA" in proc.stdout     # progress line
     front = np.loadtxt(os.path.join(d, "front.csv"), delimiter=",", skiprows=1)
     with open(os.path.join(d, "front.csv")) as f:

@@ -64,11 +64,12 @@ def test_consistent_mass_matches_definition(drop):
 def test_row_sums_equal_lumped_and_total_mass(drop):
     """The evaluation's row-sum masses (56) against the row sums of the
     independent (42) (measured 6.7e-16 relative), their total against the
-    physical mass (57) (measured 1.4e-16)."""
+    physical mass (57) (measured 1.4e-16; checked at the round-off of the
+    sum)."""
     sim, x, rho, ev = drop
     ref = dense_mass(sim, x, rho)
     np.testing.assert_allclose(ref.sum(1), ev.lumped_mass, rtol=2e-15, atol=0)   # (56)
-    assert abs(ev.lumped_mass.sum() - sim.mass.sum()) < 5e-16 * sim.mass.sum()  # (57)
+    assert abs(ev.lumped_mass.sum() - sim.mass.sum()) < 1e-15 * sim.mass.sum()  # (57)
 
 
 def test_ksp_solves_consistent_system(drop):

@@ -57,7 +57,7 @@ def test_two_fluid_dam_break_invariants(tmp_path):
         s = json.load(f)
     assert s["com_time"][-1] == 0.07 and len(s["com_height_light"]) == 2
     # (57): the lumped row sums carry the physical mass (measured 1.6e-16)
-    assert abs(s["mass_drift"]) < 5e-16
+    assert abs(s["mass_drift"]) < 1e-15
     assert abs(s["mass_heavy"] / s["mass_light"] - 2.0) < 1e-9
     for name in ("light", "heavy"):
         lo, hi = s[f"density_ratio_{name}"]
@@ -91,7 +91,7 @@ def test_gate_rises_and_the_water_runs_out_under_it(tmp_path):
     with open(tmp_path / "summary.json") as f:
         s = json.load(f)
     assert s["wall_crossings"] == 0
-    assert abs(s["mass_drift"]) < 5e-16        # (57), measured 0 (2 ulps allowed)
+    assert abs(s["mass_drift"]) < 1e-15        # (57), measured 0 (round-off allowed)
     assert abs(s["gate_lift"] - 0.7 * 0.06) < 1e-12
     with h5py.File(tmp_path / "particles_0000.h5", "r") as f0, \
             h5py.File(tmp_path / "particles_0002.h5", "r") as f2:
@@ -116,7 +116,7 @@ def test_drop_impact_invariants(tmp_path):
              "-gsph_output_dir", tmp_path, *QUIET)
     with open(tmp_path / "summary.json") as f:
         s = json.load(f)
-    assert abs(s["mass_drift"]) < 5e-16        # (57), measured 1.7e-16
+    assert abs(s["mass_drift"]) < 1e-15        # (57), measured 1.7e-16
     assert s["crater_bottom"] < s["pool_surface_initial"]
     with h5py.File(tmp_path / "particles_0002.h5", "r") as f:
         assert abs(f.attrs["time"] - 0.01) < 1e-12

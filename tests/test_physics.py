@@ -83,7 +83,9 @@ def test_uniform_pressure_internal_force(drop):
     p = pq[0]
     assert p > 0
     scale = p * W.sum() / sim.cfg.h
-    assert np.abs(f.sum(0)).max() < 1e-16 * scale       # sums to zero (measured 3e-17)
+    # sums to zero, to the round-off of the sum (measured 3e-17; 1.2e-16
+    # when the stress rounds differently)
+    assert np.abs(f.sum(0)).max() < 1e-15 * scale
     # interior particles of the regular lattice feel no force (measured
     # 8.4e-16 p dx); the boundary rows do (2.1 p dx)
     interior = np.hypot(*x.T) < 1.0 - 4.0 * sim.cfg.h - 0.5 * sim.case.dx

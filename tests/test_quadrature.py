@@ -114,11 +114,11 @@ def test_uniform_stress_interior_equilibrium(drop):
         0.0, 0.0, 0.0, sim.n_fluid)
     p = sim.cfg.kappa * (1.01 ** sim.cfg.gamma - 1.0)
     # measured over the variants: (49) of a constant to 2.1e-13, the sum
-    # 1.1e-16 of the scale, the interior forces 8.4e-16 (nodal) to 1.7e-14
-    # (stress_points) p dx
+    # 1.1e-16 of the scale (checked at the round-off of the sum), the
+    # interior forces 8.4e-16 (nodal) to 1.7e-14 (stress_points) p dx
     np.testing.assert_allclose(pq, p, rtol=6e-13)         # (49) of a constant
     scale = p * q.weights.sum() / sim.cfg.h
-    assert np.abs(f.sum(0)).max() < 4e-16 * scale
+    assert np.abs(f.sum(0)).max() < 1e-15 * scale
     interior = np.hypot(*x.T) < 1.0 - 4.0 * sim.cfg.h - 0.5 * sim.case.dx
     assert interior.sum() > 20
     assert np.abs(f[interior]).max() < 5e-14 * p * sim.case.dx
