@@ -243,6 +243,37 @@ def test_wall_force_law_switch_and_distribution(drop):
     np.testing.assert_allclose(f.sum(0), Fb.sum(0), rtol=1e-11, atol=1e-11)
 
 
+def test_run_walls_lennard_jones_by_hand():
+    """The dam break's own walls (WallSet of the run, r0 = 0.7 h and
+    A = 0.1 c0^2 by default): particles approaching the bottom and the
+    left wall get the sum of (113) over the wall particles within r0,
+    written out here; receding ones nothing (112); with -gsph_wall_distribute
+    0 the force stays on the particle."""
+    sim = make_sim("dam_break", gsph_dam_break_nx=6, gsph_wall_distribute=0)
+    try:
+        walls, dx = sim.walls, sim.case.dx
+        r0, A = 0.7 * sim.cfg.h, 0.1 * sim.case.c0 ** 2
+        lo = walls.x.min(0)
+        x = np.array([[0.5 * dx + lo[0] + 3 * dx, lo[1] + 0.6 * r0],    # above the bottom
+                      [lo[0] + 0.5 * r0, lo[1] + 5 * dx],               # right of the left wall
+                      [lo[0] + 6 * dx, lo[1] + 0.6 * r0]])              # receding
+        v = np.array([[0.1, -1.0], [-2.0, 0.3], [0.0, 0.5]])
+        mass = np.array([2.0, 3.0, 5.0])
+        f = np.zeros_like(x)
+        contacts = walls.add_forces(x, v, mass, len(x), None, f)
+        expect = np.zeros_like(x)
+        for j in range(2):
+            r = np.hypot(*(x[j] - walls.x).T)
+            near = (r < r0) & (((v[j] - walls.v) * walls.normal).sum(1) < 0)
+            q2 = (r0 / r[near]) ** 2
+            expect[j] = (mass[j] * A / r[near] * (q2 * q2 - q2)) @ walls.normal[near]  # (113)
+        assert contacts == 9 and expect[0, 1] > 0 and expect[1, 0] > 0   # into the fluid
+        # measured 4.9e-17 of the largest; the round-off of a few terms allowed
+        np.testing.assert_allclose(f, expect, rtol=0, atol=1e-15 * np.abs(expect).max())
+    finally:
+        sim.destroy()
+
+
 def test_wall_friction_is_tangential():
     """The no-slip penalty acts on the tangential relative velocity only."""
     r0 = 0.05
