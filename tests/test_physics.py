@@ -6,6 +6,8 @@ import pytest
 
 from conftest import make_sim
 from gsph import fluid, forces
+from gsph.neighbors import neighbor_lists
+from gsph.shape import shape_functions
 
 
 @pytest.fixture(scope="module")
@@ -42,24 +44,31 @@ def test_linear_field_exact_rates_and_initial_parameters(drop):
     x, _, rho = sim.unpack(sim.Y)
     G = np.array([[0.3, -1.2], [0.7, 0.4]])
     vhat0 = x @ G.T + np.array([0.5, -0.25])
-    # (99) through the KSP: parameters equal the field (100)-(101); from
-    # the default guess v^0 to round-off, from a zero guess to the KSP
-    # tolerance times the condition number of N
-    v0 = sim.initial_velocity_parameters(vhat0)
-    np.testing.assert_allclose(v0, vhat0, atol=1e-13 * np.abs(vhat0).max())
+    # (99) through the KSP from a zero guess: the parameters of a linear
+    # field are the field (100)-(101), to the KSP tolerance times the
+    # condition number of N (measured 6.4e-13 at rtol 1e-15)
     from petsc4py import PETSc
     PETSc.Options().setValue("init_ksp_rtol", "1e-15")
     try:
         v0 = sim.initial_velocity_parameters(vhat0, zero_guess=True)
     finally:
         PETSc.Options().delValue("init_ksp_rtol")
-    assert max(sim.init_iterations) > 0
-    np.testing.assert_allclose(v0, vhat0, atol=1e-10 * np.abs(vhat0).max())
+    assert min(sim.init_iterations) > 0
+    np.testing.assert_allclose(v0, vhat0, rtol=0, atol=2e-12 * np.abs(vhat0).max())
+    # a field N does not reproduce: from the default guess v^0 (not the
+    # answer: the parameters differ from it by 0.021) the system (99) holds
+    # to the KSP's rtol 1e-12 (measured residual 2.4e-12 of max |v^0|)
     sf = sim.particle_shape_functions(x, rho)
+    w = np.column_stack([np.sin(2 * x[:, 1]), x[:, 0] ** 2])
+    vw = sim.initial_velocity_parameters(w)
+    assert min(sim.init_iterations) > 0 and np.abs(vw - w).max() > 0.01
+    r = forces.interpolate(sf.indptr, sf.indices, sf.N, vw) - w
+    assert np.abs(r).max() < 7e-12 * np.abs(w).max()
     vhat, drho = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy,
                                        vhat0, rho)
-    np.testing.assert_allclose(vhat, vhat0, atol=1e-12)               # (75)
-    np.testing.assert_allclose(drho, -rho * np.trace(G), rtol=1e-11)  # (70)
+    # (75), (70) of a linear field (measured 6.7e-16 and 1.4e-14 relative)
+    np.testing.assert_allclose(vhat, vhat0, rtol=0, atol=2e-15)
+    np.testing.assert_allclose(drho, -rho * np.trace(G), rtol=5e-14)
 
 
 def test_uniform_pressure_internal_force(drop):
@@ -74,11 +83,15 @@ def test_uniform_pressure_internal_force(drop):
     p = pq[0]
     assert p > 0
     scale = p * W.sum() / sim.cfg.h
-    assert np.abs(f.sum(0)).max() < 1e-12 * scale                     # sums to zero
-    # interior particles of the regular lattice feel no force
+    # sums to zero, to the round-off of the sum (measured 3e-17; 1.2e-16
+    # when the stress rounds differently)
+    assert np.abs(f.sum(0)).max() < 1e-15 * scale
+    # interior particles of the regular lattice feel no force (measured
+    # 8.4e-16 p dx); the boundary rows do (2.1 p dx)
     interior = np.hypot(*x.T) < 1.0 - 4.0 * sim.cfg.h - 0.5 * sim.case.dx
     assert interior.sum() > 20
-    assert np.abs(f[interior]).max() < 1e-10 * p * sim.case.dx
+    assert np.abs(f[interior]).max() < 2.5e-15 * p * sim.case.dx
+    assert np.abs(f).max() > p * sim.case.dx
 
 
 def test_body_force_total(drop):
@@ -91,6 +104,67 @@ def test_body_force_total(drop):
         sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy, W, rho, np.zeros_like(v),
         sim.cfg.rho0, 0.0, sim.cfg.gamma, 0.0, g[0], g[1], sim.n_fluid)
     np.testing.assert_allclose(f.sum(0), sim.mass.sum() * np.array(g), rtol=1e-12)  # (68)
+
+
+@pytest.fixture(scope="module")
+def viscous_drop():
+    """The drop with a viscosity: the run's evaluation (the fused nodal pass)
+    on its lattice, whose interior rows are translation invariant."""
+    sim = make_sim("elliptical_drop", gsph_elliptical_drop_dx=0.1, gsph_viscosity=0.5)
+    x, _, rho = (np.array(a) for a in sim.unpack(sim.Y))
+    interior = np.hypot(*x.T) < 1.0 - 4.0 * sim.cfg.h - 0.5 * sim.case.dx
+    assert sim.evaluator.fused() and interior.sum() > 20
+    yield sim, x, rho, interior
+    sim.destroy()
+
+
+def test_evaluation_uniform_pressure_is_p_times_the_geometry(viscous_drop):
+    """v = 0, uniform rho: the evaluation's force is -sigma grad N_i W = p
+    sum_k grad N_i(x_k) W_k (67) with p of (64) and the geometric sums from
+    gsph.shape, apart from the run (measured 4.4e-16 of the largest)."""
+    sim, x, _, _ = viscous_drop
+    rho = np.full(len(x), 1.01 * sim.cfg.rho0)
+    ev = sim.evaluate(x, np.zeros_like(x), rho)
+    p = fluid.tait_pressure(rho[0], sim.cfg.rho0, sim.cfg.kappa, sim.cfg.gamma)
+    vol = sim.mass / rho
+    ip, ind = neighbor_lists(x, x, sim.cfg.cutoff, sim.cfg.box)
+    sf = shape_functions(x, x, vol, ip, ind, sim.cfg.h, sim.cfg.kernel_id, sim.opts["shape"],
+                         sim.opts["weight"], sim.opts["mls_cond_max"])
+    G = np.zeros_like(x)
+    for k in range(len(x)):
+        s = slice(sf.indptr[k], sf.indptr[k + 1])
+        np.add.at(G, sf.indices[s], np.column_stack([sf.dNx[s], sf.dNy[s]]) * vol[k])
+    assert np.abs(G).max() > sim.case.dx          # the boundary rows (2.1 dx)
+    np.testing.assert_allclose(ev.force, p * G, rtol=0, atol=1.5e-15 * np.abs(p * G).max())
+
+
+def test_evaluation_quadratic_shear_viscous_force(viscous_drop):
+    """u = (y^2, 0) at rho0 (p = 0): the viscous stress mu du/dy = 2 mu y
+    is exact at the interior points, so the interior force (67) is
+    mu laplace(u) V_i = 2 mu V_i along x and the acceleration 2 mu/rho0
+    (measured 2.6e-15 relative)."""
+    sim, x, _, interior = viscous_drop
+    rho = np.full(len(x), sim.cfg.rho0)
+    u = np.column_stack([x[:, 1] ** 2, np.zeros(len(x))])
+    ev = sim.evaluate(x, u, rho)
+    mu = sim.cfg.mu
+    expect = 2.0 * mu * sim.mass[interior] / rho[interior]
+    np.testing.assert_allclose(ev.force[interior, 0], expect, rtol=8e-15)
+    assert np.abs(ev.force[interior, 1]).max() < 8e-15 * expect.max()
+    np.testing.assert_allclose(ev.acceleration[interior, 0], 2.0 * mu / sim.cfg.rho0,
+                               rtol=8e-15)
+
+
+def test_evaluation_uniform_compression_density_rate(viscous_drop):
+    """v = -eps x: div v = -2 eps everywhere (a linear field), so the
+    evaluation's continuity rate (70) is 2 eps rho at every particle and
+    v^ = v (75) (measured 8.8e-15 and 6.2e-16 relative)."""
+    sim, x, rho, _ = viscous_drop
+    eps = 3.0
+    ev = sim.evaluate(x, -eps * x, rho)
+    np.testing.assert_allclose(ev.density_rate, 2.0 * eps * rho, rtol=3e-14)
+    np.testing.assert_allclose(ev.interpolated_velocity, -eps * x, rtol=0,
+                               atol=2e-15 * eps * np.abs(x).max())
 
 
 @pytest.mark.parametrize("shape", ["sph", "shepard", "mls"])
@@ -167,6 +241,37 @@ def test_wall_force_law_switch_and_distribution(drop):
     f = np.zeros_like(Fb)
     forces.distribute(sf.indptr, sf.indices, sf.N, Fb, f)
     np.testing.assert_allclose(f.sum(0), Fb.sum(0), rtol=1e-11, atol=1e-11)
+
+
+def test_run_walls_lennard_jones_by_hand():
+    """The dam break's own walls (WallSet of the run, r0 = 0.7 h and
+    A = 0.1 c0^2 by default): particles approaching the bottom and the
+    left wall get the sum of (113) over the wall particles within r0,
+    written out here; receding ones nothing (112); with -gsph_wall_distribute
+    0 the force stays on the particle."""
+    sim = make_sim("dam_break", gsph_dam_break_nx=6, gsph_wall_distribute=0)
+    try:
+        walls, dx = sim.walls, sim.case.dx
+        r0, A = 0.7 * sim.cfg.h, 0.1 * sim.case.c0 ** 2
+        lo = walls.x.min(0)
+        x = np.array([[0.5 * dx + lo[0] + 3 * dx, lo[1] + 0.6 * r0],    # above the bottom
+                      [lo[0] + 0.5 * r0, lo[1] + 5 * dx],               # right of the left wall
+                      [lo[0] + 6 * dx, lo[1] + 0.6 * r0]])              # receding
+        v = np.array([[0.1, -1.0], [-2.0, 0.3], [0.0, 0.5]])
+        mass = np.array([2.0, 3.0, 5.0])
+        f = np.zeros_like(x)
+        contacts = walls.add_forces(x, v, mass, len(x), None, f)
+        expect = np.zeros_like(x)
+        for j in range(2):
+            r = np.hypot(*(x[j] - walls.x).T)
+            near = (r < r0) & (((v[j] - walls.v) * walls.normal).sum(1) < 0)
+            q2 = (r0 / r[near]) ** 2
+            expect[j] = (mass[j] * A / r[near] * (q2 * q2 - q2)) @ walls.normal[near]  # (113)
+        assert contacts == 9 and expect[0, 1] > 0 and expect[1, 0] > 0   # into the fluid
+        # measured 4.9e-17 of the largest; the round-off of a few terms allowed
+        np.testing.assert_allclose(f, expect, rtol=0, atol=1e-15 * np.abs(expect).max())
+    finally:
+        sim.destroy()
 
 
 def test_wall_friction_is_tangential():
