@@ -205,6 +205,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tiny", action="store_true", help="toy sizes and times (smoke test)")
     ap.add_argument("--no-pysph", action="store_true", help="run gsph only")
     ap.add_argument("--json", help="write the records to this file")
+    ap.add_argument("--no-jit-timing", action="store_true",
+                    help="skip the two runs with an empty numba cache that time the "
+                         "first-run compilation (the smoke test's 20 s)")
     a = ap.parse_args(argv)
     tf_dam, tf_drop = (0.02, 0.0005) if a.tiny else (a.tf_dam, a.tf_drop)
     nx, drop_dx = (6, 0.2) if a.tiny else (34, 0.025)
@@ -225,14 +228,15 @@ def main(argv: list[str] | None = None) -> int:
         tiny = [["-gsph_case", "dam_break", "-gsph_dam_break_nx", "4", "-ts_max_steps", "2"],
                 ["-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.25",
                  "-ts_max_steps", "2"]]
-        env = dict(_env(), NUMBA_CACHE_DIR=os.path.join(work, "numba-cache"))
-        cold = sum(run_gsph(t, f"cold{i}", work, env)["process_seconds"]
-                   for i, t in enumerate(tiny))
-        warm = sum(run_gsph(t, f"warm{i}", work, env)["process_seconds"]
-                   for i, t in enumerate(tiny))
-        print(f"gsph first-run JIT compilation: {cold - warm:.1f} s (tiny runs with an "
-              f"empty numba cache {cold:.1f} s, with it filled {warm:.1f} s; the "
-              f"project's cache is reused by the runs below)", flush=True)
+        if not a.no_jit_timing:
+            env = dict(_env(), NUMBA_CACHE_DIR=os.path.join(work, "numba-cache"))
+            cold = sum(run_gsph(t, f"cold{i}", work, env)["process_seconds"]
+                       for i, t in enumerate(tiny))
+            warm = sum(run_gsph(t, f"warm{i}", work, env)["process_seconds"]
+                       for i, t in enumerate(tiny))
+            print(f"gsph first-run JIT compilation: {cold - warm:.1f} s (tiny runs with "
+                  f"an empty numba cache {cold:.1f} s, with it filled {warm:.1f} s; the "
+                  f"project's cache is reused by the runs below)", flush=True)
         r = run_gsph(tiny[0], "warmup", work)
         print(f"gsph warm-up with the project's cache: {r['process_seconds']:.1f} s, "
               f"{r['status']}", flush=True)

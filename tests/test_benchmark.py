@@ -72,7 +72,9 @@ def test_compare_pysph_script_runs_gsph_side_tiny(tmp_path):
     table, ratios line and phase breakdown come out, records are written."""
     script = os.path.join(ROOT, "benchmarks", "compare_pysph.py")
     out = tmp_path / "cmp.json"
-    proc = subprocess.run([sys.executable, script, "--tiny", "--no-pysph", "--json", str(out)],
+    # without the two cold-cache runs that time the compilation (20 s of 27)
+    proc = subprocess.run([sys.executable, script, "--tiny", "--no-pysph", "--no-jit-timing",
+                           "--json", str(out)],
                           capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "| gsph | dam_break |" in proc.stdout and "| gsph | elliptical_drop |" in proc.stdout

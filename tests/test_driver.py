@@ -288,7 +288,8 @@ def test_misspelled_option_is_reported(tmp_path):
     proc = run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.2",
                     "-gsph_mas", "consistent", "-ts_max_steps", "2", "-gsph_output_dir", tmp_path,
                     "-gsph_png", "0", *QUIET)
-    assert "unknown option -gsph_mas (ignored); did you mean -gsph_mass?" in proc.stderr
+    # reported at the start and again at the end of the run
+    assert proc.stderr.count("unknown option -gsph_mas (ignored); did you mean -gsph_mass?") == 2
     assert summary(tmp_path)["mass"] == "lumped"       # the misspelling changed nothing
 
 
