@@ -103,7 +103,7 @@ BAD = [
 
 
 @pytest.mark.parametrize("args, needle", BAD, ids=[" ".join(a) for a, _ in BAD])
-def test_bad_input_one_clear_line(tmp_path, previous_run, args, needle):
+def test_bad_input_one_clear_line(tmp_path, previous_run, args, needle, capfd):
     new = tmp_path / "new"
     new.mkdir()
     (new / "keep.txt").write_text("x")
@@ -118,12 +118,43 @@ def test_bad_input_one_clear_line(tmp_path, previous_run, args, needle):
     needle = needle.format(**subst)
     before = snapshot(previous_run), snapshot(new), snapshot(tmp_path)
     extra = [] if "-gsph_output_dir" in args else ["-gsph_output_dir", str(new)]
-    proc = run_gsph(*args, *extra, "-gsph_monitor_every", "-1", check=False)
-    assert proc.returncode == 2, proc.stdout + proc.stderr
-    assert needle in proc.stderr, proc.stderr
-    lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("gsph: error")]
-    assert len(lines) == 1 and "Traceback" not in proc.stderr
+    code, stderr = run_driver_in_process([*args, *extra, "-gsph_monitor_every", "-1"],
+                                         capfd)
+    assert code == 2, stderr
+    assert needle in stderr, stderr
+    lines = [ln for ln in stderr.splitlines() if ln.startswith("gsph: error")]
+    assert len(lines) == 1 and "Traceback" not in stderr
     assert (snapshot(previous_run), snapshot(new), snapshot(tmp_path)) == before
+
+
+def run_driver_in_process(args, capfd):
+    """The driver's main() on ``args`` in this process (its exit status and
+    stderr): the options go into the database for the call and every option
+    it leaves there is removed after, so the next call starts clean.  The
+    exit statuses of a real process are checked by the subprocess tests
+    below; this spares ~40 processes."""
+    from solvers.run import main
+    db = PETSc.Options()
+    had = set(db.getAll())
+    capfd.readouterr()
+    try:
+        db.insertString(" ".join(f"'{a}'" if " " in a else a for a in args))
+        code = main(["gsph", *args])
+    finally:
+        for k in set(db.getAll()) - had:
+            db.delValue(k)
+    return code, capfd.readouterr().err
+
+
+@pytest.mark.parametrize("args, needle", [BAD[0], BAD[12], BAD[-3]],
+                         ids=lambda a: " ".join(a) if isinstance(a, tuple) else "")
+def test_bad_input_exit_status_of_the_process(tmp_path, args, needle):
+    """The same refusals as a separate process: exit status 2, one line."""
+    new = tmp_path / "new"
+    proc = run_gsph(*args, "-gsph_output_dir", new, "-gsph_monitor_every", "-1",
+                    check=False)
+    assert proc.returncode == 2 and needle in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr and not new.exists()
 
 
 def _failed(d):
