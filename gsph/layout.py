@@ -69,9 +69,6 @@ class Layout:
         self.dd.balance(x_all if self.rank == 0 else x_all[:0])
         return np.flatnonzero(self.dd.owner(x_all) == self.rank)
 
-    def owner(self, x: np.ndarray) -> np.ndarray:
-        return (np.full(len(x), self.rank) if self.dd is None else self.dd.owner(x))
-
     def needs_relayout(self, x: np.ndarray, n_local: int) -> tuple[bool, bool]:
         """(some particle left its slab or a slab is too full, rebalance)."""
         if self.dd is None:
@@ -143,16 +140,21 @@ class Layout:
         with timed("gsph.ghosts"):
             gx, gv, gr, gm, gf, gg = self.dd.exchange(
                 x, [x, v, rho, table.mass, table.fluid_id, self.rows])
-        gf = gf.astype(int)
-        self._ghost = (gm, gf, gg.astype(np.int64))
-        xe = np.ascontiguousarray(np.concatenate([x, gx]))
-        re = np.ascontiguousarray(np.concatenate([rho, gr]))
-        self._ext_state = (xe, re)
+        self._ghost = (gm, gf.astype(int), gg.astype(np.int64))
+        self._ext_state = (np.ascontiguousarray(np.concatenate([x, gx])),
+                           np.ascontiguousarray(np.concatenate([rho, gr])))
         self.plan_valid = True
+        return self._with_ghosts(v, gv, table, n_global)
+
+    def _with_ghosts(self, v, gv, table, n_global: int) -> NodeSet:
+        """The node set of the last exchange, velocity parameters ``v`` and
+        the ghosts' ``gv``."""
+        xe, re = self._ext_state
+        gm, gf, gg = self._ghost
         r0, kap, mu = table.materials.lookup(np.concatenate([table.fluid_id, gf]))
         return NodeSet(xe, np.ascontiguousarray(np.concatenate([v, gv])), re,
-                       np.concatenate([table.mass, gm]), r0, kap, mu, len(rho),
-                       np.concatenate([self.rows, self._ghost[2]]), n_global)
+                       np.concatenate([table.mass, gm]), r0, kap, mu, len(v),
+                       np.concatenate([self.rows, gg]), n_global)
 
     def with_velocity(self, x, v, rho, table, n_global: int) -> tuple[NodeSet, bool]:
         """The node set of the last exchange with new velocity parameters
@@ -164,12 +166,7 @@ class Layout:
         if not self.plan_valid:
             return self.extend(x, v, rho, table, n_global), True
         (gv,) = self.dd.refresh([v])
-        xe, re = self._ext_state
-        gm, gf, gg = self._ghost
-        r0, kap, mu = table.materials.lookup(np.concatenate([table.fluid_id, gf]))
-        return NodeSet(xe, np.ascontiguousarray(np.concatenate([v, gv])), re,
-                       np.concatenate([table.mass, gm]), r0, kap, mu, len(rho),
-                       np.concatenate([self.rows, gg]), n_global), False
+        return self._with_ghosts(v, gv, table, n_global), False
 
     def invalidate(self) -> None:
         """The ghosts of the last exchange no longer serve the drift."""

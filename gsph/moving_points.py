@@ -154,14 +154,17 @@ class StressPointQuadrature(_Advected):
     name = "stress_points"
 
     def setup(self, sim):
-        x, _, rho = sim.state()
-        dx = sim.dx
-        self.origin = lattice_origin(x, dx)
-        self.cells = occupied_cells(x, self.origin, dx)
-        xs, area, _ = dual_cloud(self.cells, self.origin, dx)
+        self._fluid_cells(sim)
+        xs, area, _ = dual_cloud(self.cells, self.origin, sim.dx)
         self.xs, self.ms = xs, self._initial_masses(sim, xs, area)
         self._ref = None
         self.volume = float(area.sum())
+
+    def _fluid_cells(self, sim):
+        """The initial fluid region: the lattice's origin and occupied cells."""
+        x, _, _ = sim.state()
+        self.origin = lattice_origin(x, sim.dx)
+        self.cells = occupied_cells(x, self.origin, sim.dx)
 
     def _initial_masses(self, sim, xs, area):
         """``M_s = rho_s W_s`` at the start, ``rho_s`` from (49)."""
@@ -228,8 +231,7 @@ class NodalStressQuadrature(StressPointQuadrature):
     def setup(self, sim):
         x, _, rho = sim.state()
         dx = sim.dx
-        self.origin = lattice_origin(x, dx)
-        self.cells = occupied_cells(x, self.origin, dx)
+        self._fluid_cells(sim)
         _, _, corners = dual_cloud(self.cells, self.origin, dx)
         area, centroid = voronoi_areas(np.concatenate([x, corners]), self.cells,
                                        self.origin, dx)

@@ -71,13 +71,9 @@ class FluidTable:
         self.acc = cat(self.acc, np.zeros((len(ids), self.dim)))
 
 
-# The packed history: one row per particle, the columns below (dim = 2:
-# 11 columns, the swarm's "history" field).
-HISTORY = ("rate_x", "rate_v", "rate_rho", "acceleration", "move_velocity", "ksp_guess")
-
-
-def history_width(dim: int) -> int:
-    return 5 * dim + 1
+# The packed history: one row per particle, the columns rate_x (dim),
+# rate_v (dim), rate_rho, acceleration (dim), move_velocity (dim), ksp_guess
+# (dim): 5 dim + 1, 11 in 2D (the swarm's "history" field).
 
 
 def pack_history(rates: np.ndarray | None, n: int, acceleration, move_velocity,
