@@ -166,15 +166,34 @@ def wall_forces(indptr, indices, xf, vf, mass, xw, nw, vw, r0, A, switch,
 
 
 @numba.njit(cache=True, fastmath=True)
-def distribute(indptr, indices, N, F, f):
-    """Add F_j N_i(x_j) to f_i for every neighbour i of each point j (94)."""
+def distribute(indptr, indices, N, F, f, n_fluid):
+    """Add F_j N_i(x_j) to f_i for every neighbour i of each point j (94).
+
+    Where boundary nodes (columns ``>= n_fluid``) share the row, the share
+    they would take is given back to the fluid columns, ``N_i / sum_fluid N``:
+    their rows are not unknowns, and the wall force must reach the fluid
+    whole (rows without boundary nodes are partitions of unity already)."""
     n = indptr.shape[0] - 1
     for j in range(n):
         fx = F[j, 0]
         fy = F[j, 1]
         if fx == 0.0 and fy == 0.0:
             continue
-        for p in range(indptr[j], indptr[j + 1]):
+        a = indptr[j]
+        b = indptr[j + 1]
+        scale = 1.0
+        s = 0.0
+        mixed = False
+        for p in range(a, b):
+            if indices[p] >= n_fluid:
+                mixed = True
+            else:
+                s += N[p]
+        if mixed and s != 0.0:
+            scale = 1.0 / s
+        for p in range(a, b):
             i = indices[p]
-            f[i, 0] += N[p] * fx
-            f[i, 1] += N[p] * fy
+            if mixed and i >= n_fluid:
+                continue
+            f[i, 0] += N[p] * scale * fx
+            f[i, 1] += N[p] * scale * fy

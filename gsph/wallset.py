@@ -57,7 +57,7 @@ class WallSet:
             Fb, contacts = forces.wall_forces(wip, wind, x, vmove, mass, wx, wn, wv,
                                               self.r0, self.A, self.switch, self.friction)
             if self.distribute:
-                forces.distribute(sfp.indptr, sfp.indices, sfp.N, Fb, f)       # (94)
+                forces.distribute(sfp.indptr, sfp.indices, sfp.N, Fb, f, len(x))  # (94)
             else:
                 f[:len(x)] += Fb
         return contacts
