@@ -26,6 +26,7 @@ class Approximation:
         self.cfg = cfg
         self.shape, self.weight = opts["shape"], opts["weight"]
         self.cond_max = opts["mls_cond_max"]
+        self.grad_max = opts["mls_grad_max"]
         self.periodic = periodic
 
     def wrap(self, x) -> np.ndarray:
@@ -33,7 +34,7 @@ class Approximation:
         return x if self.periodic is None else self.periodic.wrap(x)
 
     @staticmethod
-    def _nodes(x, vol, boundary):
+    def with_boundary_nodes(x, vol, boundary):
         """Positions and volumes of the nodes: the particles, then the
         boundary nodes' (if ``boundary`` has any)."""
         if boundary is not None and boundary.n:
@@ -45,7 +46,7 @@ class Approximation:
         ``vol``) and of ``boundary``'s nodes at the points ``xq``;
         ``gradients=False``: the values alone."""
         c = self.cfg
-        xs, vs = self._nodes(x, vol, boundary)
+        xs, vs = self.with_boundary_nodes(x, vol, boundary)
         src = None
         if self.periodic is not None:
             xq = self.periodic.wrap(xq)
@@ -55,7 +56,8 @@ class Approximation:
             ip, ind = neighbor_lists(xq, xs, c.cutoff, c.box)
         with timed("gsph.shape"):
             sf = shape_functions(xq, xs, vs, ip, ind, c.h, c.kernel_id, self.shape,
-                                 self.weight, self.cond_max, gradients)
+                                 self.weight, self.cond_max, gradients,
+                                 grad_max=self.grad_max)
         if src is not None:
             sf.indices = Periodic.remap(sf.indices, src)
         if boundary is not None and boundary.n:
@@ -63,19 +65,20 @@ class Approximation:
         return sf
 
     def nodal_pass(self, x, vol, boundary, vn, rho, materials, gravity,
-                   gradients: bool):
+                   gradients: bool, slope=None, grad_v: bool = False):
         """:func:`gsph.nodal.nodal_pass` at the particles ``x`` against the
         nodes: shape functions, stresses, forces, row sums and rates in one
         pass (no periodic images: their columns are remapped afterwards)."""
         c = self.cfg
-        xs, vs = self._nodes(x, vol, boundary)
+        xs, vs = self.with_boundary_nodes(x, vol, boundary)
         with timed("gsph.neighbors"):
             ip, ind = neighbor_lists(x, xs, c.cutoff, c.box)
         r0q, kq, muq = materials
         with timed("gsph.nodal"):
             out = nodal_pass(xs, vs, ip, ind, c.h, c.kernel_id, self.shape, self.weight,
                              self.cond_max, vn, rho, r0q, kq, c.gamma, muq, gravity,
-                             c.zeta_per_rho, c.p_back, gradients=gradients)
+                             c.zeta_per_rho, c.p_back, gradients=gradients,
+                             slope=slope, grad_v=grad_v, grad_max=self.grad_max)
         if boundary.n:
             out[0].fixed = (boundary.rho, boundary.v)
         return out

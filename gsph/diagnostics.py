@@ -51,8 +51,9 @@ def summary(run) -> dict:
     its = run.consistent.iterations if run.consistent else []
     lumped = (float(ev.last.lumped_mass.sum()) + ev.lumped_boundary
               if ev.last is not None else 0.0)
-    mass_final, lumped, n_fb = lay.allreduce(np.array(
-        [float(run.table.mass.sum()), lumped, ev.fallback_fraction * run.n_fluid]))
+    mass_final, lumped, n_fb, n_guard = lay.allreduce(np.array(
+        [float(run.table.mass.sum()), lumped, ev.fallback_fraction * run.n_fluid,
+         ev.guarded_fraction * run.n_fluid]))
     o, cfg, wall = run.opts, run.cfg, run.stepper.wall_seconds
     s = {
         "case": run.case.name, "dim": run.dim,
@@ -76,6 +77,10 @@ def summary(run) -> dict:
         "total_lumped_mass_final": float(lumped),
         "mass_ksp_iterations_mean": float(np.mean(its)) if its else 0.0,
         "mls_fallback_fraction": float(n_fb) / max(run.n_fluid_global, 1),
+        "mls_cond_max": o["mls_cond_max"], "mls_grad_max": o["mls_grad_max"],
+        "delta": o["delta"], "delta_hydrostatic": o["delta_hydrostatic"],
+        "shift": o["shift"], "lumped_min": o["lumped_min"],
+        "lumped_guarded_fraction": float(n_guard) / max(run.n_fluid_global, 1),
         "max_rss_mb": lay.allreduce(max_rss_mb(), "max"),
     }
     s.update(lay.summary())

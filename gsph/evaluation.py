@@ -12,7 +12,9 @@ order of method.md sections 1-8:
    quadrature of the extended domain (the wall traction of (44));
 4. the mass solve: consistent (35)/(42) with KSP, or lumped (56)/(58);
 5. continuity by collocation (70) and the interpolated velocity (75) (or
-   the nodal velocity, or XSPH (84)) the particles move with.
+   the nodal velocity, or XSPH (84)) the particles move with;
+6. the stabilising terms of :mod:`gsph.regularisation` (density diffusion,
+   particle shifting), if any.
 
 Steps 1-2 and the rates of 5 run in one compiled pass with nodal quadrature
 (:mod:`gsph.nodal`, ``-gsph_fused``).  Only the owned rows leave.
@@ -26,6 +28,7 @@ import numpy as np
 from . import forces
 from .monitor import timed
 from .neighbors import neighbor_lists
+from .regularisation import Regularisation, Terms
 from .shape import ShapeFunctions
 
 
@@ -41,21 +44,25 @@ class Evaluation:
     lumped_mass: np.ndarray             # (56) row sums
     pressure_q: np.ndarray
     n_wall_contacts: int
+    terms: Terms | None = None   # the regularisation's share (the drift reuses it)
 
 
 class Evaluator:
     """The terms of one evaluation (module doc) for one run's parts."""
 
     def __init__(self, cfg, opts: dict, approx, boundary, walls, quadrature,
-                 consistent, gravity, qctx, table):
+                 consistent, gravity, qctx, table, allreduce=None):
         self.cfg, self.opts = cfg, opts
         self.approx, self.boundary, self.walls = approx, boundary, walls
         self.quadrature, self.consistent, self.qctx = quadrature, consistent, qctx
         self.gravity = gravity
+        self.regularisation = Regularisation(cfg, opts, approx, walls, gravity,
+                                             allreduce or (lambda v, op: v))
         self.table = table          # the owned rows' KSP guess lives there
         self.last: Evaluation | None = None
         self.n_evaluations = 0
         self.fallback_fraction = 0.0
+        self.guarded_fraction = 0.0     # rows whose row-sum mass was bounded
         self.lumped_boundary = 0.0
         self.shape_state = None     # (x, rho) the last shape functions belong to
         self.keep_shape_state = False   # set when the drift reuses them (leapfrog)
@@ -91,10 +98,13 @@ class Evaluator:
         b.update_mirror(self.approx, x, nodes.mass / rho, rho, nodes.rho0, nodes.kappa)
         vn = b.nodal_velocity(v)          # with the boundary nodes' parameters
         g = self.gravity
+        reg = self.regularisation
+        slope = reg.slopes(nodes)
         if self.fused():                  # 1, 2 and the rates of 5 in one pass
-            sfp, f, lumped, pq, vhat, drho = self.approx.nodal_pass(
+            sfp, f, lumped, pq, vhat, drho, G, L = self.approx.nodal_pass(
                 x, nodes.mass / rho, b, vn, rho, self.materials(nodes, n), g,
-                gradients=self.opts["scheme"] == "leapfrog")
+                gradients=self.opts["scheme"] == "leapfrog", slope=slope,
+                grad_v=reg.shift > 0)
             q = self.quadrature.points(self.qctx, x, rho, nodes.mass, sfp)
             _, vmove, _ = self.motion(sfp, x, v, rho, nodes, vn, rates=(vhat, drho))
         else:
@@ -107,6 +117,7 @@ class Evaluator:
                     q.weights, q.density, vn, r0q, kq, cfg.gamma, muq, g[0], g[1],
                     n + b.n, cfg.zeta_per_rho, cfg.p_back)
             vhat, vmove, drho = self.motion(sfp, x, v, rho, nodes, vn)         # 5
+            G, L = reg.gradients(sfp, x, nodes, vn, slope)
         contacts = self.walls.add_forces(x, vmove, nodes.mass, nr, sfp, f)     # 3
         if b.n:
             with timed("gsph.forces"):
@@ -118,10 +129,13 @@ class Evaluator:
         acc = self.solve_mass(q, f, lumped, nodes)                             # 4
         if nr < n:          # the ghosts' rates were only means to the owned rows
             vhat, vmove, drho = vhat[:nr], vmove[:nr], drho[:nr]
-        self.table.acc = acc
+        self.table.acc = acc              # the next solve's guess
+        terms = reg.terms(sfp, x, nodes, b, vhat, slope, G, L)                 # 6
+        vmove, drho, acc = _added(terms, vmove, drho, acc)
         self.n_evaluations += 1
         self.fallback_fraction = float(sfp.fallback[:nr].mean()) if nr else 0.0
-        self.last = Evaluation(sfp, vhat, vmove, acc, drho, f, lumped, pq, contacts)
+        self.last = Evaluation(sfp, vhat, vmove, acc, drho, f, lumped, pq, contacts,
+                               terms)
         return self.last
 
     def _release_last(self) -> None:
@@ -148,8 +162,20 @@ class Evaluator:
             with timed("gsph.mass.solve"):
                 return self.consistent.solve(f, self.table.acc)
         if mtype == "lumped":
-            return f / lumped[:, None]
+            return f / self.guarded(lumped, nodes.mass[:nr])[:, None]
         return f / nodes.mass[:nr, None]
+
+    def guarded(self, lumped, mass):
+        """The row-sum masses (56) bounded below by ``-gsph_lumped_min``
+        times the physical masses: with linear MLS a row sum can fall far
+        under its particle's mass (0.10 of it in a jittered strip, where
+        Shepard keeps >= 0.76), and ``a = f / M_L`` then amplifies the
+        force as much.  The bound changes the accelerations only; the row
+        sums themselves, and (57), stay as they are."""
+        floor = self.opts["lumped_min"] * mass
+        low = lumped < floor
+        self.guarded_fraction = float(low.mean()) if len(low) else 0.0
+        return np.where(low, floor, lumped)
 
     def motion(self, sfp, x, v, rho, nodes, vn=None, rates=None):
         """Interpolated velocity (75), the velocity the particles move with
@@ -196,4 +222,20 @@ class Evaluator:
             sf = self.last.shape_particles = self.particle_shape(
                 self.approx.wrap(nodes.x), nodes)
         _, vmove, drho = self.motion(sf, nodes.x, nodes.v, nodes.rho, nodes)
-        return vmove[:nodes.n_own], drho[:nodes.n_own]
+        nr = nodes.n_own
+        vmove, drho, _ = _added(self.last.terms, vmove[:nr], drho[:nr], None)
+        return vmove, drho
+
+
+def _added(terms: Terms | None, vmove, drho, acc):
+    """The owned rows' rates with the regularisation's terms added (new
+    arrays where a term is added: ``vmove`` may be ``v^`` itself)."""
+    if terms is None:
+        return vmove, drho, acc
+    if terms.move is not None:
+        vmove = vmove + terms.move
+    if terms.drho is not None:
+        drho = drho + terms.drho
+    if terms.acc is not None and acc is not None:
+        acc = acc + terms.acc
+    return vmove, drho, acc

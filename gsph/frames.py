@@ -77,6 +77,7 @@ class Frames:
         b.update_mirror(ev.approx, nodes.x, nodes.mass / nodes.rho, nodes.rho,
                         nodes.rho0, nodes.kappa)
         vhat = forces.interpolate(sf.indptr, sf.indices, sf.N, b.nodal_velocity(nodes.v))
+        fallback = np.array(sf.fallback[:nf])
         del sf
         vhat = vhat[:nf]
         r.layout.invalidate()   # the leapfrog's shape functions are not these
@@ -84,14 +85,16 @@ class Frames:
         p = fluid.tait_pressure(rho, r.table.rho0_p, r.table.kappa_p, r.cfg.gamma)
         fl = slice(0, nf)
         nws = r.n_wall_swarm
-        with r.particles.fields("position", "nodal_velocity", "velocity",
-                                "density", "volume", "pressure") as (X, V, VH, R, VOL, P):
+        with r.particles.fields("position", "nodal_velocity", "velocity", "density",
+                                "volume", "pressure", "mls_fallback") as (X, V, VH, R, VOL,
+                                                                          P, FB):
             X[fl] = x
             V[fl] = v
             VH[fl] = vhat
             R[fl, 0] = rho
             VOL[fl, 0] = r.table.mass / rho
             P[fl, 0] = p
+            FB[fl, 0] = fallback
             if b.n:            # the boundary nodes' current parameters
                 fx = slice(nf + nws, nf + nws + b.n)
                 V[fx] = b.v

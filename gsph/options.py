@@ -88,9 +88,14 @@ declare("gsph_shape", str, "mls", "shape functions: SPH (1), Shepard, linear MLS
         "(14)-(15)", choices=("sph", "shepard", "mls"), group=G)
 declare("gsph_weight", str, "rkpm", "MLS weights: rkpm = W*V (11), mls = W (12)",
         choices=("rkpm", "mls"), group=G)
-declare("gsph_mls_cond_max", float, 1e6, "per-point fallback to Shepard when the "
-        "1-norm condition number of the scaled moment matrix exceeds this",
+declare("gsph_mls_cond_max", float, 20.0, "per-point fallback to Shepard when the "
+        "1-norm condition number of the moment matrix, isotropically scaled "
+        "(1 on a full lattice, 5-8 at the corners of a block), exceeds this",
         group=G, positive=True)
+declare("gsph_mls_grad_max", float, 2.0, "per-point fallback to Shepard when "
+        "the largest |grad N_j| h of the linear MLS functions exceeds this (the "
+        "gradients amplify where the neighbours cluster or line up)", group=G,
+        positive=True)
 declare("gsph_quadrature", str, "nodal", "quadrature of the weak form: nodal "
         "(41)-(44), background cells with Gauss points (45)-(47), stress points "
         "attached to the particles (54), a dual cloud of stress points "
@@ -120,12 +125,32 @@ declare("gsph_mass_solver", str, "auto", "consistent mass solve: factored "
         "M never formed; nodal quadrature only), assembled (M as an AIJ Mat, "
         "CG + ICC), auto (factored with nodal quadrature, else assembled)",
         choices=("auto", "factored", "assembled"), group=G)
+declare("gsph_lumped_min", float, 0.0, "lumped mass: bound the row-sum "
+        "masses (56) below by this fraction of the physical masses in a = f/M_L "
+        "(0: no bound)", group=G, nonnegative=True)
 declare("gsph_move", str, "interpolated", "particle motion: interpolated "
         "velocity (75)-(76), nodal parameters, or XSPH (84)",
         choices=("interpolated", "nodal", "xsph"), group=G)
 declare("gsph_init_solve", bool, True, "initial velocity parameters from the "
         "solve (99); false: v0_j = v^0(x_j), the classic SPH identification",
         group=G)
+declare("gsph_delta", float, 0.1, "delta-SPH density diffusion in the "
+        "continuity equation (70): delta of Molteni & Colagrossi's term in "
+        "Antuono's renormalised form (gsph/diffusion.py); 0: none", group=G,
+        nonnegative=True)
+declare("gsph_delta_hydrostatic", bool, True, "subtract the hydrostatic "
+        "density difference from the delta-SPH term (Fourtakas et al. 2019), so "
+        "that a fluid at rest does not drift", group=G)
+declare("gsph_shift", float, 2.0, "particle shifting: A of the Fickian shift "
+        "delta r = -A h U dt grad C (Lind et al. 2012; Sun et al. 2017), as a "
+        "shifting velocity with ALE transport terms (gsph/shifting.py); 0: none",
+        group=G, nonnegative=True)
+declare("gsph_shift_surface", float, 0.75, "particles whose renormalisation "
+        "matrix has its smallest eigenvalue below this (free surface, walls "
+        "without boundary nodes) do not shift", group=G, nonnegative=True)
+declare("gsph_shift_close", float, 0.2, "R of the shift's anti-clustering part "
+        "R ((W_ij/W(dx/2))^4 - 1) for neighbours closer than dx/2 (Sun et al. 2017), "
+        "the only part that acts near a free surface", group=G, nonnegative=True)
 declare("gsph_xsph_eps", float, 0.5, "XSPH epsilon in (84)", group=G,
         nonnegative=True)
 
@@ -272,10 +297,8 @@ def case_default(opts: dict[str, Any], name: str, value: Any) -> None:
 
 
 def paper_case_defaults(opts: dict[str, Any]) -> None:
-    """The defaults of the paper's example cases (a user's -gsph_shape and
-    -gsph_scheme win): with Shepard functions and the leapfrog they run to
-    their last frame; linear MLS stops early at free surfaces (docs/known-problems.md)."""
-    case_default(opts, "shape", "shepard")
+    """The defaults of the paper's example cases (a user's -gsph_scheme
+    wins): the leapfrog of the paper's implementation listing (I-X)."""
     case_default(opts, "scheme", "leapfrog")
 
 

@@ -6,7 +6,8 @@ HDF5 layout (stable; users' scripts read it): one dataset per field at the
 root, one row per particle ordered by global id -- ``id``, ``position``
 (n x dim), ``velocity`` (interpolated v^), ``nodal_velocity`` (v),
 ``density``, ``pressure``, ``mass``, ``volume``, ``fluid``, ``kind``
-(0 fluid, 1 wall, 2 fixed or mirror boundary node), ``normal`` -- and root
+(0 fluid, 1 wall, 2 fixed or mirror boundary node), ``normal``,
+``mls_fallback`` (1 where linear MLS fell back to Shepard) -- and root
 attributes ``time``, ``step``, ``dt`` (plus ``case``, ``dim``, ``format``).  A group ``restart`` holds
 what a restart needs beyond the fields (integrator history, output
 bookkeeping, the options of the run; see ``Simulation.restart_data``).
@@ -24,7 +25,7 @@ import numpy as np
 
 FORMAT = "gsph-particles-1"
 OUTPUT_FIELDS = ("id", "position", "velocity", "nodal_velocity", "density",
-                 "pressure", "mass", "volume", "fluid", "kind", "normal")
+                 "pressure", "mass", "volume", "fluid", "kind", "normal", "mls_fallback")
 
 
 def _rank() -> int:
@@ -126,7 +127,7 @@ def write_xdmf(path: str, frames: list[tuple[float, str, int]], dim: int) -> Non
     out = ['<?xml version="1.0" ?>',
            '<Xdmf Version="3.0">', ' <Domain>',
            '  <Grid Name="particles" GridType="Collection" CollectionType="Temporal">']
-    scal = ("density", "pressure", "mass", "volume", "fluid", "kind", "id")
+    scal = ("density", "pressure", "mass", "volume", "fluid", "kind", "id", "mls_fallback")
     vec = ("velocity", "nodal_velocity")
     for t, h5, n in frames:
         out.append(f'   <Grid Name="t{t:.9g}" GridType="Uniform">')
@@ -137,7 +138,7 @@ def write_xdmf(path: str, frames: list[tuple[float, str, int]], dim: int) -> Non
                    f'Precision="8" Format="HDF">{h5}:/position</DataItem>')
         out.append('    </Geometry>')
         for name in scal:
-            nt = "Int" if name in ("fluid", "kind", "id") else "Float"
+            nt = "Int" if name in ("fluid", "kind", "id", "mls_fallback") else "Float"
             prec = 4 if nt == "Int" else 8
             out.append(f'    <Attribute Name="{name}" AttributeType="Scalar" Center="Node">')
             out.append(f'     <DataItem Dimensions="{n}" NumberType="{nt}" '

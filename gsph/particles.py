@@ -13,6 +13,8 @@ Fields (per particle, block size in brackets):
 ``normal``          dim  unit wall normal (wall particles; zero for fluid)
 ``fluid``           1    fluid id (material table index)
 ``kind``            1    0 fluid, 1 wall, 2 fixed (mirror) boundary node
+``mls_fallback``    1    1 where the particle's linear MLS functions fell
+                         back to Shepard (the switch of gsph.shape)
 ``id``              1    stable global id
 ``history``         11   integrator history carried by migration (on
                          several ranks only; 88 B per particle unused on
@@ -47,6 +49,7 @@ FIELDS = {
     "normal": ("dim", PETSc.RealType),
     "fluid": (1, PETSc.IntType),
     "kind": (1, PETSc.IntType),
+    "mls_fallback": (1, PETSc.IntType),
     "id": (1, PETSc.IntType),
     "history": (11, PETSc.RealType),
 }
@@ -149,6 +152,7 @@ def run_swarm(comm, case, dim: int, fpos, fden, fmass, table, n_wall_swarm: int,
             "normal": np.concatenate([np.zeros((nf, dim)), np.asarray(
                 case.wall_normal, float).reshape(-1, dim)[ws], np.zeros((nd, dim))]),
             "fluid": np.concatenate([table.fluid_id, np.full(nws + nd, -1)]),
+            "mls_fallback": np.zeros(nf + nws + nd, dtype=int),
             "velocity": np.concatenate([zf, boundary.v]),
             "nodal_velocity": np.concatenate([zf, boundary.v]),
             "id": np.concatenate([table.ids, nf0 + np.arange(nws), nf0 + nw + np.arange(nd)])})

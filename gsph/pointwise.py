@@ -95,3 +95,46 @@ def add_forces_and_mass(f, lumped, indices, a, b, N, dNx, dNy, o, s00, s01, s11,
         f[i, 0] += -(s00 * gxp + s01 * gyp) * w + N[p] * bx
         f[i, 1] += -(s01 * gxp + s11 * gyp) * w + N[p] * by
         lumped[i] += rw * N[p]
+
+
+@numba.njit(inline="always", fastmath=True)
+def separation(x, i, j, L0, L1):
+    """``x_j - x_i``, by the nearest periodic image where a period ``L`` is
+    > 0 (the columns of periodic images map back to their particle)."""
+    d0 = x[j, 0] - x[i, 0]
+    d1 = x[j, 1] - x[i, 1]
+    if L0 > 0.0:
+        d0 -= L0 * round(d0 / L0)
+    if L1 > 0.0:
+        d1 -= L1 * round(d1 / L1)
+    return d0, d1
+
+
+@numba.njit(inline="always", fastmath=True)
+def hydrostatic_difference(s_i, s_j, gx, gy, d0, d1):
+    """``rho^H_j - rho^H_i`` of a fluid at rest (Fourtakas et al. 2019) for
+    ``x_j - x_i = (d0, d1)``: ``grad rho = s(rho) g`` with the slopes ``s``
+    of :func:`gsph.diffusion.hydrostatic_slopes`, their mean over the pair
+    so that the difference is antisymmetric."""
+    return 0.5 * (s_i + s_j) * (gx * d0 + gy * d1)
+
+
+@numba.njit(inline="always", fastmath=True)
+def density_gradient(indices, a, b, dNx, dNy, o, x, rho, rho0, slope, gx, gy, k,
+                     n_fluid, L0, L1):
+    """The shape-function gradient at particle ``k`` of its density's
+    deviation from rest, ``G_k = sum_j (rho_j - rho_k - rho^H_jk) grad N_j(x_k)``
+    over the fluid columns ``j < n_fluid`` of ``k``'s own fluid (``slope``
+    zero: ``rho^H = 0``).  With linear MLS it is exact for a linear field:
+    the renormalised gradient of the delta-SPH term (Antuono et al. 2010)."""
+    g0 = g1 = 0.0
+    rk = rho[k]
+    for p in range(a, b):
+        j = indices[p]
+        if j >= n_fluid or rho0[j] != rho0[k]:
+            continue
+        d0, d1 = separation(x, k, j, L0, L1)
+        dr = rho[j] - rk - hydrostatic_difference(slope[k], slope[j], gx, gy, d0, d1)
+        g0 += dr * dNx[p - o]
+        g1 += dr * dNy[p - o]
+    return g0, g1

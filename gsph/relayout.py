@@ -138,7 +138,8 @@ class Relayout:
               "velocity": cat(fields["velocity"][:n], vin), "density": r2,
               "mass": tab.mass, "volume": tab.mass / r2,
               "pressure": cat(fields["pressure"][:n], z1), "normal": np.zeros((n2, d)),
-              "fluid": tab.fluid_id, "kind": np.full(n2, FLUID), "id": tab.ids}
+              "fluid": tab.fluid_id, "kind": np.full(n2, FLUID), "id": tab.ids,
+              "mls_fallback": np.zeros(n2, dtype=int)}
         if "history" in fields:         # several ranks only
             fl["history"] = np.zeros((n2, fields["history"].shape[1]))
         r.frames.fields_current = False

@@ -14,9 +14,13 @@ For each evaluation point ``x`` (one CSR row) and each neighbour node ``j``:
   ``sum N_j = 1``, ``sum grad N_j = 0``, ``sum x_j N_j = x``,
   ``sum x_j (x) grad N_j = I``.
 
-Ill-conditioning (Dilts): where the 1-norm condition number of the scaled
-moment matrix exceeds ``cond_max`` (or it is not positive definite) the point
-falls back to Shepard functions; the per-point flag is returned.
+Ill-conditioning (Dilts): where the 1-norm condition number of the moment
+matrix in an isotropic scaling (``m00`` and the mean second moment to 1)
+exceeds ``cond_max`` (or it is not positive definite), or where the largest
+``|grad N_j| h`` exceeds ``grad_max``, the point falls back to Shepard
+functions; the per-point flag is returned.  The scaling makes the
+condition number independent of h and of the kernel: 1 on a full lattice,
+growing as ``(h/t)^2`` at a film ``t`` thick.
 
 The loops run in numba with scalar accumulators and an explicit symmetric
 3x3 inverse (no allocation per point).
@@ -24,6 +28,8 @@ The loops run in numba with scalar accumulators and an explicit symmetric
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import math
 
 import numba
 import numpy as np
@@ -67,7 +73,7 @@ class ShapeFunctions:
 
 
 def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight,
-                cond_max, N, dNx, dNy, o):
+                cond_max, grad_max, N, dNx, dNy, o):
     """The functions of one evaluation point ``(x0, x1)`` over its
     neighbours ``indices[a:b]``: ``N[p]`` and the gradients ``dNx[p - o]``,
     ``dNy[p - o]`` (``o = 0``: stored along the CSR; ``o = a``: a scratch
@@ -130,7 +136,7 @@ def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight,
         c12 = m01 * m02 - m00 * m12
         c22 = m00 * m11 - m01 * m01
         det = m00 * c00 + m01 * c01 + m02 * c02
-        if not (det > 0.0 and m00 > 0.0):
+        if not (det > 0.0 and m00 > 0.0 and m11 > 0.0 and m22 > 0.0):
             use_shepard = True
         else:
             idet = 1.0 / det
@@ -140,12 +146,27 @@ def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight,
             i11 = c11 * idet
             i12 = c12 * idet
             i22 = c22 * idet
-            n1 = max(abs(m00) + abs(m01) + abs(m02),
-                     abs(m01) + abs(m11) + abs(m12),
-                     abs(m02) + abs(m12) + abs(m22))
-            n1i = max(abs(i00) + abs(i01) + abs(i02),
-                      abs(i01) + abs(i11) + abs(i12),
-                      abs(i02) + abs(i12) + abs(i22))
+            # the 1-norm condition number of S M S with the isotropic scaling
+            # S = diag(m00, m2, m2)^(-1/2), m2 = (m11 + m22)/2: independent
+            # of h and of the kernel's second moment (1 on a full lattice),
+            # and, unlike a unit-diagonal scaling, it still sees a thin set
+            # (nearly collinear neighbours: m22 << m11)
+            d0 = math.sqrt(m00)
+            d1 = math.sqrt(0.5 * (m11 + m22))
+            d2 = d1
+            a11 = m11 / (d1 * d1)
+            a22 = m22 / (d2 * d2)
+            a01 = abs(m01) / (d0 * d1)
+            a02 = abs(m02) / (d0 * d2)
+            a12 = abs(m12) / (d1 * d2)
+            n1 = max(1.0 + a01 + a02, a01 + a11 + a12, a02 + a12 + a22)
+            b00 = abs(i00) * m00
+            b11 = abs(i11) * m11
+            b22 = abs(i22) * m22
+            b01 = abs(i01) * d0 * d1
+            b02 = abs(i02) * d0 * d2
+            b12 = abs(i12) * d1 * d2
+            n1i = max(b00 + b01 + b02, b01 + b11 + b12, b02 + b12 + b22)
             if n1 * n1i > cond_max:
                 use_shepard = True
     if use_shepard:
@@ -182,6 +203,7 @@ def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight,
     dk0y = -(i00 * t0 + i01 * t1 + i02 * t2)
     dk1y = -(i01 * t0 + i11 * t1 + i12 * t2)
     dk2y = -(i02 * t0 + i12 * t1 + i22 * t2)
+    g2 = 0.0
     for p in range(a, b):
         j = indices[p]
         w = N[p]
@@ -191,9 +213,26 @@ def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight,
         py = (xs[j, 1] - x1) * ih
         cp = k0 + k1 * px + k2 * py
         N[p] = cp * w
-        dNx[p - o] = (dk0x + dk1x * px + dk2x * py - k1 * ih) * w + cp * wx
-        dNy[p - o] = (dk0y + dk1y * px + dk2y * py - k2 * ih) * w + cp * wy
-    return fb
+        gx = (dk0x + dk1x * px + dk2x * py - k1 * ih) * w + cp * wx
+        gy = (dk0y + dk1y * px + dk2y * py - k2 * ih) * w + cp * wy
+        dNx[p - o] = gx
+        dNy[p - o] = gy
+        g2 = max(g2, gx * gx + gy * gy)
+    if g2 * h * h <= grad_max * grad_max:
+        return fb
+    # the gradients amplify: the Shepard functions of the same weights
+    is_ = 1.0 / m00
+    for p in range(a, b):
+        j = indices[p]
+        w, wx, wy = kernel(kid, x0 - xs[j, 0], x1 - xs[j, 1], h)
+        if weight == WEIGHT_RKPM:
+            w *= vol[j]
+            wx *= vol[j]
+            wy *= vol[j]
+        N[p] = w * is_
+        dNx[p - o] = (wx - w * x00 * is_) * is_
+        dNy[p - o] = (wy - w * y00 * is_) * is_
+    return 1
 
 
 _row = numba.njit(fastmath=True)(_row_source)
@@ -202,7 +241,7 @@ _row_inline = numba.njit(inline="always", fastmath=True)(_row_source)
 
 @numba.njit(cache=True, fastmath=True)
 def _shape_functions(xq, xs, vol, indptr, indices, h, kid, shape, weight,
-                     cond_max, gradients):
+                     cond_max, grad_max, gradients):
     nq = xq.shape[0]
     N, dNx, dNy = row_buffers(indptr, indices.shape[0], gradients)
     fallback = np.zeros(nq, dtype=np.int8)
@@ -213,7 +252,8 @@ def _shape_functions(xq, xs, vol, indptr, indices, h, kid, shape, weight,
         if b == a:
             continue
         fallback[q] = _row_inline(xq[q, 0], xq[q, 1], xs, vol, indices, a, b, h, ih, kid,
-                           shape, weight, cond_max, N, dNx, dNy, 0 if gradients else a)
+                           shape, weight, cond_max, grad_max, N, dNx, dNy,
+                           0 if gradients else a)
     if not gradients:
         return N, dNx[:0], dNy[:0], fallback
     return N, dNx, dNy, fallback
@@ -234,7 +274,8 @@ def row_buffers(indptr, nnz, gradients):
 
 
 def shape_functions(xq, xs, vol, indptr, indices, h, kernel_id, shape="mls",
-                    weight="rkpm", cond_max=1e6, gradients=True) -> ShapeFunctions:
+                    weight="rkpm", cond_max=1e6, gradients=True,
+                    grad_max=math.inf) -> ShapeFunctions:
     """Evaluate N_j(x_q), grad N_j(x_q) on the CSR neighbour structure.
 
     ``xs`` node positions, ``vol`` node volumes V_j (used by SPH and by the
@@ -248,7 +289,7 @@ def shape_functions(xq, xs, vol, indptr, indices, h, kernel_id, shape="mls",
         np.ascontiguousarray(vol, dtype=np.float64), indptr, indices,
         float(h), int(kernel_id), SHAPES[shape] if isinstance(shape, str)
         else int(shape), WEIGHTS[weight] if isinstance(weight, str)
-        else int(weight), float(cond_max), bool(gradients))
+        else int(weight), float(cond_max), float(grad_max), bool(gradients))
     if not gradients:
         dNx = dNy = None
     return ShapeFunctions(indptr, indices, N, dNx, dNy, fb)

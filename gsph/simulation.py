@@ -110,7 +110,7 @@ class Simulation:
         self.evaluator = Evaluator(cfg, opts, Approximation(cfg, opts, periodic),
                                    self.boundary, self.walls, self.quadrature,
                                    self.consistent, np.asarray(case.gravity, dtype=float),
-                                   self.view, self.table)
+                                   self.view, self.table, self.layout.allreduce)
         self.relayout = Relayout(self)
         self.frames = Frames(self)
         self.stepper = Stepper(self)

@@ -191,15 +191,22 @@ def test_fused_nodal_pass_equals_the_three_passes(shape):
     muq = np.where(np.arange(n) % 2, 1e-3, 0.05)
     grav = (0.2, -9.81)
     ip, ind = neighbor_lists(xs[:n], xs, 2 * h)
-    sf = shape_functions(xs[:n], xs, vol, ip, ind, h, 1, shape, "rkpm", 1e4)
+    sf = shape_functions(xs[:n], xs, vol, ip, ind, h, 1, shape, "rkpm", 1e4, grad_max=2.0)
+    from gsph import diffusion, shifting
+    slope = diffusion.hydrostatic_slopes(rho, r0q, kq, 7.0)
+    G = diffusion.density_gradients(sf, xs, rho, r0q, slope, grav, (0.0, 0.0))
+    L = shifting.velocity_gradients(sf, v, n)
     f, lumped, pq = forces.galerkin_forces_materials(
         ip, ind, sf.N, sf.dNx, sf.dNy, vol[:n], rho, v, r0q, kq, 7.0, muq,
         grav[0], grav[1], 256, 0.3, 10.0)
     vhat, drho = forces.particle_rates(ip, ind, sf.N, sf.dNx, sf.dNy, v, rho)
     for gradients in (False, True):
-        s2, f2, l2, p2, vh2, dr2 = nodal_pass(xs, vol, ip, ind, h, 1, shape, "rkpm",
-                                              1e4, v, rho, r0q, kq, 7.0, muq, grav,
-                                              0.3, 10.0, gradients=gradients)
+        s2, f2, l2, p2, vh2, dr2, G2, L2 = nodal_pass(
+            xs, vol, ip, ind, h, 1, shape, "rkpm", 1e4, v, rho, r0q, kq, 7.0, muq, grav,
+            0.3, 10.0, gradients=gradients, slope=slope, grad_v=True, grad_max=2.0)
+        # the regularisation's field gradients (gsph.regularisation)
+        np.testing.assert_allclose(G2, G, rtol=0, atol=1e-12 * np.abs(G).max())
+        np.testing.assert_allclose(L2, L, rtol=0, atol=1e-12 * np.abs(L).max())
         np.testing.assert_allclose(s2.N, sf.N, rtol=0, atol=1e-14)
         np.testing.assert_array_equal(s2.fallback, sf.fallback)
         if gradients:
@@ -239,7 +246,7 @@ def test_wall_force_law_switch_and_distribution(drop):
     sf = sim.particle_shape_functions(x, rho)
     Fb = np.random.default_rng(4).normal(size=(sim.n_fluid, 2))
     f = np.zeros_like(Fb)
-    forces.distribute(sf.indptr, sf.indices, sf.N, Fb, f)
+    forces.distribute(sf.indptr, sf.indices, sf.N, Fb, f, sim.n_fluid)
     np.testing.assert_allclose(f.sum(0), Fb.sum(0), rtol=1e-11, atol=1e-11)
 
 
