@@ -1,6 +1,6 @@
 """Periodic boundaries (image points) and no-slip walls (mirror nodes):
-the periodic shape functions equal those of a tiled lattice, internal forces
-of a periodic cloud sum to zero, start-up Poiseuille flow against its series
+the periodic shape functions, forces, row-sum masses and rates equal those
+of a tiled lattice, internal forces of a periodic cloud sum to zero, start-up Poiseuille flow against its series
 solution, the Taylor-Green decay against exp(-8 pi^2 t/Re)."""
 import json
 
@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import DocumentedFailure, make_sim, run_gsph, stopped_as_documented
+from gsph import forces
 from gsph.neighbors import neighbor_lists
 from gsph.periodic import Periodic
 from gsph.shape import shape_functions
@@ -48,6 +49,51 @@ def test_periodic_shape_functions_equal_a_tiled_lattice(shape):
         A, B = dense(sf, n), dense(ref, n)
         assert np.abs(A - B).max() < 1e-13
         assert np.abs(A.sum(1) - 1.0).max() < 1e-13
+    finally:
+        sim.destroy()
+
+
+@pytest.mark.parametrize("shape, kernel", [("mls", "cubic"), ("shepard", "wendland2")])
+def test_periodic_forces_and_rates_equal_a_tiled_lattice(shape, kernel):
+    """The evaluation of a periodic cloud (jittered, random v and rho, bulk
+    viscosity and a background pressure on) gives at every particle the
+    internal forces (67), row-sum masses (56), accelerations, continuity
+    rates (70) and interpolated velocities (75) of the centre tile of the
+    3 x 3 tiled cloud evaluated without periodicity, with every tiled
+    particle a quadrature point (docs/guide.md: to 1e-13; measured
+    2026-12-15: 2.4e-15 of the largest entry, worst field)."""
+    sim = make_sim("taylor_green", gsph_taylor_green_nx=12, gsph_shape=shape,
+                   gsph_kernel=kernel, gsph_bulk_viscosity=0.1,
+                   gsph_background_pressure=5.0)
+    try:
+        x, v, rho = (np.array(a) for a in sim.unpack(sim.Y))
+        rng = np.random.default_rng(5)
+        x = sim.evaluator.approx.wrap(x + rng.uniform(-0.2, 0.2, x.shape) * sim.case.dx)
+        v = v + 0.1 * rng.standard_normal(v.shape)
+        rho = rho * (1.0 + 0.01 * rng.standard_normal(rho.shape))
+        ev = sim.evaluate(x, v, rho, 0.0)
+        c, n, L = sim.cfg, len(x), 1.0
+        assert c.p_back == 5.0 and c.zeta_per_rho > 0 and sim.n_fixed == 0
+        # the centre tile first: its rows are the first n of the tiled cloud
+        shifts = [(0, 0)] + [(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1) if i or j]
+        xs = np.concatenate([x + L * np.array(s) for s in shifts])
+        vs, rs, vol = np.tile(v, (9, 1)), np.tile(rho, 9), np.tile(sim.mass / rho, 9)
+        ip, ind = neighbor_lists(xs, xs, c.cutoff, c.box)
+        sf = shape_functions(xs, xs, vol, ip, ind, c.h, c.kernel_id, shape,
+                             sim.opts["weight"], sim.opts["mls_cond_max"])
+        g = sim.case.gravity
+        f, lumped, _ = forces.galerkin_forces(sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy,
+                                              vol, rs, vs, c.rho0, c.kappa, c.gamma, c.mu,
+                                              g[0], g[1], 9 * n, c.zeta_per_rho, c.p_back)
+        vhat, drho = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy,
+                                           vs, rs)
+        for name, got, want in (("force", ev.force, f[:n]), ("lumped", ev.lumped_mass,
+                                                               lumped[:n]),
+                                ("acceleration", ev.acceleration, f[:n] / lumped[:n, None]),
+                                ("density rate", ev.density_rate, drho[:n]),
+                                ("velocity", ev.interpolated_velocity, vhat[:n])):
+            err = np.abs(got - want).max() / np.abs(want).max()
+            assert err < 1e-13, f"{name}: {err:.2e}"
     finally:
         sim.destroy()
 
@@ -154,25 +200,30 @@ def test_taylor_green_runs_to_half_a_second(tmp_path):
     assert summary(tmp_path)["final_time"] == pytest.approx(0.5)
 
 
-@pytest.mark.parametrize("nodes, bound", [("freeslip", 0.1), ("none", None)])
-def test_tank_rows_at_the_walls_start_in_equilibrium(nodes, bound):
-    """Hydrostatic tank at t = 0 (MLS, nodal quadrature): with boundary nodes
-    and mirror quadrature the rows along the walls are in equilibrium like
-    the interior (|a| < 0.1 g; measured 0.05 g); with the Lennard-Jones walls
-    alone they are not (measured up to 30 g)."""
-    sim = make_sim("hydrostatic", gsph_wall_nodes=nodes)
+@pytest.mark.parametrize("nodes", ["freeslip", "none"])
+def test_tank_rows_at_the_walls_start_in_equilibrium(nodes):
+    """Hydrostatic tank at t = 0 (MLS, cubic kernel, nodal quadrature): with
+    boundary nodes and mirror quadrature the rows along the walls are in
+    equilibrium, |a| < 0.05 g (docs/guide.md; measured 2026-12-15: 0.016 g),
+    below the two rows at the free surface, where the surface sets |a| at
+    the walls as inside (measured 0.093 g at the walls, 0.13 g inside); with
+    the Lennard-Jones walls alone they are not (measured up to 30 g)."""
+    sim = make_sim("hydrostatic", gsph_wall_nodes=nodes, gsph_shape="mls",
+                   gsph_kernel="cubic", gsph_mls_cond_max=1e6)
     try:
         x, v, rho = sim.unpack(sim.Y)
         ev = sim.evaluate(np.array(x), np.array(v), np.array(rho))
         a = np.sqrt((ev.acceleration ** 2).sum(1)) / 9.81
         dx = sim.case.dx
-        top = x[:, 1] > x[:, 1].max() - 0.5 * dx
+        surface = x[:, 1] > x[:, 1].max() - 1.5 * dx
         walls = ((x[:, 1] < x[:, 1].min() + 1.5 * dx) | (x[:, 0] < x[:, 0].min() + 1.5 * dx)
-                 | (x[:, 0] > x[:, 0].max() - 1.5 * dx)) & ~top
+                 | (x[:, 0] > x[:, 0].max() - 1.5 * dx))
         assert (sim.n_fixed > 0) == (nodes != "none")
-        if bound is None:
-            assert a[walls].max() > 10.0
+        assert sim.evaluator.fallback_fraction == 0.0       # linear MLS everywhere
+        if nodes == "none":
+            assert a[walls & ~surface].max() > 10.0
         else:
-            assert a[walls].max() < bound
+            assert a[walls & ~surface].max() < 0.05
+            assert a[walls & surface].max() <= a[surface & ~walls].max() < 0.4
     finally:
         sim.destroy()
