@@ -1,9 +1,10 @@
 """The same solver on several ranks (gsph/parallel.py): after N steps every
 particle, matched by global id, has the position, velocity parameters,
 interpolated velocity and density of the one-rank run within 1e-10
-relative, for lumped and consistent mass, through migrations; the output
-file is the serial one; restarts work across rank counts; what is not
-distributed yet is refused with a clear message."""
+relative, for lumped and consistent mass, through ~50 migrations and a
+rebalance (counted); a threshold near 1 rebalances more; the output file
+is the serial one; restarts work across rank counts (a 1-rank file on 2
+ranks too); what is not distributed yet is refused with a clear message."""
 import glob
 import json
 import os
@@ -44,7 +45,8 @@ def assert_same_particles(a, b, rtol=1e-10):
 CONFIGS = {
     # walls, ~50 migrations and a rebalance over 2000 steps
     "dam_break_lumped": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
-                         "-gsph_shape", "shepard", "-ts_max_time", "0.06"),
+                         "-gsph_shape", "shepard", "-gsph_scheme", "pc", "-gsph_kernel",
+                         "cubic", "-gsph_mpi_imbalance", "1.1", "-ts_max_time", "0.06"),
     "dam_break_consistent": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
                              "-gsph_mass", "consistent", "-gsph_kernel", "wendland2",
                              "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.05",
@@ -80,7 +82,10 @@ def test_two_ranks_equal_one_rank(tmp_path, name):
         assert s["mass_solver"] == s1["mass_solver"] == (
             "assembled" if name.endswith("assembled") else "factored")
     if name == "dam_break_lumped":      # particles did change ranks
-        assert s["migrations"] > 10
+        # docs/mpi.md: ~50 migrations and a rebalance (measured 2026-12-15:
+        # 52 migrations, 2 cuts: the initial one and one rebalance)
+        assert 40 <= s["migrations"] <= 65, s["migrations"]
+        assert 2 <= s["rebalances"] <= 4, s["rebalances"]
         assert s["x_front_final"] == pytest.approx(s1["x_front_final"], rel=1e-12)
 
 
@@ -122,6 +127,40 @@ def test_restart_across_rank_counts(tmp_path):
         extra = ("-gsph_restart", mid, "-ts_max_time", "0.04", "-gsph_output_dir", tmp_path / d)
         (run_mpi(n, *extra) if n > 1 else run_gsph(*extra))
         assert_same_particles(frames(full)[-1], frames(tmp_path / d)[-1], rtol=1e-12)
+
+
+def test_one_rank_file_restarts_on_two_ranks(tmp_path):
+    """A file of a 1-rank run continued on 2 ranks equals the 1-rank run's
+    own continuation (docs/mpi.md: the file is a restart file for any
+    number of ranks; to 1e-12 as the restarts across rank counts there;
+    measured 2026-12-15: 1.9e-14, the velocity parameters)."""
+    args = ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "10", "-gsph_shape",
+            "shepard", "-gsph_scheme", "pc", "-gsph_kernel", "cubic",
+            "-gsph_dam_break_output_every", "0.01", "-ts_max_time", "0.04") + QUIET
+    full = tmp_path / "full"
+    run_gsph(*args, "-gsph_output_dir", full)
+    mid = frames(full)[2]
+    with h5py.File(mid) as f:
+        assert f.attrs["time"] == pytest.approx(0.02) and f.attrs["step"] > 0
+    run_mpi(2, "-gsph_restart", mid, "-ts_max_time", "0.04", "-gsph_output_dir",
+            tmp_path / "again")
+    s = json.loads((tmp_path / "again" / "summary.json").read_text())
+    assert s["ranks"] == 2 and s["restarted_from"] == os.path.abspath(mid)
+    assert s["final_time"] == pytest.approx(0.04, abs=1e-12)
+    assert_same_particles(frames(full)[-1], frames(tmp_path / "again")[-1], rtol=1e-12)
+
+
+def test_imbalance_threshold_sets_the_rebalances(tmp_path):
+    """-gsph_mpi_imbalance: a threshold just above 1 recomputes the cuts as
+    soon as the counts differ (measured 2026-12-15 to t = 0.03 s: 3 cuts,
+    the initial one and 2 rebalances; with the default 1.1 the same run
+    has the initial cut only)."""
+    run_mpi(2, "-gsph_case", "dam_break", "-gsph_dam_break_nx", "20", "-gsph_shape",
+            "shepard", "-gsph_scheme", "pc", "-gsph_kernel", "cubic",
+            "-gsph_mpi_imbalance", "1.001", "-ts_max_time", "0.03", *QUIET,
+            "-gsph_output_dir", tmp_path)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert 3 <= s["rebalances"] <= 6, s["rebalances"]
 
 
 @pytest.mark.parametrize("args, why", [
