@@ -1,9 +1,11 @@
 """Checkpoint/restart: a run of N steps equals, bit for bit, a run of N/2
 steps restarted for N/2 more; a run killed while writing leaves readable,
-restartable outputs; SIGTERM writes a checkpoint; -gsph_checkpoint_every."""
+restartable outputs; SIGTERM and SIGINT write a checkpoint of the step they
+finish, a second signal stops at once; -gsph_checkpoint_every."""
 import glob
 import json
 import os
+import re
 import signal
 import subprocess
 import time
@@ -132,6 +134,85 @@ def test_sigterm_writes_checkpoint_and_restart_finishes(tmp_path):
     with open(out / "summary.json") as f:
         s = json.load(f)
     assert abs(s["final_time"] - 0.3) < 1e-12 and s["steps"] > attrs["step"]
+
+
+SIGNALLED = ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "12", "-gsph_shape",
+             "shepard", "-gsph_scheme", "pc", "-gsph_kernel", "cubic") + QUIET
+
+
+def _signalled_run(out, *signals):
+    """The dam break to its end, sent ``signals`` back to back once its
+    first output time is written; (exit status, stderr)."""
+    proc = _popen(*SIGNALLED, "-gsph_output_dir", out)
+    t0 = time.monotonic()
+    while not (out / "particles_0001.h5").exists() and time.monotonic() - t0 < 300:
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.01)
+    for s in signals:
+        proc.send_signal(s)
+    _, err = proc.communicate(timeout=120)
+    return proc.returncode, err
+
+
+def test_sigint_checkpoints_the_step_it_finished(tmp_path):
+    """SIGINT: exit status 128 + 2, the message names the step, and
+    checkpoint.h5 holds that step's state, bit for bit the last frame of
+    the same run stopped there by -ts_max_steps."""
+    code, err = _signalled_run(tmp_path / "db", signal.SIGINT)
+    assert code == 128 + signal.SIGINT, err
+    assert "Traceback" not in err
+    m = re.search(r"interrupted by SIGINT at step (\d+), t = (\S+) s; checkpoint (\S+);", err)
+    assert m is not None, err
+    step, t = int(m.group(1)), float(m.group(2))
+    ck = tmp_path / "db" / "checkpoint.h5"
+    assert m.group(3) == str(ck)
+    got, attrs = read(ck)
+    assert attrs["step"] == step and attrs["time"] == pytest.approx(t, rel=1e-5)
+    run_gsph(*SIGNALLED, "-ts_max_steps", step, "-gsph_output_dir", tmp_path / "ref")
+    want, ref = read(last_frame(tmp_path / "ref"))
+    assert ref["step"] == step and ref["time"] == attrs["time"]
+    for k in OUTPUT_FIELDS:
+        assert np.array_equal(got[k], want[k]), k
+
+
+@pytest.fixture(scope="module")
+def second_signal(tmp_path_factory):
+    """SIGINT and SIGTERM back to back: the first asks for the end of the
+    step, the second (handled right after it) stops at once."""
+    out = tmp_path_factory.mktemp("second") / "db"
+    code, err = _signalled_run(out, signal.SIGINT, signal.SIGTERM)
+    return out, code, err
+
+
+def test_second_signal_stops_at_once(second_signal):
+    """No checkpoint and no further frame: the step is not finished."""
+    out, code, err = second_signal
+    assert code != 0, err
+    assert not (out / "checkpoint.h5").exists()
+    assert sorted(os.listdir(out)) == ["front.csv", "particles.xdmf", "particles_0000.h5",
+                                       "particles_0001.h5"]
+    assert "interrupted by SIGINT" not in err
+
+
+class SecondSignalTraceback(Exception):
+    """The second signal's stop as measured: a traceback, then exit status 1
+    or a segmentation fault at exit."""
+
+
+@pytest.mark.xfail(strict=True, raises=SecondSignalTraceback, reason=(
+    "the second signal's KeyboardInterrupt leaves through a TS callback or a "
+    "compiled call: a Python traceback, then exit status 1 (SystemError: "
+    "CPUDispatcher(...) returned a result with an exception set) or, about 4 "
+    "runs in 5, a segmentation fault at exit caught by PETSc (MPI_ABORT, exit "
+    "status 59): none of the documented statuses 0/2/3/128+n (measured 2026-12-15)"))
+def test_second_signal_exits_with_a_documented_status(second_signal):
+    _, code, err = second_signal
+    if code in (1, 59) and "Traceback" in err and ("SystemError" in err
+                                                   or "KeyboardInterrupt" in err):
+        raise SecondSignalTraceback(f"exit status {code}: "
+                                    + err.split("Traceback")[1].strip().splitlines()[-1])
+    assert code in (128 + signal.SIGINT, 128 + signal.SIGTERM), (code, err[-2000:])
+    assert "Traceback" not in err
 
 
 def test_checkpoint_every_wall_clock_minutes(tmp_path):
