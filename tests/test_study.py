@@ -1,7 +1,9 @@
 """The ``gsph-study`` driver at tiny size: the table read back against each
 run's summary.json, the Markdown table and plots, an unstable configuration,
-bad input, option pass-through and parallel jobs."""
+a matrix of two axes (their product), bad input, option pass-through and
+parallel jobs."""
 import csv
+import itertools
 import json
 import os
 import subprocess
@@ -120,6 +122,26 @@ def test_unstable_configuration_recorded(unstable_study):
         assert os.path.getsize(os.path.join(d, name)) > 1000
     # -gsph_study_jobs 1: one after the other
     assert float(rows[0]["end_time"]) <= float(rows[1]["start_time"])
+
+
+def test_two_axes_run_their_product(tmp_path):
+    """-gsph_study mass,move with 2 x 2 values: four runs, one per
+    combination in the product's order, each run given its pair."""
+    masses, moves = ["lumped", "physical"], ["interpolated", "xsph"]
+    proc = run_study("-gsph_study", "mass,move", "-gsph_study_mass", ",".join(masses),
+                     "-gsph_study_move", ",".join(moves), "-gsph_shape", "shepard", *DROP,
+                     "-ts_max_steps", "5", "-gsph_output_dir", tmp_path)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    rows = read_rows(tmp_path)
+    combos = list(itertools.product(masses, moves))
+    assert [(r["mass"], r["move"]) for r in rows] == combos
+    assert [r["configuration"] for r in rows] == [f"mass-{a}_move-{b}" for a, b in combos]
+    for r, (mass, move) in zip(rows, combos):
+        s = json.loads((tmp_path / r["configuration"] / "summary.json").read_text())
+        assert (r["status"], s["mass"], s["move"], s["steps"]) == ("ok", mass, move, 5)
+        assert (r["shape"], r["quadrature"]) == ("shepard", "nodal")
+    # the move reached the runs: XSPH moves the particles otherwise
+    assert len({r["energy_drift"] for r in rows}) == 4
 
 
 @pytest.mark.parametrize("args, words", [
