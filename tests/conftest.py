@@ -65,6 +65,28 @@ def run_mpi(n, *args, check=True, timeout=600):
     return proc
 
 
+def run_driver_in_process(args, capfd):
+    """The driver's main() on ``args`` in this process (its exit status and
+    stderr): the options go into the database for the call and every option
+    it leaves there is removed after, so the next call starts clean.  The
+    exit statuses of a real process are checked by subprocess tests
+    (test_errors.py); this spares a process start and the compiled
+    functions' loading (~2 s) per call."""
+    from petsc4py import PETSc
+
+    from solvers.run import main
+    db = PETSc.Options()
+    had = set(db.getAll())
+    capfd.readouterr()
+    try:
+        db.insertString(" ".join(f"'{a}'" if " " in a else a for a in args))
+        code = main(["gsph", *args])
+    finally:
+        for k in set(db.getAll()) - had:
+            db.delValue(k)
+    return code, capfd.readouterr().err
+
+
 def make_sim(case="elliptical_drop", output_dir=None, **opts):
     """Build a Simulation with the given -gsph_* options (removed after)."""
     from petsc4py import PETSc

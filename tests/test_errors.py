@@ -1,6 +1,8 @@
 """Bad input gets one clear line and exit status 2 with nothing written;
 a diverging run stops with exit status 3, names the step, time, cause and
-worst particles, and writes failed_<step>.h5 next to intact outputs."""
+worst particles, and writes failed_<step>.h5 next to intact outputs; a
+particle planted behind a wall is counted, one outside the domain stops
+the run."""
 import contextlib
 import hashlib
 import json
@@ -13,7 +15,7 @@ import pytest
 from petsc4py import PETSc
 
 import cases
-from conftest import make_sim, run_gsph
+from conftest import make_sim, run_driver_in_process, run_gsph
 from gsph import options
 from gsph.options import OptionError
 from solvers import limits
@@ -127,25 +129,6 @@ def test_bad_input_one_clear_line(tmp_path, previous_run, args, needle, capfd):
     assert (snapshot(previous_run), snapshot(new), snapshot(tmp_path)) == before
 
 
-def run_driver_in_process(args, capfd):
-    """The driver's main() on ``args`` in this process (its exit status and
-    stderr): the options go into the database for the call and every option
-    it leaves there is removed after, so the next call starts clean.  The
-    exit statuses of a real process are checked by the subprocess tests
-    below; this spares ~40 processes."""
-    from solvers.run import main
-    db = PETSc.Options()
-    had = set(db.getAll())
-    capfd.readouterr()
-    try:
-        db.insertString(" ".join(f"'{a}'" if " " in a else a for a in args))
-        code = main(["gsph", *args])
-    finally:
-        for k in set(db.getAll()) - had:
-            db.delValue(k)
-    return code, capfd.readouterr().err
-
-
 @pytest.mark.parametrize("args, needle", [BAD[0], BAD[12], BAD[-3]],
                          ids=lambda a: " ".join(a) if isinstance(a, tuple) else "")
 def test_bad_input_exit_status_of_the_process(tmp_path, args, needle):
@@ -240,6 +223,65 @@ def test_failed_run_keeps_outputs_and_restart_data(tmp_path):
     with h5py.File(copy / last, "r") as f:
         assert f.attrs["time"] > good_time and np.isfinite(f["velocity"][...]).all()
     assert snapshot(out) == before                 # the failed run's files untouched
+
+
+DAM = ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "6", "-gsph_shape", "shepard",
+       "-gsph_scheme", "pc", "-gsph_kernel", "cubic")
+
+
+@pytest.fixture(scope="module")
+def dam_frame(tmp_path_factory):
+    """The last frame (step 5) of a dam break and its summary."""
+    d = tmp_path_factory.mktemp("dam")
+    run_gsph(*DAM, "-ts_max_steps", "5", "-gsph_output_dir", d, *QUIET)
+    return d / "particles_0001.h5", json.loads((d / "summary.json").read_text())
+
+
+def _planted(frame, tmp_path, x):
+    """A copy of ``frame`` with one fluid particle moved to ``x`` at rest;
+    (the copy, the particle's id)."""
+    path = tmp_path / "planted.h5"
+    shutil.copy(frame, path)
+    with h5py.File(path, "r+") as f:
+        row = int(np.flatnonzero(f["kind"][...].ravel() == 0)[17])
+        for k, val in (("position", x), ("nodal_velocity", (0.0, 0.0))):
+            a = f[k][...]
+            a[row] = val
+            f[k][...] = a
+        return path, int(f["id"][row])
+
+
+def test_planted_wall_crossing_is_counted(dam_frame, tmp_path, capfd):
+    """One fluid particle put two spacings behind the left wall (beyond
+    the wall force's reach, inside the domain box): the restarted run goes
+    on and summary.json counts it, wall_crossings = 1 (fluid beyond a wall at
+    any step, cases/dam_break.py; the unchanged frame's run: 0)."""
+    frame, s0 = dam_frame
+    assert s0["wall_crossings"] == 0 and s0["steps"] == 5
+    dx = s0["dx"]
+    path, _ = _planted(frame, tmp_path, (-2.0 * dx, 5.0 * dx))
+    code, err = run_driver_in_process(["-gsph_restart", str(path), "-ts_max_steps", "10",
+                                       "-gsph_output_dir", str(tmp_path / "out"), *QUIET],
+                                      capfd)
+    assert code == 0, err
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert s["steps"] == 10 and s["wall_crossings"] == 1
+
+
+def test_planted_particle_outside_the_domain_stops_the_run(dam_frame, tmp_path, capfd):
+    """One fluid particle put a tank length left of the tank (outside the
+    domain box): exit status 3 at the first step, the message names the
+    cause and that particle first, the failed state is written."""
+    frame, s0 = dam_frame
+    path, pid = _planted(frame, tmp_path, (-s0["tank_length"], 5.0 * s0["dx"]))
+    out = tmp_path / "out"
+    code, err = run_driver_in_process(["-gsph_restart", str(path), "-ts_max_steps", "10",
+                                       "-gsph_output_dir", str(out), *QUIET], capfd)
+    assert code == 3, err
+    assert "gsph: run stopped at step 6, t = " in err
+    assert "1 particles outside the domain box" in err
+    assert f"farthest particles (ids) [{pid}," in err
+    assert _failed(out) == ["failed_000006.h5"]
 
 
 def test_documented_failure_is_only_the_documented_one():
