@@ -1,11 +1,15 @@
 """Mass treatments (55)-(59): consistent matrix (42) as a PETSc Mat, its
 row sums against the row-sum lumping (56), sum_i M_i = M (57), the KSP
-solves (assembled M; factored N^T D N without M) and their failure report."""
+solves (assembled M; factored N^T D N without M) and their failure report;
+a few steps with the consistent mass on every kind of case (boundary nodes,
+periodic, two fluids, moving walls, an inflow resize)."""
+import json
+
 import numpy as np
 import pytest
 from petsc4py import PETSc
 
-from conftest import make_sim
+from conftest import make_sim, run_driver_in_process
 from gsph.mass import ConsistentMass, MassSolveError, consistent_mass_csr
 from gsph.neighbors import neighbor_lists
 from gsph.shape import shape_functions
@@ -153,3 +157,54 @@ def test_ksp_failure_reports_reason(drop):
     with pytest.raises(MassSolveError, match="DIVERGED_ITS|DIVERGED_MAX_IT"):
         cm.solve(F, np.zeros_like(F))
     cm.destroy()
+
+
+QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
+CONSISTENT = ("-gsph_mass", "consistent", "-gsph_kernel", "wendland2", "-gsph_shape",
+              "shepard", "-gsph_scheme", "leapfrog")
+# each kind of case: (its options, what its summary must show)
+KINDS = {
+    "boundary_nodes": (("-gsph_case", "hydrostatic", "-gsph_hydrostatic_ny", "8",
+                        "-gsph_wall_nodes", "freeslip"), {"n_fixed": lambda n: n > 0}),
+    "boundary_nodes_free_surface": (("-gsph_case", "drop_impact", "-gsph_resolution", "0.5",
+                                     "-gsph_wall_nodes", "freeslip"),
+                                    {"n_fixed": lambda n: n > 0}),
+    "periodic_channel": (("-gsph_case", "poiseuille", "-gsph_poiseuille_ny", "10"),
+                         {"n_fixed": lambda n: n > 0}),
+    "periodic_box": (("-gsph_case", "taylor_green", "-gsph_taylor_green_nx", "12"), {}),
+    "two_fluids": (("-gsph_case", "two_fluid_dam_break", "-gsph_resolution", "0.5"), {}),
+    "moving_walls": (("-gsph_case", "gate", "-gsph_gate_nx", "15"),
+                     {"gate_lift": lambda y: y > 0}),
+}
+
+
+@pytest.mark.parametrize("kind", list(KINDS))
+def test_consistent_mass_runs_every_kind_of_case(tmp_path, capfd, kind):
+    """A few steps with -gsph_mass consistent (Wendland C2): the run ends
+    normally with the factored solve's KSP iterating in every evaluation."""
+    args, checks = KINDS[kind]
+    code, err = run_driver_in_process([*args, *CONSISTENT, "-ts_max_steps", "3", *QUIET,
+                                       "-gsph_output_dir", str(tmp_path)], capfd)
+    assert code == 0, err
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["steps"] == 3 and s["final_time"] > 0
+    assert (s["mass"], s["mass_solver"], s["kernel"]) == ("consistent", "factored",
+                                                          "wendland2")
+    assert s["mass_ksp_iterations_mean"] > 0
+    for key, ok in checks.items():
+        assert ok(s[key]), (key, s[key])
+
+
+def test_consistent_mass_runs_across_an_inflow_resize(tmp_path, capfd):
+    """The mould at half resolution to 60 us: one row enters (a resize of
+    the consistent mass system), the run goes on (measured 2026-12-15: 203
+    steps, 10 particles injected)."""
+    code, err = run_driver_in_process(["-gsph_case", "mould_filling", "-gsph_resolution",
+                                       "0.5", "-ts_max_time", "6e-5", *CONSISTENT, *QUIET,
+                                       "-gsph_output_dir", str(tmp_path)], capfd)
+    assert code == 0, err
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["final_time"] == pytest.approx(6e-5) and s["resizes"] >= 1
+    assert s["n_injected"] > 0 and s["n_fluid"] == s["n_fluid_initial"] + s["n_injected"]
+    assert (s["mass"], s["mass_solver"]) == ("consistent", "factored")
+    assert s["mass_ksp_iterations_mean"] > 0
