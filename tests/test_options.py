@@ -1,0 +1,341 @@
+"""The options that no other test sets, each shown to change what its help
+says: the fluid's gamma, c0 and background pressure in the stress, XSPH's
+epsilon, the wall spacing, the wall force's reach and switch, the viscous
+and force time-step limits, the attached points per particle and the
+background cells' Gauss order, and every case parameter in its set-up.
+(-gsph_mpi_imbalance: tests/test_mpi.py.)  In-process and fast."""
+import numpy as np
+import pytest
+from petsc4py import PETSc
+
+import cases
+from conftest import make_sim
+from gsph import options
+
+METHOD = {"gsph_shape": "shepard", "gsph_kernel": "cubic", "gsph_scheme": "pc"}
+
+
+def drop(**opts):
+    return make_sim("elliptical_drop", gsph_elliptical_drop_dx=0.2, **METHOD, **opts)
+
+
+def evaluate_at(sim, v=None, rho=None):
+    x, v0, rho0 = (np.array(a) for a in sim.unpack(sim.Y))
+    return sim.evaluate(x, v0 if v is None else v, rho0 if rho is None else rho, 0.0)
+
+
+# ----------------------------------------------------------------- fluid
+def test_gamma_sets_the_tait_exponent():
+    """(64): p = kappa ((rho/rho0)^gamma - 1), kappa = rho0 c0^2/gamma."""
+    for gamma in (3.0, 7.0):
+        sim = drop(gsph_gamma=gamma, gsph_c0=20.0)
+        try:
+            c = sim.cfg
+            assert c.gamma == gamma and c.kappa == pytest.approx(c.rho0 * 400.0 / gamma,
+                                                                 rel=1e-15)
+            ev = evaluate_at(sim, rho=np.full(sim.n_fluid, 1.01 * c.rho0))
+            np.testing.assert_allclose(ev.pressure_q, c.kappa * (1.01 ** gamma - 1.0),
+                                       rtol=1e-12)
+        finally:
+            sim.destroy()
+
+
+def test_c0_is_the_sound_speed():
+    """dp/drho at rho0 is c0^2 (the case's own c0 unless given); the
+    acoustic time-step limit C h/(c0 + max|v|) follows it."""
+    dts = {}
+    for c0 in (50.0, 100.0):
+        sim = drop(gsph_c0=c0, gsph_gamma=7.0, gsph_cfl=0.125)
+        try:
+            assert sim.cfg.c0 == c0
+            eps = 1e-7
+            ev = evaluate_at(sim, rho=np.full(sim.n_fluid, (1.0 + eps) * sim.cfg.rho0))
+            np.testing.assert_allclose(ev.pressure_q / (eps * sim.cfg.rho0), c0 ** 2,
+                                       rtol=1e-6)
+            vmax = float(np.sqrt((ev.move_velocity ** 2).sum(1)).max())
+            dts[c0] = (sim.stepper.stable_dt(), vmax, sim.cfg.h)
+        finally:
+            sim.destroy()
+    for c0, (dt, vmax, h) in dts.items():
+        assert dt == pytest.approx(0.125 * h / (c0 + vmax), rel=1e-14)
+    assert dts[50.0][0] > dts[100.0][0]
+
+
+def test_background_pressure_shifts_the_stress_pressure():
+    """p_b is added to the Tait pressure of every quadrature point."""
+    p = {}
+    for pb in (0.0, 7.0):
+        sim = drop(gsph_background_pressure=pb, gsph_c0=20.0, gsph_gamma=7.0)
+        try:
+            assert sim.cfg.p_back == pb
+            p[pb] = evaluate_at(sim, rho=np.full(sim.n_fluid, 1.01)).pressure_q
+        finally:
+            sim.destroy()
+    np.testing.assert_allclose(p[7.0] - p[0.0], 7.0, rtol=1e-12)
+
+
+def test_xsph_epsilon_scales_the_correction():
+    """(84): v_i + eps sum_j ...: eps = 0 moves with the nodal parameters,
+    the correction is linear in eps."""
+    rng = np.random.default_rng(2)
+    move = {}
+    for eps in (0.0, 0.5, 1.0):
+        sim = drop(gsph_move="xsph", gsph_xsph_eps=eps)
+        try:
+            v = rng.standard_normal((sim.n_fluid, 2)) if eps == 0.0 else v
+            move[eps] = np.array(evaluate_at(sim, v=v).move_velocity)
+        finally:
+            sim.destroy()
+    np.testing.assert_array_equal(move[0.0], v)
+    d1, d2 = move[0.5] - v, move[1.0] - v
+    assert np.abs(d1).max() > 0.1
+    np.testing.assert_allclose(d2, 2.0 * d1, rtol=0, atol=1e-13 * np.abs(d2).max())
+
+
+# ------------------------------------------------------------------ walls
+def dam(**opts):
+    return make_sim("dam_break", gsph_dam_break_nx=6, **METHOD, **opts)
+
+
+def test_wall_spacing_ratio_sets_the_wall_particle_spacing():
+    for ratio in (1.0 / 3.0, 0.5):
+        sim = dam(gsph_wall_spacing_ratio=ratio)
+        try:
+            w = np.array(sim.case.wall_position)
+            bottom = np.sort(w[np.abs(w[:, 1]) < 1e-12, 0])
+            np.testing.assert_allclose(np.diff(bottom), ratio * sim.case.dx, rtol=1e-6)
+        finally:
+            sim.destroy()
+
+
+def test_wall_r0_sets_the_reach_and_the_first_particles_gap():
+    """r0 = wall_r0 h (113); the first fluid particles sit at r0 from the
+    walls, where the wall force vanishes (0.5 h here, the paper's 0.7 h)."""
+    for r0 in (0.5, 0.7):
+        sim = dam(gsph_wall_r0=r0)
+        try:
+            assert sim.cfg.r0 == pytest.approx(r0 * sim.cfg.h, rel=1e-15)
+            x = np.array(sim.unpack(sim.Y)[0])
+            np.testing.assert_allclose(x.min(0), sim.cfg.r0, rtol=1e-12)
+            assert evaluate_at(sim).n_wall_contacts == 0
+        finally:
+            sim.destroy()
+
+
+@pytest.mark.parametrize("switch", [True, False])
+def test_wall_switch_applies_the_force_only_on_approach(switch):
+    """f1 of (112): with the switch, particles within r0 of the left wall
+    that move away from it feel no wall force; without it they do; moving
+    towards the wall they do either way."""
+    sim = dam(gsph_wall_switch=int(switch))
+    try:
+        x, _, rho = (np.array(a) for a in sim.unpack(sim.Y))
+        x[:, 0] -= 0.3 * sim.cfg.r0                  # the first column within r0
+        n = {}
+        for sign in (1.0, -1.0):
+            v = np.tile([sign, 0.0], (len(x), 1))
+            n[sign] = sim.evaluate(x, v, rho, 0.0).n_wall_contacts
+        assert n[-1.0] > 0
+        assert n[1.0] == (0 if switch else n[-1.0])
+    finally:
+        sim.destroy()
+
+
+# ------------------------------------------------------------------- time
+@pytest.mark.parametrize("limit", ["viscous", "force"])
+def test_cfl_viscous_and_force_set_their_limits(limit):
+    """dt = C_v rho_min h^2/mu and dt = C_f sqrt(h/max|a|) when their
+    constants make them the smallest of the three limits."""
+    sim = dam(**{f"gsph_cfl_{limit}": 1e-8})
+    try:
+        ev = evaluate_at(sim)
+        rho = np.array(sim.unpack(sim.Y)[2])
+        c = sim.cfg
+        if limit == "viscous":
+            want = 1e-8 * rho.min() * c.h ** 2 / c.mu
+        else:
+            want = 1e-8 * np.sqrt(c.h / np.sqrt((ev.acceleration ** 2).sum(1)).max())
+        assert sim.stepper.stable_dt() == pytest.approx(want, rel=1e-14)
+    finally:
+        sim.destroy()
+
+
+# ------------------------------------------------------------- quadrature
+def points(sim):
+    x, _, rho = sim.unpack(sim.Y)
+    return sim.quadrature.points(sim.view, x, rho, sim.mass,
+                                 sim.particle_shape_functions(x, rho))
+
+
+@pytest.mark.parametrize("m", [1, 2, 3, 4])
+def test_attached_points_per_particle(m):
+    """m x m points in each particle's cell (1: the particle itself), their
+    weights the cell's area: they add up to the fluid volume."""
+    sim = drop(gsph_quadrature="attached", gsph_quadrature_attached_points=m * m)
+    try:
+        q = points(sim)
+        x, _, rho = sim.unpack(sim.Y)
+        V = sim.mass / rho
+        assert len(q.weights) == m * m * sim.n_fluid
+        assert abs(q.weights.sum() - V.sum()) < 1e-13 * V.sum()
+        if m == 1:
+            np.testing.assert_array_equal(q.position, x)
+        # the points of each particle stay in its cell, centred on it
+        d = np.abs(q.position - np.repeat(np.array(x), m * m, axis=0))
+        dx = sim.case.dx
+        assert d.max() == pytest.approx(0.5 * dx * (1.0 - 1.0 / m), abs=1e-12)
+    finally:
+        sim.destroy()
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_background_gauss_order(order):
+    """order^2 Gauss points in each occupied cell (one per particle on the
+    initial lattice), weights adding up to the cell's area; a quadratic
+    field is integrated exactly from order 2 on (one point per cell misses
+    dx^4/12 of x^2 in each cell)."""
+    sim = drop(gsph_quadrature="background", gsph_quadrature_background_order=order)
+    try:
+        q = points(sim)
+        dx = sim.case.dx
+        cells = len(q.weights) // order ** 2
+        assert len(q.weights) == cells * order ** 2 and cells == sim.n_fluid
+        np.testing.assert_allclose(q.weights.reshape(cells, -1).sum(1), dx * dx, rtol=1e-13)
+        # the integral of x^2 over the cells: sum over cells of dx^2 (xc^2 + dx^2/12)
+        centres = q.position.reshape(cells, order ** 2, 2).mean(1)
+        exact = dx * dx * (centres[:, 0] ** 2 + dx * dx / 12.0).sum()
+        got = (q.weights * q.position[:, 0] ** 2).sum()
+        if order == 1:
+            assert abs(got - exact) == pytest.approx(dx ** 4 / 12.0 * cells, rel=1e-9)
+        else:
+            assert abs(got - exact) < 1e-13 * exact
+    finally:
+        sim.destroy()
+
+
+# ------------------------------------------------------- case parameters
+def case_setup(case, **opts):
+    """The case's set-up (no simulation) with the given -gsph_* options."""
+    cases.declare_all()
+    db = PETSc.Options()
+    opts = {"gsph_case": case, **opts}
+    for k, v in opts.items():
+        db.setValue(k, str(v))
+    try:
+        general = [k for k in options.table()
+                   if not any(k.startswith(f"gsph_{c}_") for c in cases.CASES)]
+        return cases.load(case).setup(options.read(general))
+    finally:
+        for k in opts:
+            db.delValue(k)
+
+
+def fluid_extent(s, d):
+    """The fluid's extent along d over the particles' cells."""
+    x = np.asarray(s.fluid_position)[:, d]
+    return x.max() - x.min() + s.dx
+
+
+def wall_max(s, d):
+    return np.asarray(s.wall_position)[:, d].max()
+
+
+def in_drop(s):
+    return np.asarray(s.fluid_velocity)[:, 1] != 0.0
+
+
+def walls_where(s, cond):
+    w = np.asarray(s.wall_position)
+    return w[cond(w)]
+
+
+# (case, option without the case prefix, value, check(default set-up, set-up, value))
+CASE_OPTIONS = [
+    ("dam_break", "tank_height", 0.5, lambda d, s, v: wall_max(s, 1) == pytest.approx(v)),
+    ("dam_break", "end_time", 0.1, lambda d, s, v: s.end_time == v != d.end_time),
+    ("dam_break", "rho0", 1200.0, lambda d, s, v: s.rho0 == v and np.allclose(
+        s.fluid_mass, 1.2 * np.asarray(d.fluid_mass), rtol=1e-14)),
+    ("dam_break", "mu", 0.01, lambda d, s, v: s.mu == v != d.mu),
+    ("hydrostatic", "width", 2.0, lambda d, s, v: abs(wall_max(s, 0) - v) < s.dx
+     and abs(fluid_extent(s, 0) - 2 * fluid_extent(d, 0)) < 2 * s.dx),
+    ("hydrostatic", "depth", 0.25, lambda d, s, v: s.dx == pytest.approx(0.5 * d.dx)
+     and fluid_extent(s, 1) == pytest.approx(v)),
+    ("hydrostatic", "end_time", 0.2, lambda d, s, v: s.end_time == v != d.end_time),
+    ("hydrostatic", "output_every", 0.05, lambda d, s, v: s.output_every == v != d.output_every),
+    ("hydrostatic", "mu", 0.01, lambda d, s, v: s.mu == v != d.mu),
+    ("elliptical_drop", "end_time", 0.001, lambda d, s, v: s.end_time == v != d.end_time),
+    ("elliptical_drop", "c0", 700.0, lambda d, s, v: s.c0 == v != d.c0),
+    ("taylor_green", "L", 2.0, lambda d, s, v: s.periodic == ((0.0, v), (0.0, v))
+     and s.dx == 2.0 * d.dx),
+    ("taylor_green", "U", 2.0, lambda d, s, v: np.allclose(
+        s.fluid_velocity, 2.0 * np.asarray(d.fluid_velocity), rtol=1e-14)),
+    ("taylor_green", "Re", 50.0, lambda d, s, v: s.mu == pytest.approx(2.0 * d.mu)),
+    ("taylor_green", "end_time", 0.5, lambda d, s, v: s.end_time == v != d.end_time),
+    ("poiseuille", "width", 2e-3, lambda d, s, v: fluid_extent(s, 1) == pytest.approx(v)),
+    ("poiseuille", "length", 1e-3, lambda d, s, v: s.periodic[0] == pytest.approx((0.0, v))
+     and d.periodic[0] == pytest.approx((0.0, 0.5e-3))),
+    ("poiseuille", "force", 2e-4, lambda d, s, v: s.gravity == (v, 0.0) != d.gravity),
+    ("poiseuille", "nu", 2e-6, lambda d, s, v: s.mu == pytest.approx(s.rho0 * v)),
+    ("poiseuille", "rho0", 500.0, lambda d, s, v: s.rho0 == v and np.allclose(
+        s.fluid_mass, 0.5 * np.asarray(d.fluid_mass), rtol=1e-14)),
+    ("poiseuille", "end_time", 0.5, lambda d, s, v: s.end_time == v != d.end_time),
+    ("two_fluid_dam_break", "width", 0.25, lambda d, s, v: fluid_extent(s, 0)
+     == pytest.approx(2 * v)),
+    ("two_fluid_dam_break", "height", 0.25, lambda d, s, v: fluid_extent(s, 1)
+     == pytest.approx(v)),
+    ("two_fluid_dam_break", "tank_length", 1.5, lambda d, s, v: wall_max(s, 0)
+     == pytest.approx(v)),
+    ("two_fluid_dam_break", "tank_height", 1.0, lambda d, s, v: wall_max(s, 1)
+     == pytest.approx(v)),
+    ("two_fluid_dam_break", "dx", 0.025, lambda d, s, v: s.dx == v != d.dx),
+    ("two_fluid_dam_break", "rho_light", 800.0, lambda d, s, v: s.materials[0]["rho0"] == v
+     and s.materials[1] == d.materials[1]),
+    ("two_fluid_dam_break", "rho_heavy", 3000.0, lambda d, s, v: s.materials[1]["rho0"] == v
+     and np.allclose(np.asarray(s.fluid_mass)[s.fluid_id == 1],
+                     1.5 * np.asarray(d.fluid_mass)[d.fluid_id == 1], rtol=1e-14)),
+    ("two_fluid_dam_break", "mu", 0.1, lambda d, s, v: [m["mu"] for m in s.materials]
+     == [v, v]),
+    ("two_fluid_dam_break", "end_time", 0.5, lambda d, s, v: s.end_time == v != d.end_time),
+    ("gate", "width", 0.03, lambda d, s, v: fluid_extent(s, 0) == pytest.approx(v)),
+    ("gate", "height", 0.04, lambda d, s, v: fluid_extent(s, 1) == pytest.approx(v)),
+    ("gate", "tank_length", 0.5, lambda d, s, v: wall_max(s, 0) == pytest.approx(v)),
+    ("gate", "speed", 1.4, lambda d, s, v: set(np.asarray(s.wall_velocity)[:, 1]) == {0.0, v}),
+    ("gate", "nx", 15, lambda d, s, v: s.dx == pytest.approx(2.0 * d.dx)
+     and len(s.fluid_position) * 4 == len(d.fluid_position)),
+    ("gate", "end_time", 0.1, lambda d, s, v: s.end_time == v != d.end_time),
+    ("drop_impact", "width", 0.2, lambda d, s, v: abs(wall_max(s, 0) - v) < s.dx),
+    ("drop_impact", "depth", 0.03, lambda d, s, v: wall_max(s, 1) == pytest.approx(2 * v)
+     and np.ptp(np.asarray(s.fluid_position)[~in_drop(s), 1]) + s.dx == pytest.approx(v)),
+    ("drop_impact", "radius", 0.005, lambda d, s, v: abs(np.ptp(np.asarray(
+        s.fluid_position)[in_drop(s), 0]) + s.dx - 2 * v) <= s.dx),
+    ("drop_impact", "speed", 3.0, lambda d, s, v: set(np.asarray(s.fluid_velocity)[:, 1])
+     == {0.0, -v}),
+    ("drop_impact", "dx", 0.002, lambda d, s, v: s.dx == v != d.dx),
+    ("drop_impact", "mu", 0.1, lambda d, s, v: s.mu == v != d.mu),
+    ("drop_impact", "end_time", 0.02, lambda d, s, v: s.end_time == v != d.end_time),
+    ("mould_filling", "radius", 0.06, lambda d, s, v: s.domain[1] == pytest.approx(1.25 * v)),
+    ("mould_filling", "core_radius", 0.02, lambda d, s, v: np.hypot(
+        *np.asarray(s.wall_position).T).min() == pytest.approx(v)),
+    ("mould_filling", "inlet_width", 0.008, lambda d, s, v: np.abs(walls_where(
+        s, lambda w: w[:, 1] < -0.075)[:, 0]).max() == pytest.approx(0.5 * v)),
+    ("mould_filling", "inlet_y", -0.09, lambda d, s, v: np.asarray(s.fluid_position)[:, 1].min()
+     == pytest.approx(v + 0.5 * s.dx)),
+    ("mould_filling", "vent_width", 0.004, lambda d, s, v: np.abs(walls_where(
+        s, lambda w: w[:, 1] > 0.075)[:, 0]).max() == pytest.approx(0.5 * v)),
+    ("mould_filling", "outlet_y", 0.09, lambda d, s, v: tuple(s.outlets[0].point)
+     == (0.0, v) and walls_where(s, lambda w: w[:, 1] > 0)[:, 1].max() == pytest.approx(v)),
+    ("mould_filling", "speed", 20.0, lambda d, s, v: set(map(tuple, np.asarray(
+        s.fluid_velocity))) == {(0.0, v)} and tuple(s.inlets[0].velocity) == (0.0, v)),
+    ("mould_filling", "dx", 0.0006, lambda d, s, v: s.dx == v != d.dx),
+    ("mould_filling", "mu", 0.02, lambda d, s, v: s.mu == v != d.mu),
+    ("mould_filling", "c0", 900.0, lambda d, s, v: s.c0 == v != d.c0),
+    ("mould_filling", "end_time", 0.01, lambda d, s, v: s.end_time == v != d.end_time),
+]
+
+
+@pytest.mark.parametrize("case, name, value, check", CASE_OPTIONS,
+                         ids=[f"{c}_{n}" for c, n, _, _ in CASE_OPTIONS])
+def test_case_parameter_changes_its_set_up(case, name, value, check):
+    default = case_setup(case)
+    changed = case_setup(case, **{f"gsph_{case}_{name}": value})
+    assert check(default, changed, value)
