@@ -142,16 +142,16 @@ def test_wall_switch_applies_the_force_only_on_approach(switch):
 
 
 # ------------------------------------------------------------------- time
-@pytest.mark.parametrize("limit", ["viscous", "force"])
-def test_cfl_viscous_and_force_set_their_limits(limit):
+@pytest.mark.parametrize("name", ["gsph_cfl_viscous", "gsph_cfl_force"])
+def test_cfl_viscous_and_force_set_their_limits(name):
     """dt = C_v rho_min h^2/mu and dt = C_f sqrt(h/max|a|) when their
     constants make them the smallest of the three limits."""
-    sim = dam(**{f"gsph_cfl_{limit}": 1e-8})
+    sim = dam(**{name: 1e-8})
     try:
         ev = evaluate_at(sim)
         rho = np.array(sim.unpack(sim.Y)[2])
         c = sim.cfg
-        if limit == "viscous":
+        if name == "gsph_cfl_viscous":
             want = 1e-8 * rho.min() * c.h ** 2 / c.mu
         else:
             want = 1e-8 * np.sqrt(c.h / np.sqrt((ev.acceleration ** 2).sum(1)).max())
@@ -249,93 +249,116 @@ def walls_where(s, cond):
     return w[cond(w)]
 
 
-# (case, option without the case prefix, value, check(default set-up, set-up, value))
+def field_is(attr):
+    """The set-up's ``attr`` is the value given (and not the default)."""
+    return lambda d, s, v: getattr(s, attr) == v != getattr(d, attr)
+
+
+def scaled(d, s, factor, mask=slice(None)):
+    return np.allclose(np.asarray(s.fluid_mass)[mask],
+                       factor * np.asarray(d.fluid_mass)[mask], rtol=1e-14)
+
+
+# (option, value, check(default set-up, set-up, value)); the case is the
+# option's prefix
 CASE_OPTIONS = [
-    ("dam_break", "tank_height", 0.5, lambda d, s, v: wall_max(s, 1) == pytest.approx(v)),
-    ("dam_break", "end_time", 0.1, lambda d, s, v: s.end_time == v != d.end_time),
-    ("dam_break", "rho0", 1200.0, lambda d, s, v: s.rho0 == v and np.allclose(
-        s.fluid_mass, 1.2 * np.asarray(d.fluid_mass), rtol=1e-14)),
-    ("dam_break", "mu", 0.01, lambda d, s, v: s.mu == v != d.mu),
-    ("hydrostatic", "width", 2.0, lambda d, s, v: abs(wall_max(s, 0) - v) < s.dx
+    ("gsph_dam_break_tank_height", 0.5, lambda d, s, v: wall_max(s, 1) == pytest.approx(v)),
+    ("gsph_dam_break_end_time", 0.1, field_is("end_time")),
+    ("gsph_dam_break_rho0", 1200.0, lambda d, s, v: s.rho0 == v and scaled(d, s, 1.2)),
+    ("gsph_dam_break_mu", 0.01, field_is("mu")),
+    ("gsph_hydrostatic_width", 2.0,
+     lambda d, s, v: abs(wall_max(s, 0) - v) < s.dx
      and abs(fluid_extent(s, 0) - 2 * fluid_extent(d, 0)) < 2 * s.dx),
-    ("hydrostatic", "depth", 0.25, lambda d, s, v: s.dx == pytest.approx(0.5 * d.dx)
-     and fluid_extent(s, 1) == pytest.approx(v)),
-    ("hydrostatic", "end_time", 0.2, lambda d, s, v: s.end_time == v != d.end_time),
-    ("hydrostatic", "output_every", 0.05, lambda d, s, v: s.output_every == v != d.output_every),
-    ("hydrostatic", "mu", 0.01, lambda d, s, v: s.mu == v != d.mu),
-    ("elliptical_drop", "end_time", 0.001, lambda d, s, v: s.end_time == v != d.end_time),
-    ("elliptical_drop", "c0", 700.0, lambda d, s, v: s.c0 == v != d.c0),
-    ("taylor_green", "L", 2.0, lambda d, s, v: s.periodic == ((0.0, v), (0.0, v))
-     and s.dx == 2.0 * d.dx),
-    ("taylor_green", "U", 2.0, lambda d, s, v: np.allclose(
+    ("gsph_hydrostatic_depth", 0.25,
+     lambda d, s, v: s.dx == pytest.approx(0.5 * d.dx) and fluid_extent(s, 1) == pytest.approx(v)),
+    ("gsph_hydrostatic_end_time", 0.2, field_is("end_time")),
+    ("gsph_hydrostatic_output_every", 0.05, field_is("output_every")),
+    ("gsph_hydrostatic_mu", 0.01, field_is("mu")),
+    ("gsph_elliptical_drop_end_time", 0.001, field_is("end_time")),
+    ("gsph_elliptical_drop_c0", 700.0, field_is("c0")),
+    ("gsph_taylor_green_L", 2.0,
+     lambda d, s, v: s.periodic == ((0.0, v), (0.0, v)) and s.dx == 2.0 * d.dx),
+    ("gsph_taylor_green_U", 2.0, lambda d, s, v: np.allclose(
         s.fluid_velocity, 2.0 * np.asarray(d.fluid_velocity), rtol=1e-14)),
-    ("taylor_green", "Re", 50.0, lambda d, s, v: s.mu == pytest.approx(2.0 * d.mu)),
-    ("taylor_green", "end_time", 0.5, lambda d, s, v: s.end_time == v != d.end_time),
-    ("poiseuille", "width", 2e-3, lambda d, s, v: fluid_extent(s, 1) == pytest.approx(v)),
-    ("poiseuille", "length", 1e-3, lambda d, s, v: s.periodic[0] == pytest.approx((0.0, v))
+    ("gsph_taylor_green_Re", 50.0, lambda d, s, v: s.mu == pytest.approx(2.0 * d.mu)),
+    ("gsph_taylor_green_end_time", 0.5, field_is("end_time")),
+    ("gsph_poiseuille_width", 2e-3, lambda d, s, v: fluid_extent(s, 1) == pytest.approx(v)),
+    ("gsph_poiseuille_length", 1e-3,
+     lambda d, s, v: s.periodic[0] == pytest.approx((0.0, v))
      and d.periodic[0] == pytest.approx((0.0, 0.5e-3))),
-    ("poiseuille", "force", 2e-4, lambda d, s, v: s.gravity == (v, 0.0) != d.gravity),
-    ("poiseuille", "nu", 2e-6, lambda d, s, v: s.mu == pytest.approx(s.rho0 * v)),
-    ("poiseuille", "rho0", 500.0, lambda d, s, v: s.rho0 == v and np.allclose(
-        s.fluid_mass, 0.5 * np.asarray(d.fluid_mass), rtol=1e-14)),
-    ("poiseuille", "end_time", 0.5, lambda d, s, v: s.end_time == v != d.end_time),
-    ("two_fluid_dam_break", "width", 0.25, lambda d, s, v: fluid_extent(s, 0)
-     == pytest.approx(2 * v)),
-    ("two_fluid_dam_break", "height", 0.25, lambda d, s, v: fluid_extent(s, 1)
-     == pytest.approx(v)),
-    ("two_fluid_dam_break", "tank_length", 1.5, lambda d, s, v: wall_max(s, 0)
-     == pytest.approx(v)),
-    ("two_fluid_dam_break", "tank_height", 1.0, lambda d, s, v: wall_max(s, 1)
-     == pytest.approx(v)),
-    ("two_fluid_dam_break", "dx", 0.025, lambda d, s, v: s.dx == v != d.dx),
-    ("two_fluid_dam_break", "rho_light", 800.0, lambda d, s, v: s.materials[0]["rho0"] == v
-     and s.materials[1] == d.materials[1]),
-    ("two_fluid_dam_break", "rho_heavy", 3000.0, lambda d, s, v: s.materials[1]["rho0"] == v
-     and np.allclose(np.asarray(s.fluid_mass)[s.fluid_id == 1],
-                     1.5 * np.asarray(d.fluid_mass)[d.fluid_id == 1], rtol=1e-14)),
-    ("two_fluid_dam_break", "mu", 0.1, lambda d, s, v: [m["mu"] for m in s.materials]
-     == [v, v]),
-    ("two_fluid_dam_break", "end_time", 0.5, lambda d, s, v: s.end_time == v != d.end_time),
-    ("gate", "width", 0.03, lambda d, s, v: fluid_extent(s, 0) == pytest.approx(v)),
-    ("gate", "height", 0.04, lambda d, s, v: fluid_extent(s, 1) == pytest.approx(v)),
-    ("gate", "tank_length", 0.5, lambda d, s, v: wall_max(s, 0) == pytest.approx(v)),
-    ("gate", "speed", 1.4, lambda d, s, v: set(np.asarray(s.wall_velocity)[:, 1]) == {0.0, v}),
-    ("gate", "nx", 15, lambda d, s, v: s.dx == pytest.approx(2.0 * d.dx)
-     and len(s.fluid_position) * 4 == len(d.fluid_position)),
-    ("gate", "end_time", 0.1, lambda d, s, v: s.end_time == v != d.end_time),
-    ("drop_impact", "width", 0.2, lambda d, s, v: abs(wall_max(s, 0) - v) < s.dx),
-    ("drop_impact", "depth", 0.03, lambda d, s, v: wall_max(s, 1) == pytest.approx(2 * v)
+    ("gsph_poiseuille_force", 2e-4, lambda d, s, v: s.gravity == (v, 0.0) != d.gravity),
+    ("gsph_poiseuille_nu", 2e-6, lambda d, s, v: s.mu == pytest.approx(s.rho0 * v)),
+    ("gsph_poiseuille_rho0", 500.0, lambda d, s, v: s.rho0 == v and scaled(d, s, 0.5)),
+    ("gsph_poiseuille_end_time", 0.5, field_is("end_time")),
+    ("gsph_two_fluid_dam_break_width", 0.25,
+     lambda d, s, v: fluid_extent(s, 0) == pytest.approx(2 * v)),
+    ("gsph_two_fluid_dam_break_height", 0.25,
+     lambda d, s, v: fluid_extent(s, 1) == pytest.approx(v)),
+    ("gsph_two_fluid_dam_break_tank_length", 1.5,
+     lambda d, s, v: wall_max(s, 0) == pytest.approx(v)),
+    ("gsph_two_fluid_dam_break_tank_height", 1.0,
+     lambda d, s, v: wall_max(s, 1) == pytest.approx(v)),
+    ("gsph_two_fluid_dam_break_dx", 0.025, field_is("dx")),
+    ("gsph_two_fluid_dam_break_rho_light", 800.0,
+     lambda d, s, v: s.materials[0]["rho0"] == v and s.materials[1] == d.materials[1]),
+    ("gsph_two_fluid_dam_break_rho_heavy", 3000.0,
+     lambda d, s, v: s.materials[1]["rho0"] == v and scaled(d, s, 1.5, d.fluid_id == 1)),
+    ("gsph_two_fluid_dam_break_mu", 0.1,
+     lambda d, s, v: [m["mu"] for m in s.materials] == [v, v]),
+    ("gsph_two_fluid_dam_break_end_time", 0.5, field_is("end_time")),
+    ("gsph_gate_width", 0.03, lambda d, s, v: fluid_extent(s, 0) == pytest.approx(v)),
+    ("gsph_gate_height", 0.04, lambda d, s, v: fluid_extent(s, 1) == pytest.approx(v)),
+    ("gsph_gate_tank_length", 0.5, lambda d, s, v: wall_max(s, 0) == pytest.approx(v)),
+    ("gsph_gate_speed", 1.4,
+     lambda d, s, v: set(np.asarray(s.wall_velocity)[:, 1]) == {0.0, v}),
+    ("gsph_gate_nx", 15, lambda d, s, v: s.dx == pytest.approx(2.0 * d.dx)
+     and 4 * len(s.fluid_position) == len(d.fluid_position)),
+    ("gsph_gate_end_time", 0.1, field_is("end_time")),
+    ("gsph_drop_impact_width", 0.2, lambda d, s, v: abs(wall_max(s, 0) - v) < s.dx),
+    ("gsph_drop_impact_depth", 0.03,
+     lambda d, s, v: wall_max(s, 1) == pytest.approx(2 * v)
      and np.ptp(np.asarray(s.fluid_position)[~in_drop(s), 1]) + s.dx == pytest.approx(v)),
-    ("drop_impact", "radius", 0.005, lambda d, s, v: abs(np.ptp(np.asarray(
-        s.fluid_position)[in_drop(s), 0]) + s.dx - 2 * v) <= s.dx),
-    ("drop_impact", "speed", 3.0, lambda d, s, v: set(np.asarray(s.fluid_velocity)[:, 1])
-     == {0.0, -v}),
-    ("drop_impact", "dx", 0.002, lambda d, s, v: s.dx == v != d.dx),
-    ("drop_impact", "mu", 0.1, lambda d, s, v: s.mu == v != d.mu),
-    ("drop_impact", "end_time", 0.02, lambda d, s, v: s.end_time == v != d.end_time),
-    ("mould_filling", "radius", 0.06, lambda d, s, v: s.domain[1] == pytest.approx(1.25 * v)),
-    ("mould_filling", "core_radius", 0.02, lambda d, s, v: np.hypot(
-        *np.asarray(s.wall_position).T).min() == pytest.approx(v)),
-    ("mould_filling", "inlet_width", 0.008, lambda d, s, v: np.abs(walls_where(
-        s, lambda w: w[:, 1] < -0.075)[:, 0]).max() == pytest.approx(0.5 * v)),
-    ("mould_filling", "inlet_y", -0.09, lambda d, s, v: np.asarray(s.fluid_position)[:, 1].min()
-     == pytest.approx(v + 0.5 * s.dx)),
-    ("mould_filling", "vent_width", 0.004, lambda d, s, v: np.abs(walls_where(
-        s, lambda w: w[:, 1] > 0.075)[:, 0]).max() == pytest.approx(0.5 * v)),
-    ("mould_filling", "outlet_y", 0.09, lambda d, s, v: tuple(s.outlets[0].point)
-     == (0.0, v) and walls_where(s, lambda w: w[:, 1] > 0)[:, 1].max() == pytest.approx(v)),
-    ("mould_filling", "speed", 20.0, lambda d, s, v: set(map(tuple, np.asarray(
-        s.fluid_velocity))) == {(0.0, v)} and tuple(s.inlets[0].velocity) == (0.0, v)),
-    ("mould_filling", "dx", 0.0006, lambda d, s, v: s.dx == v != d.dx),
-    ("mould_filling", "mu", 0.02, lambda d, s, v: s.mu == v != d.mu),
-    ("mould_filling", "c0", 900.0, lambda d, s, v: s.c0 == v != d.c0),
-    ("mould_filling", "end_time", 0.01, lambda d, s, v: s.end_time == v != d.end_time),
+    ("gsph_drop_impact_radius", 0.005,
+     lambda d, s, v: abs(np.ptp(np.asarray(s.fluid_position)[in_drop(s), 0]) + s.dx
+                         - 2 * v) <= s.dx),
+    ("gsph_drop_impact_speed", 3.0,
+     lambda d, s, v: set(np.asarray(s.fluid_velocity)[:, 1]) == {0.0, -v}),
+    ("gsph_drop_impact_dx", 0.002, field_is("dx")),
+    ("gsph_drop_impact_mu", 0.1, field_is("mu")),
+    ("gsph_drop_impact_end_time", 0.02, field_is("end_time")),
+    ("gsph_mould_filling_radius", 0.06,
+     lambda d, s, v: s.domain[1] == pytest.approx(1.25 * v)),
+    ("gsph_mould_filling_core_radius", 0.02,
+     lambda d, s, v: np.hypot(*np.asarray(s.wall_position).T).min() == pytest.approx(v)),
+    ("gsph_mould_filling_inlet_width", 0.008,
+     lambda d, s, v: np.abs(walls_where(s, lambda w: w[:, 1] < -0.075)[:, 0]).max()
+     == pytest.approx(0.5 * v)),
+    ("gsph_mould_filling_inlet_y", -0.09,
+     lambda d, s, v: np.asarray(s.fluid_position)[:, 1].min() == pytest.approx(v + 0.5 * s.dx)),
+    ("gsph_mould_filling_vent_width", 0.004,
+     lambda d, s, v: np.abs(walls_where(s, lambda w: w[:, 1] > 0.075)[:, 0]).max()
+     == pytest.approx(0.5 * v)),
+    ("gsph_mould_filling_outlet_y", 0.09,
+     lambda d, s, v: tuple(s.outlets[0].point) == (0.0, v)
+     and walls_where(s, lambda w: w[:, 1] > 0)[:, 1].max() == pytest.approx(v)),
+    ("gsph_mould_filling_speed", 20.0,
+     lambda d, s, v: set(map(tuple, np.asarray(s.fluid_velocity))) == {(0.0, v)}
+     and tuple(s.inlets[0].velocity) == (0.0, v)),
+    ("gsph_mould_filling_dx", 0.0006, field_is("dx")),
+    ("gsph_mould_filling_mu", 0.02, field_is("mu")),
+    ("gsph_mould_filling_c0", 900.0, field_is("c0")),
+    ("gsph_mould_filling_end_time", 0.01, field_is("end_time")),
 ]
 
 
-@pytest.mark.parametrize("case, name, value, check", CASE_OPTIONS,
-                         ids=[f"{c}_{n}" for c, n, _, _ in CASE_OPTIONS])
-def test_case_parameter_changes_its_set_up(case, name, value, check):
+def case_of(name):
+    return max((c for c in cases.CASES if name.startswith(f"gsph_{c}_")), key=len)
+
+
+@pytest.mark.parametrize("name, value, check", CASE_OPTIONS,
+                         ids=[n[5:] for n, _, _ in CASE_OPTIONS])
+def test_case_parameter_changes_its_set_up(name, value, check):
+    case = case_of(name)
     default = case_setup(case)
-    changed = case_setup(case, **{f"gsph_{case}_{name}": value})
+    changed = case_setup(case, **{name: value})
     assert check(default, changed, value)
