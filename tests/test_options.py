@@ -77,12 +77,12 @@ def test_background_pressure_shifts_the_stress_pressure():
 def test_xsph_epsilon_scales_the_correction():
     """(84): v_i + eps sum_j ...: eps = 0 moves with the nodal parameters,
     the correction is linear in eps."""
-    rng = np.random.default_rng(2)
-    move = {}
+    v, move = None, {}
     for eps in (0.0, 0.5, 1.0):
         sim = drop(gsph_move="xsph", gsph_xsph_eps=eps)
         try:
-            v = rng.standard_normal((sim.n_fluid, 2)) if eps == 0.0 else v
+            if v is None:
+                v = np.random.default_rng(2).standard_normal((sim.n_fluid, 2))
             move[eps] = np.array(evaluate_at(sim, v=v).move_velocity)
         finally:
             sim.destroy()
