@@ -81,6 +81,8 @@ def summary(run) -> dict:
         "delta": o["delta"], "delta_hydrostatic": o["delta_hydrostatic"],
         "shift": o["shift"], "lumped_min": o["lumped_min"],
         "lumped_guarded_fraction": float(n_guard) / max(run.n_fluid_global, 1),
+        # the smallest row-sum mass over its particle's mass, over the run
+        "lumped_ratio_min": _finite(lay.allreduce(ev.lumped_ratio_min, "min")),
         "max_rss_mb": lay.allreduce(max_rss_mb(), "max"),
     }
     s.update(lay.summary())
@@ -125,3 +127,8 @@ def _conservation(run) -> dict:
             "energy_initial": c0, "energy_final": c1,
             "energy_drift": (c1["energy"] - c0["energy"]) / escale,
             "mass_drift": (lumped - m) / m}
+
+
+def _finite(value: float) -> float | None:
+    """``value``, or None where nothing was measured (inf)."""
+    return float(value) if np.isfinite(value) else None

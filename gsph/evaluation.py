@@ -44,7 +44,7 @@ class Evaluation:
     lumped_mass: np.ndarray             # (56) row sums
     pressure_q: np.ndarray
     n_wall_contacts: int
-    terms: Terms | None = None   # the regularisation's share (the drift reuses it)
+    terms: Terms | None = None   # the regularisation's (the drift reuses them)
 
 
 class Evaluator:
@@ -63,6 +63,7 @@ class Evaluator:
         self.n_evaluations = 0
         self.fallback_fraction = 0.0
         self.guarded_fraction = 0.0     # rows whose row-sum mass was bounded
+        self.lumped_ratio_min = np.inf  # min M_L / m over the run (this rank)
         self.lumped_boundary = 0.0
         self.shape_state = None     # (x, rho) the last shape functions belong to
         self.keep_shape_state = False   # set when the drift reuses them (leapfrog)
@@ -130,8 +131,8 @@ class Evaluator:
         if nr < n:          # the ghosts' rates were only means to the owned rows
             vhat, vmove, drho = vhat[:nr], vmove[:nr], drho[:nr]
         self.table.acc = acc              # the next solve's guess
-        terms = reg.terms(sfp, x, nodes, b, vhat, slope, G, L)                 # 6
-        vmove, drho, acc = _added(terms, vmove, drho, acc)
+        terms = reg.terms(sfp, x, nodes, b, slope, G, L)                       # 6
+        vmove, drho, acc = _added(reg.rates(terms, vhat), vmove, drho, acc)
         self.n_evaluations += 1
         self.fallback_fraction = float(sfp.fallback[:nr].mean()) if nr else 0.0
         self.last = Evaluation(sfp, vhat, vmove, acc, drho, f, lumped, pq, contacts,
@@ -172,6 +173,8 @@ class Evaluator:
         Shepard keeps >= 0.76), and ``a = f / M_L`` then amplifies the
         force as much.  The bound changes the accelerations only; the row
         sums themselves, and (57), stay as they are."""
+        if len(mass):
+            self.lumped_ratio_min = min(self.lumped_ratio_min, float((lumped / mass).min()))
         floor = self.opts["lumped_min"] * mass
         low = lumped < floor
         self.guarded_fraction = float(low.mean()) if len(low) else 0.0
@@ -221,21 +224,21 @@ class Evaluator:
         if fresh or sf is None or sf.dNx is None:
             sf = self.last.shape_particles = self.particle_shape(
                 self.approx.wrap(nodes.x), nodes)
-        _, vmove, drho = self.motion(sf, nodes.x, nodes.v, nodes.rho, nodes)
+        vhat, vmove, drho = self.motion(sf, nodes.x, nodes.v, nodes.rho, nodes)
         nr = nodes.n_own
-        vmove, drho, _ = _added(self.last.terms, vmove[:nr], drho[:nr], None)
+        added = self.regularisation.rates(self.last.terms, vhat[:nr])
+        vmove, drho, _ = _added(added, vmove[:nr], drho[:nr], None)
         return vmove, drho
 
 
-def _added(terms: Terms | None, vmove, drho, acc):
-    """The owned rows' rates with the regularisation's terms added (new
-    arrays where a term is added: ``vmove`` may be ``v^`` itself)."""
-    if terms is None:
-        return vmove, drho, acc
-    if terms.move is not None:
-        vmove = vmove + terms.move
-    if terms.drho is not None:
-        drho = drho + terms.drho
-    if terms.acc is not None and acc is not None:
-        acc = acc + terms.acc
+def _added(added, vmove, drho, acc):
+    """The owned rows' rates with the regularisation's ``(move, drho, acc)``
+    added (new arrays where a term is added: ``vmove`` may be ``v^`` itself)."""
+    move, d, a = added
+    if move is not None:
+        vmove = vmove + move
+    if d is not None:
+        drho = drho + d
+    if a is not None and acc is not None:
+        acc = acc + a
     return vmove, drho, acc

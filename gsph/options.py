@@ -141,7 +141,7 @@ declare("gsph_delta", float, 0.1, "delta-SPH density diffusion in the "
 declare("gsph_delta_hydrostatic", bool, True, "subtract the hydrostatic "
         "density difference from the delta-SPH term (Fourtakas et al. 2019), so "
         "that a fluid at rest does not drift", group=G)
-declare("gsph_shift", float, 2.0, "particle shifting: A of the Fickian shift "
+declare("gsph_shift", float, 4.0, "particle shifting: A of the Fickian shift "
         "delta r = -A h U dt grad C (Lind et al. 2012; Sun et al. 2017), as a "
         "shifting velocity with ALE transport terms (gsph/shifting.py); 0: none",
         group=G, nonnegative=True)
@@ -170,7 +170,7 @@ declare("gsph_background_pressure", float, -1.0, "background pressure p_b in Pa 
         "added to the Tait pressure (64) in the stress; it cancels in the weak "
         "form of a closed or periodic domain and keeps the pressure positive "
         "(no tensile instability); wrong at a free surface (<0: the case's, "
-        "0 except taylor_green)", group=G)
+        "0 in every case)", group=G)
 
 G = "walls"
 declare("gsph_wall_spacing_ratio", float, 1.0 / 3.0, "wall particle spacing over "

@@ -11,9 +11,11 @@ Two options, each off at 0, each documented in its own module:
 :class:`Regularisation` says which field gradients the evaluation must
 compute (the fused nodal pass returns them; the three-pass path takes them
 from the stored shape-function gradients) and turns them into
-:class:`Terms`.  Both terms depend on the positions, the densities and the
-interpolated velocity, not on the velocity parameters, so the leapfrog's
-drift reuses them.
+:class:`Terms`, which hold what depends on the positions and densities
+alone (the diffusion, the shift's direction, the density gradient); the
+velocity enters through :meth:`Regularisation.rates`, at the evaluation and
+again at the leapfrog's drift, whose velocity parameters are the kicked
+ones (the shift scales with their largest interpolated speed).
 """
 from __future__ import annotations
 
@@ -27,10 +29,12 @@ from .monitor import timed
 
 @dataclass
 class Terms:
-    """What the evaluation adds to its owned rows (None: nothing)."""
-    move: np.ndarray | None = None    # shifting velocity u_s
-    drho: np.ndarray | None = None    # delta-SPH D + grad rho . u_s
-    acc: np.ndarray | None = None     # (grad v) u_s
+    """The position-and-density parts of one evaluation's terms (owned
+    rows; None: that term is off)."""
+    drho: np.ndarray | None = None       # delta-SPH D
+    direction: np.ndarray | None = None  # u_s / U (gsph.shifting)
+    grad_rho: np.ndarray | None = None   # for the transport term
+    grad_v: np.ndarray | None = None     # L at the evaluation, rows (L00, L01, L10, L11)
 
 
 class Regularisation:
@@ -71,11 +75,11 @@ class Regularisation:
             L = shifting.velocity_gradients(sfp, vn, nodes.n_own)
         return G, L
 
-    def terms(self, sfp, x, nodes, boundary, vhat, slope, G, L) -> Terms:
-        """The owned rows' terms at this state."""
-        out = Terms()
+    def terms(self, sfp, x, nodes, boundary, slope, G, L) -> Terms | None:
+        """The owned rows' position-and-density parts at this state."""
         if not self.active:
-            return out
+            return None
+        out = Terms()
         cfg, nr, g = self.cfg, nodes.n_own, self.gravity
         with timed("gsph.regularisation"):
             if self.delta > 0:
@@ -89,17 +93,30 @@ class Regularisation:
                     sfp, xs, vs, nodes.n, cfg.h, cfg.kernel_id, self.periods(), self.dx,
                     self.close)
                 near = shifting.near_surface(sfp, lam, nr, self.surface)
-                speed = float(np.sqrt((vhat[:nr] ** 2).sum(1)).max(initial=0.0))
-                speed = self.allreduce(speed, "max")
-                us = shifting.shifting_velocity(grad_c[:nr], grad_close[:nr], near, speed,
-                                                cfg.h, self.shift)
-                us = shifting.off_walls(us, x, self.walls, cfg.cutoff)
+                unit = shifting.shifting_velocity(grad_c[:nr], grad_close[:nr], near, 1.0,
+                                                  cfg.h, self.shift)
+                out.direction = shifting.off_walls(unit, x, self.walls, cfg.cutoff)
                 # grad rho: G is of the deviation from rest (gsph.diffusion)
-                grad_rho = G[:nr] + slope[:nr, None] * g[None, :]
-                transport = (grad_rho * us).sum(1)
-                out.drho = transport if out.drho is None else out.drho + transport
-                Lr = L[:nr]
-                out.acc = np.column_stack([Lr[:, 0] * us[:, 0] + Lr[:, 1] * us[:, 1],
-                                           Lr[:, 2] * us[:, 0] + Lr[:, 3] * us[:, 1]])
-                out.move = us
+                out.grad_rho = G[:nr] + slope[:nr, None] * g[None, :]
+                out.grad_v = L[:nr]
         return out
+
+    def rates(self, terms: Terms | None, vhat):
+        """What the terms add to the motion velocity, the density rate and
+        the acceleration (each None where nothing) for the interpolated
+        velocity ``vhat`` of the owned rows: ``u_s = U`` times the
+        direction, ``U`` the largest ``|vhat|`` over every rank (the
+        direction is positively homogeneous in ``U``: the wall rule and the
+        bound ``|u_s| <= U`` commute with the scaling)."""
+        if terms is None:
+            return None, None, None
+        drho, us, acc = terms.drho, None, None
+        if terms.direction is not None:
+            speed = float(np.sqrt((vhat ** 2).sum(1)).max(initial=0.0))
+            us = self.allreduce(speed, "max") * terms.direction
+            transport = (terms.grad_rho * us).sum(1)
+            drho = transport if drho is None else drho + transport
+            L = terms.grad_v
+            acc = np.column_stack([L[:, 0] * us[:, 0] + L[:, 1] * us[:, 1],
+                                   L[:, 2] * us[:, 0] + L[:, 3] * us[:, 1]])
+        return us, drho, acc

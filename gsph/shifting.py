@@ -7,8 +7,11 @@ functions degrade.  The shift of Lind et al. (2012), in the delta+-SPH form
 of Sun et al. (2017), moves each particle down the gradient of the
 particle concentration ``C_i = sum_j V_j W_ij``::
 
-    delta r_i = -A h U dt grad C_i,   grad C_i = sum_j V_j grad_i W_ij,
+    delta r_i = -A h U dt grad C_i,
+    grad C_i = sum_j V_j [1 + R (W_ij / W(dx))^4] grad_i W_ij,
 
+(``R = -gsph_shift_close``: Sun et al.'s tensile term, which weighs close
+neighbours more) 
 with ``U`` the largest interpolated speed (over every rank), so that a
 fluid at rest never shifts.  gsph writes it as a shifting velocity
 ``u_s = -A h U grad C`` added to the velocity the particles move with:
@@ -45,7 +48,6 @@ import numba
 import numpy as np
 
 from .kernels import kernel
-from .neighbors import neighbor_lists
 from .pointwise import separation, velocity_terms
 
 #: the anti-clustering part acts on neighbours closer than this times dx
@@ -55,7 +57,7 @@ CLOSE = 0.5
 
 
 @numba.njit(cache=True, fastmath=True)
-def _concentration(indptr, indices, xs, vol, n_rows, h, kid, L0, L1, w_dx, R, npow):
+def _concentration(indptr, indices, xs, vol, n_rows, h, kid, L0, L1, w_dx, w_close, R):
     gC = np.zeros((n_rows, 2))
     gclose = np.zeros((n_rows, 2))
     lam = np.zeros(n_rows)
@@ -69,16 +71,21 @@ def _concentration(indptr, indices, xs, vol, n_rows, h, kid, L0, L1, w_dx, R, np
             d0, d1 = separation(xs, i, j, L0, L1)        # x_j - x_i
             w, wx, wy = kernel(kid, -d0, -d1, h)       # grad_i W(x_i - x_j)
             vj = vol[j]
-            c0 += vj * wx
-            c1 += vj * wy
-            if w > w_dx:         # closer than CLOSE dx: the anti-clustering part,
-                t = R * ((w / w_dx) ** npow - 1.0)     # zero there
-                e0 += vj * t * wx
-                e1 += vj * t * wy
+            q = w / w_dx
+            q *= q
+            t = vj * (1.0 + R * q * q)       # Sun et al.'s tensile term, (W/W(dx))^4
+            c0 += t * wx
+            c1 += t * wy
+            if w > w_close:      # closer than CLOSE dx: the anti-clustering part,
+                q = w / w_close
+                q *= q
+                t = vj * R * (q * q - 1.0)     # zero there
+                e0 += t * wx
+                e1 += t * wy
             b00 += vj * d0 * wx
             b11 += vj * d1 * wy
-        gC[i, 0] = c0 + e0
-        gC[i, 1] = c1 + e1
+        gC[i, 0] = c0
+        gC[i, 1] = c1
         gclose[i, 0] = e0
         gclose[i, 1] = e1
         # div r / dim = tr(B)/2: 1 in the bulk, also where it is disordered
@@ -86,7 +93,7 @@ def _concentration(indptr, indices, xs, vol, n_rows, h, kid, L0, L1, w_dx, R, np
     return gC, gclose, lam
 
 
-def concentration_gradient(sf, xs, vol, n_rows, h, kernel_id, periods, dx, R=0.2, npow=4):
+def concentration_gradient(sf, xs, vol, n_rows, h, kernel_id, periods, dx, R=0.2):
     """``grad C_i`` and the smallest eigenvalue of ``B_i`` (module doc) for
     the first ``n_rows`` rows of the particle shape functions ``sf`` (its
     CSR gives the pairs), against the nodes ``xs`` of volumes ``vol``
@@ -94,8 +101,9 @@ def concentration_gradient(sf, xs, vol, n_rows, h, kernel_id, periods, dx, R=0.2
     return _concentration(sf.indptr, sf.indices, np.ascontiguousarray(xs),
                           np.ascontiguousarray(vol), int(n_rows), float(h),
                           int(kernel_id), float(periods[0]), float(periods[1]),
+                          float(kernel(int(kernel_id), float(dx), 0.0, float(h))[0]),
                           float(kernel(int(kernel_id), float(CLOSE * dx), 0.0, float(h))[0]),
-                          float(R), float(npow))
+                          float(R))
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -137,22 +145,36 @@ def near_surface(sf, lam, n_rows, surface):
     return _near_surface(sf.indptr, sf.indices, lam, int(n_rows), float(surface))
 
 
-def shifting_velocity(grad_c, grad_close, near, speed, h, strength):
-    """``u_s = -A h U grad C`` (module doc); on the rows ``near`` a free
-    surface the anti-clustering part alone; its length at most ``U``."""
-    g = np.where(near[:, None], grad_close, grad_c)
-    us = -(strength * h * speed) * g
-    norm = np.sqrt((us * us).sum(1))
-    big = norm > speed
-    us[big] *= (speed / norm[big])[:, None]
+@numba.njit(cache=True, fastmath=True)
+def _shifting_velocity(grad_c, grad_close, near, speed, coef):
+    n = grad_c.shape[0]
+    us = np.empty((n, 2))
+    for i in range(n):
+        g0 = grad_close[i, 0] if near[i] else grad_c[i, 0]
+        g1 = grad_close[i, 1] if near[i] else grad_c[i, 1]
+        u0 = -coef * g0
+        u1 = -coef * g1
+        norm = math.sqrt(u0 * u0 + u1 * u1)
+        if norm > speed:
+            u0 *= speed / norm
+            u1 *= speed / norm
+        us[i, 0] = u0
+        us[i, 1] = u1
     return us
 
 
+def shifting_velocity(grad_c, grad_close, near, speed, h, strength):
+    """``u_s = -A h U grad C`` (module doc); on the rows ``near`` a free
+    surface the anti-clustering part alone; its length at most ``U``."""
+    return _shifting_velocity(np.ascontiguousarray(grad_c), np.ascontiguousarray(grad_close),
+                              near, float(speed), float(strength * h * speed))
+
+
 @numba.njit(cache=True, fastmath=True)
-def _off_walls(indptr, indices, x, wx, wn, us):
+def _off_walls(indptr, indices, x, wx, wn, us, reach):
     out = us.copy()
     for i in range(indptr.shape[0] - 1):
-        best = 1e300
+        best = reach * reach
         kb = -1
         for p in range(indptr[i], indptr[i + 1]):
             k = indices[p]
@@ -178,9 +200,5 @@ def off_walls(us, x, walls, reach):
     the particles into the wall; along the wall it is free."""
     if not walls.n or not len(us):
         return us
-    wx, wn = walls.x, walls.normal
-    if walls.periodic is not None:
-        wx, src = walls.periodic.extend(wx, reach)
-        wn = wn[src]
-    ip, ind = neighbor_lists(np.ascontiguousarray(x[:len(us)]), wx, reach)
-    return _off_walls(ip, ind, np.ascontiguousarray(x), wx, np.ascontiguousarray(wn), us)
+    wx, wn, ip, ind = walls.pairs_within(np.ascontiguousarray(x[:len(us)]), reach)
+    return _off_walls(ip, ind, np.ascontiguousarray(x), wx, wn, us, float(reach))

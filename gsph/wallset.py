@@ -32,6 +32,7 @@ class WallSet:
         self.switch, self.friction = opts["wall_switch"], opts["wall_friction"]
         self.distribute = opts["wall_distribute"]
         self._cache = None        # (x at build, indptr, indices, skin)
+        self._reach_cache = None  # the same for pairs_within
 
     def at(self, t: float) -> None:
         """Moving walls to their positions at time ``t``."""
@@ -39,8 +40,31 @@ class WallSet:
             self.x = np.ascontiguousarray(self.x0 + t * self.v)
 
     def reset_pairs(self) -> None:
-        """Another particle set: the cached pair list no longer applies."""
+        """Another particle set: the cached pair lists no longer apply."""
         self._cache = None
+        self._reach_cache = None
+
+    def pairs_within(self, x, reach: float):
+        """Wall positions, normals and the candidate pairs (rows: ``x``,
+        columns: wall particles) within ``reach`` (the shift's wall rule,
+        gsph.shifting): with walls at rest a list with a skin of reach/2,
+        reused until a particle moved more than the skin."""
+        wx, wn = self.x, self.normal
+        if self.periodic is not None:
+            wx, src = self.periodic.extend(wx, reach)
+            wn = wn[src]
+        if self.moving or self.periodic is not None:
+            ip, ind = neighbor_lists(x, wx, reach)
+            sort_rows(ip, ind)
+            return wx, np.ascontiguousarray(wn), ip, ind
+        c = self._reach_cache
+        if not (c is not None and c[0].shape == x.shape and c[4] == reach
+                and float(max_abs_difference(x, c[0])) * np.sqrt(2.0) < c[3]):
+            skin = 0.5 * reach
+            ip, ind = neighbor_lists(x, wx, reach + skin)
+            sort_rows(ip, ind)      # the nearest wall particle of a tie: the first
+            self._reach_cache = c = (np.array(x), ip, ind, skin, reach)
+        return wx, np.ascontiguousarray(wn), c[1], c[2]
 
     def add_forces(self, x, vmove, mass, n_own: int, sfp, f) -> int:
         """The boundary forces (111)-(113) on the particles ``x`` (moving with
