@@ -12,10 +12,21 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
 
 
+def clean_env(**extra):
+    """This process's environment without the variables of an MPI job
+    (``PMIX_*``, ``OMPI_*``): the MPI singleton of ``petsc4py.init`` adds
+    them, processes started from this one (the test workers of
+    ``pytest -n``) inherit them, and an ``mpiexec`` run with them takes
+    itself for a child of a running job and exits."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PMIX_", "OMPI_"))}
+    env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1", **extra)
+    return env
+
+
 def run_gsph(*args, check=True, timeout=600):
     """Run the installed ``gsph`` driver in a subprocess (fresh options DB)."""
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1",
-               OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    env = clean_env()
     proc = subprocess.run([GSPH, *map(str, args)], capture_output=True,
                           text=True, timeout=timeout, env=env, cwd=ROOT)
     if check and proc.returncode != 0:
@@ -53,9 +64,7 @@ def stopped_as_documented(proc, cause, t_window):
 def run_mpi(n, *args, check=True, timeout=600):
     """Run ``mpiexec -n n gsph ...`` (one numba thread per rank; more ranks
     than cores allowed, idle ranks yield the core)."""
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1",
-               OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", NUMBA_NUM_THREADS="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1", OMPI_MCA_mpi_yield_when_idle="1")
+    env = clean_env(NUMBA_NUM_THREADS="1", OMPI_MCA_mpi_yield_when_idle="1")
     proc = subprocess.run(["mpiexec", "-n", str(n), GSPH, *map(str, args)],
                           capture_output=True, text=True, timeout=timeout, env=env,
                           cwd=ROOT)

@@ -6,6 +6,8 @@ import os
 import subprocess
 import sys
 
+from conftest import clean_env
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPT = os.path.join(ROOT, "benchmarks", "bench_dam_break.py")
 
@@ -94,11 +96,8 @@ def test_bench_mpi_script_runs_tiny(tmp_path):
     proc = subprocess.run([sys.executable, script, "--nx", "8", "--steps", "3", "--repeat", "1",
                            "--no-migration-run", "--json", str(out)],
                           capture_output=True, text=True, timeout=300, cwd=ROOT,
-                          # the environment of this process's start: the MPI
-                          # singleton of petsc4py.init adds PMIx variables to
-                          # the live one, and mpiexec then takes itself for a
-                          # child of a running job and exits
-                          env=dict(os.environ))
+                          # without the MPI job's variables (conftest.clean_env)
+                          env=clean_env())
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "strong scaling, dam_break-" in proc.stdout
     recs = json.loads(out.read_text())["scaling"]

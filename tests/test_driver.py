@@ -274,13 +274,14 @@ def test_dam_break_full_run_never_crosses_a_wall(tmp_path):
 
 
 @pytest.mark.xfail(strict=True, raises=DocumentedFailure,
-                   reason="linear MLS: particles clump at the front toe and the density "
-                   "check stops the run, at nx 10 at step 1746, t = 0.1028 s "
-                   "(known problems 2)")
+                   reason="linear MLS at half the default resolution (nx 10, 5 particles "
+                   "per support width): the density check stops the run at step 2192, "
+                   "t = 0.128 s, near the left wall (known problems 2); the "
+                   "default nx 20 runs to the end (tests/test_long.py)")
 def test_dam_break_default_mls_runs_to_the_end(tmp_path):
     proc = run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "10",
                     "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET, check=False)
-    stopped_as_documented(proc, DENSITY_CHECK, (0.07, 0.14))
+    stopped_as_documented(proc, DENSITY_CHECK, (0.1, 0.16))
     assert summary(tmp_path)["wall_crossings"] == 0
 
 

@@ -62,7 +62,9 @@ def test_leapfrog_keeps_acoustic_energy_bounded():
     CFL 0.25, with one evaluation per step."""
     from conftest import make_sim
     sim = make_sim("elliptical_drop", gsph_elliptical_drop_dx=0.1,
-                   gsph_scheme="leapfrog", gsph_cfl=0.25, gsph_monitor_every=-1)
+                   gsph_scheme="leapfrog", gsph_cfl=0.25, gsph_monitor_every=-1,
+                   # the integrator alone: the stabilisers dissipate acoustic energy
+                   gsph_delta=0.0, gsph_shift=0.0)
     n = sim.n_fluid
     y = sim.Y.getArray()
     y[2 * n:4 * n] = np.random.default_rng(0).normal(size=2 * n)

@@ -76,33 +76,52 @@ def front_error(out, a):
     return float(np.max(np.abs(np.interp(ref[m, 0], T, Z) - ref[m, 1])))
 
 
-@pytest.mark.xfail(strict=True, raises=KnownFailure,
-                   reason="linear MLS: the front toe stops the run at t = 0.055 s "
-                          "(docs/known-problems.md 2)")
+def pressure_noise(out, a, rho0=1000.0, h_dx=1.3):
+    """The dam break's pressure noise (docs/validation.md): over the fluid
+    particles with a full neighbourhood (>= 19 within 2h), the RMS of p_i
+    minus the mean p over its neighbours, in rho0 g H0 (H0 = 2a), mean over
+    the frames from 0.2 s."""
+    from scipy.spatial import cKDTree
+    vals = []
+    for path in sorted(out.glob("particles_*.h5")):
+        with h5py.File(path) as f:
+            if f.attrs["time"] < 0.2:
+                continue
+            fl = f["kind"][()].ravel() == 0
+            x, p = f["position"][()][fl], f["pressure"][()].ravel()[fl]
+        nb = cKDTree(x).query_ball_point(x, 2 * h_dx * a / 20)
+        full = np.array([len(n) >= 19 for n in nb])
+        dev = np.array([p[i] - p[n].mean() for i, n in enumerate(nb)])
+        vals.append(np.sqrt(np.mean(dev[full] ** 2)) / (rho0 * G * 2 * a))
+    return float(np.mean(vals))
+
+
 def test_dam_break(tmp_path):
-    s = run_case("dam_break", tmp_path, ("density outside [0.5, 2] rho0", 0.045, 0.065))
+    s = run_case("dam_break", tmp_path)
     ends(s, 0.3)
     assert s["wall_crossings"] == 0
-    # the front leads the experiment, whose gate took time to lift: with
-    # Shepard functions (make run) by at most 0.51 a (2026-12-15)
+    assert s["shape"] == "mls" and s["mls_fallback_fraction"] < 0.02   # 0.1-0.7 %
+    # the front leads the experiment, whose gate took time to lift: by at
+    # most 0.48 a with the defaults (Shepard functions: 0.51 a; 2026-12-15)
     assert front_error(tmp_path, s["a"]) < 0.6
+    # a clean pressure field: 0.09 rho0 g H0 measured (1.6 with Shepard
+    # functions, 2.1-4.0 with linear MLS before the density diffusion)
+    assert pressure_noise(tmp_path, s["a"]) < 0.3
 
 
 def test_elliptical_drop(tmp_path):
     s = run_case("elliptical_drop", tmp_path)
     ends(s, 0.0076)
-    assert s["error"] < 1e-3            # 3.39e-4 measured (2026-12-15)
-    assert abs(s["energy_drift"]) < 2.1e-3   # 7.07e-4 measured
+    assert s["error"] < 1e-3            # 3.25e-4 measured (2026-12-15)
+    assert abs(s["energy_drift"]) < 4.7e-3   # 1.55e-3 measured (7.1e-4 without the shift)
 
 
-@pytest.mark.xfail(strict=True, raises=KnownFailure,
-                   reason="the Lagrangian lattice distorts at the stagnation points: "
-                          "the density check stops the run at t = 0.174 s "
-                          "(docs/known-problems.md 4)")
 def test_taylor_green(tmp_path):
-    s = run_case("taylor_green", tmp_path, ("density outside [0.5, 2] rho0", 0.16, 0.19))
+    s = run_case("taylor_green", tmp_path)
     ends(s, 1.0)
-    assert s["error"] < 0.03
+    assert s["error"] < 0.055              # 1.8e-2 measured (2026-12-15)
+    assert s["l2_velocity_error"] < 0.04   # 1.3e-2
+    assert abs(s["decay_rate"] / s["decay_rate_exact"] - 1) < 0.07    # 2.3 %
 
 
 def raw_pressure_rms(out, depth, rho0):
@@ -123,15 +142,15 @@ def raw_pressure_rms(out, depth, rho0):
 
 
 @pytest.mark.xfail(strict=True, raises=KnownFailure,
-                   reason="the tank drifts after 0.5 s: raw pressures 41 % RMS off "
-                          "rho0 g (H - y) at 1 s, max speed 6.7 % of sqrt(gH) "
-                          "(docs/known-problems.md 2)")
+                   reason="the tank at rest reaches a max speed of 1.2 % of "
+                          "sqrt(gH) at 1 s, over its 1 % target (docs/known-problems.md 2)")
 def test_hydrostatic(tmp_path):
     s = run_case("hydrostatic", tmp_path)
     ends(s, 1.0)
     rms = raw_pressure_rms(tmp_path, s["depth"], default("gsph_hydrostatic_rho0"))
-    # the targets: a clean field (0.018 at 0.5 s, 0.41 at 1 s measured on
-    # 2026-12-15) and the fluid at rest (1 % of sqrt(gH))
+    # the targets: a clean field (0.0175 at 1 s measured on 2026-12-15; 0.41
+    # before the density diffusion) and the fluid at rest (1 % of sqrt(gH);
+    # 1.18 % measured)
     if rms > 0.03 or s["max_speed"] > 0.01 * s["sqrt_gH"]:
         raise KnownFailure(f"raw pressure RMS {rms:.3f} rho0 g H, max speed "
                            f"{s['max_speed'] / s['sqrt_gH']:.3%} of sqrt(gH)")
@@ -161,14 +180,15 @@ def test_two_fluid_dam_break(tmp_path):
     assert s["com_time"] == [0.0, 0.07, 0.13, 0.27, 0.35, 0.67, 0.95]
     assert abs(s["mass_heavy"] / s["mass_light"] - 2.0) < 1e-9
     # the heavy fluid runs under the light one: centre-of-mass heights from
-    # 0.255 m both to 0.138 m and 0.334 m at 0.95 s (2026-12-15)
+    # 0.255 m both to 0.132 m and 0.319 m at 0.95 s (2026-12-15)
     heavy, light = s["com_height_heavy"], s["com_height_light"]
     assert heavy[-1] < heavy[0] - 0.09 and light[-1] > light[0] + 0.05
-    # densities from continuity alone, each fluid against its own rho0:
-    # [0.938, 1.053] and [0.965, 1.037] measured over the frames
+    # densities, each fluid against its own rho0: [0.995, 1.008] and
+    # [0.997, 1.008] measured over the frames (2026-12-15; [0.938, 1.053]
+    # and [0.965, 1.037] before the density diffusion)
     for name in ("light", "heavy"):
         lo, hi = s[f"density_ratio_{name}"]
-        assert 0.9 < lo and hi < 1.1, (name, lo, hi)
+        assert 0.975 < lo and hi < 1.025, (name, lo, hi)
     fr = last_frame(tmp_path)
     assert np.isfinite(fr["position"]).all()
 
@@ -187,11 +207,11 @@ def frame_density_range(out):
 def test_drop_impact(tmp_path):
     s = run_case("drop_impact", tmp_path)
     ends(s, 0.05)
-    # the drop opens a crater below the pool's surface (bottom 0.031 m under
-    # the surface at 0.050 m, recorded 2026-12-14)
+    # the drop opens a crater below the pool's surface (bottom 0.0297 m under
+    # the surface at 0.0504 m, 2026-12-15; 0.0313 m with Shepard functions)
     assert s["crater_bottom"] < s["pool_surface_initial"] - 0.01
     lo, hi = frame_density_range(tmp_path)
-    assert 0.97 < lo and hi < 1.03, (lo, hi)     # [0.990, 1.010] recorded
+    assert 0.995 < lo and hi < 1.005, (lo, hi)   # [0.9993, 1.0011] measured
 
 
 def test_mould_filling(tmp_path):

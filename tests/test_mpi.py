@@ -33,7 +33,10 @@ def read(path):
 def assert_same_particles(a, b, rtol=1e-10):
     fa, aa = read(a)
     fb, ab = read(b)
-    assert aa["step"] == ab["step"] and aa["time"] == ab["time"]
+    # dt comes from max norms of fields equal to round-off, so the times may
+    # differ in their last bit (measured: 1 ulp with the stabilisers on)
+    assert aa["step"] == ab["step"]
+    assert abs(aa["time"] - ab["time"]) <= 1e-13 * abs(aa["time"])
     np.testing.assert_array_equal(fa["id"], fb["id"])
     np.testing.assert_array_equal(fa["kind"], fb["kind"])
     for k in COMPARED:

@@ -79,7 +79,7 @@ def test_xsph_epsilon_scales_the_correction():
     the correction is linear in eps."""
     v, move = None, {}
     for eps in (0.0, 0.5, 1.0):
-        sim = drop(gsph_move="xsph", gsph_xsph_eps=eps)
+        sim = drop(gsph_move="xsph", gsph_xsph_eps=eps, gsph_shift=0.0)
         try:
             if v is None:
                 v = np.random.default_rng(2).standard_normal((sim.n_fluid, 2))

@@ -283,13 +283,14 @@ def test_mould_filling_refusals(tmp_path):
 
 
 @pytest.mark.parametrize("case", ["two_fluid_dam_break", "gate", "drop_impact", "mould_filling"])
-def test_paper_cases_default_to_shepard_and_leapfrog(case):
-    """`gsph -gsph_case NAME` runs the paper's cases with the configuration
-    that reaches their last frame; an option given by the user wins."""
+def test_paper_cases_default_to_mls_and_leapfrog(case):
+    """`gsph -gsph_case NAME` runs the paper's cases with the paper's linear
+    MLS and the leapfrog of its implementation listing; an option given by
+    the user wins."""
     sim = make_sim(case, gsph_resolution=0.25)
-    assert (sim.opts["shape"], sim.opts["scheme"]) == ("shepard", "leapfrog")
+    assert (sim.opts["shape"], sim.opts["scheme"]) == ("mls", "leapfrog")
     assert sim.opts["cfl"] == (0.25 if case == "mould_filling" else 0.125)
     sim.destroy()
-    sim = make_sim(case, gsph_resolution=0.25, gsph_shape="mls", gsph_scheme="pc")
-    assert (sim.opts["shape"], sim.opts["scheme"]) == ("mls", "pc")
+    sim = make_sim(case, gsph_resolution=0.25, gsph_shape="shepard", gsph_scheme="pc")
+    assert (sim.opts["shape"], sim.opts["scheme"]) == ("shepard", "pc")
     sim.destroy()

@@ -64,7 +64,9 @@ def test_periodic_forces_and_rates_equal_a_tiled_lattice(shape, kernel):
     2026-12-15: 2.4e-15 of the largest entry, worst field)."""
     sim = make_sim("taylor_green", gsph_taylor_green_nx=12, gsph_shape=shape,
                    gsph_kernel=kernel, gsph_bulk_viscosity=0.1,
-                   gsph_background_pressure=5.0)
+                   gsph_background_pressure=5.0,
+                   # the Galerkin sums alone (the stabilisers: test_regularisation)
+                   gsph_delta=0.0, gsph_shift=0.0, gsph_mls_grad_max=1e30)
     try:
         x, v, rho = (np.array(a) for a in sim.unpack(sim.Y))
         rng = np.random.default_rng(5)
@@ -189,15 +191,16 @@ def test_taylor_green_decay_until_the_lattice_distorts(tmp_path):
     assert np.all(np.abs(decay[:, 1] / decay[:, 2] - 1) < 0.01)
 
 
-@pytest.mark.xfail(strict=True, raises=DocumentedFailure,
-                   reason="Lagrangian MLS: the stagnation-point strain stretches the "
-                   "lattice beyond the kernel support, the density check stops the "
-                   "30 x 30 run at step 569, t = 0.2816 s (known problems 4)")
 def test_taylor_green_runs_to_half_a_second(tmp_path):
-    proc = run_gsph("-gsph_case", "taylor_green", "-gsph_taylor_green_nx", "30",
-                    "-ts_max_time", "0.5", "-gsph_output_dir", tmp_path, *QUIET, check=False)
-    stopped_as_documented(proc, "density outside [0.5, 2] rho0", (0.2, 0.35))
-    assert summary(tmp_path)["final_time"] == pytest.approx(0.5)
+    """30 x 30 to t = 0.5 s: past t = 0.28 s, where the stagnation-point
+    strain stopped the Lagrangian lattice before the particle shift
+    (docs/guide.md, stabilisers); the decay within 6.9 % (2.3 % measured
+    2026-12-15, L2 error of v^ 1.7 %)."""
+    run_gsph("-gsph_case", "taylor_green", "-gsph_taylor_green_nx", "30",
+             "-ts_max_time", "0.5", "-gsph_output_dir", tmp_path, *QUIET)
+    s = summary(tmp_path)
+    assert s["final_time"] == pytest.approx(0.5) and s["shift"] > 0
+    assert s["error"] < 0.069 and s["l2_velocity_error"] < 0.05
 
 
 @pytest.mark.parametrize("nodes", ["freeslip", "none"])

@@ -185,7 +185,9 @@ def test_moving_points_state_round_trip(variant):
     """A few steps, then a fresh simulation loaded with state() reproduces
     the points; the points did move with (48)."""
     opts = dict(gsph_elliptical_drop_dx=0.2, gsph_quadrature=variant,
-                gsph_monitor_every=-1, **MOVING[variant])
+                gsph_monitor_every=-1, gsph_shift=0.0,   # the particles follow the flow,
+                gsph_mls_grad_max=1e30, gsph_mls_cond_max=1e6,  # MLS, exact for it
+                **MOVING[variant])
     sim = make_sim("elliptical_drop", **opts)
     sim.output_dir = None
     q0 = quadrature_points(sim).position.copy()
@@ -214,17 +216,10 @@ def test_moving_points_state_round_trip(variant):
     other.destroy()
 
 
-# the documented stop of the two unstable variants (known problems 5): the
-# reason, and the window of simulated time the density check stops them in
-DROP_XFAIL = {
-    "background": ("occupied-cell area falls from 3.16 to 2.84 (-10 %) by step 75 "
-                   "as particles change cells; density check fails at step 89 "
-                   "(t = 0.000815 s), also at CFL 0.05 and with the leapfrog",
-                   (0.0006, 0.0011)),
-    "nodal_stress": ("mode of the free-surface rows at the drop's tips grows from "
-                     "t ~ 0.005 s; density check fails at step 649 (t = 0.00688 s), "
-                     "at the same time with CFL 0.05 and the leapfrog", (0.006, 0.0075)),
-}
+# the documented stop of unstable variants (reason, window of simulated time
+# of the density check): none since the stabilisers (2026-12-15: background
+# and nodal_stress stopped the drop at t = 0.0008 s and 0.0069 s before)
+DROP_XFAIL: dict = {}
 
 
 def _drop_case(variant, extra, tol=None):
@@ -236,13 +231,13 @@ def _drop_case(variant, extra, tol=None):
 
 
 @pytest.mark.parametrize("variant,extra,tol", [
-    _drop_case("background", {}, 0.01),
+    _drop_case("background", {}, 0.0101),             # measured +0.34 %
     # tolerances: 3x the measured error of the semi-major axis (2026-12-15)
     _drop_case("attached", {}, 0.001),                 # measured -0.032 %
     _drop_case("attached", {"gsph_quadrature_attached_motion": "interpolated"},
                0.009),                                 # measured +0.30 %
     _drop_case("stress_points", {}, 0.0035),           # measured -0.11 %
-    _drop_case("nodal_stress", {}, 0.01),
+    _drop_case("nodal_stress", {}, 0.007),             # measured -0.23 %
 ])
 def test_elliptical_drop(variant, extra, tol, tmp_path):
     """Monaghan's drop (316 particles) to t = 0.0076 s: the semi-major axis

@@ -163,10 +163,12 @@ def test_shift_does_not_push_into_walls():
         n = 1
         x = np.array([[0.0, 0.0]])
         normal = np.array([[0.0, 1.0]])
-        periodic = None
+
+        def pairs_within(self, xq, reach):
+            return (self.x, self.normal) + neighbor_lists(xq, self.x, reach)
     x = np.array([[0.0, 0.05], [0.0, 0.06]])
     us = np.array([[0.3, -0.2], [0.1, 0.4]])
-    out = shifting.off_walls(us, x, Walls, 2 * H)
+    out = shifting.off_walls(us, x, Walls(), 2 * H)
     np.testing.assert_allclose(out, [[0.3, 0.0], [0.1, 0.4]])
 
 

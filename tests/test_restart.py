@@ -14,7 +14,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import GSPH, ROOT, run_gsph
+from conftest import GSPH, ROOT, clean_env, run_gsph
 from gsph.output import OUTPUT_FIELDS
 
 QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
@@ -76,7 +76,7 @@ def test_restart_is_bit_identical(tmp_path, case_args):
 
 
 def _popen(*args):
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    env = clean_env()
     return subprocess.Popen([GSPH, *map(str, args)], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 

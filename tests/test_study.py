@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, clean_env
 
 STUDY = os.path.join(os.path.dirname(sys.executable), "gsph-study")
 DROP = ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.2",
@@ -24,8 +24,7 @@ INTS = ("steps", "n_fluid")
 
 
 def run_study(*args, timeout=300):
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1",
-               OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    env = clean_env()
     return subprocess.run([STUDY, *map(str, args)], capture_output=True, text=True,
                           timeout=timeout, env=env, cwd=ROOT)
 
@@ -196,7 +195,7 @@ def test_each_row_reproducible_from_its_command(mass_study, tmp_path):
     i = argv.index("-gsph_output_dir")
     argv[i + 1] = str(tmp_path / "again")
     gsph = os.path.join(os.path.dirname(sys.executable), "gsph")
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    env = clean_env()
     subprocess.run([gsph, *argv[1:]], check=True, capture_output=True, env=env, cwd=ROOT)
     with open(tmp_path / "again" / "summary.json") as f:
         s = json.load(f)
