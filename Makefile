@@ -16,21 +16,20 @@ install: $(STAMP)
 # System stack from Debian (PETSc 3.18 + petsc4py + OpenMPI + parallel h5py);
 # a venv on top with --system-site-packages for numba, numpy pinned to
 # Debian's (petsc4py is compiled against it).  Idempotent.
-$(STAMP): setup.py constraints.txt
+$(STAMP): setup.py constraints.txt Makefile
 	@if ! $(PY) -c "import petsc4py.PETSc, mpi4py, h5py, scipy, matplotlib, pytest, ensurepip" 2>/dev/null || ! command -v mpiexec >/dev/null || ! test -x /usr/bin/time; then \
 	  apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends $(APT_PKGS); fi
 	@test -x $(VENV)/bin/python || $(PY) -m venv --system-site-packages $(VENV)
-	$(VENV)/bin/pip install -q -c constraints.txt numba
+	$(VENV)/bin/pip install -q -c constraints.txt numba pytest-xdist
 	$(VENV)/bin/pip install -q -c constraints.txt --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 
-# Shepard functions: the linear-MLS dam break is still unstable at the front
-# toe (docs/known-problems.md); drop the option to run the MLS default.
 run: install
-	$(VENV)/bin/gsph -gsph_case dam_break -gsph_shape shepard -gsph_output_dir out/dam_break
+	$(VENV)/bin/gsph -gsph_case dam_break -gsph_output_dir out/dam_break
 
+# two workers: the machine's two cores (the MPI tests start 2-3 ranks each)
 test: install
-	$(VENV)/bin/python -m pytest -q tests
+	$(VENV)/bin/python -m pytest -q -n 2 tests
 
 # Every case with its defaults to its own end (docs/validation.md: how long).
 test-long: install
