@@ -28,10 +28,9 @@ The paper gives no dimensions. **Chosen**:
 - the paper's walls: boundary particles at dx/3 with the Lennard-Jones
   force (111)-(113) (``-gsph_wall_nodes none``).
 
-This case's defaults are ``-gsph_shape shepard -gsph_scheme leapfrog
--gsph_cfl 0.25`` (given options win; like the other paper cases: with
-linear MLS the run stops at t = 1.3 ms, density check at the free-surface
-corners of the jet's front, before it reaches the core).
+This case's defaults are ``-gsph_scheme leapfrog -gsph_cfl 0.25`` (given
+options win); it runs the paper's linear MLS with the stabilisers (without
+them linear MLS stopped at t = 1.3 ms, before the jet reached the core).
 
 summary.json: ``t_hit`` (computed) and ``core_contact_time`` (the first
 step with fluid within r0 of the core), the frame times, ``wall_crossings``

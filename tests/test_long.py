@@ -218,7 +218,7 @@ def test_mould_filling(tmp_path):
     s = run_case("mould_filling", tmp_path)
     assert s["final_time"] > 0.018             # the last of the paper's frames (18.1 ms)
     assert abs(s["mass_drift"]) < 1e-9
-    # inflow and outflow: 13,860 entered and 375 left (2026-12-15);
+    # inflow and outflow: 13,860 entered and 894 left (2026-12-15);
     # the count and the mass identity hold exactly
     assert s["n_fluid"] == s["n_fluid_initial"] + s["n_injected"] - s["n_removed"]
     expected = s["total_mass_initial"] + s["mass_injected"] - s["mass_removed"]
@@ -228,6 +228,7 @@ def test_mould_filling(tmp_path):
     # the jet reaches the core when the kinematics say it does (2.498 ms
     # against the computed t_hit 2.507 ms)
     assert abs(s["core_contact_time"] - s["t_hit"]) < 0.02 * s["t_hit"]
-    # rho/rho0 over every step, spray included: 0.897-1.106 (2026-12-15)
+    # rho/rho0 over every step, spray included: 0.935-1.046 (2026-12-15;
+    # 0.897-1.106 with Shepard functions and no stabilisers)
     lo, hi = s["density_ratio"]
-    assert 0.87 < lo and hi < 1.13, (lo, hi)
+    assert 0.9 < lo and hi < 1.09, (lo, hi)
