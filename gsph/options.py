@@ -145,12 +145,14 @@ declare("gsph_shift", float, 4.0, "particle shifting: A of the Fickian shift "
         "delta r = -A h U dt grad C (Lind et al. 2012; Sun et al. 2017), as a "
         "shifting velocity with ALE transport terms (gsph/shifting.py); 0: none",
         group=G, nonnegative=True)
-declare("gsph_shift_surface", float, 0.75, "particles whose renormalisation "
-        "matrix has its smallest eigenvalue below this (free surface, walls "
-        "without boundary nodes) do not shift", group=G, nonnegative=True)
-declare("gsph_shift_close", float, 0.2, "R of the shift's anti-clustering part "
-        "R ((W_ij/W(dx/2))^4 - 1) for neighbours closer than dx/2 (Sun et al. 2017), "
-        "the only part that acts near a free surface", group=G, nonnegative=True)
+declare("gsph_shift_surface", float, 0.75, "free-surface detection of the shift: "
+        "a particle with div r / 2 below this is at the surface; it and its "
+        "neighbours keep only the shift's anti-clustering part", group=G,
+        nonnegative=True)
+declare("gsph_shift_close", float, 0.2, "R of the shift's tensile term "
+        "1 + R (W_ij/W(dx))^4 (Sun et al. 2017) and of its anti-clustering part "
+        "R ((W_ij/W(dx/2))^4 - 1) for neighbours closer than dx/2, the only part "
+        "that acts near a free surface", group=G, nonnegative=True)
 declare("gsph_xsph_eps", float, 0.5, "XSPH epsilon in (84)", group=G,
         nonnegative=True)
 

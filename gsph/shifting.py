@@ -10,9 +10,9 @@ particle concentration ``C_i = sum_j V_j W_ij``::
     delta r_i = -A h U dt grad C_i,
     grad C_i = sum_j V_j [1 + R (W_ij / W(dx))^4] grad_i W_ij,
 
-(``R = -gsph_shift_close``: Sun et al.'s tensile term, which weighs close
-neighbours more) 
-with ``U`` the largest interpolated speed (over every rank), so that a
+with Sun et al.'s tensile term ``R = -gsph_shift_close``, which weighs
+close neighbours more, and ``U`` the largest interpolated speed (over every
+rank), so that a
 fluid at rest never shifts.  gsph writes it as a shifting velocity
 ``u_s = -A h U grad C`` added to the velocity the particles move with:
 every integrator then takes it without a separate position update, and
@@ -28,12 +28,13 @@ inwards, so a shift would push the particles out.  A particle whose
 et al. 2010) is below ``-gsph_shift_surface`` is at the surface; it and
 every particle with a surface particle among its neighbours keep only the
 anti-clustering part of the shift, ``R ((W_ij/W(dx/2))^4 - 1)`` for the
-neighbours closer than dx/2 (the tensile term of Sun et al., zero there),
-which pushes apart particles that pair up, and nothing else.  Walls: the Lennard-Jones
-wall particles carry no volume, so next to them the sum is truncated too;
-within the support of a wall particle the shift keeps only its component
-along the wall (:func:`off_walls`).  Boundary nodes take part in the sums
-as nodes.
+neighbours closer than dx/2 (zero there), which pushes apart particles that
+pair up, and nothing else.
+
+Walls: the Lennard-Jones wall particles carry no volume, so next to them
+the sum is truncated too; within the support of a wall particle the shift
+loses its component into the wall (:func:`off_walls`).  Boundary nodes take
+part in the sums as nodes.
 
 The fields are carried to the shifted positions by the ALE transport terms
 (first order, with the MLS gradients): ``drho/dt += grad rho . u_s`` and
@@ -94,10 +95,10 @@ def _concentration(indptr, indices, xs, vol, n_rows, h, kid, L0, L1, w_dx, w_clo
 
 
 def concentration_gradient(sf, xs, vol, n_rows, h, kernel_id, periods, dx, R=0.2):
-    """``grad C_i`` and the smallest eigenvalue of ``B_i`` (module doc) for
-    the first ``n_rows`` rows of the particle shape functions ``sf`` (its
-    CSR gives the pairs), against the nodes ``xs`` of volumes ``vol``
-    (particles, then boundary nodes)."""
+    """``grad C_i`` with the tensile term ``R``, its anti-clustering part
+    and ``div r / 2`` (module doc) for the first ``n_rows`` rows of the
+    particle shape functions ``sf`` (its CSR gives the pairs), against the
+    nodes ``xs`` of volumes ``vol`` (particles, then boundary nodes)."""
     return _concentration(sf.indptr, sf.indices, np.ascontiguousarray(xs),
                           np.ascontiguousarray(vol), int(n_rows), float(h),
                           int(kernel_id), float(periods[0]), float(periods[1]),
@@ -194,10 +195,10 @@ def _off_walls(indptr, indices, x, wx, wn, us, reach):
 
 
 def off_walls(us, x, walls, reach):
-    """``u_s`` without its component along the normal of the nearest wall
-    particle within ``reach`` (the support): next to a Lennard-Jones wall
-    the kernel sum is truncated, and a shift along the normal would push
-    the particles into the wall; along the wall it is free."""
+    """``u_s`` without its component into the wall, along the normal of
+    the nearest wall particle within ``reach`` (the support): next to a
+    Lennard-Jones wall the kernel sum is truncated, and the shift would push
+    the particles into the wall; along it and away from it the shift is free."""
     if not walls.n or not len(us):
         return us
     wx, wn, ip, ind = walls.pairs_within(np.ascontiguousarray(x[:len(us)]), reach)
