@@ -238,10 +238,19 @@ class Stepper:
 
     # ----------------------------------------------------------------- run
     def _on_signal(self, signum, frame) -> None:
-        """SIGINT/SIGTERM: finish the step, write checkpoint.h5, stop (a
-        second signal stops at once)."""
+        """SIGINT/SIGTERM: finish the step, write checkpoint.h5, stop.  A
+        second signal stops at once, with exit status 128 + n and no
+        checkpoint: an exception raised here would leave through a TS
+        callback or a compiled call (a traceback, then a crash at exit), so
+        the process ends here; the files written so far are whole (each is
+        written under a temporary name and renamed)."""
         if self.signal is not None:
-            raise KeyboardInterrupt
+            import os
+            import sys
+            sys.stderr.write(f"gsph: stopped at once by a second signal "
+                             f"({signal.Signals(signum).name}); no checkpoint written\n")
+            sys.stderr.flush()
+            os._exit(128 + signum)
         self.signal = signum
 
     def run_loop(self) -> None:

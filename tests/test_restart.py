@@ -194,25 +194,14 @@ def test_second_signal_stops_at_once(second_signal):
     assert "interrupted by SIGINT" not in err
 
 
-class SecondSignalTraceback(Exception):
-    """The second signal's stop as measured: a traceback, then exit status 1
-    or a segmentation fault at exit."""
-
-
-@pytest.mark.xfail(strict=True, raises=SecondSignalTraceback, reason=(
-    "the second signal's KeyboardInterrupt leaves through a TS callback or a "
-    "compiled call: a Python traceback, then exit status 1 (SystemError: "
-    "CPUDispatcher(...) returned a result with an exception set) or, about 4 "
-    "runs in 5, a segmentation fault at exit caught by PETSc (MPI_ABORT, exit "
-    "status 59): none of the documented statuses 0/2/3/128+n (measured 2026-12-15)"))
 def test_second_signal_exits_with_a_documented_status(second_signal):
+    """The second signal ends the process at once with 128 + n, one line
+    and no traceback (it raised from the signal handler before: a
+    traceback, then exit status 1 or a crash at exit)."""
     _, code, err = second_signal
-    if code in (1, 59) and "Traceback" in err and ("SystemError" in err
-                                                   or "KeyboardInterrupt" in err):
-        raise SecondSignalTraceback(f"exit status {code}: "
-                                    + err.split("Traceback")[1].strip().splitlines()[-1])
     assert code in (128 + signal.SIGINT, 128 + signal.SIGTERM), (code, err[-2000:])
     assert "Traceback" not in err
+    assert "stopped at once by a second signal" in err
 
 
 def test_checkpoint_every_wall_clock_minutes(tmp_path):
