@@ -99,6 +99,9 @@ CAPABILITIES = [
     (lambda c, o, r: r > 1 and any(b is not None for b in c.periodic),
      lambda c, o, r: f"mpiexec -n {r}: case {c.name} is periodic; image points cross "
                      f"no ranks yet, or run on one rank"),
+    (lambda c, o, r: r > 1 and bool(o.get("probes", "").strip()),
+     lambda c, o, r: f"mpiexec -n {r}: -gsph_probes are not distributed yet (a "
+                     f"point's support may cross ranks), or run on one rank"),
     (lambda c, o, r: r > 1 and _boundary_nodes_used(c, o),
      lambda c, o, r: f"mpiexec -n {r}: boundary nodes (-gsph_wall_nodes "
                      f"noslip|freeslip) are not distributed yet; use -gsph_wall_nodes "

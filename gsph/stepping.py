@@ -4,7 +4,8 @@ Before a step: the explicit limit of section 8 (:meth:`Stepper.stable_dt`),
 shortened to land on output times and the end.  After a step, in order
 (:attr:`Stepper.after_step`): the quadrature's moving points, periodic
 wrapping, the inlets' buffers, the state check, the particle check
-(``-gsph_debug``), the case's observer, the output, progress, signals and
+(``-gsph_debug``), the case's observer, the probes (:mod:`gsph.probes`),
+the output, progress, signals and
 checkpoints, and whether the particle set changes (inflow/outflow,
 migration), which stops the TS; :meth:`Stepper.run` then relayouts and goes
 on with the same TS.
@@ -18,6 +19,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from . import checkpoint, integrator
+from .probes import Probes
 from .checks import SimulationDiverged, worst
 from .monitor import Progress, stage, timed
 
@@ -49,9 +51,10 @@ class Stepper:
         self.signal: int | None = None
         self.wall_seconds = 0.0
         self.failed = False
+        self.probes = Probes(run)
         self.after_step = [self._advance_points, self._wrap_periodic,
                            self._inlets, self._check, self._observe,
-                           self._output, self._progress, self._signals,
+                           self._probe, self._output, self._progress, self._signals,
                            self._checkpoint, self._particle_set]
 
     # ------------------------------------------------------------------ TS
@@ -153,9 +156,9 @@ class Stepper:
                 f"time step {dt:.3e} s fell below -gsph_dt_min "
                 f"{r.opts['dt_min']:.3e} s; largest accelerations at "
                 + worst(a, x, "|a|", ids=r.table.ids), r.step_count, t)
-        # land exactly on output times and on the final time
+        # land exactly on output times, probe times and on the final time
         t_end = ts.getMaxTime()
-        for target in (r.frames.next_output, t_end):
+        for target in (r.frames.next_output, self.probes.next_sample, t_end):
             if t < target - 1e-12 * max(1.0, abs(target)) and t + dt > target:
                 dt = target - t
         if t + dt > t_end - 1e-12 * max(1.0, abs(t_end)):
@@ -196,6 +199,9 @@ class Stepper:
     def _observe(self, ts, t, dt):
         if self.run.case.on_step is not None:
             self.run.case.on_step(self.run.view)
+
+    def _probe(self, ts, t, dt):
+        self.probes.after_step(t)
 
     def _output(self, ts, t, dt):
         if self.run.frames.due(t, ts.getMaxTime()):
@@ -255,6 +261,7 @@ class Stepper:
         old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         rl = r.relayout
         try:
+            self.probes.start(ts.getTime())     # the start state's sample
             if r.case.open:      # a restart from a step where particles were due
                 change = rl.inflow_changes(ts.getTime())
                 if change is not None:

@@ -1,0 +1,153 @@
+"""Probes: pressure and velocity at fixed points over time (``probes.csv``).
+
+``-gsph_probes "x,y;x,y;..."`` names the points, ``-gsph_probe_every`` the
+simulated seconds between samples (0: every step; else the stepper lands on
+the multiples of it, as on output times).  Each sample is one row ``t,
+p_0, u_0, v_0, p_1, ...`` in SI units, t = 0 (or the restart time) included.
+
+The values are the run's own approximation at the points: the shape
+functions of the fluid particles and boundary nodes at the current state
+(values alone), applied to the particles' velocity parameters (75) and to
+their Tait pressures (64).  The pressure is interpolated from the particles'
+pressures rather than computed from an interpolated density: it is the
+field the weak form integrates, and it stays continuous across the
+interface of two fluids, where the density jumps.  A point with no fluid
+particle in its support reads NaN.
+
+A restarted run keeps the rows of ``probes.csv`` up to the restart time,
+drops the later ones (written after the file it restarts from) and appends.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from . import fluid, forces
+from .monitor import timed
+from .options import OptionError
+
+FILE = "probes.csv"
+
+
+def parse_points(raw: str) -> np.ndarray:
+    """``"x,y;x,y"`` -> an (n, 2) array; an :class:`OptionError` naming
+    ``-gsph_probes`` otherwise (empty: no probes)."""
+    pts = []
+    for item in (s.strip() for s in raw.split(";")):
+        if not item:
+            continue
+        try:
+            xy = [float(c) for c in item.split(",")]
+        except ValueError:
+            xy = []
+        if len(xy) != 2:
+            raise OptionError(f"-gsph_probes {raw!r}: expected points x,y separated "
+                              f"by ';', got {item!r}")
+        if not all(math.isfinite(c) for c in xy):
+            raise OptionError(f"-gsph_probes {raw!r}: the point {item!r} is not finite")
+        pts.append(xy)
+    return np.array(pts, dtype=float).reshape(-1, 2)
+
+
+def header(n: int) -> str:
+    return ",".join(["t"] + [f"{q}_{k}" for k in range(n) for q in ("p", "u", "v")])
+
+
+class Probes:
+    """The probes of one run (``run``: the Simulation)."""
+
+    def __init__(self, run):
+        self.run = run
+        self.points = parse_points(run.opts.get("probes", ""))
+        self.every = run.opts.get("probe_every", 0.0)
+        self.index = 0                  # of the next sample time index * every
+        self.last: np.ndarray | None = None   # the last sample's (n, 3) values
+        self.path = (os.path.join(run.output_dir, FILE)
+                     if run.output_dir is not None and self.on else None)
+        if self.path is not None and run.restarted is not None and os.path.exists(self.path):
+            with open(self.path) as f:
+                first = f.readline().strip()
+            if first != header(len(self.points)):
+                raise OptionError(f"-gsph_probes {run.opts['probes']!r}: {FILE} of the "
+                                  f"output directory holds other probes ({first!r}); "
+                                  f"give the same points or another -gsph_output_dir")
+
+    @property
+    def on(self) -> bool:
+        return len(self.points) > 0
+
+    @property
+    def next_sample(self) -> float:
+        """The next sample time the stepper lands on (inf: none, or every step)."""
+        return self.index * self.every if self.on and self.every > 0 else math.inf
+
+    def _advance(self, t: float) -> None:
+        if self.every > 0:
+            while self.index * self.every <= t + 1e-9 * self.every:
+                self.index += 1
+
+    def start(self, t0: float) -> None:
+        """Before the first step: the file (a fresh one, or the restarted
+        run's rows up to ``t0``) and the sample of the start state, unless the
+        file has one at ``t0`` already."""
+        if not self.on:
+            return
+        tol = 1e-12 * max(1.0, abs(t0))
+        kept: list[str] = []
+        if self.path is not None and self.run.restarted is not None \
+                and os.path.exists(self.path):
+            with open(self.path) as f:
+                kept = [ln for ln in f.readlines()[1:]
+                        if ln.strip() and float(ln.split(",", 1)[0]) <= t0 + tol]
+        if self.path is not None and self.run.layout.rank == 0:
+            tmp = self.path + ".tmp"
+            with open(tmp, "w") as f:
+                f.write(header(len(self.points)) + "\n")
+                f.writelines(kept)
+            os.replace(tmp, self.path)
+        have_t0 = bool(kept) and abs(float(kept[-1].split(",", 1)[0]) - t0) <= tol
+        if not have_t0:
+            self.sample(t0)
+        self._advance(t0)
+
+    def after_step(self, t: float) -> None:
+        if self.on and (self.every == 0 or t >= self.next_sample - 1e-9 * self.every):
+            self.sample(t)
+            self._advance(t)
+
+    def sample(self, t: float) -> None:
+        with timed("gsph.probes"):
+            self.last = self.values()
+        if self.path is not None and self.run.layout.rank == 0:
+            with open(self.path, "a") as f:
+                f.write(",".join(f"{v:.15g}" for v in [t, *self.last.ravel()]) + "\n")
+
+    def values(self) -> np.ndarray:
+        """(p, u, v) at each point from the current state (NaN where no
+        fluid particle is in reach).  The boundary nodes' parameters are
+        set from this state as the output does (:meth:`gsph.frames.Frames.
+        sync_swarm`), then put back: the next step's drift must see the
+        last evaluation's, so that probes leave the run as it is."""
+        r = self.run
+        x, v, rho = (np.array(a) for a in r.unpack(r.Y))
+        ev, b, tab, n = r.evaluator, r.boundary, r.table, r.n_fluid
+        vol = tab.mass / rho
+        saved = (b.rho, b.v, getattr(b, "_mirror_sf", None)) if b.n else None
+        try:
+            b.update_mirror(ev.approx, x, vol, rho, tab.rho0_p, tab.kappa_p)
+            vn = b.nodal_velocity(v)
+            p = fluid.tait_pressure(rho, tab.rho0_p, tab.kappa_p, r.cfg.gamma)
+            if b.n:     # the boundary nodes' pressures, from their densities
+                p = b.with_fixed(p, fluid.tait_pressure(b.rho, b.rho0, b.kappa, b.gamma))
+        finally:
+            if saved is not None:
+                b.rho, b.v, b._mirror_sf = saved
+        sf = ev.approx.shape_at(self.points, x, vol, b if b.n else None, gradients=False)
+        out = forces.interpolate(sf.indptr, sf.indices, sf.N,
+                                 np.ascontiguousarray(np.column_stack([p, vn])))
+        counts = np.concatenate([[0], np.cumsum(sf.indices < n)])
+        seen = counts[sf.indptr[1:]] - counts[sf.indptr[:-1]] > 0
+        out[~seen] = np.nan
+        return out
