@@ -1,11 +1,16 @@
-"""2D dam break (Martin & Moyce 1952 geometry): a water column of width a and
-height 2a at the left wall of an open tank, released at t = 0.
+"""2D dam break (Martin & Moyce 1952 geometry): a water column of width a
+(``-gsph_dam_break_a``) and height ``-gsph_dam_break_height`` (default 2a)
+at the left wall of an open tank, released at t = 0.
 
 Tank: length ``-gsph_dam_break_tank_length`` (default 8a) and wall height
-``-gsph_dam_break_tank_height`` (default 4a).  Outputs ``front.csv``
-(``t, x_front``: the largest x of any fluid particle measured from the left
-wall) and, in summary.json, ``a``, the final front and ``wall_crossings``
-(fluid particles found beyond a wall at any step; must stay 0).
+``-gsph_dam_break_tank_height`` (default 4a; it must hold the column).
+Outputs ``front.csv`` (``t, x_front, h_wall``: the largest x of any fluid
+particle measured from the left wall, and the water height at the left
+wall: the largest y of the fluid particles within 2 dx of it plus dx/2, the
+top of the particle's cell, measured from the tank bottom; 0 where none is
+left there) and, in summary.json, ``a``, ``height``, the final front and
+``wall_crossings`` (fluid particles found beyond a wall at any step; must
+stay 0).
 """
 from __future__ import annotations
 
@@ -21,7 +26,8 @@ from gsph.walls import tank, tank_boundary_nodes
 
 P = "gsph_dam_break_"
 GRP = "case dam_break"
-options.declare(P + "a", float, 0.05715, "column width a [m] (height 2a)", group=GRP, positive=True)
+options.declare(P + "a", float, 0.05715, "column width a [m]", group=GRP, positive=True)
+options.declare(P + "height", float, -1.0, "column height [m] (<=0: 2a)", group=GRP)
 options.declare(P + "tank_length", float, -1.0, "tank length [m] (<=0: 8a)", group=GRP)
 options.declare(P + "tank_height", float, -1.0, "tank wall height [m] (<=0: 4a)", group=GRP)
 options.declare(P + "nx", int, 20, "particles across the column width (times -gsph_resolution)",
@@ -36,38 +42,40 @@ G = 9.81
 SIZE = (P + "nx",)
 
 
+def geometry() -> tuple[float, float, float, float]:
+    """Column width a and height H, tank length L and wall height Ht [m]."""
+    a = options.get(P + "a")
+    H = options.get(P + "height")
+    L = options.get(P + "tank_length")
+    Ht = options.get(P + "tank_height")
+    return (a, 2.0 * a if H <= 0 else H, 8.0 * a if L <= 0 else L,
+            4.0 * a if Ht <= 0 else Ht)
+
+
 def particle_count(opts: dict) -> int:
     """Fluid and wall particles and boundary nodes of :func:`setup`."""
-    a = options.get(P + "a")
-    L = options.get(P + "tank_length")
-    L = 8.0 * a if L <= 0 else L
-    Ht = options.get(P + "tank_height")
-    Ht = 4.0 * a if Ht <= 0 else Ht
+    a, H, L, Ht = geometry()
     nx = int(round(options.get(P + "nx") * opts["resolution"]))
     if nx < 1:
         return 0
     dx = a / nx
-    return (lattice_count(0.0, a, 0.0, 2.0 * a, dx)
+    return (lattice_count(0.0, a, 0.0, H, dx)
             + tank_count(L, Ht, dx * opts["wall_spacing_ratio"])
             + tank_nodes_count(L, Ht, dx, wall_gap(opts, dx), opts["hdx"]))
 
 
 def setup(opts: dict) -> CaseSetup:
-    a = options.get(P + "a")
-    L = options.get(P + "tank_length")
-    L = 8.0 * a if L <= 0 else L
-    Ht = options.get(P + "tank_height")
-    Ht = 4.0 * a if Ht <= 0 else Ht
-    if L < a or Ht < 2 * a:
+    a, H, L, Ht = geometry()
+    if L < a or Ht < H:
         raise options.OptionError(f"-{P}tank_length/-{P}tank_height: the tank "
-                                  f"({L} x {Ht} m) must hold the a x 2a column (a = {a})")
+                                  f"({L} x {Ht} m) must hold the {a} x {H} m column "
+                                  f"(-{P}a x -{P}height)")
     nx = int(round(options.get(P + "nx") * opts["resolution"]))
     if nx < 1:
         raise options.OptionError(f"-{P}nx x -gsph_resolution gives {nx} particles")
     dx = a / nx
     rho0 = options.get(P + "rho0")
     mu = options.get(P + "mu") if opts["viscosity"] < 0 else opts["viscosity"]
-    H = 2.0 * a
     c0 = opts["c0"] if opts["c0"] > 0 else 10.0 * np.sqrt(2.0 * G * H)
     kappa = fluid.tait_kappa(rho0, c0, opts["gamma"])
     gap = wall_gap(opts, dx)     # first particle centres at r0 from the walls
@@ -76,30 +84,42 @@ def setup(opts: dict) -> CaseSetup:
                                     opts["gamma"], G)
     mass = rho * dx * dx
     wx, wn = tank(L, Ht, dx * opts["wall_spacing_ratio"])
-    front: list[tuple[float, float]] = [(0.0, float(x[:, 0].max()))]
+
+    def h_wall(xf, reduce=float) -> float:
+        """The water height at the left wall (module doc); ``reduce``: the
+        maximum over the ranks."""
+        top = reduce(float(xf[xf[:, 0] < 2.0 * dx, 1].max(initial=-np.inf)))
+        return top + 0.5 * dx if np.isfinite(top) else 0.0
+
+    front: list[tuple[float, float, float]] = [(0.0, float(x[:, 0].max()), h_wall(x))]
     state = {"crossings": 0}
 
     def on_step(sim):
         xf, _, _ = sim.state()      # this rank's particles
         front.append((sim.time,
-                      float(sim.allreduce(float(xf[:, 0].max(initial=-np.inf)), "max"))))
+                      float(sim.allreduce(float(xf[:, 0].max(initial=-np.inf)), "max")),
+                      h_wall(xf, lambda v: float(sim.allreduce(v, "max")))))
         out = (xf[:, 0] < 0.0) | (xf[:, 0] > L) | (xf[:, 1] < 0.0)
         state["crossings"] = max(state["crossings"], int(sim.allreduce(int(out.sum()))))
 
     def on_output(sim):
-        write_csv(os.path.join(sim.output_dir, "front.csv"), ["t", "x_front"], front)
+        write_csv(os.path.join(sim.output_dir, "front.csv"), ["t", "x_front", "h_wall"],
+                  front)
 
     def get_state():
-        return {"front": np.array(front, dtype=float).reshape(-1, 2),
+        return {"front": np.array(front, dtype=float).reshape(-1, 3),
                 "crossings": np.array(state["crossings"])}
 
     def load_state(d):
         if "front" in d:
-            front[:] = [tuple(r) for r in np.asarray(d["front"]).reshape(-1, 2)]
+            f = np.asarray(d["front"], dtype=float)
+            if f.shape[-1] == 2:      # a file of a run without h_wall: NaN
+                f = np.column_stack([f, np.full(len(f), np.nan)])
+            front[:] = [tuple(r) for r in f.reshape(-1, 3)]
             state["crossings"] = int(d["crossings"])
 
     def summary(sim):
-        return {"a": a, "tank_length": L, "tank_height": Ht,
+        return {"a": a, "height": H, "tank_length": L, "tank_height": Ht,
                 "x_front_final": front[-1][1],
                 "wall_crossings": state["crossings"]}
 
@@ -111,5 +131,5 @@ def setup(opts: dict) -> CaseSetup:
                      wall_normal=wn, height_scale=H, on_step=on_step,
                      # boundary nodes and mirror lines for -gsph_wall_nodes
                      **tank_boundary_nodes(L, Ht, dx, gap, opts["hdx"]),
-                     on_output=on_output, summary=summary, info={"a": a},
+                     on_output=on_output, summary=summary, info={"a": a, "height": H},
                      state=get_state, load_state=load_state)

@@ -157,7 +157,7 @@ def test_dam_break_runs_and_stays_in_the_tank(dam_break):
     assert "step" in proc.stdout and "ETA" in proc.stdout     # progress line
     front = np.loadtxt(os.path.join(d, "front.csv"), delimiter=",", skiprows=1)
     with open(os.path.join(d, "front.csv")) as f:
-        assert f.readline().strip() == "t,x_front"
+        assert f.readline().strip() == "t,x_front,h_wall"
     assert front[-1, 1] > front[0, 1]                  # the front advanced
     assert os.path.getsize(os.path.join(d, "last_frame.png")) > 1000
 
