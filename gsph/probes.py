@@ -62,7 +62,7 @@ class Probes:
         self.run = run
         self.points = parse_points(run.opts.get("probes", ""))
         self.every = run.opts.get("probe_every", 0.0)
-        self.index = 0                  # of the next sample time index * every
+        self.index = 0                  # the next sample time is index * every
         self.last: np.ndarray | None = None   # the last sample's (n, 3) values
         self.path = (os.path.join(run.output_dir, FILE)
                      if run.output_dir is not None and self.on else None)

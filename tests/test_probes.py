@@ -4,6 +4,7 @@ NaN outside the fluid, sample times, bad input, a restart that appends, and
 a run with probes equal to one without."""
 import shutil
 
+import h5py
 import numpy as np
 import pytest
 
@@ -99,7 +100,6 @@ def test_probes_leave_the_run_as_it_is(tmp_path, capfd):
     a, b = tmp_path / "a", tmp_path / "b"
     run(capfd, a, "-ts_max_steps", "8", "-gsph_scheme", "leapfrog")
     run(capfd, b, "-ts_max_steps", "8", "-gsph_scheme", "leapfrog", "-gsph_probes", "0.2,0.2")
-    import h5py
     for name in ("particles_0000.h5", "particles_0001.h5"):
         with h5py.File(a / name) as fa, h5py.File(b / name) as fb:
             for k in ("position", "velocity", "nodal_velocity", "density", "pressure"):
