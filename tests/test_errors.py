@@ -65,7 +65,7 @@ BAD = [
     (("-gsph_resolution", "0"), "-gsph_resolution 0.0: must be > 0"),
     (("-gsph_resolution", "0.01"), "-gsph_dam_break_nx x -gsph_resolution gives 0 particles"),
     (("-gsph_dam_break_a", "-0.1"), "-gsph_dam_break_a -0.1: must be > 0"),
-    (("-gsph_dam_break_tank_length", "0.01"), "must hold the a x 2a column"),
+    (("-gsph_dam_break_tank_length", "0.01"), "must hold the 0.05715 x 0.1143 m column"),
     (("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "5"),
      "no particle inside the drop"),
     (("-gsph_cfl", "0"), "-gsph_cfl 0.0: must be > 0"),
