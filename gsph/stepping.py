@@ -12,7 +12,9 @@ on with the same TS.
 """
 from __future__ import annotations
 
+import os
 import signal
+import sys
 import time
 
 import numpy as np
@@ -251,8 +253,6 @@ class Stepper:
         the process ends here; the files written so far are whole (each is
         written under a temporary name and renamed)."""
         if self.signal is not None:
-            import os
-            import sys
             sys.stderr.write(f"gsph: stopped at once by a second signal "
                              f"({signal.Signals(signum).name}); no checkpoint written\n")
             sys.stderr.flush()
