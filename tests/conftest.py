@@ -1,4 +1,5 @@
 """Shared test helpers.  petsc4py is initialised once with no options."""
+import contextlib
 import os
 import re
 import subprocess
@@ -96,13 +97,14 @@ def run_driver_in_process(args, capfd):
     return code, capfd.readouterr().err
 
 
-def make_sim(case="elliptical_drop", output_dir=None, **opts):
-    """Build a Simulation with the given -gsph_* options (removed after)."""
+@contextlib.contextmanager
+def case_options(case, **opts):
+    """The case's set-up and the general options with the given -gsph_*
+    options in the database, removed again on leaving."""
     from petsc4py import PETSc
 
     import cases
     from gsph import options
-    from gsph.simulation import Simulation
 
     cases.declare_all()
     db = PETSc.Options()
@@ -113,11 +115,18 @@ def make_sim(case="elliptical_drop", output_dir=None, **opts):
         general = [k for k in options.table()
                    if not any(k.startswith(f"gsph_{c}_") for c in cases.CASES)]
         o = options.read(general)
-        setup = cases.load(case).setup(o)
-        return Simulation(setup, o, output_dir=output_dir)
+        yield cases.load(case).setup(o), o
     finally:
         for k in opts:
             db.delValue(k)
+
+
+def make_sim(case="elliptical_drop", output_dir=None, **opts):
+    """Build a Simulation with the given -gsph_* options (removed after)."""
+    from gsph.simulation import Simulation
+
+    with case_options(case, **opts) as (setup, o):
+        return Simulation(setup, o, output_dir=output_dir)
 
 
 def pytest_addoption(parser):

@@ -6,11 +6,9 @@ background cells' Gauss order, and every case parameter in its set-up.
 (-gsph_mpi_imbalance: tests/test_mpi.py.)  In-process and fast."""
 import numpy as np
 import pytest
-from petsc4py import PETSc
 
 import cases
-from conftest import make_sim
-from gsph import options
+from conftest import case_options, make_sim
 
 METHOD = {"gsph_shape": "shepard", "gsph_kernel": "cubic", "gsph_scheme": "pc"}
 
@@ -216,18 +214,8 @@ def test_background_gauss_order(order):
 # ------------------------------------------------------- case parameters
 def case_setup(case, **opts):
     """The case's set-up (no simulation) with the given -gsph_* options."""
-    cases.declare_all()
-    db = PETSc.Options()
-    opts = {"gsph_case": case, **opts}
-    for k, v in opts.items():
-        db.setValue(k, str(v))
-    try:
-        general = [k for k in options.table()
-                   if not any(k.startswith(f"gsph_{c}_") for c in cases.CASES)]
-        return cases.load(case).setup(options.read(general))
-    finally:
-        for k in opts:
-            db.delValue(k)
+    with case_options(case, **opts) as (setup, _):
+        return setup
 
 
 def fluid_extent(s, d):
