@@ -72,6 +72,31 @@ class ShapeFunctions:
                               self.dNy[keep] if grad else None, self.fallback)
 
 
+@numba.njit(inline="always", fastmath=True)
+def _weight(kid, x0, x1, xs, vol, j, h, weight):
+    """The MLS weight of node ``j`` at ``(x0, x1)`` and its gradient:
+    ``W_j V_j`` (11) or ``W_j`` (12)."""
+    w, wx, wy = kernel(kid, x0 - xs[j, 0], x1 - xs[j, 1], h)
+    if weight == WEIGHT_RKPM:
+        w *= vol[j]
+        wx *= vol[j]
+        wy *= vol[j]
+    return w, wx, wy
+
+
+@numba.njit(inline="always", fastmath=True)
+def _shepard(N, dNx, dNy, a, b, o, s, sx, sy):
+    """Shepard functions ``w_j / s`` and their gradients from the weights
+    stashed in ``N`` and the gradient row, ``s = sum w``, ``(sx, sy)`` its
+    gradient."""
+    is_ = 1.0 / s
+    for p in range(a, b):
+        w = N[p]
+        N[p] = w * is_
+        dNx[p - o] = (dNx[p - o] - w * sx * is_) * is_
+        dNy[p - o] = (dNy[p - o] - w * sy * is_) * is_
+
+
 def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight,
                 cond_max, grad_max, N, dNx, dNy, o):
     """The functions of one evaluation point ``(x0, x1)`` over its
@@ -98,11 +123,7 @@ def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight,
     y00 = y01 = y02 = y11 = y12 = y22 = 0.0   # d/dy
     for p in range(a, b):
         j = indices[p]
-        w, wx, wy = kernel(kid, x0 - xs[j, 0], x1 - xs[j, 1], h)
-        if weight == WEIGHT_RKPM:
-            w *= vol[j]
-            wx *= vol[j]
-            wy *= vol[j]
+        w, wx, wy = _weight(kid, x0, x1, xs, vol, j, h, weight)
         N[p] = w        # stash w, grad w for the second pass
         dNx[p - o] = wx
         dNy[p - o] = wy
@@ -179,12 +200,7 @@ def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight,
                 dNx[p - o] = 0.0
                 dNy[p - o] = 0.0
             return fb
-        is_ = 1.0 / s
-        for p in range(a, b):
-            w = N[p]
-            N[p] = w * is_
-            dNx[p - o] = (dNx[p - o] - w * x00 * is_) * is_
-            dNy[p - o] = (dNy[p - o] - w * y00 * is_) * is_
+        _shepard(N, dNx, dNy, a, b, o, s, x00, y00)
         return fb
     # c = M^-1 p(0) is the first column of M^-1
     k0 = i00
@@ -221,17 +237,9 @@ def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight,
     if g2 * h * h <= grad_max * grad_max:
         return fb
     # the gradients amplify: the Shepard functions of the same weights
-    is_ = 1.0 / m00
     for p in range(a, b):
-        j = indices[p]
-        w, wx, wy = kernel(kid, x0 - xs[j, 0], x1 - xs[j, 1], h)
-        if weight == WEIGHT_RKPM:
-            w *= vol[j]
-            wx *= vol[j]
-            wy *= vol[j]
-        N[p] = w * is_
-        dNx[p - o] = (wx - w * x00 * is_) * is_
-        dNy[p - o] = (wy - w * y00 * is_) * is_
+        N[p], dNx[p - o], dNy[p - o] = _weight(kid, x0, x1, xs, vol, indices[p], h, weight)
+    _shepard(N, dNx, dNy, a, b, o, m00, x00, y00)
     return 1
 
 
