@@ -31,8 +31,7 @@ class WallSet:
         self.r0, self.A = cfg.r0, cfg.wall_A
         self.switch, self.friction = opts["wall_switch"], opts["wall_friction"]
         self.distribute = opts["wall_distribute"]
-        self._cache = None        # (x at build, indptr, indices, skin)
-        self._reach_cache = None  # the same for pairs_within
+        self._cache = {}          # reach -> (x at build, indptr, indices, skin)
 
     def at(self, t: float) -> None:
         """Moving walls to their positions at time ``t``."""
@@ -41,8 +40,7 @@ class WallSet:
 
     def reset_pairs(self) -> None:
         """Another particle set: the cached pair lists no longer apply."""
-        self._cache = None
-        self._reach_cache = None
+        self._cache = {}
 
     def pairs_within(self, x, reach: float):
         """Wall positions, normals and the candidate pairs (rows: ``x``,
@@ -55,16 +53,10 @@ class WallSet:
             wn = wn[src]
         if self.moving or self.periodic is not None:
             ip, ind = neighbor_lists(x, wx, reach)
-            sort_rows(ip, ind)
-            return wx, np.ascontiguousarray(wn), ip, ind
-        c = self._reach_cache
-        if not (c is not None and c[0].shape == x.shape and c[4] == reach
-                and float(max_abs_difference(x, c[0])) * np.sqrt(2.0) < c[3]):
-            skin = 0.5 * reach
-            ip, ind = neighbor_lists(x, wx, reach + skin)
             sort_rows(ip, ind)      # the nearest wall particle of a tie: the first
-            self._reach_cache = c = (np.array(x), ip, ind, skin, reach)
-        return wx, np.ascontiguousarray(wn), c[1], c[2]
+            return wx, np.ascontiguousarray(wn), ip, ind
+        ip, ind = self._cached(x, wx, reach)
+        return wx, np.ascontiguousarray(wn), ip, ind
 
     def add_forces(self, x, vmove, mass, n_own: int, sfp, f) -> int:
         """The boundary forces (111)-(113) on the particles ``x`` (moving with
@@ -97,20 +89,23 @@ class WallSet:
         if self.moving or self.periodic is not None:
             return neighbor_lists(x, wx, self.r0)
         if n_own < len(x):
-            ip, ind = self._cached(np.ascontiguousarray(x[:n_own]), wx)
+            ip, ind = self._cached(np.ascontiguousarray(x[:n_own]), wx, self.r0)
             gp, gi = neighbor_lists(x[n_own:], wx, self.r0)
             sort_rows(gp, gi)          # the order of the owner's rows
             return (np.concatenate([ip, (gp[1:] + ip[-1]).astype(ip.dtype)]),
                     np.concatenate([ind, gi]).astype(np.int32))
-        return self._cached(x, wx)
+        return self._cached(x, wx, self.r0)
 
-    def _cached(self, x, wx):
-        c = self._cache
+    def _cached(self, x, wx, reach: float):
+        """The pairs within ``reach`` from a list built with a skin of
+        reach/2, rebuilt once some particle has moved more than the skin;
+        one list per reach (the forces' r0, the shift's support)."""
+        c = self._cache.get(reach)
         if (c is not None and c[0].shape == x.shape
                 and float(max_abs_difference(x, c[0])) * np.sqrt(2.0) < c[3]):
             return c[1], c[2]
-        skin = 0.5 * self.r0
-        ip, ind = neighbor_lists(x, wx, self.r0 + skin)
+        skin = 0.5 * reach
+        ip, ind = neighbor_lists(x, wx, reach + skin)
         sort_rows(ip, ind)
-        self._cache = (np.array(x), ip, ind, skin)
+        self._cache[reach] = (np.array(x), ip, ind, skin)
         return ip, ind
