@@ -175,6 +175,8 @@ class Evaluator:
         sums themselves, and (57), stay as they are."""
         if len(mass):
             self.lumped_ratio_min = min(self.lumped_ratio_min, float((lumped / mass).min()))
+        if self.opts["lumped_min"] <= 0:        # the default: no bound
+            return lumped
         floor = self.opts["lumped_min"] * mass
         low = lumped < floor
         self.guarded_fraction = float(low.mean()) if len(low) else 0.0
