@@ -14,6 +14,8 @@ method leaves the fluid's arrays as they are.
 """
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 from . import fluid, forces
@@ -28,6 +30,7 @@ class NoBoundaryNodes:
     v = np.zeros((0, 2))
     rho = np.zeros(0)
     vol = np.zeros(0)
+    _mirror_sf = None
 
     def update_mirror(self, approx, x, vol, rho, rho0_p, kappa_p) -> None:
         pass
@@ -40,6 +43,17 @@ class NoBoundaryNodes:
 
     def mirror_forces(self, approx, x, rho, vn, nodes, cfg, gravity, f) -> None:
         pass
+
+    @contextlib.contextmanager
+    def kept(self):
+        """The parameters as they are now (density, velocity, mirror shape
+        functions) put back on leaving: for a look at another state (a
+        probe sample) that must not change what the next step sees."""
+        saved = self.rho, self.v, self._mirror_sf
+        try:
+            yield self
+        finally:
+            self.rho, self.v, self._mirror_sf = saved
 
 
 NO_BOUNDARY_NODES = NoBoundaryNodes()

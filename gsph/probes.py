@@ -134,16 +134,12 @@ class Probes:
         x, v, rho = (np.array(a) for a in r.unpack(r.Y))
         ev, b, tab, n = r.evaluator, r.boundary, r.table, r.n_fluid
         vol = tab.mass / rho
-        saved = (b.rho, b.v, getattr(b, "_mirror_sf", None)) if b.n else None
-        try:
+        with b.kept():
             b.update_mirror(ev.approx, x, vol, rho, tab.rho0_p, tab.kappa_p)
             vn = b.nodal_velocity(v)
             p = fluid.tait_pressure(rho, tab.rho0_p, tab.kappa_p, r.cfg.gamma)
             if b.n:     # the boundary nodes' pressures, from their densities
                 p = b.with_fixed(p, fluid.tait_pressure(b.rho, b.rho0, b.kappa, b.gamma))
-        finally:
-            if saved is not None:
-                b.rho, b.v, b._mirror_sf = saved
         sf = ev.approx.shape_at(self.points, x, vol, b if b.n else None, gradients=False)
         out = forces.interpolate(sf.indptr, sf.indices, sf.N,
                                  np.ascontiguousarray(np.column_stack([p, vn])))
