@@ -57,6 +57,7 @@ class Config:
 
 def mass_solver(opts) -> str | None:
     """The consistent-mass solve used (``None`` for the diagonal masses):
+    ``iterated`` (:mod:`gsph.mass_iterated`), or a converged one, where
     ``auto`` takes the factored solve wherever N is square (nodal
     quadrature)."""
     if opts["mass"] != "consistent":

@@ -159,7 +159,8 @@ class Evaluator:
                 qs = q.shape.fluid_columns(nodes.n)      # M_ff; M_fd a_d = 0
                 self.consistent.assemble(qs.indptr, qs.indices, qs.N,
                                          q.density * q.weights, nodes.n, rows=nr,
-                                         columns=nodes.columns, n_global=nodes.n_global)
+                                         columns=nodes.columns, n_global=nodes.n_global,
+                                         lumped=self.guarded(lumped, nodes.mass[:nr]))
             with timed("gsph.mass.solve"):
                 return self.consistent.solve(f, self.table.acc)
         if mtype == "lumped":

@@ -2,9 +2,11 @@
 
 - ``consistent``: ``m_ij = sum_k rho_k N_i(x_k) N_j(x_k) W_k`` (42)/(45),
   i.e. ``M = N^T D N``, ``D = diag(rho W)``, with N the (quadrature points x
-  nodes) shape matrix; ``M a = F`` is solved per velocity component by a KSP
-  with prefix ``mass_`` (rtol 1e-12, the previous acceleration as the
-  initial guess) in one of two ways:
+  nodes) shape matrix.  By default ``M a = F`` takes a few iterations
+  preconditioned by the row sums (:mod:`gsph.mass_iterated`), bounded on
+  the rough modes a converged solve amplifies.  The converged solves, here,
+  run a KSP per velocity component with prefix ``mass_`` (rtol 1e-12, the
+  previous acceleration as the initial guess) in one of two ways:
 
   - ``factored`` (nodal quadrature, where N is square): ``N^T y = F`` then
     ``N a = D^-1 y``, two solves with the shape matrix itself (PETSc AIJ,
@@ -32,7 +34,7 @@ import numpy as np
 from petsc4py import PETSc
 
 MASS_TYPES = ("consistent", "lumped", "physical")
-MASS_SOLVERS = ("auto", "factored", "assembled")
+MASS_SOLVERS = ("auto", "factored", "assembled")    # the converged solves
 
 
 class MassSolveError(RuntimeError):
@@ -143,21 +145,22 @@ def mass_rows(indptr, indices, N, coef, n, n_rows):
 
 
 def shape_matrix(indptr, indices, N, rows, columns=None, n_global=None,
-                 comm=PETSc.COMM_SELF) -> tuple[PETSc.Mat, tuple]:
+                 comm=PETSc.COMM_SELF, n_columns=None) -> tuple[PETSc.Mat, tuple]:
     """The rows ``0..rows-1`` of the shape matrix ``N_kj = N_j(x_k)`` as a
-    square PETSc AIJ Mat: serial (``columns`` None) over ``rows`` nodes; on
-    several ranks this rank's rows with the nodes' columns mapped through
-    ``columns`` (local -> PETSc global) of ``n_global``.  Returns the Mat
-    and its CSR arrays, which a serial Mat uses in place: keep them alive
-    as long as the Mat."""
+    PETSc AIJ Mat: serial (``columns`` None) over ``n_columns`` nodes
+    (default ``rows``: square); on several ranks this rank's rows with the
+    nodes' columns mapped through ``columns`` (local -> PETSc global) of
+    ``n_global`` (square).  Returns the Mat and its CSR arrays, which a
+    serial Mat uses in place: keep them alive as long as the Mat."""
     ip = np.ascontiguousarray(indptr[:rows + 1], dtype=np.int32)
+    n_columns = rows if n_columns is None else n_columns
     if columns is None:
-        columns = np.arange(rows, dtype=np.int64)
+        columns = np.arange(n_columns, dtype=np.int64)
     # rows sorted by column, as AIJ wants them
     ind, val = global_rows(ip, indices[:ip[-1]], N[:ip[-1]],
                            np.ascontiguousarray(columns, dtype=np.int64))
     if comm.getSize() == 1:
-        A = PETSc.Mat().createAIJWithArrays(size=(rows, rows), csr=(ip, ind, val),
+        A = PETSc.Mat().createAIJWithArrays(size=(rows, n_columns), csr=(ip, ind, val),
                                             comm=comm)
     else:
         A = PETSc.Mat().createAIJ(size=((rows, n_global), (rows, n_global)),
@@ -209,7 +212,7 @@ class ConsistentMass:
         self.iterations: list[int] = []
 
     def assemble(self, indptr, indices, N, coef, n, rows=None, columns=None,
-                 n_global=None) -> PETSc.Mat:
+                 n_global=None, lumped=None) -> PETSc.Mat:
         """The operator from the quadrature points' shape functions over
         ``n`` nodes: M (assembled) or N (factored, whose points must be the
         nodes).  On several ranks: the ``rows`` first nodes are this rank's
@@ -291,6 +294,17 @@ class ConsistentMass:
         if self.mat is not None:
             self.mat.destroy()
         self.ksp.destroy()
+
+
+def consistent_mass(comm, solver: str | None, iterations: int):
+    """The consistent-mass solve ``solver`` (config.mass_solver; None: the
+    diagonal masses, no solve)."""
+    if solver is None:
+        return None
+    if solver == "iterated":
+        from .mass_iterated import IteratedMass
+        return IteratedMass(comm=comm, iterations=iterations)
+    return ConsistentMass(comm=comm, solver=solver)
 
 
 def reason_name(reason: int) -> str:

@@ -125,11 +125,17 @@ declare("gsph_quadrature_attached_motion", str, "rigid", "attached points keep "
 declare("gsph_mass", str, "lumped", "mass matrix: consistent (42) solved by "
         "KSP (prefix mass_), lumped row sum (56), physical (58)",
         choices=("consistent", "lumped", "physical"), group=G)
-declare("gsph_mass_solver", str, "auto", "consistent mass solve: factored "
-        "(N^T y = F, N a = y/(rho W): two KSP solves with the shape matrix, "
-        "M never formed; nodal quadrature only), assembled (M as an AIJ Mat, "
-        "CG + ICC), auto (factored with nodal quadrature, else assembled)",
-        choices=("auto", "factored", "assembled"), group=G)
+declare("gsph_mass_solver", str, "iterated", "consistent mass solve: iterated "
+        "(-gsph_mass_iterations Richardson iterations preconditioned by the "
+        "row sums (56), from the lumped solution; M applied as N^T D N, never "
+        "formed; bounded on rough modes), converged solves: factored (N^T y = "
+        "F, N a = y/(rho W) with the shape matrix; nodal quadrature only), "
+        "assembled (M as an AIJ Mat, CG + ICC), auto (factored with nodal "
+        "quadrature, else assembled)",
+        choices=("iterated", "auto", "factored", "assembled"), group=G)
+declare("gsph_mass_iterations", int, 2, "iterated consistent mass: the "
+        "iteration count k (1 = lumped); rough modes are amplified by at most "
+        "k and the time step is scaled by 1/sqrt(k)", group=G, positive=True)
 declare("gsph_lumped_min", float, 0.0, "lumped mass: bound the row-sum "
         "masses (56) below by this fraction of the physical masses in a = f/M_L "
         "(0: no bound)", group=G, nonnegative=True)

@@ -36,7 +36,7 @@ from .approximation import Approximation
 from .frames import Frames
 from .initial import initial_velocity_parameters
 from .layout import Layout
-from .mass import ConsistentMass
+from .mass import consistent_mass
 from .monitor import timed
 from .particles import run_swarm
 from .periodic import Periodic
@@ -102,9 +102,8 @@ class Simulation:
         self.ledger = Ledger(total_mass_initial=0.0, next_id=nf0 + self.n_wall + self.n_fixed,
                              id_sums=self.layout.id_sums(ids, self.n_fluid_global))
         self.diagnostics = Diagnostics(case, self.layout, cfg.gamma, cfg.kappa)
-        self.consistent = (ConsistentMass(comm=self.layout.solver_comm,
-                                          solver=cfg.mass_solver)
-                           if opts["mass"] == "consistent" else None)
+        self.consistent = consistent_mass(self.layout.solver_comm, cfg.mass_solver,
+                                          opts["mass_iterations"])
         self.quadrature = make_quadrature(opts["quadrature"])
         self.view = RunView(self)
         self.evaluator = Evaluator(cfg, opts, Approximation(cfg, opts, periodic),

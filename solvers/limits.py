@@ -149,3 +149,22 @@ def cfl_warning(opts: dict, db) -> str | None:
     return (f"-gsph_cfl {opts['cfl']:g}: above {safe:g}, the largest value that ran "
             f"stably on every measured case with -gsph_scheme {opts['scheme']} "
             f"(docs/guide.md); the run may diverge")
+
+
+# the smallest eigenvalue of M_L^-1 M, nodal quadrature, linear MLS,
+# h = 1.3 dx, a 100 x 100 lattice jittered by 0.1 dx (docs/equations.md)
+MASS_SPECTRUM_MIN = {"cubic": 4e-8, "wendland2": 1.7e-3}
+
+
+def mass_note(opts: dict) -> str | None:
+    """One line at start for a converged consistent-mass solve on a kernel
+    whose nodal mass matrix is near-singular."""
+    if (opts["mass"] != "consistent" or opts["mass_solver"] == "iterated"
+            or opts["quadrature"] != "nodal" or opts["kernel"] != "cubic"):
+        return None
+    lam = MASS_SPECTRUM_MIN["cubic"]
+    return (f"-gsph_mass_solver {opts['mass_solver']} with -gsph_kernel cubic: the "
+            f"nodal consistent mass is near-singular (the spectrum of M_L^-1 M reaches "
+            f"{lam:g} on a jittered lattice, {MASS_SPECTRUM_MIN['wendland2']:g} with "
+            f"wendland2), so a converged solve multiplies rough forces by up to "
+            f"1/{lam:g}; the default -gsph_mass_solver iterated is bounded")

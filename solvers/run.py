@@ -71,6 +71,9 @@ def _run(argv, db, unknown: list[str]) -> int:
         warning = limits.cfl_warning(opts, db)
         if warning is not None:
             print(f"gsph: warning: {warning}", file=_stderr())
+        note = limits.mass_note(opts)
+        if note is not None:
+            print(f"gsph: note: {note}", file=_stderr())
         if opts["output_every"] > 0:        # given (the default -1: the case's)
             case.output_every = opts["output_every"]
             case.output_times = None

@@ -32,11 +32,12 @@ def test_elliptical_drop_lumped_within_one_percent(tmp_path):
 
 
 def test_elliptical_drop_consistent_wendland_within_one_percent(tmp_path):
-    """Consistent mass needs a positive definite kernel and a small CFL with
-    nodal quadrature (README, known problems).  The target is 1 %; the check
-    is 3x the measured error (-0.268 %)."""
+    """The converged consistent mass needs a positive definite kernel and a
+    small CFL with nodal quadrature (known problems).  The target is 1 %;
+    the check is 3x the measured error (-0.268 %)."""
     run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
-             "-gsph_mass", "consistent", "-gsph_kernel", "wendland2", "-gsph_cfl", "0.05",
+             "-gsph_mass", "consistent", "-gsph_mass_solver", "factored",
+             "-gsph_kernel", "wendland2", "-gsph_cfl", "0.05",
              "-gsph_scheme", "leapfrog", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
     s = summary(tmp_path)
     assert s["mass"] == "consistent" and s["mass_ksp_iterations_mean"] > 10
@@ -46,20 +47,18 @@ def test_elliptical_drop_consistent_wendland_within_one_percent(tmp_path):
 DENSITY_CHECK = "density outside [0.5, 2] rho0"
 
 
-@pytest.mark.xfail(strict=True, raises=DocumentedFailure,
-                   reason="consistent mass with nodal quadrature and the cubic spline "
-                   "at h = 1.3 dx: N_j(x_i) is near-singular, the density check stops "
-                   "the drop at step 125, t = 0.000245 s (known problems 1)")
 def test_elliptical_drop_consistent_within_one_percent(tmp_path):
     """The default consistent configuration: -gsph_mass consistent alone
-    (cubic spline, factored solve, CFL 0.125)."""
-    proc = run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
-                    "-gsph_mass", "consistent", "-gsph_output_dir", tmp_path, "-gsph_png", "0",
-                    *QUIET, check=False)
-    stopped_as_documented(proc, DENSITY_CHECK, (1.5e-4, 4e-4))
+    (cubic spline, the iterated solve, k = 2, the time step halved).  The
+    target is 1 %; the check is 3x the measured error at dx = 0.1
+    (2026-12-15: 0.122 %, 1425 steps; lumped 0.037 %, 713 steps)."""
+    run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+             "-gsph_mass", "consistent", "-gsph_output_dir", tmp_path, "-gsph_png", "0",
+             *QUIET)
     s = summary(tmp_path)
-    assert s["mass"] == "consistent" and s["kernel"] == "cubic"
-    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.01 * s["semi_major_axis_exact"]
+    assert (s["mass"], s["mass_solver"], s["kernel"]) == ("consistent", "iterated", "cubic")
+    assert s["mass_ksp_iterations_mean"] == 2 and 1300 < s["steps"] < 1550
+    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.0037 * s["semi_major_axis_exact"]
 
 
 def test_factored_and_assembled_mass_solves_give_the_same_run(tmp_path):
@@ -249,17 +248,25 @@ def test_consistent_mass_run_uses_ksp(tmp_path):
     run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "6", "-gsph_mass", "consistent",
              "-ts_max_steps", "5", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
     s = summary(tmp_path)
-    assert s["mass"] == "consistent" and s["mass_ksp_iterations_mean"] > 0
-    assert s["mass_solver"] == "factored"       # auto, nodal quadrature
+    assert s["mass"] == "consistent" and s["mass_ksp_iterations_mean"] == 2
+    assert s["mass_solver"] == "iterated"       # the default
+    run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "6", "-gsph_mass", "consistent",
+             "-gsph_mass_solver", "auto", "-ts_max_steps", "5", "-gsph_output_dir",
+             tmp_path / "auto", "-gsph_png", "0", *QUIET)
+    s = summary(tmp_path / "auto")
+    assert s["mass_solver"] == "factored" and s["mass_ksp_iterations_mean"] > 0
 
 
-def test_consistent_mass_assembled_where_quadrature_is_not_nodal(tmp_path):
+@pytest.mark.parametrize("solver, used", [("iterated", "iterated"), ("auto", "assembled")])
+def test_consistent_mass_where_quadrature_is_not_nodal(tmp_path, solver, used):
+    """Background cells: N is rectangular (quadrature points x nodes); the
+    iterated solve applies it, auto takes the assembled M."""
     run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.2",
-             "-gsph_mass", "consistent", "-gsph_kernel", "wendland2",
-             "-gsph_quadrature", "background", "-ts_max_steps", "3",
+             "-gsph_mass", "consistent", "-gsph_kernel", "wendland2", "-gsph_mass_solver",
+             solver, "-gsph_quadrature", "background", "-ts_max_steps", "3",
              "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
     s = summary(tmp_path)
-    assert s["mass_solver"] == "assembled" and s["mass_ksp_iterations_mean"] > 0
+    assert s["mass_solver"] == used and s["mass_ksp_iterations_mean"] > 0
 
 
 def test_dam_break_full_run_never_crosses_a_wall(tmp_path):

@@ -54,11 +54,14 @@ BAD = [
     (("-gsph_move", "euler"), "-gsph_move 'euler': unknown value"),
     (("-gsph_scheme", "rk4"), "-gsph_scheme 'rk4': unknown value; valid choices: pc, leapfrog"),
     (("-gsph_mass_solver", "lu"), "-gsph_mass_solver 'lu': unknown value; valid choices: "
-                                  "auto, factored, assembled"),
+                                  "iterated, auto, factored, assembled"),
     (("-gsph_mass", "consistent", "-gsph_mass_solver", "factored", "-gsph_quadrature",
       "background"), "-gsph_mass_solver factored: needs -gsph_quadrature nodal"),
-    (("-gsph_mass", "consistent", "-mass_pc_type", "icc"),
+    (("-gsph_mass", "consistent", "-gsph_mass_solver", "factored", "-mass_pc_type", "icc"),
      "-mass_pc_type icc: the factored mass solve works with the shape matrix N"),
+    (("-gsph_mass", "consistent", "-mass_pc_type", "icc"),
+     "-mass_pc_type icc: the iterated consistent mass is preconditioned by the row sums"),
+    (("-gsph_mass_iterations", "0"), "-gsph_mass_iterations 0: must be > 0"),
     (("-gsph_hdx", "-1"), "-gsph_hdx -1.0: must be > 0"),
     (("-gsph_hdx", "0"), "-gsph_hdx 0.0: must be > 0"),
     (("-gsph_resolution", "abc"), "-gsph_resolution 'abc': expected a float"),
@@ -167,7 +170,8 @@ def test_dt_min_stops_with_diagnostic(tmp_path):
 
 
 def test_failed_mass_solve_stops_with_reason(tmp_path):
-    proc = run_gsph(*DROP, "-gsph_mass", "consistent", "-mass_ksp_max_it", "2",
+    proc = run_gsph(*DROP, "-gsph_mass", "consistent", "-gsph_mass_solver", "factored",
+                    "-mass_ksp_max_it", "2",
                     "-gsph_output_dir", tmp_path, *QUIET, check=False)
     assert proc.returncode == 3
     assert "DIVERGED_MAX_IT" in proc.stderr and "run stopped at step " in proc.stderr

@@ -50,10 +50,15 @@ CONFIGS = {
     "dam_break_lumped": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
                          "-gsph_shape", "shepard", "-gsph_scheme", "pc", "-gsph_kernel",
                          "cubic", "-gsph_mpi_imbalance", "1.1", "-ts_max_time", "0.06"),
+    # the default consistent mass: iterated, the shape matrix distributed
     "dam_break_consistent": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
-                             "-gsph_mass", "consistent", "-gsph_kernel", "wendland2",
-                             "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.05",
-                             "-mass_ksp_rtol", "1e-13", "-ts_max_steps", "40"),
+                             "-gsph_mass", "consistent", "-ts_max_steps", "200"),
+    # the converged solves: factored N (block Jacobi + ILU(0))
+    "dam_break_consistent_factored": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
+                                      "-gsph_mass", "consistent", "-gsph_kernel", "wendland2",
+                                      "-gsph_mass_solver", "factored",
+                                      "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.05",
+                                      "-mass_ksp_rtol", "1e-13", "-ts_max_steps", "40"),
     # the assembled M (block Jacobi + ICC) instead of the factored solve
     "dam_break_consistent_assembled": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
                                        "-gsph_mass", "consistent", "-gsph_kernel", "wendland2",
@@ -63,9 +68,7 @@ CONFIGS = {
     # linear MLS, the initial solve (99) in parallel
     "drop_lumped": ("-gsph_case", "elliptical_drop", "-ts_max_steps", "40"),
     "drop_consistent": ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.05",
-                        "-gsph_mass", "consistent", "-gsph_kernel", "wendland2",
-                        "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.05",
-                        "-mass_ksp_rtol", "1e-13", "-ts_max_steps", "40"),
+                        "-gsph_mass", "consistent", "-ts_max_steps", "40"),
 }
 
 
@@ -82,8 +85,8 @@ def test_two_ranks_equal_one_rank(tmp_path, name):
     assert s["ranks"] == 2 and s["n_fluid"] == s1["n_fluid"]
     assert s["total_mass_final"] == pytest.approx(s1["total_mass_final"], rel=1e-13)
     if "consistent" in name:
-        assert s["mass_solver"] == s1["mass_solver"] == (
-            "assembled" if name.endswith("assembled") else "factored")
+        solver = name.split("consistent")[1].lstrip("_") or "iterated"
+        assert s["mass_solver"] == s1["mass_solver"] == solver
     if name == "dam_break_lumped":      # particles did change ranks
         # docs/mpi.md: ~50 migrations and a rebalance (measured 2026-12-15:
         # 52 migrations, 2 cuts: the initial one and one rebalance)

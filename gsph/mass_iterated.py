@@ -1,0 +1,157 @@
+"""The consistent mass (42) by a few lumped-preconditioned iterations.
+
+``M = N^T D N`` (42)/(45) is a smoothing operator: on the clouds gsph runs,
+the spectrum of ``M_L^-1 M`` (M_L the row sums (56)) spans [4e-8, 1] with
+the cubic spline and [1.7e-3, 1] with Wendland C2 (nodal quadrature,
+h = 1.3 dx, a lattice jittered by 0.1 dx; docs/equations.md).  A converged
+solve (:mod:`gsph.mass`) multiplies the rough part of a force by up to
+1/lambda_min, and the runs diverge.
+
+Here ``M a = F`` is solved by ``k`` Richardson iterations preconditioned by
+the row-sum masses, from the lumped solution:
+
+    a_1 = M_L^-1 F,   a_{i+1} = a_i + M_L^-1 (F - M a_i),
+
+i.e. ``a_k = p_k(M_L^-1 M) M_L^-1 F`` with ``p_k(l) = (1 - (1 - l)^k)/l``.
+Smooth modes (l near 1) get the consistent answer to ``(1 - l)^k``; rough
+ones (l near 0) are amplified by ``p_k <= k`` at most, whatever the kernel.
+The iteration is linear in F and starts from the lumped solution each time,
+not from the last acceleration: a warm start would go on converging over the
+steps and bring the 1/lambda_min amplification back.  ``k = 1`` is the
+lumped mass.
+
+Because ``p_k(S) <= k`` in the M_L-norm (S = M_L^-1/2 M M_L^-1/2, whose
+eigenvalues lie in (0, 1]: measured on the dam break at its start and at
+its failure, and tested), the highest frequency of the linear system is at
+most ``sqrt(k)`` times the lumped one.  That bound did not hold the dam
+break (k = 2, measured 2026-12-15): its wall foot stops at t = 0.084 s
+with the acoustic limit at 0.125/sqrt(2) = 0.088, and runs to 0.3 s at
+0.071 and 0.0625, while the lumped mass runs at 0.125 and stops at 0.177.
+:func:`dt_factor` therefore scales the time step by ``1/k``, the measured
+need at k = 2 (gsph.stepping).
+
+M is never formed: each iteration applies ``N`` and ``N^T`` (PETSc AIJ
+MatMult / MatMultTranspose of the shape matrix, the quadrature points'
+rows) with D = diag(rho W) between; on several ranks the same Mats are
+distributed and PETSc moves the ghost values.  The KSP (prefix ``mass_``)
+is a Richardson with a shell PC and a fixed iteration count
+(``-gsph_mass_iterations``); ``-mass_ksp_type`` may replace it (e.g.
+``chebyshev``), at the user's risk.
+"""
+from __future__ import annotations
+
+import numpy as np
+from petsc4py import PETSc
+
+from .mass import shape_matrix
+
+
+def dt_factor(iterations: int) -> float:
+    """The time step's factor for ``iterations`` lumped-preconditioned
+    iterations: 1/k (module doc: the bound 1/sqrt(k) is not enough on the
+    dam break)."""
+    return 1.0 / max(1, iterations)
+
+
+class _Operator:
+    """``M x = N^T (D (N x))`` (42), applied with the shape matrix."""
+
+    def __init__(self, N: PETSc.Mat, d: np.ndarray):
+        self.N, self.d = N, d
+        self.t = N.createVecLeft()
+
+    def mult(self, mat, x, y):
+        self.N.mult(x, self.t)
+        self.t.getArray()[:] *= self.d
+        self.N.multTranspose(self.t, y)
+
+
+class _Lumped:
+    """The preconditioner ``M_L^-1`` (the row sums (56))."""
+
+    def __init__(self):
+        self.inv = None
+
+    def apply(self, pc, x, y):
+        y.getArray()[:] = x.getArray() * self.inv
+
+
+class IteratedMass:
+    """Solves (42) ``M a = F`` by ``iterations`` lumped-preconditioned
+    Richardson iterations (module doc).  Collective on ``comm``; the same
+    calls as :class:`gsph.mass.ConsistentMass`."""
+
+    solver = "iterated"
+
+    def __init__(self, comm=PETSc.COMM_SELF, iterations: int = 2):
+        self.comm = comm
+        self.k = int(iterations)
+        self.dt_factor = dt_factor(self.k)
+        self.ksp = PETSc.KSP().create(comm=comm)
+        self.ksp.setOptionsPrefix("mass_")
+        self.ksp.setType(PETSc.KSP.Type.RICHARDSON)
+        self.ksp.setNormType(PETSc.KSP.NormType.NONE)
+        self.ksp.setConvergenceTest(lambda ksp, its, rnorm: 0)  # run all k
+        self.ksp.setTolerances(max_it=self.k)
+        self.ksp.setInitialGuessNonzero(False)   # from the lumped solution
+        self._pc = _Lumped()
+        pc = self.ksp.getPC()
+        pc.setType(PETSc.PC.Type.PYTHON)
+        pc.setPythonContext(self._pc)
+        self.ksp.setFromOptions()
+        if pc.getType() != PETSc.PC.Type.PYTHON:
+            raise ValueError(f"-mass_pc_type {pc.getType()}: the iterated consistent mass "
+                             f"is preconditioned by the row sums (56) and never forms M; "
+                             f"for another PC use -gsph_mass_solver factored or assembled")
+        self.mat = self.N = None
+        self._size = None
+        self.iterations: list[int] = []
+
+    def assemble(self, indptr, indices, N, coef, n, rows=None, columns=None,
+                 n_global=None, lumped=None):
+        """The shape matrix of the quadrature points over the ``n`` nodes
+        (serial: every point; several ranks: nodal quadrature, this rank's
+        ``rows`` points, ``columns`` the nodes' PETSc global rows of
+        ``n_global``), D = ``coef`` and the preconditioner's row sums
+        ``lumped`` (this rank's nodes)."""
+        self._destroy_mats()
+        local = n if columns is None else rows
+        if self._size is not None and self._size != local:
+            self.ksp.reset()        # new local size (migration, inflow, outflow)
+            self.ksp.setFromOptions()
+        self._size = local
+        nq = indptr.shape[0] - 1 if columns is None else rows
+        self.N, self._csr = shape_matrix(indptr, indices, N, nq, columns, n_global,
+                                         self.comm, n_columns=local)
+        op = _Operator(self.N, np.array(coef[:nq], dtype=float))
+        cols = self.N.getSizes()[1]                 # (local, global)
+        self.mat = PETSc.Mat().createPython((cols, cols), op, comm=self.comm)
+        self.mat.setUp()
+        self._pc.inv = 1.0 / np.asarray(lumped, dtype=float)
+        self.ksp.setOperators(self.mat)
+        return self.mat
+
+    def solve(self, F: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """``a_k`` (module doc) for each column of ``F``; ``a`` is unused
+        (the iteration starts from the lumped solution)."""
+        n, m = F.shape
+        b, x = self.mat.createVecs()
+        out = np.empty_like(F)
+        for c in range(m):
+            b.getArray()[:] = F[:, c]
+            self.ksp.solve(b, x)
+            out[:, c] = x.getArray()
+        self.iterations.append(self.ksp.getIterationNumber())
+        b.destroy()
+        x.destroy()
+        return out
+
+    def _destroy_mats(self):
+        for m in (self.mat, self.N):
+            if m is not None:
+                m.destroy()
+        self.mat = self.N = None
+
+    def destroy(self):
+        self._destroy_mats()
+        self.ksp.destroy()
