@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import make_sim, run_driver_in_process
+from conftest import make_sim, run_gsph
 from gsph.mass_iterated import IteratedMass, dt_factor
 from test_mass import dense_mass
 
@@ -102,3 +102,27 @@ def test_time_step_factor():
     needed (gsph.mass_iterated); k = 1 is the lumped mass."""
     assert dt_factor(1) == 1.0
     assert dt_factor(2) == 0.5 < 2 ** -0.5
+
+
+DROP_W = ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1", "-gsph_kernel",
+          "wendland2", "-gsph_scheme", "leapfrog", "-gsph_dt", "4e-6", "-gsph_monitor_every",
+          "-1", "-gsph_png", "0")
+
+
+def test_iterated_solve_is_closer_to_the_exact_drop_than_the_converged_one(tmp_path):
+    """Where a converged solve runs (the drop with Wendland C2), at the same
+    fixed time step: the semi-major-axis errors (measured 2026-12-15) are
+    0.016 % iterated (k = 2), 0.23 % converged (factored), 0.030 % lumped.
+    The iterated solve is not a cheap copy of the converged one: it moves
+    the observable by 93 % of the converged run's own error, towards the
+    exact solution (k = 4: +0.12 %, k = 16: +0.19 %: the rough modes the
+    converged solve amplifies make the difference)."""
+    err = {}
+    for solver in ("iterated", "factored"):
+        code = run_gsph(*DROP_W, "-gsph_mass", "consistent", "-gsph_mass_solver", solver,
+                        "-gsph_output_dir", tmp_path / solver).returncode
+        assert code == 0
+        s = json.loads((tmp_path / solver / "summary.json").read_text())
+        assert s["steps"] == 1900 and s["mass_solver"] == solver
+        err[solver] = s["semi_major_axis_error"]
+    assert err["iterated"] < 0.0005 < 0.0015 < err["factored"]
