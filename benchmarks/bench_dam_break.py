@@ -37,16 +37,15 @@ mass KSP not converging) is reported as FAILED with the driver's message;
 the remaining configurations still run, and the script exits with status 1.
 
 Default configurations: ``nx`` = 60 and 130, each with lumped and
-consistent mass, with gsph's default cubic spline and with Wendland C2
-(``mass:kernel`` specs, e.g. ``--masses lumped,consistent:wendland2``): with
-the cubic spline the consistent mass of nodal quadrature is singular on the
-initial lattice and its solve stops at step 0; with Wendland C2 it runs.
+consistent mass and gsph's default cubic spline (``mass:kernel`` specs
+select another kernel, e.g. ``--masses lumped,consistent:wendland2``).
 The dam-break case has 2 nx^2 fluid particles and 48 nx + 1 wall particles
 (default tank 8a x 4a), so these give 10,081 and 40,041 particles (about 10k
 and 40k).  Both mass treatments run 100 steps by default
 (``--steps-lumped``, ``--steps-consistent``); the consistent mass uses
-gsph's default solver (``-gsph_mass_solver auto``: the factored solve with
-nodal quadrature).
+gsph's default solver (``-gsph_mass_solver iterated``: two iterations
+preconditioned by the row sums, at half the lumped time step, so the ratio
+per simulated second is printed beside the ratio per step).
 
 ``--case elliptical_drop`` runs the elliptical drop instead (no walls: every
 particle is a fluid particle, so the slope against all particles measures
@@ -303,9 +302,14 @@ def analyse(records: list[dict]) -> dict:
             suffix = f":{kernel}" if kernel else ""
             lu, co = ok.get((nx, "lumped" + suffix)), ok.get((nx, spec))
             if lu and co and lu["seconds_per_step"] > 0:
+                # per simulated second: the consistent mass takes smaller steps
+                per_time = ((co["wall_seconds"] / co["final_time"])
+                            / (lu["wall_seconds"] / lu["final_time"])
+                            if co["final_time"] > 0 and lu["final_time"] > 0 else float("nan"))
                 ratios.append({"nx": nx, "particles": lu["particles"],
                                "kernel": kernel or "cubic",
-                               "ratio": co["seconds_per_step"] / lu["seconds_per_step"]})
+                               "ratio": co["seconds_per_step"] / lu["seconds_per_step"],
+                               "ratio_per_time": per_time})
     lumped = sorted((r for r in ok.values() if r["mass"] == "lumped"),
                     key=lambda r: r["particles"])
     slope = slope_fluid = None
@@ -361,9 +365,9 @@ def main(argv: list[str] | None = None) -> int:
                         "particles), or for the drop the particles across its diameter "
                         f"(default {','.join(map(str, DEFAULT_SIZES['elliptical_drop']))})")
     p.add_argument("--masses", type=_mass_list,
-                   default=["lumped", "consistent", "lumped:wendland2", "consistent:wendland2"],
+                   default=["lumped", "consistent"],
                    help="comma list of mass[:kernel] configurations (default "
-                        "lumped,consistent,lumped:wendland2,consistent:wendland2; "
+                        "lumped,consistent; "
                         "no kernel = gsph's default, cubic)")
     p.add_argument("--steps-lumped", type=_positive, default=100,
                    help="-ts_max_steps for lumped (and physical) mass (default 100)")
@@ -450,7 +454,8 @@ def main(argv: list[str] | None = None) -> int:
     print()
     for q in res["consistent_over_lumped_cost_per_step"]:
         print(f"consistent/lumped cost per step, kernel {q['kernel']}, nx={q['nx']} "
-              f"({q['particles']:,} particles): {q['ratio']:.1f}x")
+              f"({q['particles']:,} particles): {q['ratio']:.2f}x "
+              f"(per simulated second: {q['ratio_per_time']:.2f}x)")
     if not res["consistent_over_lumped_cost_per_step"] and \
             any(split_spec(m)[0] == "consistent" for m in args.masses):
         print("consistent/lumped cost per step: n/a (no finished lumped run with the "

@@ -54,16 +54,31 @@ def dt_factor(iterations: int) -> float:
 
 
 class _Operator:
-    """``M x = N^T (D (N x))`` (42), applied with the shape matrix."""
+    """``M x = N^T (D (N x))`` (42), applied with the shape matrix ``N``
+    (set by :meth:`IteratedMass.assemble`)."""
 
-    def __init__(self, N: PETSc.Mat, d: np.ndarray):
+    def __init__(self):
+        self.N = self.d = self.t = None
+
+    def set(self, N: PETSc.Mat, d: np.ndarray):
+        if self.N is not None:
+            self.N.destroy()
+        if self.t is None or self.t.getSizes() != N.getSizes()[0]:
+            if self.t is not None:
+                self.t.destroy()
+            self.t = N.createVecLeft()
         self.N, self.d = N, d
-        self.t = N.createVecLeft()
 
     def mult(self, mat, x, y):
         self.N.mult(x, self.t)
         self.t.getArray()[:] *= self.d
         self.N.multTranspose(self.t, y)
+
+    def release(self):          # (not destroy: petsc4py calls that on the Mat's)
+        for obj in (self.N, self.t):
+            if obj is not None:
+                obj.destroy()
+        self.N = self.t = None
 
 
 class _Lumped:
@@ -103,7 +118,8 @@ class IteratedMass:
             raise ValueError(f"-mass_pc_type {pc.getType()}: the iterated consistent mass "
                              f"is preconditioned by the row sums (56) and never forms M; "
                              f"for another PC use -gsph_mass_solver factored or assembled")
-        self.mat = self.N = None
+        self._op = _Operator()
+        self.mat = None             # the shell Mat M, one per local size
         self._size = None
         self.iterations: list[int] = []
 
@@ -114,21 +130,22 @@ class IteratedMass:
         ``rows`` points, ``columns`` the nodes' PETSc global rows of
         ``n_global``), D = ``coef`` and the preconditioner's row sums
         ``lumped`` (this rank's nodes)."""
-        self._destroy_mats()
         local = n if columns is None else rows
-        if self._size is not None and self._size != local:
-            self.ksp.reset()        # new local size (migration, inflow, outflow)
-            self.ksp.setFromOptions()
-        self._size = local
         nq = indptr.shape[0] - 1 if columns is None else rows
-        self.N, self._csr = shape_matrix(indptr, indices, N, nq, columns, n_global,
-                                         self.comm, n_columns=local)
-        op = _Operator(self.N, np.array(coef[:nq], dtype=float))
-        cols = self.N.getSizes()[1]                 # (local, global)
-        self.mat = PETSc.Mat().createPython((cols, cols), op, comm=self.comm)
-        self.mat.setUp()
+        Nmat, self._csr = shape_matrix(indptr, indices, N, nq, columns, n_global,
+                                       self.comm, n_columns=local)
+        self._op.set(Nmat, np.array(coef[:nq], dtype=float))
+        if self._size != local:     # first call, migration, inflow, outflow
+            if self.mat is not None:
+                self.mat.destroy()
+                self.ksp.reset()
+                self.ksp.setFromOptions()
+            cols = Nmat.getSizes()[1]                   # (local, global)
+            self.mat = PETSc.Mat().createPython((cols, cols), self._op, comm=self.comm)
+            self.mat.setUp()
+            self.ksp.setOperators(self.mat)
+            self._size = local
         self._pc.inv = 1.0 / np.asarray(lumped, dtype=float)
-        self.ksp.setOperators(self.mat)
         return self.mat
 
     def solve(self, F: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -146,12 +163,9 @@ class IteratedMass:
         x.destroy()
         return out
 
-    def _destroy_mats(self):
-        for m in (self.mat, self.N):
-            if m is not None:
-                m.destroy()
-        self.mat = self.N = None
-
     def destroy(self):
-        self._destroy_mats()
+        if self.mat is not None:
+            self.mat.destroy()
+            self.mat = None
+        self._op.release()
         self.ksp.destroy()
