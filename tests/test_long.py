@@ -30,11 +30,11 @@ class KnownFailure(DocumentedFailure):
     figure is off its target as documented (docs/known-problems.md)."""
 
 
-def run_case(name, out, stop=None):
-    """``gsph -gsph_case name`` into ``out``; its summary.  ``stop``:
-    (cause, t_min, t_max) of the documented divergence, raised as
-    :class:`KnownFailure` when the run stops exactly so."""
-    proc = run_gsph("-gsph_case", name, "-gsph_output_dir", out, check=False,
+def run_case(name, out, stop=None, extra=()):
+    """``gsph -gsph_case name`` (plus ``extra`` options) into ``out``; its
+    summary.  ``stop``: (cause, t_min, t_max) of the documented divergence,
+    raised as :class:`KnownFailure` when the run stops exactly so."""
+    proc = run_gsph("-gsph_case", name, "-gsph_output_dir", out, *extra, check=False,
                     timeout=3600)
     if stop is not None:
         try:
@@ -232,3 +232,55 @@ def test_mould_filling(tmp_path):
     # 0.897-1.106 with Shepard functions and no stabilisers)
     lo, hi = s["density_ratio"]
     assert 0.9 < lo and hi < 1.09, (lo, hi)
+
+
+CONSISTENT = ("-gsph_mass", "consistent")
+
+
+def test_dam_break_consistent(tmp_path):
+    """-gsph_mass consistent alone (the iterated solve, k = 2, half the
+    lumped time step): to 0.3 s, front within 0.54 a of the experiment and
+    pressure noise 0.096 rho0 g H0 (2026-12-15; lumped 0.48 a and 0.09)."""
+    s = run_case("dam_break", tmp_path, extra=CONSISTENT)
+    ends(s, 0.3)
+    assert s["mass_solver"] == "iterated" and s["wall_crossings"] == 0
+    assert front_error(tmp_path, s["a"]) < 0.65
+    assert pressure_noise(tmp_path, s["a"]) < 0.3
+
+
+def test_elliptical_drop_consistent(tmp_path):
+    """The issue's target: below 0.1 % with either mass (2026-12-15:
+    2.3e-4 consistent, 3.3e-4 lumped)."""
+    s = run_case("elliptical_drop", tmp_path, extra=CONSISTENT)
+    ends(s, 0.0076)
+    assert s["error"] < 1e-3
+
+
+def test_hydrostatic_consistent(tmp_path):
+    """Raw pressures 1.71 % RMS of rho0 g H at 1 s, max speed 1.48 % of
+    sqrt(gH), bottom pressure +0.57 % (2026-12-15; lumped 1.75 %, 1.18 %)."""
+    s = run_case("hydrostatic", tmp_path, extra=CONSISTENT)
+    ends(s, 1.0)
+    assert raw_pressure_rms(tmp_path, s["depth"], default("gsph_hydrostatic_rho0")) < 0.03
+    assert s["max_speed"] < 0.03 * s["sqrt_gH"]
+    assert abs(s["bottom_pressure"] / s["bottom_pressure_exact"] - 1.0) < 0.015
+
+
+def test_gate_consistent(tmp_path):
+    """Front at 0.251 m at 0.2 s (2026-12-15; lumped 0.250 m)."""
+    s = run_case("gate", tmp_path, extra=CONSISTENT)
+    ends(s, 0.2)
+    assert s["wall_crossings"] == 0
+    assert s["gate_x"] < s["x_front_final"] < s["tank_length"]
+
+
+def test_two_fluid_dam_break_consistent(tmp_path):
+    """Heavy under light: centre-of-mass heights 0.129 m and 0.309 m at
+    0.95 s, densities within [0.996, 1.009] (2026-12-15)."""
+    s = run_case("two_fluid_dam_break", tmp_path, extra=CONSISTENT)
+    ends(s, 0.95)
+    heavy, light = s["com_height_heavy"], s["com_height_light"]
+    assert heavy[-1] < heavy[0] - 0.09 and light[-1] > light[0] + 0.05
+    for name in ("light", "heavy"):
+        lo, hi = s[f"density_ratio_{name}"]
+        assert 0.975 < lo and hi < 1.025, (name, lo, hi)
