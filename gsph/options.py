@@ -135,7 +135,8 @@ declare("gsph_mass_solver", str, "iterated", "consistent mass solve: iterated "
         choices=("iterated", "auto", "factored", "assembled"), group=G)
 declare("gsph_mass_iterations", int, 2, "iterated consistent mass: the "
         "iteration count k (1 = lumped); rough modes are amplified by at most "
-        "k and the time step is scaled by 1/sqrt(k)", group=G, positive=True)
+        "k and the acoustic and viscous time-step limits are scaled by 1/k",
+        group=G, positive=True)
 declare("gsph_lumped_min", float, 0.0, "lumped mass: bound the row-sum "
         "masses (56) below by this fraction of the physical masses in a = f/M_L "
         "(0: no bound)", group=G, nonnegative=True)

@@ -143,8 +143,9 @@ class Stepper:
         rho_min = r.layout.allreduce(rho_min, "min")
         # the bulk viscosity zeta = alpha rho c0 h adds to the viscous limit
         mu_eff = float(r.table.mu_p.max(initial=cfg.mu)) + cfg.zeta_per_rho * rho_min
-        # an iterated consistent mass raises the highest frequency by up to
-        # sqrt(k) (gsph.mass_iterated): the acoustic and viscous limits scale
+        # an iterated consistent mass raises the highest frequency (by up to
+        # sqrt(k) in theory; gsph.mass_iterated): the acoustic and viscous
+        # limits scale by its measured factor 1/k
         s = getattr(r.consistent, "dt_factor", 1.0)
         return integrator.stable_dt(cfg.h, cfg.c0, float(vmax), float(amax), mu_eff,
                                     float(rho_min), s * o["cfl"], s * o["cfl_viscous"],

@@ -126,3 +126,16 @@ def test_iterated_solve_is_closer_to_the_exact_drop_than_the_converged_one(tmp_p
         assert s["steps"] == 1900 and s["mass_solver"] == solver
         err[solver] = s["semi_major_axis_error"]
     assert err["iterated"] < 0.0005 < 0.0015 < err["factored"]
+
+
+@pytest.mark.parametrize("solver, note", [("factored", True), ("iterated", False)])
+def test_converged_solve_with_the_cubic_spline_says_why_at_start(tmp_path, solver, note):
+    """One line at start for a converged solve with the cubic spline (the
+    measured spectrum), none for the default iterated solve."""
+    proc = run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.2",
+                    "-gsph_mass", "consistent", "-gsph_mass_solver", solver, "-ts_max_steps",
+                    "1", "-gsph_png", "0", "-gsph_output_dir", tmp_path)
+    lines = [l for l in proc.stderr.splitlines() if l.startswith("gsph: note:")]
+    assert len(lines) == int(note)
+    if note:
+        assert "near-singular" in lines[0] and "4e-08" in lines[0] and "iterated" in lines[0]
