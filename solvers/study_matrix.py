@@ -22,6 +22,7 @@ class Run:
     proc: subprocess.Popen | None = None
     start: float = 0.0
     command: str = ""               # the gsph command line that reproduces the row
+    extra: list[str] = field(default_factory=list)   # options of this run alone (last)
 
     @property
     def name(self) -> str:

@@ -28,7 +28,7 @@ COLUMNS = (("configuration",) + AXES
                              "command"))
 
 
-def execute(runs: list[Run], passed: list[str], jobs: int) -> int:
+def execute(runs: list[Run], passed: list[str], jobs: int, prog: str = "gsph-study") -> int:
     """Run every configuration, ``jobs`` at once; fills each ``Run.row``.
     Returns the number of a SIGINT/SIGTERM that stopped the study, else 0.
     The runs sit in their own sessions, so a signal reaches them once, from
@@ -53,7 +53,7 @@ def execute(runs: list[Run], passed: list[str], jobs: int) -> int:
             for run in [r for r in running if r.proc.poll() is not None]:
                 running.remove(run)
                 _record(run, time.time())
-                print(f"gsph-study: [{sum(1 for r in runs if r.row)}/{len(runs)}] "
+                print(f"{prog}: [{sum(1 for r in runs if r.row)}/{len(runs)}] "
                       f"{run.name}: {result(run.row)}", flush=True)
             if caught and not running:
                 break
@@ -69,9 +69,7 @@ def _start(run: Run, passed: list[str]) -> None:
     stale = os.path.join(run.directory, "summary.json")
     if os.path.exists(stale):
         os.remove(stale)
-    cmd = [GSPH, *passed, "-gsph_output_dir", run.directory]
-    for axis, value in run.varied.items():
-        cmd += [f"-gsph_{axis}", value]
+    cmd = gsph_command(run, passed)
     run.command = shlex.join(["gsph", *cmd[1:]])
     with open(os.path.join(run.directory, "stdout.txt"), "w") as out, \
             open(os.path.join(run.directory, "stderr.txt"), "w") as err:
@@ -79,6 +77,15 @@ def _start(run: Run, passed: list[str]) -> None:
         run.proc = subprocess.Popen(cmd, stdout=out, stderr=err,
                                     stdin=subprocess.DEVNULL,
                                     start_new_session=True)
+
+
+def gsph_command(run: Run, passed: list[str]) -> list[str]:
+    """The gsph process of a run: the options of every run, its directory,
+    its axes' values and its own options."""
+    cmd = [GSPH, *passed, "-gsph_output_dir", run.directory]
+    for axis, value in run.varied.items():
+        cmd += [f"-gsph_{axis}", value]
+    return cmd + run.extra
 
 
 def _record(run: Run, end: float) -> None:
