@@ -8,5 +8,6 @@ setup(
     python_requires=">=3.9",
     install_requires=[],  # PETSc, petsc4py, mpi4py, h5py, numpy come from Debian; see Makefile
     entry_points={"console_scripts": ["gsph=solvers.run:main",
-                                      "gsph-study=solvers.study:main"]},
+                                      "gsph-study=solvers.study:main",
+                                      "gsph-validate=solvers.validate:main"]},
 )
