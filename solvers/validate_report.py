@@ -92,10 +92,12 @@ def markdown(level: str, results: list[CaseResult], skipped: list[str], command:
     for res in results:
         for o in [res.main, *res.convergence]:
             unique.setdefault(id(o.run), (res, o))
+    reused = sum(1 for _, o in unique.values() if o.run.row.get("reused"))
     out = [f"# Validation report, level {level}", "",
-           f"`{command}` on {date}: {len(unique)} gsph runs, {seconds:.0f} s of wall "
-           f"time. Errors against each reference (≥ 0); a peer's error where the "
-           f"docs state one for the same set-up.", "",
+           f"`{command}` on {date}: {len(unique)} gsph runs"
+           + (f" ({reused} of them finished before, reused)" if reused else "")
+           + f", {seconds:.0f} s of wall time. Errors against each reference (≥ 0); "
+           f"a peer's error where the docs state one for the same set-up.", "",
            "| case | measure | reference | gsph | peer |", "|---|---|---|---|---|"]
     for res in results:
         for m in res.entry.measures:
@@ -188,11 +190,11 @@ def plot_front(path: str, results: list[CaseResult]) -> bool:
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 4.2), dpi=100)
     ref = koshizuka_oka()
-    seen = set()
-    for o in sorted(curves, key=lambda o: -o.summary["dx"]):
-        if o.run.directory in seen:
+    seen = set()     # one curve per lattice: the longest run of it
+    for o in sorted(curves, key=lambda o: (-o.summary["dx"], -o.summary["final_time"])):
+        if o.summary["dx"] in seen:
             continue
-        seen.add(o.run.directory)
+        seen.add(o.summary["dx"])
         T, Z = front_curve(o.run.directory, o.summary)
         ax.plot(T, Z, lw=1.4, label=_label(o))
     ax.plot(ref[:, 0], ref[:, 1], "ko", ms=5, label="Koshizuka & Oka (1996)")
