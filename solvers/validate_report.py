@@ -15,8 +15,7 @@ import numpy as np
 
 from solvers.study_matrix import Run
 from solvers.study_runner import result
-from solvers.validate_set import (Entry, Measure, front_curve, koshizuka_oka,
-                                  read_csv, read_summary)
+from solvers.validate_set import Entry, Measure, front_curve, koshizuka_oka, read_csv
 
 FRONT, PROBES, CENTERLINES, CONVERGENCE = ("validation_front.png", "validation_probes.png",
                                            "validation_centerlines.png",
@@ -285,13 +284,16 @@ def plot_convergence(path: str, results: list[CaseResult]) -> bool:
     if not series:
         return False
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.5, 4.5), dpi=100)
+    fig, ax = plt.subplots(figsize=(8.5, 4.5), dpi=100)
     for label, h, e in series:
-        ax.loglog(h / h.max(), e / e.max(), "o-", label=label)
+        ax.loglog(h / h[0], e / e[0], "o-", label=label)
+    r = np.array([min(h.min() / h[0] for _, h, _ in series), 1.0])
+    for p in (1, 2):
+        ax.loglog(r, r ** p, "k:" if p == 1 else "k--", lw=1.0, label=f"order {p}")
     ax.set_xlabel("dx / coarsest dx")
     ax.set_ylabel("error / coarsest error")
     ax.set_title("errors against the resolution")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
     ax.grid(alpha=0.3, which="both")
     _save(fig, path)
     return True

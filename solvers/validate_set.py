@@ -246,16 +246,19 @@ SET: tuple[Entry, ...] = (
            "full": ()},
           {"full": Convergence((0.5, 1.0, 2.0))}),
     # the two entries below run once their cases are in cases.CASES; their
-    # quick sizes are to be measured then
+    # quick sizes were tried on the cases' work in progress (2026-12-15): the
+    # standing wave's 72 particles for two periods in 11 s (period 10.5 %
+    # off), the cavity's 20 x 20 to t = 1 s in 11 s
+    # (largest centre-line deviation 0.19 U)
     Entry("standing_wave",
           (Measure("period", "period of the surface elevation, relative error",
                    "omega^2 = g k tanh(k H)"),),
           read_standing_wave,
-          {"quick": ("-gsph_resolution", "0.5"), "full": ()}),
+          {"quick": ("-gsph_resolution", "0.25", "-ts_max_time", "1.6"), "full": ()}),
     Entry("cavity",
           (Measure("centerlines", "centre-line velocities, largest \\|u - u_Ghia\\| / U",
                    "Ghia, Ghia & Shin (1982), Re = 100", unit="U"),),
           read_cavity,
-          {"quick": ("-gsph_resolution", "0.5"), "full": ()},
+          {"quick": ("-gsph_resolution", "0.4", "-ts_max_time", "1"), "full": ()},
           figure="centerlines"),
 )

@@ -1,7 +1,8 @@
 """``gsph-validate`` at its quick level: exit status, a row of finite
 numbers per available case in validation.md (the same as validation.csv's),
 each error under its measured bound, real PNG plots, the options passed to
-the runs; bad input; the observed order of convergence on exact power laws."""
+the runs, a rerun reusing them; bad input; the observed order of
+convergence on exact power laws."""
 import csv
 import json
 import math
@@ -38,15 +39,26 @@ def run_validate(*args, timeout=600):
                           timeout=timeout, env=clean_env(), cwd=ROOT)
 
 
-@pytest.fixture(scope="module")
-def quick(tmp_path_factory):
-    d = tmp_path_factory.mktemp("validate")
-    proc = run_validate("-gsph_validate_level", "quick", "-gsph_output_dir", d,
+def test_quick_level(tmp_path):
+    """One run of the quick level (one test, so that pytest -n runs it once)
+    and every check of its report."""
+    proc = run_validate("-gsph_validate_level", "quick", "-gsph_output_dir", tmp_path,
                         "-gsph_monitor_every", "-1")
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    with open(d / "validation.csv", newline="") as f:
+    with open(tmp_path / "validation.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    return d, proc, rows
+    md = (tmp_path / "validation.md").read_text()
+    check_rows(md, rows)
+    check_convergence(md, rows)
+    check_plots(tmp_path, md)
+    check_options(tmp_path, rows)
+    # the same command with -gsph_validate_reuse runs nothing and writes the same table
+    again = run_validate("-gsph_validate_level", "quick", "-gsph_output_dir", tmp_path,
+                         "-gsph_monitor_every", "-1", "-gsph_validate_reuse", "1")
+    assert again.returncode == 0, again.stdout + again.stderr
+    n = len({(r["case"], r["resolution"]) for r in rows})
+    assert f"{n} runs reused, 0 to run" in again.stdout, again.stdout
+    assert results_table((tmp_path / "validation.md").read_text()) == results_table(md)
 
 
 def available():
@@ -63,9 +75,9 @@ def results_table(md):
     return [[c.strip() for c in r] for r in rows]
 
 
-def test_a_row_per_case_with_finite_errors(quick):
-    d, _, rows = quick
-    md = (d / "validation.md").read_text()
+def check_rows(md, rows):
+    """A row per measure of each available case, finite, under its bound, the
+    same number in the Markdown as in the CSV; a line per missing case."""
     table = results_table(md)
     present, missing = available()
     assert [r[0].strip("`") for r in table] == [e.case for e in present
@@ -87,24 +99,21 @@ def test_a_row_per_case_with_finite_errors(quick):
         assert f"case {entry.case} not available." in md
 
 
-def test_convergence_table(quick):
+def check_convergence(md, rows):
     """The quick level's Poiseuille runs at three resolutions: the profile
     error falls at close to second order (fit 1.92 measured)."""
-    d, _, rows = quick
     conv = sorted((r for r in rows if (r["case"], r["measure"], r["run"])
                    == ("poiseuille", "profile", "convergence")), key=lambda r: -float(r["dx"]))
     assert len(conv) == 3
     from solvers.validate_report import orders
     pair, fit = orders([float(r["dx"]) for r in conv], [float(r["error"]) for r in conv])
     assert 1.5 < fit < 2.5 and all(p > 1.2 for p in pair), (pair, fit)
-    md = (d / "validation.md").read_text()
-    line = next(l for l in md.splitlines() if l.startswith("| `poiseuille` | u over"))
+    conv_md = md.split("## Convergence", 1)[1]
+    line = next(l for l in conv_md.splitlines() if l.startswith("| `poiseuille` | u over"))
     assert line.endswith(f"| {fit:.2f} |")
 
 
-def test_plots_are_pngs(quick):
-    d, proc, _ = quick
-    md = (d / "validation.md").read_text()
+def check_plots(d, md):
     figures = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
     assert {"validation_front.png", "validation_probes.png",
             "validation_convergence.png"} <= set(figures)
@@ -117,14 +126,13 @@ def test_plots_are_pngs(quick):
         assert img[..., :3].std() > 0.05, name        # not a blank canvas
 
 
-def test_options_reach_every_run(quick):
-    d, _, rows = quick
+def check_options(d, rows):
     dirs = {os.path.join(d, r["case"]) for r in rows if r["run"] == "case"}
     for directory in dirs:
         with open(os.path.join(directory, "summary.json")) as f:
             s = json.load(f)
         assert "-gsph_monitor_every -1" in s["command"], s["command"]
-        assert "-gsph_png 0" in s["command"] and "validate" not in s["command"]
+        assert "-gsph_png 0" in s["command"] and "gsph_validate" not in s["command"]
     with open(os.path.join(d, "dam_break", "probes.csv")) as f:
         assert f.readline().strip() == "t,p_0,u_0,v_0,p_1,u_1,v_1"
 
