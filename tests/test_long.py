@@ -67,7 +67,7 @@ def last_frame(out):
 def front_error(out, a):
     """max |Z - Z_exp| of the surge front against Koshizuka & Oka (1996)
     (Z = x/a against T = t sqrt(2g/a)), over the data within the run."""
-    ref_path = ROOT + "/../shared/validation/koshizuka_oka_1996_front.csv"
+    ref_path = ROOT + "/cases/data/koshizuka_oka_1996_front.csv"
     rows = [l for l in open(ref_path) if l[0] not in "#T"]
     ref = np.array([[float(x) for x in l.split(",")] for l in rows])
     f = np.genfromtxt(out / "front.csv", delimiter=",", names=True)
