@@ -232,3 +232,27 @@ def test_mould_filling(tmp_path):
     # 0.897-1.106 with Shepard functions and no stabilisers)
     lo, hi = s["density_ratio"]
     assert 0.9 < lo and hi < 1.09, (lo, hi)
+
+
+@pytest.mark.xfail(strict=True, raises=KnownFailure,
+                   reason="the standing wave with linear MLS goes unstable from the bottom "
+                          "after about one period: over its 5 periods the fit is no wave "
+                          "(docs/known-problems.md 2)")
+def test_standing_wave(tmp_path):
+    s = run_case("standing_wave", tmp_path)
+    ends(s, 5 * s["period_exact"])
+    # the target: a linear wave over the whole run, its period within 1 % of
+    # omega^2 = g k tanh(kH) (2026-12-15, lumped mass: period -1.6 %, the
+    # zero crossings +10.8 %, the fitted amplitude 0.27 of the expected,
+    # damping -0.50 per period, i.e. growing: the fit of a record that the
+    # noise from the bottom took over after 1 s; over the first two periods
+    # +1.1 %)
+    # (a wave: the zero crossings keep the fit's period, the amplitude stays)
+    T = s["period_exact"]
+    period, crossings = s["period"] / T - 1, s["period_crossings"] / T - 1
+    a = s["amplitude_fit"] / s["amplitude_expected"]
+    if not (abs(period) < 0.01 and abs(crossings) < 0.01 and abs(a - 1) < 0.2
+            and abs(s["damping_rate"]) < 0.1):
+        raise KnownFailure(f"period {period:+.2%} (zero crossings {crossings:+.2%}) of "
+                           f"linear theory, amplitude {a:.2f} of the expected, damping "
+                           f"{s['damping_rate']:+.3f} per period")
