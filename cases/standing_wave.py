@@ -25,7 +25,7 @@ Design (each choice with its reason):
 - **Defaults**: lambda = 1 m, H = 0.5 m (k H = pi: deep water,
   tanh(k H) = 0.9963, so the reference hardly depends on where between the
   bottom wall and the first row the effective bottom lies: dx/2 moves omega
-  by 1e-4); A = 0.008 m (k A = 0.05: the amplitude correction to a deep-water
+  by 2e-4); A = 0.008 m (k A = 0.05: the amplitude correction to a deep-water
   standing wave's frequency is O((k A)^2/8) = 3e-4; A is 0.38 dx at the
   default resolution); 48 particles per wavelength (-gsph_standing_wave_nx),
   24 rows, 1152 fluid particles; c0 = 10 sqrt(g H) (the compressible
@@ -46,10 +46,12 @@ Design (each choice with its reason):
   div u = 0, w = 0 at the bottom, u = 0 at x_c -+ lambda/2, and the linear
   pressure ``-rho phi_t - rho g z`` is hydrostatic at t = 0.  The velocity
   parameters are v^0 at the particles (``-gsph_init_solve 0`` as the case's
-  default): the solve (99) stalls on the lattice (GMRES + Jacobi at 1e-8
-  after its 10,000 iterations, N near-singular: docs/known-problems.md 1),
-  and for this harmonic field the two differ by O((k h)^4) inside, where the
-  lattice's isotropic second moments multiply the Laplacian, zero.
+  default): the solve (99) does not reach its rtol 1e-12 on the lattice in
+  10,000 GMRES + Jacobi iterations (N near-singular: docs/known-problems.md
+  1), and for this harmonic field the two differ by O((k h)^4) inside,
+  where the lattice's isotropic second moments multiply the Laplacian,
+  zero (with the solve at rtol 1e-6 the run at 32 per wavelength was the
+  same to 4 digits).
 - **Elevation at the antinode**: the highest fluid particle within dx of
   x_c plus dx/2 (the top of its cell) minus the still-surface height; 0 at
   t = 0.  The top row moves with the displacement dx/2 below the surface,
@@ -63,6 +65,13 @@ Design (each choice with its reason):
   cross-checks, ``period_crossings`` is the mean interval between the
   upward crossings of eta - c, and ``period_early``/``damping_rate_early``
   the same fit over the first two linear periods only.
+
+Measured (docs/cases.md): with linear MLS, whatever the mass, noise grows
+from the bottom rows from the start, at an e-folding time of about 0.4 s
+whatever c0 (x2), amplitude (/2), depth (/2), shift (off), scheme
+(leapfrog), wall force (off) or boundary nodes (no slip; none is worse), and
+swamps the wave after 1 to 2 periods; the periodic tank at rest stays still.
+Shepard functions run the five periods clean.
 
 summary.json: ``depth``, ``wavelength``, ``amplitude``, ``period``,
 ``period_exact``, ``error`` (|period/period_exact - 1|), ``damping_rate``,
