@@ -15,7 +15,7 @@ Design (each choice with its reason):
   corners.  Those corners are where a tank at rest with linear MLS starts to
   move (docs/known-problems.md 2): measured here, a closed tank of water at
   rest reached a max speed of 0.016 m/s (a quarter of the wave's A omega)
-  within 1.2 s at 32 particles per wavelength, the periodic one 0.001 m/s
+  within 1.2 s at 32 particles per wavelength, the periodic one at most 0.001 m/s
   at 2.4 s.  ``closed`` runs the closed tank: walls at both antinodes, the
   water filling exactly lambda between the fluid's integration boundaries
   (the edges of the particles' cells, ``gap - dx/2`` inside each wall, as
