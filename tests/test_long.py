@@ -307,3 +307,13 @@ def test_standing_wave(tmp_path):
         raise KnownFailure(f"period {period:+.2%} (zero crossings {crossings:+.2%}) of "
                            f"linear theory, amplitude {a:.2f} of the expected, damping "
                            f"{s['damping_rate']:+.3f} per period")
+
+
+def test_drop_impact_consistent(tmp_path):
+    """Crater bottom at 0.0291 m, densities in [0.9972, 1.0022] at the
+    frames (2026-12-15; 50,146 steps)."""
+    s = run_case("drop_impact", tmp_path, extra=CONSISTENT)
+    ends(s, 0.05)
+    assert s["crater_bottom"] < s["pool_surface_initial"] - 0.01
+    lo, hi = frame_density_range(tmp_path)
+    assert 0.99 < lo and hi < 1.01, (lo, hi)
