@@ -229,7 +229,16 @@ class Evaluator:
                 self.approx.wrap(nodes.x), nodes)
         vhat, vmove, drho = self.motion(sf, nodes.x, nodes.v, nodes.rho, nodes)
         nr = nodes.n_own
-        added = self.regularisation.rates(self.last.terms, vhat[:nr])
+        terms = self.last.terms
+        if fresh and terms is not None:
+            # the owned rows changed (a migration): the terms anew, at the same
+            # positions and densities, with the velocity gradient of the
+            # drift's parameters instead of the evaluation's
+            reg, x = self.regularisation, self.approx.wrap(nodes.x)
+            slope = reg.slopes(nodes)
+            G, L = reg.gradients(sf, x, nodes, self.boundary.nodal_velocity(nodes.v), slope)
+            terms = self.last.terms = reg.terms(sf, x, nodes, self.boundary, slope, G, L)
+        added = self.regularisation.rates(terms, vhat[:nr])
         vmove, drho, _ = _added(added, vmove[:nr], drho[:nr], None)
         return vmove, drho
 

@@ -65,6 +65,9 @@ CONFIGS = {
                                        "-gsph_mass_solver", "assembled",
                                        "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.05",
                                        "-mass_ksp_rtol", "1e-13", "-ts_max_steps", "40"),
+    # the leapfrog (the paper cases' default) with the stabilisers across
+    # migrations: the drift's shift terms follow the new owned rows
+    "gate_leapfrog": ("-gsph_case", "gate", "-ts_max_time", "0.03"),
     # linear MLS, the initial solve (99) in parallel
     "drop_lumped": ("-gsph_case", "elliptical_drop", "-ts_max_steps", "40"),
     "drop_consistent": ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.05",
@@ -87,6 +90,8 @@ def test_two_ranks_equal_one_rank(tmp_path, name):
     if "consistent" in name:
         solver = name.split("consistent")[1].lstrip("_") or "iterated"
         assert s["mass_solver"] == s1["mass_solver"] == solver
+    if name == "gate_leapfrog":
+        assert s["scheme"] == "leapfrog" and s["migrations"] > 0, s["migrations"]
     if name == "dam_break_lumped":      # particles did change ranks
         # docs/mpi.md: ~50 migrations and a rebalance (measured 2026-12-15:
         # 52 migrations, 2 cuts: the initial one and one rebalance)
