@@ -2,18 +2,25 @@
 
     gsph-study -gsph_study mass -gsph_case elliptical_drop -gsph_output_dir out/study
     gsph-study -gsph_study quadrature -gsph_case hydrostatic -ts_max_time 0.1
+    gsph-study -gsph_study mass,resolution -gsph_study_resolution 0.5,1,2 \\
+        -gsph_study_jobs 1 -gsph_case elliptical_drop
     gsph-study -gsph_study mass,quadrature -gsph_study_mass consistent,lumped \\
         -gsph_study_jobs 2 -gsph_case elliptical_drop -gsph_elliptical_drop_dx 0.1
     gsph-study -help
 
-``-gsph_study`` names the axes to vary (mass, quadrature, shape, move; the
+``-gsph_study`` names the axes to vary (mass, quadrature, shape, move: the
 values of each are the choices of its ``-gsph_<axis>`` option, or the subset
-given by ``-gsph_study_<axis>``); the matrix is their Cartesian product.  Each
-configuration is a separate ``gsph`` process (``-gsph_study_jobs`` at once)
-that writes to ``<output_dir>/<axis>-<value>_<axis>-<value>/`` and gets every
-other option of the command line.  The study writes ``study.csv``,
-``study.md`` and PNG plots of the error, energy drift, wall time and mass-KSP
-iterations to ``<output_dir>`` (default ``out/study_<case>``).
+given by ``-gsph_study_<axis>``; resolution: the ``-gsph_resolution`` values
+of ``-gsph_study_resolution``, default 0.5,1,2); the matrix is their Cartesian
+product.  Each configuration is a separate ``gsph`` process
+(``-gsph_study_jobs`` at once) that writes to
+``<output_dir>/<axis>-<value>_<axis>-<value>/`` and gets every other option of
+the command line.  The study writes ``study.csv``,
+``study.md``, PNG plots of the error, energy drift, wall time and mass-KSP
+iterations, and of the error against the wall time (study_error_cost.png),
+to ``<output_dir>`` (default ``out/study_<case>``).  Where the fluid particle
+count of a series does not grow with the resolution (a case that ignores
+``-gsph_resolution``), a warning says so.
 
 Exit status: 0 the study ran (some configurations may have diverged: they are
 recorded as unstable with the step, time and cause), 2 bad input (one line
@@ -28,7 +35,8 @@ import os
 import sys
 
 from solvers.study_matrix import declare, plan
-from solvers.study_report import PLOTS, markdown, write_results
+from solvers.study_report import (COST_PLOT, PLOTS, markdown, resolution_warnings,
+                                  write_results)
 from solvers.study_runner import execute
 
 
@@ -65,9 +73,11 @@ def main(argv: list[str] | None = None) -> int:
     done = [r for r in runs if r.row]
     write_results(done, out_dir)
     print(markdown(done))
+    for msg in resolution_warnings(done):
+        print(f"gsph-study: {msg}", file=sys.stderr)
     print(f"gsph-study: results in {os.path.abspath(out_dir)} (study.csv, "
-          f"study.md, {', '.join(p[0] for p in PLOTS)}; one directory per "
-          f"configuration)")
+          f"study.md, {', '.join(p[0] for p in PLOTS)}, {COST_PLOT}; one "
+          f"directory per configuration)")
     if signum:
         return 128 + signum
     if done and all(r.row["exit_status"] == 2 for r in done):

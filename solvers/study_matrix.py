@@ -4,19 +4,24 @@ the options of the command line passed to every run."""
 from __future__ import annotations
 
 import itertools
+import math
 import os
 import subprocess
 from dataclasses import dataclass, field
 from typing import Any
 
-AXES = ("mass", "quadrature", "shape", "move")
+AXES = ("mass", "quadrature", "shape", "move", "resolution")
+#: the axes whose values are the choices of their -gsph_<axis> option; the
+#: resolution's are numbers > 0 (-gsph_resolution, the case's size scale)
+CHOICE_AXES = AXES[:4]
+RESOLUTIONS = "0.5,1,2"
 
 
 @dataclass
 class Run:
     """One configuration of the matrix and, once it ran, its record."""
     varied: dict[str, str]          # the study's axes -> value
-    values: dict[str, str]          # all four axes -> value
+    values: dict[str, str]          # every axis -> value
     directory: str
     row: dict[str, Any] = field(default_factory=dict)
     proc: subprocess.Popen | None = None
@@ -39,11 +44,14 @@ def declare() -> None:
     g = "study"
     options.declare("gsph_study", str, "", "comma list of the axes to vary: "
                     + ", ".join(AXES), group=g)
-    for axis in AXES:
+    for axis in CHOICE_AXES:
         choices = options.table()[f"gsph_{axis}"].choices
         options.declare(f"gsph_study_{axis}", str, "", f"comma list of the "
                         f"-gsph_{axis} values to run (default all: "
                         f"{', '.join(choices)})", group=g)
+    options.declare("gsph_study_resolution", str, "", "comma list of the "
+                    "-gsph_resolution values (numbers > 0) to run (default "
+                    f"{RESOLUTIONS})", group=g)
     options.declare("gsph_study_jobs", int, 2, "configurations run at once "
                     "(separate gsph processes)", group=g, positive=True)
 
@@ -92,6 +100,38 @@ def _comma_list(name: str, choices: tuple[str, ...]) -> list[str]:
     return values
 
 
+def _text(r: float) -> str:
+    """A resolution as Python's shortest repr without a trailing '.0'."""
+    text = repr(r)
+    return text[:-2] if text.endswith(".0") else text
+
+
+def _resolutions(name: str) -> list[str]:
+    """The values of -gsph_study_resolution, each a number > 0, in the order
+    given, without repeats (1 and 1.0 are one), as :func:`_text` (they name
+    the directories)."""
+    from gsph import options
+    raw = options.get(name)
+    tokens = [v.strip() for v in raw.split(",") if v.strip()]
+    out: dict[float, str] = {}
+    bad = []
+    for tok in tokens:
+        try:        # float() reads 1_0 as 10, PETSc would not
+            r = float(tok) if "_" not in tok else math.nan
+        except ValueError:
+            r = math.nan
+        if not (math.isfinite(r) and r > 0):
+            bad.append(tok)
+            continue
+        out.setdefault(r, _text(r))
+    if bad or (raw.strip() and not out):
+        what = (f"{', '.join(map(repr, bad))} not a number > 0" if bad
+                else "no value in the list")
+        raise options.OptionError(f"-{name} {raw!r}: {what}; give numbers > 0, "
+                                  f"e.g. {RESOLUTIONS}")
+    return list(out.values())
+
+
 def plan(args: list[str], db) -> tuple[list[Run], list[str], str, int]:
     """Validate the command line; the runs, the options passed to every run,
     the study directory and the number of jobs.  Raises OptionError."""
@@ -113,13 +153,18 @@ def plan(args: list[str], db) -> tuple[list[Run], list[str], str, int]:
                 raise options.OptionError(
                     f"-gsph_{axis}: the study varies {axis}; choose its values "
                     f"with -{name}")
-            choices = table[f"gsph_{axis}"].choices
-            chosen[axis] = _comma_list(name, choices) or list(choices)
+            if axis in CHOICE_AXES:
+                choices = table[f"gsph_{axis}"].choices
+                chosen[axis] = _comma_list(name, choices) or list(choices)
+            else:
+                chosen[axis] = _resolutions(name) or RESOLUTIONS.split(",")
         elif db.hasName(name):
             raise options.OptionError(
                 f"-{name}: {axis} is not an axis of -gsph_study "
                 f"{options.get('gsph_study')!r}; add it there to vary it")
     fixed = {a: options.get(f"gsph_{a}") for a in AXES if a not in axes}
+    if "resolution" in fixed:
+        fixed["resolution"] = _text(fixed["resolution"])
     out_dir = (options.get("gsph_output_dir")
                or os.path.join("out", f"study_{options.get('gsph_case')}"))
 
