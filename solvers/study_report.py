@@ -164,6 +164,7 @@ def _plot_cost(path: str, runs: list[Run]) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import LogFormatter, LogFormatterSciNotation
 
     from gsph.output import _atomic_path
 
@@ -180,9 +181,9 @@ def _plot_cost(path: str, runs: list[Run]) -> None:
     rests = list(dict.fromkeys(k[1:] for k in series))
     markers = "osD^v<>ph*"
     notes = [line for r in left for line in textwrap.wrap(
-        f"left out: {r.name}: {result(r.row)}", 125, subsequent_indent="    ")]
+        f"left out: {r.name}: {result(r.row)}", 160, subsequent_indent="    ")]
     height = 4.8 + 0.15 * len(notes)
-    fig, ax = plt.subplots(figsize=(7.0, height), dpi=100)
+    fig, ax = plt.subplots(figsize=(9.0, height), dpi=100)
     for key, group in series.items():
         xs = [r.row["wall_seconds"] for r in group]
         ys = [r.row["error"] for r in group]
@@ -197,8 +198,16 @@ def _plot_cost(path: str, runs: list[Run]) -> None:
     if ok:
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.legend(fontsize=8, title=", ".join(a for a in runs[0].varied
-                                              if a != "resolution") or None)
+        # values between the decades too; the seconds as plain numbers
+        ax.xaxis.set_major_formatter(LogFormatter())
+        ax.xaxis.set_minor_formatter(LogFormatter(labelOnlyBase=False,
+                                                  minor_thresholds=(2, 1)))
+        ax.yaxis.set_minor_formatter(LogFormatterSciNotation(
+            labelOnlyBase=False, minor_thresholds=(2, 1)))
+        # outside the axes: with many series "best" still covers points
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                  title=", ".join(a for a in runs[0].varied if a != "resolution")
+                  or None)
     else:
         ax.text(0.5, 0.5, "no configuration gave an error", ha="center",
                 transform=ax.transAxes)
