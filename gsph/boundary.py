@@ -72,6 +72,10 @@ class BoundaryNodes(NoBoundaryNodes):
         # mirror nodes (no-slip by antisymmetric extension): v_d = 2 v_w - v^(x_m)
         self.mirror = (None if case.fixed_mirror is None or not n else
                        np.ascontiguousarray(case.fixed_mirror, dtype=float).reshape(-1, d)[:n])
+        # a mirror node's fixed_velocity is its wall's v_w (a wall sliding
+        # along itself: the cavity's lid); None: walls at rest
+        self.v_wall = (None if self.mirror is None or case.fixed_velocity is None
+                       else self.v.copy())
         # the (up to ``dim``) wall normals of each mirror node, for free slip
         self.normals = (np.zeros((n, d, d)) if case.fixed_normals is None else
                         np.asarray(case.fixed_normals, dtype=float).reshape(-1, d, d)[:n])
@@ -104,8 +108,9 @@ class BoundaryNodes(NoBoundaryNodes):
     def nodal_velocity(self, v) -> np.ndarray:
         """The fluid's velocity parameters followed by the boundary nodes':
         prescribed, or for mirror nodes the extension ``v_d = 2 v_w -
-        sum_j N_j(x_m) v_j`` (no slip, walls at rest; Morris et al. 1997 in
-        Galerkin form) or ``v_m - 2 (v_m.n) n`` per wall normal (free slip)."""
+        sum_j N_j(x_m) v_j`` (no slip, Morris et al. 1997 in Galerkin form;
+        ``v_w`` the node's ``fixed_velocity``, 0 by default) or ``v_m - 2
+        (v_m.n) n`` per wall normal (free slip)."""
         if self.mirror is not None and self._mirror_sf is not None:
             sf = self._mirror_sf
             vm = forces.interpolate(sf.indptr, sf.indices, sf.N,
@@ -115,8 +120,10 @@ class BoundaryNodes(NoBoundaryNodes):
                     nrm = self.normals[:, k, :]
                     vm = vm - 2.0 * (vm * nrm).sum(1)[:, None] * nrm
                 self.v = vm
-            else:
+            elif self.v_wall is None:
                 self.v = -vm
+            else:
+                self.v = 2.0 * self.v_wall - vm
         return self.with_fixed(v, self.v)
 
     def with_fixed(self, a, fixed) -> np.ndarray:

@@ -32,7 +32,8 @@ class CaseSetup:
     #: prescribed wall velocities (moving walls: x_w(t) = x_w(0) + v_w t)
     wall_velocity: np.ndarray | None = None
     #: fixed boundary nodes: nodes of the approximation beyond a no-slip wall
-    #: whose velocity parameters are prescribed (``fixed_velocity``, default 0)
+    #: whose velocity parameters are prescribed (``fixed_velocity``, default 0;
+    #: for mirror nodes the velocity v_w of their wall, which does not move)
     fixed_position: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     fixed_velocity: np.ndarray | None = None
     #: mirror points (the reflection of each fixed node across its wall):
@@ -54,6 +55,9 @@ class CaseSetup:
     summary: Callable[[Any], dict] | None = None
     #: called when outputs are written (e.g. to flush a CSV)
     on_output: Callable[[Any], None] | None = None
+    #: called after each output (after on_output); True ends the run there
+    #: as at its end time, with the same final output and summary (a steady state)
+    stop: Callable[[Any], bool] | None = None
     info: dict = field(default_factory=dict)
     #: (xmin, xmax, ymin, ymax): a particle outside stops the run as diverged
     #: (None: the initial particles' box enlarged by its size on every side)

@@ -5,7 +5,8 @@ shortened to land on output times and the end.  After a step, in order
 (:attr:`Stepper.after_step`): the quadrature's moving points, periodic
 wrapping, the inlets' buffers, the state check, the particle check
 (``-gsph_debug``), the case's observer, the probes (:mod:`gsph.probes`),
-the output, progress, signals and
+the output (and the case's stop test, which may end the run there), progress,
+signals and
 checkpoints, and whether the particle set changes (inflow/outflow,
 migration), which stops the TS; :meth:`Stepper.run` then relayouts and goes
 on with the same TS.
@@ -53,6 +54,7 @@ class Stepper:
         self.signal: int | None = None
         self.wall_seconds = 0.0
         self.failed = False
+        self.stopped = False      # the case's stop test ended the run
         self.probes = Probes(run)
         self.after_step = [self._advance_points, self._wrap_periodic,
                            self._inlets, self._check, self._observe,
@@ -206,8 +208,14 @@ class Stepper:
         self.probes.after_step(t)
 
     def _output(self, ts, t, dt):
-        if self.run.frames.due(t, ts.getMaxTime()):
-            self.run.frames.write_output(t)
+        r = self.run
+        if r.frames.due(t, ts.getMaxTime()):
+            r.frames.write_output(t)
+            # the case's stop test (a steady state): the TS ends here, and
+            # the run with it as at its end time (this output is the last)
+            if r.case.stop is not None and r.case.stop(r.view):
+                self.stopped = True
+                ts.setConvergedReason(PETSc.TS.ConvergedReason.CONVERGED_USER)
 
     def _progress(self, ts, t, dt):
         self.progress(t, self.run.step_count, dt)
@@ -229,7 +237,7 @@ class Stepper:
         new particle set."""
         r, t_end = self.run, ts.getMaxTime()
         tol = 1e-9 * min(r.case.output_every, t_end)
-        if t >= t_end - tol or r.step_count >= ts.getMaxSteps():
+        if t >= t_end - tol or r.step_count >= ts.getMaxSteps() or self.stopped:
             return
         rl = r.relayout
         if r.case.open:
