@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 
 CASES = ("dam_break", "hydrostatic", "elliptical_drop", "taylor_green", "poiseuille",
-         "two_fluid_dam_break", "gate", "drop_impact", "mould_filling")
+         "two_fluid_dam_break", "gate", "drop_impact", "mould_filling", "cavity")
 
 
 def load(name: str):

@@ -59,7 +59,7 @@ G = "method"
 declare("gsph_case", str, "dam_break", "case to run (module in cases/)",
         choices=("dam_break", "hydrostatic", "elliptical_drop", "taylor_green",
                  "poiseuille", "two_fluid_dam_break", "gate", "drop_impact",
-                 "mould_filling"),
+                 "mould_filling", "cavity"),
         group="run")
 declare("gsph_output_dir", str, "", "directory for HDF5/XDMF/CSV/PNG output "
         "(default out/<case>)", group="run")
