@@ -113,7 +113,11 @@ def box_nodes(L: float, dx: float, rows: int, U: float):
     ``rows`` rows of the fluid's lattice (spacing dx, half a spacing from the
     sides), with their mirror points (the reflection across the side, or
     through the corner), wall normals (n x 2 x 2: one and a zero, two at a
-    corner) and wall velocities (``(U, 0)`` behind the lid ``y = L``)."""
+    corner) and wall velocities: ``(U, 0)`` behind the lid ``y = L``, and
+    behind its two corners ``(-U, 0)``, the lid's reflected across the side
+    wall, so that the corner nodes' ``2 v_w + v^(x_m)`` (gsph.boundary)
+    continue the lid's nodes oddly across the side wall: the side walls stay
+    impermeable up to the lid."""
     n = int(round(L / dx))
     c = (np.arange(n) + 0.5) * dx                 # along a side
     d = (np.arange(rows) + 0.5) * dx              # behind it
@@ -121,21 +125,21 @@ def box_nodes(L: float, dx: float, rows: int, U: float):
     D1, D2 = (a.ravel() for a in np.meshgrid(d, d, indexing="ij"))
     z = np.zeros(2)
     ex, ey = np.array([1.0, 0.0]), np.array([0.0, 1.0])
-    parts = [  # nodes, mirrors, (first, second normal), lid
-        (np.c_[A, -D], np.c_[A, D], (ey, z), False),                    # bottom
-        (np.c_[A, L + D], np.c_[A, L - D], (-ey, z), True),             # lid
-        (np.c_[-D, A], np.c_[D, A], (ex, z), False),                    # left
-        (np.c_[L + D, A], np.c_[L - D, A], (-ex, z), False),            # right
-        (np.c_[-D1, -D2], np.c_[D1, D2], (ex, ey), False),              # corners
-        (np.c_[L + D1, -D2], np.c_[L - D1, D2], (-ex, ey), False),
-        (np.c_[-D1, L + D2], np.c_[D1, L - D2], (ex, -ey), False),
-        (np.c_[L + D1, L + D2], np.c_[L - D1, L - D2], (-ex, -ey), False),
+    parts = [  # nodes, mirrors, (first, second normal), v_w along x
+        (np.c_[A, -D], np.c_[A, D], (ey, z), 0.0),                      # bottom
+        (np.c_[A, L + D], np.c_[A, L - D], (-ey, z), U),                # lid
+        (np.c_[-D, A], np.c_[D, A], (ex, z), 0.0),                      # left
+        (np.c_[L + D, A], np.c_[L - D, A], (-ex, z), 0.0),              # right
+        (np.c_[-D1, -D2], np.c_[D1, D2], (ex, ey), 0.0),                # corners
+        (np.c_[L + D1, -D2], np.c_[L - D1, D2], (-ex, ey), 0.0),
+        (np.c_[-D1, L + D2], np.c_[D1, L - D2], (ex, -ey), -U),
+        (np.c_[L + D1, L + D2], np.c_[L - D1, L - D2], (-ex, -ey), -U),
     ]
     nodes = np.concatenate([p[0] for p in parts])
     mirrors = np.concatenate([p[1] for p in parts])
     normals = np.concatenate([np.repeat(np.stack(p[2])[None], len(p[0]), axis=0)
                               for p in parts])
-    vel = np.concatenate([np.tile((U if p[3] else 0.0, 0.0), (len(p[0]), 1)) for p in parts])
+    vel = np.concatenate([np.tile((p[3], 0.0), (len(p[0]), 1)) for p in parts])
     return nodes, mirrors, normals, vel
 
 

@@ -79,6 +79,9 @@ class BoundaryNodes(NoBoundaryNodes):
         # the (up to ``dim``) wall normals of each mirror node, for free slip
         self.normals = (np.zeros((n, d, d)) if case.fixed_normals is None else
                         np.asarray(case.fixed_normals, dtype=float).reshape(-1, d, d)[:n])
+        # corner nodes (two wall normals): the no-slip extension reflected
+        # across both walls, odd twice, is even through the corner
+        self.corner = np.abs(self.normals[:, 1:, :]).sum((1, 2)) > 0
         self.planes, self.corners = case.mirror_planes, case.mirror_corners
         self.rho = np.full(n, rho0)
         self.vol = np.full(n, case.dx * case.dx)
@@ -109,8 +112,10 @@ class BoundaryNodes(NoBoundaryNodes):
         """The fluid's velocity parameters followed by the boundary nodes':
         prescribed, or for mirror nodes the extension ``v_d = 2 v_w -
         sum_j N_j(x_m) v_j`` (no slip, Morris et al. 1997 in Galerkin form;
-        ``v_w`` the node's ``fixed_velocity``, 0 by default) or ``v_m - 2
-        (v_m.n) n`` per wall normal (free slip)."""
+        ``v_w`` the node's ``fixed_velocity``, 0 by default), ``2 v_w + v^(x_m)``
+        behind a corner (the extension across one wall extended across the
+        other: the normal velocity of either wall vanishes on it up to the
+        corner), or ``v_m - 2 (v_m.n) n`` per wall normal (free slip)."""
         if self.mirror is not None and self._mirror_sf is not None:
             sf = self._mirror_sf
             vm = forces.interpolate(sf.indptr, sf.indices, sf.N,
@@ -120,10 +125,9 @@ class BoundaryNodes(NoBoundaryNodes):
                     nrm = self.normals[:, k, :]
                     vm = vm - 2.0 * (vm * nrm).sum(1)[:, None] * nrm
                 self.v = vm
-            elif self.v_wall is None:
-                self.v = -vm
             else:
-                self.v = 2.0 * self.v_wall - vm
+                vm = np.where(self.corner[:, None], vm, -vm)
+                self.v = vm if self.v_wall is None else 2.0 * self.v_wall + vm
         return self.with_fixed(v, self.v)
 
     def with_fixed(self, a, fixed) -> np.ndarray:
