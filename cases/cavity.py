@@ -7,9 +7,11 @@ The four sides are no-slip walls of *boundary nodes*: four rows of the
 lattice continued behind each side and at the corners, whose velocity
 parameters are the antisymmetric extension ``v_d = 2 v_w - v^(x_m)`` of the
 fluid's across the side (``v_w = (U, 0)`` behind the lid, whose nodes do not
-move; 0 behind the other sides and at the corners), with the reflections of
-the particles near a side as extra quadrature points (-gsph_wall_nodes,
-docs/guide.md, "Boundaries"): the no-slip sides are the square's edges.
+move; 0 behind the other sides), ``2 v_w + v^(x_m)`` behind a corner
+(``v_w = (-U, 0)`` at the lid's corners: :func:`box_nodes`), with the
+reflections of the particles near a side as extra quadrature points
+(-gsph_wall_nodes, docs/guide.md, "Boundaries"): the no-slip sides are the
+square's edges.
 
 No Lennard-Jones boundary particles: their force (113) and the shift's rule
 next to them (no shift into a wall within a support, gsph/shifting.py)

@@ -232,3 +232,26 @@ def test_mould_filling(tmp_path):
     # 0.897-1.106 with Shepard functions and no stabilisers)
     lo, hi = s["density_ratio"]
     assert 0.9 < lo and hi < 1.09, (lo, hi)
+
+
+def cavity_deviations(out):
+    """max |u - u_Ghia| at x = 0.5 and max |v - v_Ghia| at y = 0.5 (units
+    of the lid speed) from the run's centre-line files, over every point."""
+    u = np.genfromtxt(out / "centerline_u.csv", delimiter=",", names=True)
+    v = np.genfromtxt(out / "centerline_v.csv", delimiter=",", names=True)
+    return (float(np.max(np.abs(u["u_gsph"] - u["u_ghia"]))),
+            float(np.max(np.abs(v["v_gsph"] - v["v_ghia"]))))
+
+
+def test_cavity(tmp_path):
+    s = run_case("cavity", tmp_path)
+    assert abs(s["mass_drift"]) < 1e-9 and s["wall_crossings"] == 0
+    # steady at t = 13.0 s (2026-12-15), long before the cap of 40 s
+    assert s["steady"] and s["final_time"] < default("gsph_cavity_end_time")
+    du, dv = cavity_deviations(tmp_path)
+    assert abs(du - s["u_max_deviation"]) < 1e-12 and abs(dv - s["v_max_deviation"]) < 1e-12
+    # every one of Ghia et al.'s points within 3 % of the lid speed: 0.021 U
+    # and 0.028 U measured; a small margin, the field being noisy (0.009 to
+    # 0.045 U at the outputs from 10 to 20 s of the same run continued,
+    # docs/cases.md)
+    assert du < 0.03 and dv < 0.03, (du, dv)
