@@ -72,9 +72,16 @@ class BoundaryNodes(NoBoundaryNodes):
         # mirror nodes (no-slip by antisymmetric extension): v_d = 2 v_w - v^(x_m)
         self.mirror = (None if case.fixed_mirror is None or not n else
                        np.ascontiguousarray(case.fixed_mirror, dtype=float).reshape(-1, d)[:n])
+        # a mirror node's fixed_velocity is its wall's v_w (a wall sliding
+        # along itself: the cavity's lid); None: walls at rest
+        self.v_wall = (None if self.mirror is None or case.fixed_velocity is None
+                       else self.v.copy())
         # the (up to ``dim``) wall normals of each mirror node, for free slip
         self.normals = (np.zeros((n, d, d)) if case.fixed_normals is None else
                         np.asarray(case.fixed_normals, dtype=float).reshape(-1, d, d)[:n])
+        # corner nodes (two wall normals): the no-slip extension reflected
+        # across both walls, odd twice, is even through the corner
+        self.corner = np.abs(self.normals[:, 1:, :]).sum((1, 2)) > 0
         self.planes, self.corners = case.mirror_planes, case.mirror_corners
         self.rho = np.full(n, rho0)
         self.vol = np.full(n, case.dx * case.dx)
@@ -104,8 +111,11 @@ class BoundaryNodes(NoBoundaryNodes):
     def nodal_velocity(self, v) -> np.ndarray:
         """The fluid's velocity parameters followed by the boundary nodes':
         prescribed, or for mirror nodes the extension ``v_d = 2 v_w -
-        sum_j N_j(x_m) v_j`` (no slip, walls at rest; Morris et al. 1997 in
-        Galerkin form) or ``v_m - 2 (v_m.n) n`` per wall normal (free slip)."""
+        sum_j N_j(x_m) v_j`` (no slip, Morris et al. 1997 in Galerkin form;
+        ``v_w`` the node's ``fixed_velocity``, 0 by default), ``2 v_w + v^(x_m)``
+        behind a corner (the extension across one wall extended across the
+        other: the normal velocity of either wall vanishes on it up to the
+        corner), or ``v_m - 2 (v_m.n) n`` per wall normal (free slip)."""
         if self.mirror is not None and self._mirror_sf is not None:
             sf = self._mirror_sf
             vm = forces.interpolate(sf.indptr, sf.indices, sf.N,
@@ -116,7 +126,8 @@ class BoundaryNodes(NoBoundaryNodes):
                     vm = vm - 2.0 * (vm * nrm).sum(1)[:, None] * nrm
                 self.v = vm
             else:
-                self.v = -vm
+                vm = np.where(self.corner[:, None], vm, -vm)
+                self.v = vm if self.v_wall is None else 2.0 * self.v_wall + vm
         return self.with_fixed(v, self.v)
 
     def with_fixed(self, a, fixed) -> np.ndarray:
