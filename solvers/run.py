@@ -84,7 +84,7 @@ def _run(argv, db, unknown: list[str]) -> int:
                                          else os.path.join("out", case.name))
         created = not os.path.exists(out_dir)
         PETSc.COMM_WORLD.barrier()        # every rank looked before any creates
-        _prepare_dir(out_dir)
+        prepare_dir(out_dir)
     except (options.OptionError, ValueError) as exc:
         print(f"gsph: error: {exc}", file=_stderr())
         return 2
@@ -204,7 +204,9 @@ def _number(db, name: str, conv, what: str):
         raise OptionError(f"-{name} {raw!r}: expected {what}") from None
 
 
-def _prepare_dir(path: str) -> None:
+def prepare_dir(path: str) -> None:
+    """An output directory, created (gsph and the drivers that run it);
+    OptionError if it cannot be."""
     from gsph.options import OptionError
     try:
         os.makedirs(path, exist_ok=True)

@@ -37,21 +37,15 @@ import sys
 from solvers.study_matrix import declare, plan
 from solvers.study_report import (COST_PLOT, PLOTS, markdown, resolution_warnings,
                                   write_results)
-from solvers.study_runner import execute
+from solvers.run import prepare_dir
+from solvers.study_runner import all_rejected, driver_options, execute
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
-    import petsc4py
-    petsc4py.init(argv)
-    from petsc4py import PETSc
-
-    import cases
+    db = driver_options(argv, declare)
     from gsph import options
 
-    cases.declare_all()
-    declare()
-    db = PETSc.Options()
     if db.hasName("help") or db.hasName("h"):
         print(__doc__.split("\n\n")[1].replace("\\\\", "\\"))
         options.print_help()
@@ -60,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         runs, passed, out_dir, jobs = plan(argv[1:], db)
-        _prepare_dir(out_dir)
+        prepare_dir(out_dir)
     except options.OptionError as exc:
         print(f"gsph-study: error: {exc}", file=sys.stderr)
         return 2
@@ -80,22 +74,12 @@ def main(argv: list[str] | None = None) -> int:
           f"directory per configuration)")
     if signum:
         return 128 + signum
-    if done and all(r.row["exit_status"] == 2 for r in done):
+    bad = all_rejected(runs)
+    if bad is not None:
         print(f"gsph-study: error: every configuration rejected its options, e.g. "
-              f"{done[0].name}: {done[0].row['cause']}", file=sys.stderr)
+              f"{bad.name}: {bad.row['cause']}", file=sys.stderr)
         return 2
     return 0
-
-
-def _prepare_dir(path: str) -> None:
-    from gsph.options import OptionError
-    try:
-        os.makedirs(path, exist_ok=True)
-    except OSError as exc:
-        raise OptionError(f"-gsph_output_dir {path!r}: cannot create: "
-                          f"{exc.strerror}") from None
-    if not os.access(path, os.W_OK):
-        raise OptionError(f"-gsph_output_dir {path!r}: not writable")
 
 
 if __name__ == "__main__":

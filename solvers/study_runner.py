@@ -28,6 +28,26 @@ COLUMNS = (("configuration",) + AXES
                              "command"))
 
 
+def driver_options(argv: list[str], declare):
+    """A driver's start (gsph-study, gsph-validate): PETSc initialised on
+    ``argv``, every case's options and the driver's own (``declare``)
+    declared; returns the options database."""
+    import petsc4py
+    petsc4py.init(argv)
+    from petsc4py import PETSc
+
+    import cases
+    cases.declare_all()
+    declare()
+    return PETSc.Options()
+
+
+def all_rejected(runs: list[Run]) -> Run | None:
+    """A finished run, if every finished run rejected its options (exit 2)."""
+    done = [r for r in runs if r.row]
+    return done[0] if done and all(r.row["exit_status"] == 2 for r in done) else None
+
+
 def execute(runs: list[Run], passed: list[str], jobs: int, prog: str = "gsph-study") -> int:
     """Run every configuration, ``jobs`` at once; fills each ``Run.row``.
     Returns the number of a SIGINT/SIGTERM that stopped the study, else 0.

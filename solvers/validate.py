@@ -35,9 +35,10 @@ import shlex
 import sys
 import time
 
-from solvers.study import _prepare_dir
 from solvers.study_matrix import Run, _comma_list, _split_options
-from solvers.study_runner import COLUMNS, execute, gsph_command, result
+from solvers.run import prepare_dir
+from solvers.study_runner import (COLUMNS, all_rejected, driver_options, execute,
+                                  gsph_command, result)
 from solvers.validate_report import CaseResult, Outcome, write
 from solvers.validate_set import LEVELS, SET, Entry, read_summary
 
@@ -182,16 +183,9 @@ def read(results: list[CaseResult]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
-    import petsc4py
-    petsc4py.init(argv)
-    from petsc4py import PETSc
-
-    import cases
+    db = driver_options(argv, declare)
     from gsph import options
 
-    cases.declare_all()
-    declare()
-    db = PETSc.Options()
     if db.hasName("help") or db.hasName("h"):
         print(__doc__.split("\n\n")[1].replace("\\\\", "\\"))
         print(__doc__.split("\n\n")[2])
@@ -201,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         results, runs, skipped, level, out_dir, jobs = plan(argv[1:], db)
-        _prepare_dir(out_dir)
+        prepare_dir(out_dir)
     except options.OptionError as exc:
         print(f"gsph-validate: error: {exc}", file=sys.stderr)
         return 2
@@ -228,10 +222,10 @@ def main(argv: list[str] | None = None) -> int:
           f"validation.csv{''.join(', ' + f for f in figures)}; one directory per run)")
     if signum:
         return 128 + signum
-    done = [r for r in runs if r.row]
-    if done and all(r.row["exit_status"] == 2 for r in done):
+    bad = all_rejected(runs)
+    if bad is not None:
         print(f"gsph-validate: error: every run rejected its options, e.g. "
-              f"{done[0].name}: {done[0].row['cause']}", file=sys.stderr)
+              f"{bad.name}: {bad.row['cause']}", file=sys.stderr)
         return 2
     failed = [o for res in results for o in [res.main, *res.convergence] if not o.ok]
     return 1 if failed else 0

@@ -8,22 +8,17 @@ import json
 import numpy as np
 import pytest
 
-from conftest import make_sim, run_gsph
+from conftest import run_gsph
 from gsph.mass_iterated import IteratedMass, dt_factor
 from test_mass import dense_mass
+from test_mass import drop as disordered_drop  # noqa: F401  (a fixture)
 
 
 @pytest.fixture(scope="module")
-def drop():
-    sim = make_sim("elliptical_drop", gsph_elliptical_drop_dx=0.1)
-    x, v, rho = sim.unpack(sim.Y)
-    rng = np.random.default_rng(0)
-    x = x + 0.2 * sim.case.dx * rng.uniform(-1, 1, x.shape)   # disordered
-    rho = rho * (1 + 0.01 * rng.uniform(-1, 1, rho.shape))
-    ev = sim.evaluate(x, v.copy(), rho)
-    M = dense_mass(sim, x, rho)
-    yield sim, x, ev, M
-    sim.destroy()
+def drop(disordered_drop):
+    """test_mass's disordered drop, with its independent dense M (42)."""
+    sim, x, rho, ev = disordered_drop
+    return sim, x, ev, dense_mass(sim, x, rho)
 
 
 def iterated(ev, sim, F, k):
