@@ -1,4 +1,5 @@
-"""gsph beside PySPH on the same machine: the dam break and the elliptical drop.
+"""gsph beside PySPH on the same machine: time to solution on the dam break
+and the elliptical drop, with each code's error.
 
 What it does
 ------------
@@ -6,49 +7,76 @@ What it does
    (``--pysph-venv``, default ``.venv-pysph`` in the repository root): created
    with ``python3 -m venv`` and ``pip install pysph==1.0b2`` the first time,
    reused afterwards (the time it took is printed).
-2. Runs, alternating the two codes, ``--repeat`` times each:
+2. Warms both codes' caches (gsph's numba kernels, PySPH's compiled
+   extensions, serial and OpenMP) so that no timed run compiles; with an
+   empty numba cache it times gsph's first-run compilation apart.
+3. Runs, alternating the two codes, ``--repeat`` times each, first serially
+   (one core each: ``OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1`` and ``taskset -c
+   --cpu`` where taskset exists), then on every core (PySPH ``--openmp`` with
+   one thread per core, gsph under ``mpiexec -n <cores>``):
 
-   - PySPH ``dam_break_2d`` (WCSPH, Wendland quintic, PEC; 3938 particles) to
-     ``--tf-dam`` (default 0.9 s: its default crashes near 0.94 s, its issue
-     #384) against gsph's ``dam_break`` with the same column (a = 1 m, so the
-     same 1 m x 2 m column, 2 m/s scale and 0.9 s) at ``nx = 34`` (3945
-     particles, the nearest count), lumped mass, nodal quadrature, Shepard
-     functions (linear MLS does not finish the dam break yet, docs/known-problems.md);
+   - PySPH ``dam_break_2d`` (WCSPH, Wendland quintic, PEC; 2278 fluid +
+     1660 boundary particles, its default output) to ``--tf-dam`` (default
+     0.9 s: its default crashes near 0.94 s, its issue #384) against gsph's
+     ``dam_break`` on the same problem (``DAM_GEOMETRY``: the 1 m x 2 m
+     column in PySPH's 4 m x 4 m tank, the experiment's 4a) at the same
+     resolution, ``-gsph_dam_break_nx 34`` (2312 fluid + 1225 wall
+     particles: gsph's wall is one row at dx/3, PySPH's four rows at dx), with
+     ``DAM_OPTIONS`` (below; ``--gsph-dam-options`` replaces them);
    - PySPH ``elliptical_drop`` (5025 particles) to ``--tf-drop`` (0.0076 s)
-     against gsph's ``elliptical_drop`` at dx = 0.025 (5024 particles),
-     lumped mass, MLS, and for both the semi-major-axis error against the
-     exact ODE (``cases.elliptical_drop.exact_semi_major_axis``).
+     against gsph's ``elliptical_drop`` at its default dx = 0.025 (5024
+     particles) with its defaults (``--gsph-drop-options`` adds to them).
 
-   Each run goes under ``/usr/bin/time -v`` (peak RSS).  particle-steps/s =
-   (fluid + wall particles) x time steps / solver wall seconds: PySPH's
-   "Run took" (its ``cpu_time``) and steps (``Integrator.stage1`` calls of
-   its profile); gsph's ``wall_seconds`` and ``steps`` of summary.json.
-   Start-up and JIT compilation are outside both loops.  gsph's numba kernels
-   are compiled on first use and cached on disk: the script reports the
-   compilation separately (two tiny runs with an empty cache against the
-   same with the cache filled), then warms the project's own cache.
-3. Prints one table (code, case, particles, steps, wall s, particle-steps/s,
-   peak RSS MiB, B/particle, semi-major-axis error) and the gsph/PySPH
-   ratios, and gsph's time per phase from ``-log_view`` for its runs.
+   Time to solution is the wall seconds of the whole process, launch to the
+   end time with its output on disk (both codes' default output, caches warm;
+   PySPH's post-processing, which plots, is not run).  The table also gives
+   each code's own loop seconds (PySPH's "Run took", gsph's ``wall_seconds``)
+   and peak RSS (``/usr/bin/time -v``).
+
+   Errors: the dam break's surge front against Koshizuka & Oka (1996)
+   (``cases/data/koshizuka_oka_1996_front.csv``), as the RMS over the data
+   points within the run of ``(Z - Z_exp) / Z_exp``, Z = x_front / a at
+   T = t sqrt(2 g / a), each code's front (PySPH's largest fluid x in its
+   output files, gsph's ``front.csv``) interpolated at the data's T; the
+   drop's semi-major axis against the exact ODE
+   (``cases.elliptical_drop.exact_semi_major_axis``).
+4. Prints the table, the four time-to-solution lines (the best of the
+   repeats of each code, ``FAILED`` with the reason where a code did not
+   reach the end time, ``n/a`` without PySPH), the front errors, and gsph's
+   time per phase of the dam break from ``-log_view``.
+
+``DAM_OPTIONS`` are *not* gsph's defaults: ``-gsph_shape shepard
+-gsph_delta 0 -gsph_shift 0 -gsph_scheme leapfrog -gsph_cfl 0.5``, Shepard
+functions without the stabilisers, with the leapfrog at CFL 0.5 (it runs the
+dam break to 0.9 s up to CFL 0.8 at least).  gsph's defaults (linear MLS,
+delta-SPH and shifting, the predictor-corrector at CFL 0.125) take 2-3x
+PySPH's time here and their front is further off; the measurements that
+chose these options are in docs/benchmarks.md ("Beside PySPH").  A user gets
+the same run with ``gsph -gsph_case dam_break -gsph_dam_break_a 1
+-gsph_dam_break_tank_length 4 -gsph_dam_break_nx 34 -ts_max_time 0.9`` and
+these five options.  The drop runs with gsph's defaults.
 
 ``--tiny`` runs both codes at a toy size and short time (a smoke test);
-``--no-pysph`` runs gsph alone (no network, no PySPH).
+``--no-pysph`` runs gsph alone (no network, no PySPH; the speed-up lines say
+n/a).
 
-    .venv/bin/python benchmarks/compare_pysph.py            # the real comparison
+    .venv/bin/python benchmarks/compare_pysph.py --repeat 2   # the real comparison
     .venv/bin/python benchmarks/compare_pysph.py --tiny --no-pysph
 """
 from __future__ import annotations
 
 import argparse
 import csv
-import glob
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
 import time
+
+import numpy as np
 
 from logview import PHASES, event_seconds
 
@@ -56,13 +84,44 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
 TIME = "/usr/bin/time"
 PYSPH_VERSION = "1.0b2"
-def _env():
-    return dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+FRONT_DATA = os.path.join(ROOT, "cases", "data", "koshizuka_oka_1996_front.csv")
+G = 9.81
+#: PySPH's dam_break_2d: the 1 m x 2 m column in a 4 m x 4 m tank (the
+#: experiment's 4a tank; gsph's own default is 8a)
+DAM_GEOMETRY = ["-gsph_dam_break_a", "1.0", "-gsph_dam_break_tank_length", "4.0"]
+DAM_OPTIONS = ["-gsph_shape", "shepard", "-gsph_delta", "0", "-gsph_shift", "0",
+               "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.5"]
+#: gsph's log events shown per phase (the stabilisers' pair passes included)
+EVENTS = PHASES + ("gsph.regularisation", "gsph.ghosts", "gsph.migrate")
+#: PySPH's example modules and application classes
+PYSPH_APPS = {"dam_break_2d": "DamBreak2D", "elliptical_drop": "EllipticalDrop"}
+LINE = "time-to-solution speed-up (PySPH wall s / gsph wall s), {}: {}"
+
+
+def cores() -> list[int]:
+    return sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else [0]
+
+
+def mode_env(serial: bool) -> dict:
+    """One thread each when serial; OpenMP on every core otherwise (gsph's
+    ranks stay single-threaded)."""
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               NUMBA_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    env["OMP_NUM_THREADS"] = "1" if serial else str(len(cores()))
+    return env
+
+
+def pin(serial: bool, cpu: int) -> list[str]:
+    return ["taskset", "-c", str(cpu)] if serial and shutil.which("taskset") else []
 
 
 def peak_rss_mb(stderr: str) -> float:
     m = re.search(r"Maximum resident set size \(kbytes\):\s*(\d+)", stderr)
     return int(m.group(1)) / 1024.0 if m else float("nan")
+
+
+def last_line(text: str) -> str:
+    return (text.strip().splitlines() or [""])[-1]
 
 
 def ensure_pysph(venv: str) -> tuple[str, float]:
@@ -77,64 +136,97 @@ def ensure_pysph(venv: str) -> tuple[str, float]:
     return py, time.perf_counter() - t0
 
 
+# ------------------------------------------------------------------ errors
+def reference_front() -> np.ndarray:
+    """Koshizuka & Oka's (T, Z) rows (the file's comments name the source)."""
+    with open(FRONT_DATA) as f:
+        rows = [l for l in f if l.strip() and l[0] not in "#T"]
+    return np.array([[float(v) for v in l.split(",")] for l in rows])
+
+
+def front_error(t, x, a: float) -> float:
+    """RMS of (Z - Z_exp) / Z_exp over the data points with T up to the
+    run's last time, the run's front Z = x/a interpolated at their T."""
+    ref = reference_front()
+    T, Z = np.asarray(t) * np.sqrt(2.0 * G / a), np.asarray(x) / a
+    m = ref[:, 0] <= T.max() + 1e-12
+    d = (np.interp(ref[m, 0], T, Z) - ref[m, 1]) / ref[m, 1]
+    return float(np.sqrt(np.mean(d ** 2)))
+
+
 # ------------------------------------------------------------------- PySPH
-def run_pysph(py: str, example: str, tf: float, work: str) -> dict:
-    out = os.path.join(work, f"pysph_{example}")
-    # the drop keeps its first and last output (for its semi-major axis); the
-    # dam break writes none (its post-processing would need matplotlib)
-    keep = (["--pfreq", "1000000000"] if example == "elliptical_drop"
-            else ["--disable-output"])
-    cmd = [TIME, "-v", py, "-m", f"pysph.examples.{example}", "--tf", repr(tf),
-           "-d", out, *keep]
+PYSPH_RESULT = """import json, sys
+import numpy as np
+from pysph.solver.utils import get_files, iter_output
+out, case = sys.argv[1], sys.argv[2]
+fs = get_files(out)
+if case == "dam_break_2d":   # the front: the largest fluid x (x = 0 at the left wall)
+    tx = [(sd["t"], float(a.get("x").max())) for sd, a in iter_output(fs, "fluid")]
+    print(json.dumps({"front_t": [t for t, _ in tx], "front_x": [x for _, x in tx],
+                      "final_time": tx[-1][0]}))
+else:                        # the semi-major axis, the first output's to the last's
+    _, a0 = next(iter_output(fs[:1], "fluid"))
+    sd, a1 = next(iter_output(fs[-1:], "fluid"))
+    print(json.dumps({"semi_major_axis": float(np.abs(a1.y).max() / np.abs(a0.y).max()),
+                      "final_time": sd["t"]}))
+"""
+
+
+def run_pysph(py: str, case: str, tf: float, work: str, serial: bool, cpu: int,
+              tag: str = "") -> dict:
+    out = os.path.join(work, f"pysph_{case}{tag}")
+    shutil.rmtree(out, ignore_errors=True)
+    app = f"from pysph.examples.{case} import {PYSPH_APPS[case]} as A; A().run()"
+    # the drop keeps its first and last output (for its semi-major axis)
+    keep = ["--pfreq", "1000000000"] if case == "elliptical_drop" else []
+    args = ["--tf", repr(tf), "-d", out, *keep, *([] if serial else ["--openmp"])]
+    cmd = [TIME, "-v", *pin(serial, cpu), py, "-c", app, *args]
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=work)
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=work, env=mode_env(serial))
     total = time.perf_counter() - t0
-    rec = {"code": "PySPH", "case": example, "command": " ".join(cmd[2:]),
+    rec = {"code": "PySPH", "case": case, "serial": serial, "target_time": tf,
+           "command": f"python -m pysph.examples.{case} " + " ".join(args),
            "status": "ok" if proc.returncode == 0 else f"exit {proc.returncode}",
            "peak_rss_mb": peak_rss_mb(proc.stderr), "process_seconds": total}
     # "No of particles:" then one "  name: count" line per array (and a
     # "Total:" line when there are several)
     block = proc.stdout.split("No of particles:")[-1].split("-----")[0]
-    counts = [int(c) for name, c in re.findall(r"^\s*(\w+):\s*(\d+)", block, re.M)
-              if name != "Total"]
-    rec["particles"] = sum(counts)
+    rec["particles"] = sum(int(c) for name, c in re.findall(r"^\s*(\w+):\s*(\d+)", block, re.M)
+                           if name != "Total")
     m = re.search(r"Run took:\s*([0-9.eE+-]+)", proc.stdout)
-    rec["wall_seconds"] = float(m.group(1)) if m else float("nan")
-    m = re.search(r"Setup took:\s*([0-9.eE+-]+)", proc.stdout)
-    rec["setup_seconds"] = float(m.group(1)) if m else float("nan")
-    rec["steps"] = 0
+    rec["loop_seconds"] = float(m.group(1)) if m else float("nan")
     prof = os.path.join(out, "profile_info.csv")
     if os.path.exists(prof):
         with open(prof) as f:
-            for row in csv.DictReader(f):
-                if row["function"] == "Integrator.stage1":
-                    rec["steps"] = int(row["calls"])
-    if example == "elliptical_drop" and proc.returncode == 0:
-        # the semi-major axis of PySPH's last output (its own file format)
-        code = ("import sys, numpy as np\n"
-                "from pysph.solver.utils import load, get_files\n"
-                "fs = get_files(sys.argv[1]); a0 = load(fs[0])['arrays']['fluid'];"
-                " a1 = load(fs[-1])\n"
-                "print(np.abs(a1['arrays']['fluid'].y).max() / np.abs(a0.y).max(),"
-                " a1['solver_data']['t'])\n")
-        q = subprocess.run([py, "-c", code, out], capture_output=True, text=True)
-        if q.returncode == 0:
-            b, t = map(float, q.stdout.split())
-            rec["semi_major_axis"], rec["final_time"] = b, t
+            rec["steps"] = sum(int(row["calls"]) for row in csv.DictReader(f)
+                               if row["function"] == "Integrator.stage1")
     if proc.returncode != 0:
-        rec["message"] = (proc.stderr.strip().splitlines() or [""])[-1]
+        rec["message"] = last_line(proc.stderr)
+        return rec
+    q = subprocess.run([py, "-c", PYSPH_RESULT, out, case], capture_output=True, text=True)
+    if q.returncode == 0:
+        rec.update(json.loads(q.stdout))
+        if "front_t" in rec:
+            rec["front_error"] = front_error(rec.pop("front_t"), rec.pop("front_x"), 1.0)
+    else:
+        rec["status"], rec["message"] = "no result", last_line(q.stderr)
     return rec
 
 
 # -------------------------------------------------------------------- gsph
-def run_gsph(args: list[str], name: str, work: str, env: dict | None = None) -> dict:
+def run_gsph(args: list[str], name: str, work: str, serial: bool = True, cpu: int = 0,
+             target: float | None = None, env: dict | None = None) -> dict:
     out = os.path.join(work, f"gsph_{name}")
-    cmd = [TIME, "-v", GSPH, *args, "-gsph_output_dir", out, "-gsph_png", "0",
-           "-gsph_monitor_every", "-1", "-log_view"]
+    shutil.rmtree(out, ignore_errors=True)
+    ranks = [] if serial else ["mpiexec", "-n", str(len(cores()))]
+    cmd = [TIME, "-v", *pin(serial, cpu), *ranks, GSPH, *args, "-gsph_output_dir", out,
+           "-gsph_png", "0", "-gsph_monitor_every", "-1", "-log_view"]
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, env=env or _env(), cwd=ROOT)
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT,
+                          env=env or mode_env(serial))
     total = time.perf_counter() - t0
-    rec = {"code": "gsph", "case": name, "command": " ".join(["gsph", *args]),
+    rec = {"code": "gsph", "case": name, "serial": serial, "target_time": target,
+           "command": " ".join([*ranks, "gsph", *args]),
            "status": "ok" if proc.returncode == 0 else f"exit {proc.returncode}",
            "peak_rss_mb": peak_rss_mb(proc.stderr), "process_seconds": total}
     summ = os.path.join(out, "summary.json")
@@ -142,23 +234,25 @@ def run_gsph(args: list[str], name: str, work: str, env: dict | None = None) -> 
         with open(summ) as f:
             s = json.load(f)
         rec.update(particles=s["n_fluid"] + s["n_wall"] + s.get("n_fixed", 0),
-                   steps=s["steps"], wall_seconds=s["wall_seconds"],
+                   steps=s["steps"], loop_seconds=s["wall_seconds"],
                    final_time=s["final_time"])
         if "semi_major_axis" in s:
             rec["semi_major_axis"] = s["semi_major_axis"]
-        rec["phases"] = {p: t for p, t in event_seconds(proc.stdout, PHASES).items()}
+        rec["phases"] = event_seconds(proc.stdout, EVENTS)
     else:
-        rec["message"] = (proc.stderr.strip().splitlines() or [""])[-1]
+        stop = re.search(r"run stopped at step \d+, t = [^:]+: [^;]*", proc.stdout + proc.stderr)
+        rec["message"] = stop.group(0) if stop else last_line(proc.stderr)
+    front = os.path.join(out, "front.csv")
+    if os.path.exists(front) and "-gsph_dam_break_a" in args:   # also for a run
+        f = np.genfromtxt(front, delimiter=",", names=True)        # that stopped
+        a = float(args[args.index("-gsph_dam_break_a") + 1])
+        rec["front_error"] = front_error(f["t"], f["x_front"], a)
+        rec.setdefault("final_time", float(f["t"][-1]))
     return rec
 
 
 # ------------------------------------------------------------------- table
 def finish(rec: dict) -> dict:
-    ok = rec.get("status") == "ok" and rec.get("wall_seconds", 0) > 0
-    rec["particle_steps_per_second"] = (rec["particles"] * rec["steps"] / rec["wall_seconds"]
-                                        if ok else float("nan"))
-    rec["bytes_per_particle"] = (rec["peak_rss_mb"] * 2 ** 20 / rec["particles"]
-                                 if rec.get("particles") else float("nan"))
     if "semi_major_axis" in rec and rec.get("final_time"):
         sys.path.insert(0, ROOT)
         from cases.elliptical_drop import exact_semi_major_axis
@@ -167,33 +261,53 @@ def finish(rec: dict) -> dict:
     return rec
 
 
+def fmt(v, spec: str, scale: float = 1.0, unit: str = "") -> str:
+    return f"{scale * v:{spec}}{unit}" if isinstance(v, (int, float)) and np.isfinite(v) else ""
+
+
 def print_table(recs: list[dict]) -> None:
-    head = ("code", "case", "particles", "steps", "wall s", "particle-steps/s",
-            "peak RSS MiB", "B/particle", "semi-major err")
+    head = ("code", "case", "cores", "particles", "steps", "end s", "wall s",
+            "loop s", "peak RSS MiB", "front err", "semi-major err")
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for r in recs:
-        err = r.get("semi_major_axis_error")
-        cells = (r["code"], r["case"], str(r.get("particles", "")), str(r.get("steps", "")),
-                 f"{r.get('wall_seconds', float('nan')):.2f}",
-                 f"{r['particle_steps_per_second']:.3g}", f"{r['peak_rss_mb']:.0f}",
-                 f"{r['bytes_per_particle']:.0f}",
-                 f"{100 * err:.3f} %" if err is not None else "")
+        cells = [r["code"], r["case"], "1" if r["serial"] else f"all ({len(cores())})",
+                 str(r.get("particles", "")), str(r.get("steps", "")),
+                 fmt(r.get("final_time"), ".4g"), fmt(r["process_seconds"], ".1f"),
+                 fmt(r.get("loop_seconds"), ".1f"), fmt(r["peak_rss_mb"], ".0f"),
+                 fmt(r.get("front_error"), ".1f", 100, " %"),
+                 fmt(r.get("semi_major_axis_error"), ".3f", 100, " %")]
         if r["status"] != "ok":
-            cells = cells[:2] + (f"FAILED: {r['status']} {r.get('message', '')}",) + ("",) * 6
+            cells[6] = f"FAILED: {r['status']} {r.get('message', '')}"
         print("| " + " | ".join(cells) + " |")
 
 
-def ratios(recs: list[dict]) -> list[tuple[str, float]]:
-    out = []
-    for g, p in (("dam_break", "dam_break_2d"), ("elliptical_drop", "elliptical_drop")):
-        def best(code, case):
-            v = [r["particle_steps_per_second"] for r in recs
-                 if r["code"] == code and r["case"] == case and r["status"] == "ok"]
-            return max(v) if v else float("nan")
-        den = best("PySPH", p)
-        out.append((g, best("gsph", g) / den if den > 0 else float("nan")))
-    return out
+def speedup(recs: list[dict], gcase: str, pcase: str, serial: bool, pysph: bool) -> str:
+    """Best PySPH time over best gsph time, each over its repeats that reached the end."""
+    def runs(code, case):
+        return [r for r in recs if r["code"] == code and r["case"] == case
+                and r["serial"] == serial]
+    g, p = runs("gsph", gcase), runs("PySPH", pcase)
+    gok, pok = ([r["process_seconds"] for r in rs if r["status"] == "ok"] for rs in (g, p))
+    if not g:
+        return "n/a (gsph not run)"
+    if not gok:
+        return f"FAILED (gsph: {g[-1]['status']}, {g[-1].get('message', '')})"
+    if not pysph:
+        return f"n/a (PySPH not run; gsph {min(gok):.1f} s)"
+    if not pok:
+        return f"FAILED (PySPH: {p[-1]['status']}, {p[-1].get('message', '')})"
+    return f"{min(pok) / min(gok):.2f}"
+
+
+def phase_line(r: dict) -> str:
+    """ms per step and share of the loop seconds of each event; "other" is
+    the loop's time outside them (the TS, the cases' per-step work, waits)."""
+    ph = {k[5:]: v for k, v in r.get("phases", {}).items() if v > 0}
+    ph["other"] = max(r["loop_seconds"] - sum(ph.values()), 0.0)
+    steps = max(r.get("steps", 1), 1)
+    return ", ".join(f"{p} {1e3 * t / steps:.2f} ms ({100 * t / r['loop_seconds']:.0f} %)"
+                     for p, t in sorted(ph.items(), key=lambda kv: -kv[1]))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -202,6 +316,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tf-dam", type=float, default=0.9)
     ap.add_argument("--tf-drop", type=float, default=0.0076)
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--cpu", type=int, default=cores()[-1],
+                    help="the core the serial runs are pinned to (default: the last)")
+    ap.add_argument("--gsph-dam-options", default=" ".join(DAM_OPTIONS),
+                    help="gsph options of the dam break beyond its size and end "
+                         "(default: %(default)s; '' for gsph's defaults)")
+    ap.add_argument("--gsph-drop-options", default="", help="gsph options added to the drop's")
+    ap.add_argument("--serial-only", action="store_true", help="skip the all-cores pair")
     ap.add_argument("--tiny", action="store_true", help="toy sizes and times (smoke test)")
     ap.add_argument("--no-pysph", action="store_true", help="run gsph only")
     ap.add_argument("--json", help="write the records to this file")
@@ -211,15 +332,16 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     tf_dam, tf_drop = (0.02, 0.0005) if a.tiny else (a.tf_dam, a.tf_drop)
     nx, drop_dx = (6, 0.2) if a.tiny else (34, 0.025)
-    dam = ["-gsph_case", "dam_break", "-gsph_dam_break_a", "1.0", "-gsph_dam_break_nx",
-           str(nx), "-gsph_shape", "shepard", "-ts_max_time", repr(tf_dam)]
+    dam = ["-gsph_case", "dam_break", *DAM_GEOMETRY, "-gsph_dam_break_nx", str(nx),
+           "-ts_max_time", repr(tf_dam), *a.gsph_dam_options.split()]
     drop = ["-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", repr(drop_dx),
-            "-ts_max_time", repr(tf_drop)]
+            "-ts_max_time", repr(tf_drop), *a.gsph_drop_options.split()]
     py = None
     if not a.no_pysph:
         py, secs = ensure_pysph(a.pysph_venv)
         print(f"PySPH {PYSPH_VERSION}: " + (f"installed in {secs:.0f} s" if secs else
                                           "already installed (reused)"), flush=True)
+    modes = [True] if a.serial_only else [True, False]
     recs: list[dict] = []
     with tempfile.TemporaryDirectory(prefix="gsph-vs-pysph-") as work:
         # first-run JIT compile time: a tiny dam break and drop with an empty
@@ -229,39 +351,58 @@ def main(argv: list[str] | None = None) -> int:
                 ["-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.25",
                  "-ts_max_steps", "2"]]
         if not a.no_jit_timing:
-            env = dict(_env(), NUMBA_CACHE_DIR=os.path.join(work, "numba-cache"))
-            cold = sum(run_gsph(t, f"cold{i}", work, env)["process_seconds"]
+            env = dict(mode_env(True), NUMBA_CACHE_DIR=os.path.join(work, "numba-cache"))
+            cold = sum(run_gsph(t, f"cold{i}", work, env=env)["process_seconds"]
                        for i, t in enumerate(tiny))
-            warm = sum(run_gsph(t, f"warm{i}", work, env)["process_seconds"]
+            warm = sum(run_gsph(t, f"warm{i}", work, env=env)["process_seconds"]
                        for i, t in enumerate(tiny))
             print(f"gsph first-run JIT compilation: {cold - warm:.1f} s (tiny runs with "
                   f"an empty numba cache {cold:.1f} s, with it filled {warm:.1f} s; the "
                   f"project's cache is reused by the runs below)", flush=True)
-        r = run_gsph(tiny[0], "warmup", work)
+        r = run_gsph(tiny[0] + a.gsph_dam_options.split(), "warmup", work)
         print(f"gsph warm-up with the project's cache: {r['process_seconds']:.1f} s, "
               f"{r['status']}", flush=True)
-        for k in range(a.repeat):
-            for code, case in (("gsph", "dam_break"), ("PySPH", "dam_break_2d"),
-                               ("gsph", "elliptical_drop"), ("PySPH", "elliptical_drop")):
-                if code == "PySPH" and py is None:
-                    continue
-                if code == "gsph":
-                    r = run_gsph(dam if case == "dam_break" else drop, case, work)
-                else:
-                    r = run_pysph(py, case, tf_dam if case == "dam_break_2d" else tf_drop, work)
-                recs.append(finish(r))
-                print(f"  {code} {case}: {r['status']}", flush=True)
+        if py is not None:   # PySPH compiles each example once per mode, then caches it
+            for serial in modes:
+                t0 = time.perf_counter()
+                st = [run_pysph(py, c, 1e-4, work, serial, a.cpu, "_warmup")["status"]
+                      for c in PYSPH_APPS]
+                print(f"PySPH warm-up ({'serial' if serial else 'OpenMP'}): "
+                      f"{time.perf_counter() - t0:.1f} s, {', '.join(st)}", flush=True)
+        for serial in modes:
+            for k in range(a.repeat):
+                for code, case in (("gsph", "dam_break"), ("PySPH", "dam_break_2d"),
+                                   ("gsph", "elliptical_drop"), ("PySPH", "elliptical_drop")):
+                    if code == "PySPH" and py is None:
+                        continue
+                    if code == "gsph":
+                        dm = case == "dam_break"
+                        r = run_gsph(dam if dm else drop, case, work, serial, a.cpu,
+                                     tf_dam if dm else tf_drop)
+                    else:
+                        r = run_pysph(py, case, tf_dam if case == "dam_break_2d" else tf_drop,
+                                      work, serial, a.cpu)
+                    recs.append(finish(r))
+                    print(f"  {code} {case} {'serial' if serial else 'all cores'}: "
+                          f"{r['status']} {r['process_seconds']:.1f} s", flush=True)
     print()
     print_table(recs)
     print()
-    for case, q in ratios(recs):
-        print(f"gsph / PySPH particle-steps/s, {case}: {q:.2f}")
+    for serial in modes:
+        for g, p in (("dam_break", "dam_break_2d"), ("elliptical_drop", "elliptical_drop")):
+            label = g if serial else f"{g} all cores"
+            print(LINE.format(label, speedup(recs, g, p, serial, py is not None)))
+    print()
+    for serial in modes:
+        errs = {code: [r["front_error"] for r in recs if r["code"] == code and
+                       r["serial"] == serial and "front_error" in r] for code in ("gsph", "PySPH")}
+        print(f"front error against Koshizuka & Oka, RMS of (Z - Z_exp)/Z_exp "
+              f"({'serial' if serial else 'all cores'}): " + ", ".join(
+                  f"{c} {100 * min(v):.1f} %" for c, v in errs.items() if v))
     for r in recs:
-        if r["code"] == "gsph" and r.get("phases"):
-            tot = sum(r["phases"].values()) or 1.0
-            parts = ", ".join(f"{p[5:]} {100 * t / tot:.0f} %" for p, t in
-                              sorted(r["phases"].items(), key=lambda kv: -kv[1]) if t > 0)
-            print(f"gsph {r['case']} time by phase (-log_view): {parts}")
+        if r["code"] == "gsph" and r.get("phases") and r["case"] == "dam_break":
+            print(f"gsph dam_break {'serial' if r['serial'] else 'all cores'} "
+                  f"time per step by phase (-log_view): {phase_line(r)}")
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"results": recs}, f, indent=2, default=str)

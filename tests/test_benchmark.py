@@ -6,6 +6,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from conftest import clean_env
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -70,22 +72,57 @@ def test_bench_elliptical_drop_tiny_slope(tmp_path):
 
 
 def test_compare_pysph_script_runs_gsph_side_tiny(tmp_path):
-    """The comparison script at toy size, gsph side only (no network): its
-    table, ratios line and phase breakdown come out, records are written."""
+    """The comparison script at toy size, gsph side only (no network), serial
+    and on every core: its table, the four time-to-solution lines saying n/a
+    without PySPH, the phase breakdown, and the errors in the records."""
     script = os.path.join(ROOT, "benchmarks", "compare_pysph.py")
     out = tmp_path / "cmp.json"
     # without the two cold-cache runs that time the compilation (20 s of 27)
     proc = subprocess.run([sys.executable, script, "--tiny", "--no-pysph", "--no-jit-timing",
                            "--json", str(out)],
-                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+                          capture_output=True, text=True, timeout=300, cwd=ROOT,
+                          env=clean_env())
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "| gsph | dam_break |" in proc.stdout and "| gsph | elliptical_drop |" in proc.stdout
-    assert "time by phase (-log_view)" in proc.stdout
+    assert "| gsph | dam_break | 1 |" in proc.stdout and "| gsph | elliptical_drop |" in proc.stdout
+    head = "time-to-solution speed-up (PySPH wall s / gsph wall s), "
+    lines = [l for l in proc.stdout.splitlines() if l.startswith(head)]
+    assert [l[len(head):].split(":")[0] for l in lines] == [
+        "dam_break", "elliptical_drop", "dam_break all cores", "elliptical_drop all cores"]
+    assert all(": n/a (PySPH not run; gsph " in l for l in lines), lines
+    assert "time per step by phase (-log_view): nodal " in proc.stdout
     recs = json.loads(out.read_text())["results"]
-    assert [r["case"] for r in recs] == ["dam_break", "elliptical_drop"]
+    assert [(r["case"], r["serial"]) for r in recs] == [
+        ("dam_break", True), ("elliptical_drop", True),
+        ("dam_break", False), ("elliptical_drop", False)]
     for r in recs:
-        assert r["status"] == "ok" and r["particle_steps_per_second"] > 0 and r["steps"] > 0
-    assert recs[1]["semi_major_axis_error"] < 0.01
+        assert r["status"] == "ok" and r["steps"] > 0 and r["process_seconds"] > r["loop_seconds"]
+        assert r["final_time"] == pytest.approx(r["target_time"])
+    # the toy run ends before the data's second point (T = 0.381): only
+    # T = 0 is compared, where gsph's front is at a - 0.09 dx (first
+    # particle centres at 0.91 dx from the wall), dx = a / 6
+    for r in recs[::2]:
+        assert r["front_error"] == pytest.approx(0.09 / 6, rel=1e-6)
+    for r in recs[1::2]:
+        assert r["semi_major_axis_error"] < 0.01
+
+
+def test_front_error_against_koshizuka_oka():
+    """The front error of the comparison: zero on the data itself, the
+    relative offset for a front 10 % ahead, only the data within the run."""
+    sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
+    try:
+        from compare_pysph import G, front_error, reference_front
+    finally:
+        sys.path.pop(0)
+    ref = reference_front()
+    assert ref.shape == (9, 2) and ref[0, 1] == 1.0
+    a = 0.146                      # the experiment's column, T = t sqrt(2 g / a)
+    t = ref[:, 0] / math.sqrt(2 * G / a)
+    assert front_error(t, ref[:, 1] * a, a) < 1e-12
+    assert front_error(t, 1.1 * ref[:, 1] * a, a) == pytest.approx(0.1)
+    # a run to T = 1.153 is compared at the first four points only (past
+    # its end the interpolation would hold Z = 1.505 against 1.892 ...)
+    assert front_error(t[:4], ref[:4, 1] * a, a) < 1e-12
 
 
 def test_bench_mpi_script_runs_tiny(tmp_path):
