@@ -25,7 +25,8 @@ What it does
      ``DAM_OPTIONS`` (below; ``--gsph-dam-options`` replaces them);
    - PySPH ``elliptical_drop`` (5025 particles) to ``--tf-drop`` (0.0076 s)
      against gsph's ``elliptical_drop`` at its default dx = 0.025 (5024
-     particles) with its defaults (``--gsph-drop-options`` adds to them).
+     particles) with its defaults (linear MLS, the stabilisers) except
+     ``DROP_OPTIONS`` (``--gsph-drop-options`` replaces them).
 
    Time to solution is the wall seconds of the whole process, launch to the
    end time with its output on disk (both codes' default output, caches warm;
@@ -45,16 +46,21 @@ What it does
    reach the end time, ``n/a`` without PySPH), the front errors, and gsph's
    time per phase of the dam break from ``-log_view``.
 
-``DAM_OPTIONS`` are *not* gsph's defaults: ``-gsph_shape shepard
--gsph_delta 0 -gsph_shift 0 -gsph_scheme leapfrog -gsph_cfl 0.5``, Shepard
-functions without the stabilisers, with the leapfrog at CFL 0.5 (it runs the
-dam break to 0.9 s up to CFL 0.8 at least).  gsph's defaults (linear MLS,
-delta-SPH and shifting, the predictor-corrector at CFL 0.125) take 2-3x
-PySPH's time here and their front is further off; the measurements that
-chose these options are in docs/benchmarks.md ("Beside PySPH").  A user gets
-the same run with ``gsph -gsph_case dam_break -gsph_dam_break_a 1
--gsph_dam_break_tank_length 4 -gsph_dam_break_nx 34 -ts_max_time 0.9`` and
-these five options.  The drop runs with gsph's defaults.
+The gsph options are *not* gsph's defaults (the predictor-corrector at CFL
+0.125, linear MLS with delta-SPH and shifting): both cases run the leapfrog,
+the drop at CFL 0.5 (``DROP_OPTIONS``: ``-gsph_scheme leapfrog -gsph_cfl
+0.5``), the dam break at CFL 0.7 with Shepard functions and without the
+stabilisers (``DAM_OPTIONS``: ``-gsph_shape shepard -gsph_delta 0
+-gsph_shift 0 -gsph_scheme leapfrog -gsph_cfl 0.7``).  Measured on
+2026-12-15 (docs/benchmarks.md, "Beside PySPH"): the drop runs to its end
+at CFL 0.7 and stops at 1.0, the dam break runs to 0.9 s at CFL 1.5; gsph's
+defaults take 2-3x PySPH's time on the dam break with a front further off
+than PySPH's, and linear MLS with its stabilisers stops the dam break above
+CFL 0.35.  A user gets the same runs with ``gsph -gsph_case dam_break
+-gsph_dam_break_a 1 -gsph_dam_break_tank_length 4 -gsph_dam_break_nx 34
+-ts_max_time 0.9 -gsph_shape shepard -gsph_delta 0 -gsph_shift 0
+-gsph_scheme leapfrog -gsph_cfl 0.7`` and ``gsph -gsph_case elliptical_drop
+-gsph_scheme leapfrog -gsph_cfl 0.5``.
 
 ``--tiny`` runs both codes at a toy size and short time (a smoke test);
 ``--no-pysph`` runs gsph alone (no network, no PySPH; the speed-up lines say
@@ -89,8 +95,9 @@ G = 9.81
 #: PySPH's dam_break_2d: the 1 m x 2 m column in a 4 m x 4 m tank (the
 #: experiment's 4a tank; gsph's own default is 8a)
 DAM_GEOMETRY = ["-gsph_dam_break_a", "1.0", "-gsph_dam_break_tank_length", "4.0"]
+DROP_OPTIONS = ["-gsph_scheme", "leapfrog", "-gsph_cfl", "0.5"]
 DAM_OPTIONS = ["-gsph_shape", "shepard", "-gsph_delta", "0", "-gsph_shift", "0",
-               "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.5"]
+               "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.7"]
 #: gsph's log events shown per phase (the stabilisers' pair passes included)
 EVENTS = PHASES + ("gsph.regularisation", "gsph.ghosts", "gsph.migrate")
 #: PySPH's example modules and application classes
@@ -120,8 +127,25 @@ def peak_rss_mb(stderr: str) -> float:
     return int(m.group(1)) / 1024.0 if m else float("nan")
 
 
-def last_line(text: str) -> str:
-    return (text.strip().splitlines() or [""])[-1]
+def cpu_seconds(stderr: str) -> float:
+    """User + system seconds of the process and its children (/usr/bin/time):
+    what the run cost the cores, whatever else shares them."""
+    t = re.findall(r"(?:User|System) time \(seconds\):\s*([0-9.]+)", stderr)
+    return sum(map(float, t)) if len(t) == 2 else float("nan")
+
+
+def failure(text: str) -> str:
+    """Why a run failed, from its output: gsph's stop message, else the last
+    exception line, else the last line that is not /usr/bin/time's or mpiexec's."""
+    stop = re.search(r"run stopped at step \d+, t = [^:]+: [^;\n]*", text)
+    if stop:
+        return stop.group(0)
+    errs = re.findall(r"^(?:\w+\.)*\w*(?:Error|Exception)\b.*$", text, re.M)
+    if errs:
+        return errs[-1].strip()
+    lines = [l for l in text.splitlines() if l.strip() and l[0] not in "\t-"
+             and not l.startswith("Command exited")]
+    return lines[-1].strip() if lines else ""
 
 
 def ensure_pysph(venv: str) -> tuple[str, float]:
@@ -187,7 +211,8 @@ def run_pysph(py: str, case: str, tf: float, work: str, serial: bool, cpu: int,
     rec = {"code": "PySPH", "case": case, "serial": serial, "target_time": tf,
            "command": f"python -m pysph.examples.{case} " + " ".join(args),
            "status": "ok" if proc.returncode == 0 else f"exit {proc.returncode}",
-           "peak_rss_mb": peak_rss_mb(proc.stderr), "process_seconds": total}
+           "peak_rss_mb": peak_rss_mb(proc.stderr), "process_seconds": total,
+           "cpu_seconds": cpu_seconds(proc.stderr)}
     # "No of particles:" then one "  name: count" line per array (and a
     # "Total:" line when there are several)
     block = proc.stdout.split("No of particles:")[-1].split("-----")[0]
@@ -201,7 +226,7 @@ def run_pysph(py: str, case: str, tf: float, work: str, serial: bool, cpu: int,
             rec["steps"] = sum(int(row["calls"]) for row in csv.DictReader(f)
                                if row["function"] == "Integrator.stage1")
     if proc.returncode != 0:
-        rec["message"] = last_line(proc.stderr)
+        rec["message"] = failure(proc.stdout + proc.stderr)
         return rec
     q = subprocess.run([py, "-c", PYSPH_RESULT, out, case], capture_output=True, text=True)
     if q.returncode == 0:
@@ -209,7 +234,7 @@ def run_pysph(py: str, case: str, tf: float, work: str, serial: bool, cpu: int,
         if "front_t" in rec:
             rec["front_error"] = front_error(rec.pop("front_t"), rec.pop("front_x"), 1.0)
     else:
-        rec["status"], rec["message"] = "no result", last_line(q.stderr)
+        rec["status"], rec["message"] = "no result", failure(q.stderr)
     return rec
 
 
@@ -228,7 +253,8 @@ def run_gsph(args: list[str], name: str, work: str, serial: bool = True, cpu: in
     rec = {"code": "gsph", "case": name, "serial": serial, "target_time": target,
            "command": " ".join([*ranks, "gsph", *args]),
            "status": "ok" if proc.returncode == 0 else f"exit {proc.returncode}",
-           "peak_rss_mb": peak_rss_mb(proc.stderr), "process_seconds": total}
+           "peak_rss_mb": peak_rss_mb(proc.stderr), "process_seconds": total,
+           "cpu_seconds": cpu_seconds(proc.stderr)}
     summ = os.path.join(out, "summary.json")
     if proc.returncode == 0 and os.path.exists(summ):
         with open(summ) as f:
@@ -240,8 +266,7 @@ def run_gsph(args: list[str], name: str, work: str, serial: bool = True, cpu: in
             rec["semi_major_axis"] = s["semi_major_axis"]
         rec["phases"] = event_seconds(proc.stdout, EVENTS)
     else:
-        stop = re.search(r"run stopped at step \d+, t = [^:]+: [^;]*", proc.stdout + proc.stderr)
-        rec["message"] = stop.group(0) if stop else last_line(proc.stderr)
+        rec["message"] = failure(proc.stdout + proc.stderr)
     front = os.path.join(out, "front.csv")
     if os.path.exists(front) and "-gsph_dam_break_a" in args:   # also for a run
         f = np.genfromtxt(front, delimiter=",", names=True)        # that stopped
@@ -267,14 +292,15 @@ def fmt(v, spec: str, scale: float = 1.0, unit: str = "") -> str:
 
 def print_table(recs: list[dict]) -> None:
     head = ("code", "case", "cores", "particles", "steps", "end s", "wall s",
-            "loop s", "peak RSS MiB", "front err", "semi-major err")
+            "loop s", "CPU s", "peak RSS MiB", "front err", "semi-major err")
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for r in recs:
         cells = [r["code"], r["case"], "1" if r["serial"] else f"all ({len(cores())})",
                  str(r.get("particles", "")), str(r.get("steps", "")),
                  fmt(r.get("final_time"), ".4g"), fmt(r["process_seconds"], ".1f"),
-                 fmt(r.get("loop_seconds"), ".1f"), fmt(r["peak_rss_mb"], ".0f"),
+                 fmt(r.get("loop_seconds"), ".1f"), fmt(r.get("cpu_seconds"), ".1f"),
+                 fmt(r["peak_rss_mb"], ".0f"),
                  fmt(r.get("front_error"), ".1f", 100, " %"),
                  fmt(r.get("semi_major_axis_error"), ".3f", 100, " %")]
         if r["status"] != "ok":
@@ -282,13 +308,14 @@ def print_table(recs: list[dict]) -> None:
         print("| " + " | ".join(cells) + " |")
 
 
-def speedup(recs: list[dict], gcase: str, pcase: str, serial: bool, pysph: bool) -> str:
+def speedup(recs: list[dict], gcase: str, pcase: str, serial: bool, pysph: bool,
+            key: str = "process_seconds") -> str:
     """Best PySPH time over best gsph time, each over its repeats that reached the end."""
     def runs(code, case):
         return [r for r in recs if r["code"] == code and r["case"] == case
                 and r["serial"] == serial]
     g, p = runs("gsph", gcase), runs("PySPH", pcase)
-    gok, pok = ([r["process_seconds"] for r in rs if r["status"] == "ok"] for rs in (g, p))
+    gok, pok = ([r[key] for r in rs if r["status"] == "ok"] for rs in (g, p))
     if not g:
         return "n/a (gsph not run)"
     if not gok:
@@ -321,7 +348,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--gsph-dam-options", default=" ".join(DAM_OPTIONS),
                     help="gsph options of the dam break beyond its size and end "
                          "(default: %(default)s; '' for gsph's defaults)")
-    ap.add_argument("--gsph-drop-options", default="", help="gsph options added to the drop's")
+    ap.add_argument("--gsph-drop-options", default=" ".join(DROP_OPTIONS),
+                    help="gsph options of the drop beyond its size and end "
+                         "(default: %(default)s; '' for gsph's defaults)")
     ap.add_argument("--serial-only", action="store_true", help="skip the all-cores pair")
     ap.add_argument("--tiny", action="store_true", help="toy sizes and times (smoke test)")
     ap.add_argument("--no-pysph", action="store_true", help="run gsph only")
@@ -392,6 +421,13 @@ def main(argv: list[str] | None = None) -> int:
         for g, p in (("dam_break", "dam_break_2d"), ("elliptical_drop", "elliptical_drop")):
             label = g if serial else f"{g} all cores"
             print(LINE.format(label, speedup(recs, g, p, serial, py is not None)))
+    if py is not None:   # a cross-check that the other jobs on the cores do not inflate
+        parts = []
+        for serial in modes:
+            for g, p in (("dam_break", "dam_break_2d"), ("elliptical_drop", "elliptical_drop")):
+                q = speedup(recs, g, p, serial, True, key="cpu_seconds")
+                parts.append(f"{g}{'' if serial else ' all cores'} {q}")
+        print("the same from CPU seconds (PySPH CPU s / gsph CPU s): " + ", ".join(parts))
     print()
     for serial in modes:
         errs = {code: [r["front_error"] for r in recs if r["code"] == code and
