@@ -3,64 +3,47 @@ and the elliptical drop, with each code's error.
 
 What it does
 ------------
-1. Makes sure PySPH 1.0b2 is installed in its own virtual environment
-   (``--pysph-venv``, default ``.venv-pysph`` in the repository root): created
-   with ``python3 -m venv`` and ``pip install pysph==1.0b2`` the first time,
-   reused afterwards (the time it took is printed).
+1. Installs PySPH 1.0b2 in its own virtual environment the first time
+   (``--pysph-venv``, default ``.venv-pysph``; ``python3 -m venv``, ``pip``).
 2. Warms both codes' caches (gsph's numba kernels, PySPH's compiled
-   extensions, serial and OpenMP) so that no timed run compiles; with an
-   empty numba cache it times gsph's first-run compilation apart.
-3. Runs, alternating the two codes, ``--repeat`` times each, first serially
-   (one core each: ``OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1`` and ``taskset -c
-   --cpu`` where taskset exists), then on every core (PySPH ``--openmp`` with
-   one thread per core, gsph under ``mpiexec -n <cores>``):
-
-   - PySPH ``dam_break_2d`` (WCSPH, Wendland quintic, PEC; 2278 fluid +
-     1660 boundary particles, its default output) to ``--tf-dam`` (default
-     0.9 s: its default crashes near 0.94 s, its issue #384) against gsph's
-     ``dam_break`` on the same problem (``DAM_GEOMETRY``: the 1 m x 2 m
-     column in PySPH's 4 m x 4 m tank, the experiment's 4a) at the same
-     resolution, ``-gsph_dam_break_nx 34`` (2312 fluid + 1225 wall
-     particles: gsph's wall is one row at dx/3, PySPH's four rows at dx), with
-     ``DAM_OPTIONS`` (below; ``--gsph-dam-options`` replaces them);
-   - PySPH ``elliptical_drop`` (5025 particles) to ``--tf-drop`` (0.0076 s)
-     against gsph's ``elliptical_drop`` at its default dx = 0.025 (5024
-     particles) with its defaults (linear MLS, the stabilisers) except
-     ``DROP_OPTIONS`` (``--gsph-drop-options`` replaces them).
-
-   Time to solution is the wall seconds of the whole process, launch to the
-   end time with its output on disk (both codes' default output, caches warm;
-   PySPH's post-processing, which plots, is not run).  The table also gives
-   each code's own loop seconds (PySPH's "Run took", gsph's ``wall_seconds``)
-   and peak RSS (``/usr/bin/time -v``).
-
-   Errors: the dam break's surge front against Koshizuka & Oka (1996)
-   (``cases/data/koshizuka_oka_1996_front.csv``), as the RMS over the data
-   points within the run of ``(Z - Z_exp) / Z_exp``, Z = x_front / a at
-   T = t sqrt(2 g / a), each code's front (PySPH's largest fluid x in its
-   output files, gsph's ``front.csv``) interpolated at the data's T; the
-   drop's semi-major axis against the exact ODE
-   (``cases.elliptical_drop.exact_semi_major_axis``).
-4. Prints the table, the four time-to-solution lines (the best of the
-   repeats of each code, ``FAILED`` with the reason where a code did not
-   reach the end time, ``n/a`` without PySPH), the front errors, and gsph's
-   time per phase of the dam break from ``-log_view``.
+   extensions, serial and OpenMP); times gsph's first-run compilation apart.
+3. Runs, alternating the codes, ``--repeat`` times each, serially (one core
+   each: ``OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1``, ``taskset -c --cpu`` where
+   it exists), then on every core (PySPH ``--openmp``, gsph under ``mpiexec
+   -n <cores>``): PySPH ``dam_break_2d`` (WCSPH; 2278 fluid + 1660 boundary
+   particles) to ``--tf-dam`` (0.9 s: it crashes near 0.94 s, its issue
+   #384) against gsph's ``dam_break`` on the same problem (``DAM_GEOMETRY``:
+   the 1 m x 2 m column in PySPH's 4 m x 4 m tank, the experiment's 4a) at
+   the same spacing (``-gsph_dam_break_nx 34``: 2312 fluid + 1225 wall
+   particles, gsph's wall one row at dx/3, PySPH's four at dx); PySPH
+   ``elliptical_drop`` (5025 particles) to ``--tf-drop`` (0.0076 s) against
+   gsph's at dx = 0.025 (5024).
+4. Time to solution: the wall seconds of the whole process, launch to the
+   end time with each code's default output on disk (PySPH's plotting
+   post-processing not run).  The table adds each code's loop seconds, its
+   CPU seconds and peak RSS (``/usr/bin/time -v``).  Errors: the dam break's
+   front against Koshizuka & Oka (1996) (``cases/data``), the RMS over the
+   data points within the run of ``(Z - Z_exp) / Z_exp``, Z = x_front / a at
+   T = t sqrt(2 g / a), each code's front interpolated at the data's T; the
+   drop's semi-major axis against the exact ODE.
+5. Prints the table, the four time-to-solution lines (each code's best
+   repeat; ``FAILED`` with the reason where a code did not reach the end,
+   ``n/a`` without PySPH), the same from CPU seconds, the front errors and
+   gsph's dam-break time per phase (``-log_view``).
 
 The gsph options are *not* gsph's defaults (the predictor-corrector at CFL
-0.125, linear MLS with delta-SPH and shifting): both cases run the leapfrog,
-the drop at CFL 0.5 (``DROP_OPTIONS``: ``-gsph_scheme leapfrog -gsph_cfl
-0.5``), the dam break at CFL 0.7 with Shepard functions and without the
-stabilisers (``DAM_OPTIONS``: ``-gsph_shape shepard -gsph_delta 0
--gsph_shift 0 -gsph_scheme leapfrog -gsph_cfl 0.7``).  Measured on
-2026-12-15 (docs/benchmarks.md, "Beside PySPH"): the drop runs to its end
-at CFL 0.7 and stops at 1.0, the dam break runs to 0.9 s at CFL 1.5; gsph's
-defaults take 2-3x PySPH's time on the dam break with a front further off
-than PySPH's, and linear MLS with its stabilisers stops the dam break above
-CFL 0.35.  A user gets the same runs with ``gsph -gsph_case dam_break
--gsph_dam_break_a 1 -gsph_dam_break_tank_length 4 -gsph_dam_break_nx 34
--ts_max_time 0.9 -gsph_shape shepard -gsph_delta 0 -gsph_shift 0
--gsph_scheme leapfrog -gsph_cfl 0.7`` and ``gsph -gsph_case elliptical_drop
--gsph_scheme leapfrog -gsph_cfl 0.5``.
+0.125, linear MLS with delta-SPH and shifting): the drop runs
+``DROP_OPTIONS`` (``-gsph_scheme leapfrog -gsph_cfl 0.5``), the dam break
+``DAM_OPTIONS`` (``-gsph_shape shepard -gsph_delta 0 -gsph_shift 0
+-gsph_scheme leapfrog -gsph_cfl 0.7``); ``--gsph-drop-options`` and
+``--gsph-dam-options`` replace them.  Measured on 2026-12-15
+(docs/benchmarks.md, "Beside PySPH"): the drop runs to its end at CFL 0.7
+and stops at 1.0, the dam break runs to 0.9 s at CFL 1.5; linear MLS with
+its stabilisers stops the dam break above CFL 0.35 and took 2-3x PySPH's
+time with a front further off.  A user gets the same runs with ``gsph
+-gsph_case dam_break -gsph_dam_break_a 1 -gsph_dam_break_tank_length 4
+-gsph_dam_break_nx 34 -ts_max_time 0.9`` and ``gsph -gsph_case
+elliptical_drop`` with these options.
 
 ``--tiny`` runs both codes at a toy size and short time (a smoke test);
 ``--no-pysph`` runs gsph alone (no network, no PySPH; the speed-up lines say
