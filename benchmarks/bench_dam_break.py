@@ -87,14 +87,13 @@ import json
 import math
 import os
 import platform
-import re
 import shlex
 import subprocess
 import sys
 import tempfile
 import time
 
-from logview import PHASES, event_seconds
+from reports import PHASES, elapsed_seconds, event_seconds, failure, peak_rss_mb
 
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
 TIME = "/usr/bin/time"
@@ -148,29 +147,6 @@ def gsph_command(nx: int, spec: str, steps: int, out_dir: str,
             *extra]
 
 
-def _parse_time_v(text: str) -> dict:
-    """The fields of ``/usr/bin/time -v`` that the benchmark uses."""
-    out = {}
-    m = re.search(r"Maximum resident set size \(kbytes\):\s*(\d+)", text)
-    if m:
-        out["peak_rss_mb"] = int(m.group(1)) / 1024.0
-    m = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\):\s*([\d:.]+)", text)
-    if m:
-        sec = 0.0
-        for part in m.group(1).split(":"):
-            sec = sec * 60.0 + float(part)
-        out["process_seconds"] = sec
-    return out
-
-
-def _error_message(stderr: str) -> str:
-    lines = [ln.strip() for ln in stderr.splitlines() if ln.strip()]
-    msgs = [ln for ln in lines if ln.startswith("gsph:")]
-    if msgs:
-        return msgs[0][len("gsph:"):].strip()
-    return lines[-1] if lines else ""
-
-
 def run_one(nx: int, mass: str, steps: int, extra: list[str],
             timeout: float, case: str = "dam_break") -> dict:
     """Run ``gsph`` once; returns a result record (``status`` ok/failed)."""
@@ -205,12 +181,15 @@ def run_one(nx: int, mass: str, steps: int, extra: list[str],
         rec["process_seconds"] = time.perf_counter() - t0
         if use_time and os.path.exists(time_file):
             with open(time_file) as f:
-                rec.update(_parse_time_v(f.read()))
+                report = f.read()
+            for key, value in (("peak_rss_mb", peak_rss_mb(report)),
+                               ("process_seconds", elapsed_seconds(report))):
+                if value == value:          # not NaN: the report has it
+                    rec[key] = value
         summary_path = os.path.join(out_dir, "summary.json")
         if proc.returncode != 0 or not os.path.exists(summary_path):
             rec["status"] = "failed"
-            rec["error"] = (_error_message(stderr) or _error_message(stdout)
-                            or f"exit status {proc.returncode}")
+            rec["error"] = failure(stderr + "\n" + stdout) or f"exit status {proc.returncode}"
             return rec
         with open(summary_path) as f:
             s = json.load(f)

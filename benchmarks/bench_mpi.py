@@ -36,12 +36,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import subprocess
 import sys
 import tempfile
 
-from logview import event_seconds
+from reports import event_seconds, peak_rss_mb
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
@@ -77,13 +76,11 @@ def run(ranks: int, nx: int, steps: int, extra: list[str], t_end: float | None =
             raise SystemExit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}")
         s = json.load(open(os.path.join(out, "summary.json")))
         report = open(time_file).read() if os.path.exists(time_file) else ""
-    rss = [int(m) / 1024.0 for m in
-           re.findall(r"Maximum resident set size \(kbytes\):\s*(\d+)", report)]
     n = s["n_fluid"] + s["n_wall"]
     return {"ranks": ranks, "particles": n, "steps": s["steps"],
             "seconds": s["wall_seconds"],
             "pss": n * s["steps"] / s["wall_seconds"],
-            "rss_mb": max(rss) if rss else float("nan"),
+            "rss_mb": peak_rss_mb(report),
             "events": event_seconds(p.stdout, EVENTS), "migrations": s.get("migrations", 0),
             "rebalances": s.get("rebalances", 0)}
 

@@ -67,7 +67,7 @@ import time
 
 import numpy as np
 
-from logview import PHASES, event_seconds
+from reports import PHASES, cpu_seconds, event_seconds, failure, peak_rss_mb
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
@@ -103,32 +103,6 @@ def mode_env(serial: bool) -> dict:
 
 def pin(serial: bool, cpu: int) -> list[str]:
     return ["taskset", "-c", str(cpu)] if serial and shutil.which("taskset") else []
-
-
-def peak_rss_mb(stderr: str) -> float:
-    m = re.search(r"Maximum resident set size \(kbytes\):\s*(\d+)", stderr)
-    return int(m.group(1)) / 1024.0 if m else float("nan")
-
-
-def cpu_seconds(stderr: str) -> float:
-    """User + system seconds of the process and its children (/usr/bin/time):
-    what the run cost the cores, whatever else shares them."""
-    t = re.findall(r"(?:User|System) time \(seconds\):\s*([0-9.]+)", stderr)
-    return sum(map(float, t)) if len(t) == 2 else float("nan")
-
-
-def failure(text: str) -> str:
-    """Why a run failed, from its output: gsph's stop message, else the last
-    exception line, else the last line that is not /usr/bin/time's or mpiexec's."""
-    stop = re.search(r"run stopped at step \d+, t = [^:]+: [^;\n]*", text)
-    if stop:
-        return stop.group(0)
-    errs = re.findall(r"^(?:\w+\.)*\w*(?:Error|Exception)\b.*$", text, re.M)
-    if errs:
-        return errs[-1].strip()
-    lines = [l for l in text.splitlines() if l.strip() and l[0] not in "\t-"
-             and not l.startswith("Command exited")]
-    return lines[-1].strip() if lines else ""
 
 
 def ensure_pysph(venv: str) -> tuple[str, float]:
