@@ -11,6 +11,9 @@ top of the particle's cell, measured from the tank bottom; 0 where none is
 left there) and, in summary.json, ``a``, ``height``, the final front and
 ``wall_crossings`` (fluid particles found beyond a wall at any step; must
 stay 0).
+
+This case's defaults are ``-gsph_scheme leapfrog -gsph_cfl 0.25`` (given
+options win; ``-gsph_scheme pc`` alone keeps the general CFL 0.125).
 """
 from __future__ import annotations
 
@@ -65,6 +68,13 @@ def particle_count(opts: dict) -> int:
 
 
 def setup(opts: dict) -> CaseSetup:
+    # The leapfrog at CFL 0.25 (given options win): the same front and
+    # pressure noise as the predictor-corrector at its 0.125 in half the
+    # steps, and it runs nx 30 and 2 ranks to the end, where the
+    # predictor-corrector stops (docs/benchmarks.md, "The dam break's scheme").
+    options.case_default(opts, "scheme", "leapfrog")
+    if opts["scheme"] == "leapfrog":
+        options.case_default(opts, "cfl", 0.25)
     a, H, L, Ht = geometry()
     if L < a or Ht < H:
         raise options.OptionError(f"-{P}tank_length/-{P}tank_height: the tank "

@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import ROOT, DocumentedFailure, run_gsph, stopped_as_documented
+from conftest import ROOT, run_gsph
 from gsph.output import OUTPUT_FIELDS
 
 QUIET = ("-gsph_monitor_every", "-1")
@@ -42,9 +42,6 @@ def test_elliptical_drop_consistent_wendland_within_one_percent(tmp_path):
     s = summary(tmp_path)
     assert s["mass"] == "consistent" and s["mass_ksp_iterations_mean"] > 10
     assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.008 * s["semi_major_axis_exact"]
-
-
-DENSITY_CHECK = "density outside [0.5, 2] rho0"
 
 
 def test_elliptical_drop_consistent_within_one_percent(tmp_path):
@@ -270,8 +267,8 @@ def test_consistent_mass_where_quadrature_is_not_nodal(tmp_path, solver, used):
 
 
 def test_dam_break_full_run_never_crosses_a_wall(tmp_path):
-    """The `make run` configuration (Shepard functions), coarse, to the end:
-    the front reaches the far wall and no particle ever leaves the tank."""
+    """Shepard functions, coarse, to the end: the front reaches the far wall
+    and no particle ever leaves the tank."""
     run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "10", "-gsph_shape", "shepard",
              "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
     s = summary(tmp_path)
@@ -280,16 +277,18 @@ def test_dam_break_full_run_never_crosses_a_wall(tmp_path):
     assert s["x_front_final"] > 0.9 * s["tank_length"]
 
 
-@pytest.mark.xfail(strict=True, raises=DocumentedFailure,
-                   reason="linear MLS at half the default resolution (nx 10, 5 particles "
-                   "per support width): the density check stops the run at step 2192, "
-                   "t = 0.128 s, near the left wall (known problems 2); the "
-                   "default nx 20 runs to the end (tests/test_long.py)")
-def test_dam_break_default_mls_runs_to_the_end(tmp_path):
-    proc = run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "10",
-                    "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET, check=False)
-    stopped_as_documented(proc, DENSITY_CHECK, (0.1, 0.16))
-    assert summary(tmp_path)["wall_crossings"] == 0
+def test_dam_break_defaults_at_half_resolution_run_to_the_end(tmp_path):
+    """Linear MLS at nx 10 (5 particles per support width) with the case's
+    leapfrog at CFL 0.25: to the end, the front at the far wall.  With the
+    predictor-corrector at CFL 0.125 it stopped at t = 0.128 s at the foot
+    of the left wall (a strict xfail here until 2026-12-15)."""
+    run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "10",
+             "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
+    s = summary(tmp_path)
+    assert s["scheme"] == "leapfrog" and s["shape"] == "mls"
+    assert abs(s["final_time"] - 0.3) < 1e-12
+    assert s["wall_crossings"] == 0
+    assert s["x_front_final"] > 0.9 * s["tank_length"]
 
 
 def test_misspelled_option_is_reported(tmp_path):

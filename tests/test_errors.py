@@ -98,8 +98,9 @@ BAD = [
     (("-gsph_dam_break_nx", "100000"), "-gsph_dam_break_nx 100000: 20011200026 particles "
                                        "need an estimated"),
     (("-gsph_resolution", "5000"), "-gsph_resolution 5000: 20011200026 particles"),
-    (("-gsph_cfl", "5"), "-gsph_cfl 5: above the stability limit 0.4 of -gsph_scheme pc; "
-                         "valid: 0 < C <= 0.4"),
+    (("-gsph_cfl", "5", "-gsph_scheme", "pc"), "-gsph_cfl 5: above the stability limit 0.4 "
+                                               "of -gsph_scheme pc; valid: 0 < C <= 0.4"),
+    (("-gsph_cfl", "5"), "-gsph_cfl 5: above the stability limit 2 of -gsph_scheme leapfrog"),
     (("-gsph_cfl", "5", "-gsph_scheme", "leapfrog"), "-gsph_cfl 5: above the stability "
                                                      "limit 2 of -gsph_scheme leapfrog"),
     (("-gsph_cfl", "5", "-ts_type", "rk"), "-gsph_cfl 5: above the stability limit 2 of "
