@@ -205,9 +205,8 @@ SET: tuple[Entry, ...] = (
           # full: the defaults, to 0.3 s; the surge reaches the right wall at
           # 0.29 s, and the run stops at 0.316 s if run on (docs/validation.md)
           {"quick": ("-gsph_dam_break_end_time", "0.08"), "full": ()},
-          # nx 20, 25, 40 to the end of the front data, T = 3.1 (t = 0.167 s);
-          # nx 30 stops at 0.072 s (docs/validation.md)
-          {"full": Convergence((1.0, 1.25, 2.0), ("-gsph_dam_break_end_time", "0.17"))},
+          # nx 20, 30, 40 to the end of the front data, T = 3.1 (t = 0.167 s)
+          {"full": Convergence((1.0, 1.5, 2.0), ("-gsph_dam_break_end_time", "0.17"))},
           probes=dam_break_probes, figure="front"),
     Entry("elliptical_drop",
           (Measure("semi_major_axis", "semi-major axis at the end, relative error",
