@@ -11,8 +11,7 @@ What it does
    each: ``OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1``, ``taskset -c --cpu`` where
    it exists), then on every core (PySPH ``--openmp``, gsph under ``mpiexec
    -n <cores>``): PySPH ``dam_break_2d`` (WCSPH; 2278 fluid + 1660 boundary
-   particles) to ``--tf-dam`` (0.9 s: it crashes near 0.94 s, its issue
-   #384) against gsph's ``dam_break`` on the same problem (``DAM_GEOMETRY``:
+   particles) to ``--tf-dam`` (0.9 s; it crashes near 0.94 s) against gsph's ``dam_break`` on the same problem (``DAM_GEOMETRY``:
    the 1 m x 2 m column in PySPH's 4 m x 4 m tank, the experiment's 4a) at
    the same spacing (``-gsph_dam_break_nx 34``: 2312 fluid + 1225 wall
    particles, gsph's wall one row at dx/3, PySPH's four at dx); PySPH
@@ -31,19 +30,14 @@ What it does
    ``n/a`` without PySPH), the same from CPU seconds, the front errors and
    gsph's dam-break time per phase (``-log_view``).
 
-The gsph options are *not* gsph's defaults (the predictor-corrector at CFL
-0.125, linear MLS with delta-SPH and shifting): the drop runs
-``DROP_OPTIONS`` (``-gsph_scheme leapfrog -gsph_cfl 0.5``), the dam break
-``DAM_OPTIONS`` (``-gsph_shape shepard -gsph_delta 0 -gsph_shift 0
--gsph_scheme leapfrog -gsph_cfl 0.7``); ``--gsph-drop-options`` and
-``--gsph-dam-options`` replace them.  Measured on 2026-12-15
-(docs/benchmarks.md, "Beside PySPH"): the drop runs to its end at CFL 0.7
-and stops at 1.0, the dam break runs to 0.9 s at CFL 1.5; linear MLS with
-its stabilisers stops the dam break above CFL 0.35 and took 2-3x PySPH's
-time with a front further off.  A user gets the same runs with ``gsph
--gsph_case dam_break -gsph_dam_break_a 1 -gsph_dam_break_tank_length 4
--gsph_dam_break_nx 34 -ts_max_time 0.9`` and ``gsph -gsph_case
-elliptical_drop`` with these options.
+The gsph options are *not* its defaults (linear MLS with delta-SPH and
+shifting; the dam break with the leapfrog at CFL 0.25, the drop with the
+predictor-corrector at 0.125): the drop runs ``DROP_OPTIONS`` (``-gsph_scheme
+leapfrog -gsph_cfl 0.5``), the dam break ``DAM_OPTIONS`` (``-gsph_shape shepard
+-gsph_delta 0 -gsph_shift 0 -gsph_scheme leapfrog -gsph_cfl 0.7``), the
+fastest runs with an error under PySPH's (docs/benchmarks.md, "Beside
+PySPH"); ``--gsph-drop-options`` and ``--gsph-dam-options`` replace them (an
+empty string: the defaults).
 
 ``--tiny`` runs both codes at a toy size and short time (a smoke test);
 ``--no-pysph`` runs gsph alone (no network, no PySPH; the speed-up lines say
