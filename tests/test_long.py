@@ -285,6 +285,7 @@ def test_two_fluid_dam_break_consistent(tmp_path):
         lo, hi = s[f"density_ratio_{name}"]
         assert 0.975 < lo and hi < 1.025, (name, lo, hi)
 
+
 @pytest.mark.xfail(strict=True, raises=KnownFailure,
                    reason="the standing wave with linear MLS goes unstable from the bottom "
                           "after about one period: over its 5 periods the fit is no wave "
