@@ -1,0 +1,256 @@
+"""The 3D building blocks: kernels (normalisation, moments, gradients), the
+neighbour search against all pairs, and the shape functions' identities
+(16)-(17) to round-off with the switch to the constant basis."""
+import numpy as np
+import pytest
+
+from gsph.kernels import KERNELS, kernel_values
+from gsph.kernels3d import kernel_values3
+from gsph.neighbors3d import neighbor_lists3
+from gsph.shape3d import shape_functions3
+
+DX = 0.1
+H = 1.3 * DX
+
+
+def gauss(lo, hi, breaks, n):
+    """Gauss-Legendre nodes and weights, ``n`` per piece of ``[lo, hi]``
+    split at ``breaks``: exact for piecewise polynomials of degree
+    ``2n - 1`` with those breakpoints."""
+    t, w = np.polynomial.legendre.leggauss(n)
+    edges = np.concatenate([[lo], breaks, [hi]])
+    x = np.concatenate([0.5 * (b - a) * t + 0.5 * (a + b) for a, b in zip(edges, edges[1:])])
+    ww = np.concatenate([0.5 * (b - a) * w for a, b in zip(edges, edges[1:])])
+    return x, ww
+
+
+def ball_quadrature(n=8):
+    """Points and weights on the ball of radius 2H in spherical coordinates:
+    Gauss in r on [0, H] and [H, 2H] (the cubic spline's pieces), Gauss in
+    cos(theta), the trapezoid rule in phi.  Exact for the radial kernels
+    times 1 or a coordinate: W(r) r^2 (r^3 for a moment) is a polynomial of
+    degree <= 8 on each piece, a coordinate is degree 1 in cos(theta) and
+    a first harmonic in phi."""
+    r, wr = gauss(0.0, 2 * H, [H], n)
+    mu, wmu = np.polynomial.legendre.leggauss(n)
+    phi = np.arange(2 * n) * np.pi / n
+    R, MU, PHI = np.meshgrid(r, mu, phi, indexing="ij")
+    W = (wr[:, None, None] * R[:, :1, :1] ** 2) * wmu[None, :, None] * (np.pi / n)
+    W = np.broadcast_to(W, R.shape)
+    s = np.sqrt(1 - MU ** 2)
+    pts = np.stack([R * s * np.cos(PHI), R * s * np.sin(PHI), R * MU], -1).reshape(-1, 3)
+    return pts, W.reshape(-1)
+
+
+def cube_quadrature(n=2):
+    """Tensor Gauss rule on the cube [-2H, 2H]^3 split at -H, 0, H per axis:
+    exact for the tensor kernel (cubic per axis on each piece) times 1 or a
+    coordinate."""
+    g, w = gauss(-2 * H, 2 * H, [-H, 0.0, H], n)
+    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+    return (np.stack([X, Y, Z], -1).reshape(-1, 3),
+            (w[:, None, None] * w[None, :, None] * w[None, None, :]).reshape(-1))
+
+
+@pytest.mark.parametrize("name", list(KERNELS))
+def test_kernels_normalised_with_vanishing_moments(name):
+    pts, wq = cube_quadrature(3) if name == "cubic_tensor" else ball_quadrature()
+    w, _, _, _ = kernel_values3(KERNELS[name], *pts.T.copy(), H)
+    assert abs(w @ wq - 1) < 1e-13, name
+    np.testing.assert_allclose((w * wq) @ pts / H, 0.0, atol=1e-14)
+    # a quadrature that is not exact, the midpoint rule on a 64^3 grid of
+    # the cube, agrees within its own error (sees the whole support)
+    g = (np.arange(64) + 0.5) * (4 * H / 64) - 2 * H
+    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+    w, _, _, _ = kernel_values3(KERNELS[name], X.ravel(), Y.ravel(), Z.ravel(), H)
+    assert abs(w.sum() * (4 * H / 64) ** 3 - 1) < 2e-3, name
+
+
+@pytest.mark.parametrize("name", list(KERNELS))
+def test_kernels_support_and_2d_profile(name):
+    """Zero outside the ball (cube) of 2h; in the plane z = 0 the 3D
+    kernel is the 2D one times the ratio of the normalisations."""
+    rng = np.random.default_rng(0)
+    d = rng.uniform(-3 * H, 3 * H, (4000, 3))
+    w, _, _, _ = kernel_values3(KERNELS[name], *d.T.copy(), H)
+    out = (np.abs(d).max(1) if name == "cubic_tensor" else np.linalg.norm(d, axis=1)) >= 2 * H
+    assert w[out].max() == 0.0 and w[~out].min() >= 0.0
+    w2, _, _ = kernel_values(KERNELS[name], d[:, 0].copy(), d[:, 1].copy(), H)
+    w3, _, _, _ = kernel_values3(KERNELS[name], d[:, 0].copy(), d[:, 1].copy(),
+                                 np.zeros(len(d)), H)
+    ratio = {"cubic": 1 / np.pi / (10 / (7 * np.pi)), "cubic_tensor": 2 / 3,
+             "wendland2": 21 / 16 / (7 / 4)}[name] / H
+    np.testing.assert_allclose(w3, ratio * w2, rtol=1e-14, atol=0)
+
+
+@pytest.mark.parametrize("name", list(KERNELS))
+def test_kernel_gradient_is_the_derivative(name):
+    rng = np.random.default_rng(1)
+    d = rng.uniform(-2.2 * H, 2.2 * H, (2000, 3))
+    eps = 1e-6 * H
+    _, gx, gy, gz = kernel_values3(KERNELS[name], *d.T.copy(), H)
+    scale = np.abs(np.concatenate([gx, gy, gz])).max()
+    for c, g in enumerate((gx, gy, gz)):
+        e = np.zeros(3)
+        e[c] = eps
+        wp = kernel_values3(KERNELS[name], *(d + e).T.copy(), H)[0]
+        wm = kernel_values3(KERNELS[name], *(d - e).T.copy(), H)[0]
+        np.testing.assert_allclose(g, (wp - wm) / (2 * eps), atol=1e-6 * scale)
+
+
+def lattice(jitter=0.0, seed=0, n=8):
+    g = np.arange(n) * DX + DX / 2
+    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+    xs = np.stack([X, Y, Z], -1).reshape(-1, 3)
+    xs += jitter * DX * np.random.default_rng(seed).uniform(-1, 1, xs.shape)
+    return xs, np.full(len(xs), DX ** 3)
+
+
+@pytest.mark.parametrize("box", [False, True])
+def test_neighbor_lists3_equal_brute_force(box):
+    """Random nodes, some far outside the query points' box (left out of
+    the cell grid), query points inside and outside the nodes' box; each
+    node listed once per row, and the particles' own lists."""
+    rng = np.random.default_rng(3)
+    xs = np.concatenate([rng.uniform(0, 1, (3000, 3)), rng.uniform(4, 6, (500, 3))])
+    xq = np.concatenate([rng.uniform(-0.2, 0.8, (600, 3)), [[-3.0, -3.0, -3.0],
+                                                            [0.95, 1.05, 0.5]]])
+    cut = 0.12
+    for q_pts in (xq, xs):
+        ip, ind = neighbor_lists3(q_pts, xs, cut, box)
+        assert ind.dtype == np.int32 and ip.dtype == np.int32
+        for q in range(len(q_pts)):
+            d = xs - q_pts[q]
+            near = (np.abs(d).max(1) < cut) if box else ((d ** 2).sum(1) < cut * cut)
+            row = ind[ip[q]:ip[q + 1]]
+            assert len(set(row.tolist())) == len(row)
+            assert sorted(row.tolist()) == np.flatnonzero(near).tolist()
+
+
+def test_neighbor_lists3_grow_past_their_first_guess():
+    rng = np.random.default_rng(4)
+    xs = rng.uniform(0, 1, (3000, 3))
+    xq = xs[:200]
+    cut = 0.3               # about 340 neighbours per point, the guess is 80
+    ip, ind = neighbor_lists3(xq, xs, cut)
+    assert ip[-1] > 80 * len(xq) + 1024
+    near = ((xq[:, None, :] - xs[None, :, :]) ** 2).sum(2) < cut * cut
+    for q in range(len(xq)):
+        assert sorted(ind[ip[q]:ip[q + 1]].tolist()) == np.flatnonzero(near[q]).tolist()
+
+
+# interior, a corner, a face (free surface), near an edge, near a face
+POINTS = np.array([[0.4, 0.4, 0.4], [0.0, 0.0, 0.0], [0.4, 0.45, 0.8],
+                   [0.03, 0.02, 0.5], [0.41, 0.77, 0.36]])
+
+
+def evaluate3(kernel, weight, shape="mls", xs_vol=None, xq=POINTS, **kw):
+    xs, vol = lattice() if xs_vol is None else xs_vol
+    ip, ind = neighbor_lists3(xq, xs, 2 * H, kernel == "cubic_tensor")
+    return xs, shape_functions3(xq, xs, vol, ip, ind, H, KERNELS[kernel], shape,
+                                weight, **kw)
+
+
+def assert_linear_consistency(xs, sf, xq, tol=1e-12):
+    for q, x in enumerate(xq):
+        s = slice(sf.indptr[q], sf.indptr[q + 1])
+        j = sf.indices[s]
+        N = sf.N[s]
+        dN = np.stack([sf.dNx[s], sf.dNy[s], sf.dNz[s]], 1)
+        assert sf.fallback[q] == 0
+        assert abs(N.sum() - 1) < tol                              # sum N = 1
+        assert np.abs(dN.sum(0)).max() * H < tol                   # sum grad N = 0
+        np.testing.assert_allclose(N @ xs[j], x, atol=tol)         # sum x_j N_j = x
+        np.testing.assert_allclose(xs[j].T @ dN, np.eye(3), atol=tol)  # sum x_j grad N_j^T = I
+
+
+@pytest.mark.parametrize("kernel", list(KERNELS))
+@pytest.mark.parametrize("weight", ["rkpm", "mls"])
+@pytest.mark.parametrize("jitter", [0.0, 0.3])
+def test_mls3_linear_consistency(kernel, weight, jitter):
+    """(16)-(17) to round-off on the cubic lattice and on a disordered
+    cloud, inside, at a corner, on a face and near an edge."""
+    xs_vol = lattice(jitter, seed=2)
+    xs, sf = evaluate3(kernel, weight, xs_vol=xs_vol)
+    assert_linear_consistency(xs, sf, POINTS)
+
+
+def test_mls3_values_alone_equal_those_with_gradients():
+    xs, sf = evaluate3("wendland2", "rkpm", xs_vol=lattice(0.3))
+    _, sv = evaluate3("wendland2", "rkpm", xs_vol=lattice(0.3), gradients=False)
+    assert sv.dNx is None and sv.dNz is None
+    np.testing.assert_array_equal(sv.N, sf.N)
+
+
+@pytest.mark.parametrize("shape", ["mls", "shepard", "sph"])
+@pytest.mark.parametrize("weight", ["rkpm", "mls"])
+def test_shape3_gradient_matches_finite_difference(shape, weight):
+    xs, vol = lattice(0.3, seed=3)
+    x0 = np.array([[0.37, 0.42, 0.45]])
+    eps = 1e-6
+    steps = np.vstack([np.zeros(3), np.repeat(np.eye(3), 2, 0) * np.tile([eps, -eps], 3)[:, None]])
+    pts = x0 + steps
+    ip, ind = neighbor_lists3(x0, xs, 2 * H)
+    nb = ind[ip[0]:ip[1]]
+    n = len(nb)
+    ip7 = np.arange(0, 8 * n, n, dtype=np.int32)
+    ind7 = np.tile(nb, 7).astype(np.int32)
+    sf = shape_functions3(pts, xs, vol, ip7, ind7, H, KERNELS["cubic"], shape, weight)
+    N = sf.N.reshape(7, n)
+    for c, g in enumerate((sf.dNx, sf.dNy, sf.dNz)):
+        fd = (N[1 + 2 * c] - N[2 + 2 * c]) / (2 * eps)
+        np.testing.assert_allclose(g[:n], fd, atol=1e-6 / H)
+
+
+def test_shepard3_zero_order_and_sph3_not_partition_of_unity():
+    xs, sf = evaluate3("cubic", "rkpm", "shepard")
+    for q in range(len(POINTS)):
+        s = slice(sf.indptr[q], sf.indptr[q + 1])
+        assert abs(sf.N[s].sum() - 1) < 1e-13
+        for g in (sf.dNx, sf.dNy, sf.dNz):
+            assert abs(g[s].sum()) * H < 1e-12
+    xs, sf = evaluate3("cubic", "rkpm", "sph")
+    s = slice(sf.indptr[0], sf.indptr[1])      # interior of the lattice: near 1
+    assert abs(sf.N[s].sum() - 1) < 0.02
+    s = slice(sf.indptr[1], sf.indptr[2])      # the corner: an eighth of a ball (3)
+    assert sf.N[s].sum() < 0.3
+
+
+@pytest.mark.parametrize("weight", ["rkpm", "mls"])
+def test_mls3_falls_back_on_coplanar_and_collinear_neighbours(weight):
+    """Nodes in the plane z = 0 (and on the line y = z = 0): the linear
+    moment matrix is singular; the point falls back to Shepard functions,
+    which still reproduce the constant; nodes a thin slab apart are
+    caught by the condition number."""
+    g = np.arange(-5, 6) * DX
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    plane = np.column_stack([X.ravel(), Y.ravel(), np.zeros(X.size)])
+    line = np.column_stack([g, np.zeros_like(g), np.zeros_like(g)])
+    xq = np.array([[0.0, 0.0, 0.0], [0.03, -0.02, 0.05]])
+    for xs in (plane, line):
+        vol = np.full(len(xs), DX ** 3)
+        _, sf = evaluate3("cubic", weight, xs_vol=(xs, vol), xq=xq)
+        assert sf.fallback.tolist() == [1, 1]
+        for q in range(len(xq)):
+            s = slice(sf.indptr[q], sf.indptr[q + 1])
+            assert abs(sf.N[s].sum() - 1) < 1e-13
+            assert abs(sf.dNx[s].sum()) * H < 1e-12
+    # two planes 1e-4 h apart: positive definite, but cond ~ (h/t)^2 >> 1e6
+    slab = np.concatenate([plane, plane + [0.0, 0.0, 1e-4 * H]])
+    vol = np.full(len(slab), DX ** 3)
+    _, sf = evaluate3("cubic", weight, xs_vol=(slab, vol), xq=xq)
+    assert sf.fallback.tolist() == [1, 1]
+    _, sf = evaluate3("cubic", weight, xs_vol=(slab, vol), xq=xq, cond_max=1e30)
+    assert sf.fallback.tolist() == [0, 0]
+
+
+def test_mls3_fallback_thresholds_are_the_options():
+    xs, sf = evaluate3("cubic", "rkpm")
+    assert not sf.fallback.any()
+    _, sf = evaluate3("cubic", "rkpm", cond_max=1.0)    # every point ill-conditioned
+    assert sf.fallback.all()
+    _, sf = evaluate3("cubic", "rkpm", grad_max=1e-3)   # every gradient too large
+    assert sf.fallback.all()
+    for q in range(len(POINTS)):
+        s = slice(sf.indptr[q], sf.indptr[q + 1])
+        assert abs(sf.N[s].sum() - 1) < 1e-13
