@@ -8,7 +8,10 @@ of PETSc's integer type (int32).  The same algorithm: nodes binned into
 cells of the cutoff and copied in cell order, each query searching the
 3 x 3 x 3 cells around its own, the ``3`` cells of one z-column being one
 contiguous range; rows written straight into the CSR arrays, grown when
-full.
+full.  Cells of half the cutoff searched 5 x 5 x 5 (or a third, 7 x 7 x 7)
+test fewer candidates (15.6 or 12.7 cutoff^3 instead of 27) but measured
+no faster: within the run-to-run spread of the 3 x 3 x 3 search
+(94-117 ms against 98-122 ms for 2.8e6 and 4.4e6 pairs at 39 304 points).
 
 Separate compiled loops rather than a dimension argument to the 2D ones:
 the 2D search is tuned to the last copy (its docstrings give the
