@@ -23,7 +23,7 @@ import math
 import numba
 import numpy as np
 
-from .kernels import CUBIC, CUBIC_TENSOR, KERNELS, _cubic_1d  # noqa: F401 (ids shared)
+from .kernels import CUBIC, CUBIC_TENSOR, _cubic_1d
 
 
 @numba.njit(inline="always", cache=True)

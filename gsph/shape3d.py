@@ -42,7 +42,7 @@ import numba
 import numpy as np
 
 from .kernels3d import kernel3
-from .shape import MLS, SHAPES, SHEPARD, SPH, WEIGHT_RKPM, WEIGHTS  # noqa: F401
+from .shape import MLS, SHAPES, SHEPARD, SPH, WEIGHT_RKPM, WEIGHTS
 
 
 @dataclass

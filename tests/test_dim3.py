@@ -254,3 +254,43 @@ def test_mls3_fallback_thresholds_are_the_options():
     for q in range(len(POINTS)):
         s = slice(sf.indptr[q], sf.indptr[q + 1])
         assert abs(sf.N[s].sum() - 1) < 1e-13
+
+
+@pytest.mark.parametrize("weight", ["rkpm", "mls"])
+@pytest.mark.parametrize("shape", ["mls", "shepard"])
+def test_extruded_cloud_reduces_to_the_2d_functions(weight, shape):
+    """The tensor kernel on a 2D cloud extruded to z levels symmetric
+    about the evaluation plane z = 0: the moment matrix splits into the
+    2D one and the z block (the odd z moments vanish), so the 3D functions
+    summed over each z column are the 2D functions of gsph.shape, with the
+    same x, y gradients and fallback flags, to round-off."""
+    from gsph.neighbors import neighbor_lists
+    from gsph.shape import shape_functions
+    g = np.arange(0.0, 1.0, DX) + DX / 2
+    X, Y = np.meshgrid(g, g)
+    xs2 = np.column_stack([X.ravel(), Y.ravel()])
+    xs2 += 0.25 * DX * np.random.default_rng(0).uniform(-1, 1, xs2.shape)
+    levels = (np.arange(6) - 2.5) * DX
+    nz = len(levels)
+    xs3 = np.column_stack([np.repeat(xs2, nz, 0), np.tile(levels, len(xs2))])
+    xq2 = np.array([[0.5, 0.5], [0.0, 0.0], [0.5, 1.0], [0.03, 0.6], [0.31, 0.77]])
+    xq3 = np.column_stack([xq2, np.zeros(len(xq2))])
+    kid = KERNELS["cubic_tensor"]
+    ip2, ind2 = neighbor_lists(xq2, xs2, 2 * H, True)
+    ip3, ind3 = neighbor_lists3(xq3, xs3, 2 * H, True)
+    sf2 = shape_functions(xq2, xs2, np.full(len(xs2), DX ** 2), ip2, ind2, H, kid,
+                          shape, weight)
+    sf3 = shape_functions3(xq3, xs3, np.full(len(xs3), DX ** 3), ip3, ind3, H, kid,
+                           shape, weight)
+    assert sf3.fallback.tolist() == sf2.fallback.tolist()
+    for q in range(len(xq2)):
+        s2 = slice(ip2[q], ip2[q + 1])
+        s3 = slice(ip3[q], ip3[q + 1])
+        col = ind3[s3] // nz
+        for a2, a3 in ((sf2.N, sf3.N), (sf2.dNx, sf3.dNx), (sf2.dNy, sf3.dNy)):
+            summed = np.bincount(col, a3[s3], minlength=len(xs2))
+            ref = np.zeros(len(xs2))
+            ref[ind2[s2]] = a2[s2]
+            np.testing.assert_allclose(summed, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+        # and d/dz sums to zero over each column (the plane is one of symmetry)
+        assert np.abs(np.bincount(col, sf3.dNz[s3])).max() * H < 1e-12
