@@ -10,8 +10,8 @@ cells of the cutoff and copied in cell order, each query searching the
 contiguous range; rows written straight into the CSR arrays, grown when
 full.  Cells of half the cutoff searched 5 x 5 x 5 (or a third, 7 x 7 x 7)
 test fewer candidates (15.6 or 12.7 cutoff^3 instead of 27) but measured
-no faster: within the run-to-run spread of the 3 x 3 x 3 search
-(94-117 ms against 98-122 ms for 2.8e6 and 4.4e6 pairs at 39 304 points).
+no faster, within the run-to-run spread of the 3 x 3 x 3 search at 39 304
+points (as :mod:`benchmarks.bench_dim3` sets them up).
 
 Separate compiled loops rather than a dimension argument to the 2D ones:
 the 2D search is tuned to the last copy (its docstrings give the
