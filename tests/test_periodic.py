@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import DocumentedFailure, make_sim, run_gsph, stopped_as_documented
+from conftest import make_sim, run_gsph
 from gsph import forces
 from gsph.neighbors import neighbor_lists
 from gsph.periodic import Periodic

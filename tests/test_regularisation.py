@@ -3,7 +3,6 @@ density diffusion, the particle shift, the lumped-mass bound and the wall
 force with boundary nodes; each against an identity that holds to
 round-off or a property a wrong sign or a lost term breaks."""
 import numpy as np
-import pytest
 
 from gsph import diffusion, forces, shifting
 from gsph.kernels import KERNELS
