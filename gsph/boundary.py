@@ -31,8 +31,13 @@ class NoBoundaryNodes:
     rho = np.zeros(0)
     vol = np.zeros(0)
     _mirror_sf = None
+    _mine = None        # the mirror points this rank evaluates (None: all)
+    layout = None       # the Layout on several ranks (None: one rank)
 
-    def update_mirror(self, approx, x, vol, rho, rho0_p, kappa_p) -> None:
+    def update_mirror(self, approx, x, vol, rho, rho0_p, kappa_p, v=None) -> None:
+        pass
+
+    def distribute(self, layout, reach: float) -> None:
         pass
 
     def nodal_velocity(self, v):
@@ -49,11 +54,11 @@ class NoBoundaryNodes:
         """The parameters as they are now (density, velocity, mirror shape
         functions) put back on leaving: for a look at another state (a
         probe sample) that must not change what the next step sees."""
-        saved = self.rho, self.v, self._mirror_sf
+        saved = self.rho, self.v, self._mirror_sf, self._mine
         try:
             yield self
         finally:
-            self.rho, self.v, self._mirror_sf = saved
+            self.rho, self.v, self._mirror_sf, self._mine = saved
 
 
 NO_BOUNDARY_NODES = NoBoundaryNodes()
@@ -93,42 +98,75 @@ class BoundaryNodes(NoBoundaryNodes):
         if periodic is not None:
             self.x = periodic.wrap(self.x)
 
-    def update_mirror(self, approx, x, vol, rho, rho0_p, kappa_p) -> None:
+    def distribute(self, layout, reach: float) -> None:
+        """On several ranks: each mirror point evaluated on the rank whose
+        fluid is complete within ``reach`` (the support) of it, its values
+        summed to every rank (gsph/parallel.py, *Boundary nodes*)."""
+        self.layout = layout if layout.parallel else None
+        self.reach = reach
+
+    def update_mirror(self, approx, x, vol, rho, rho0_p, kappa_p, v=None) -> None:
         """Fluid-only shape functions at the mirror points, for
         :meth:`nodal_velocity`, and the mirror nodes' densities: the mirror
-        point's pressure plus ``rho0 g.(x_d - x_m)`` (once per evaluation)."""
+        point's pressure plus ``rho0 g.(x_d - x_m)`` (once per evaluation);
+        with ``v`` also the velocity parameters of :meth:`nodal_velocity`
+        (one exchange for both on several ranks)."""
         if self.mirror is None:
             return
-        sf = approx.shape_at(self.mirror, x, vol, None)
-        self._mirror_sf = sf
+        mine = (None if self.layout is None else
+                self.layout.complete_here(self.mirror, self.reach))
+        sf = approx.shape_at(self.mirror if mine is None else self.mirror[mine], x, vol, None)
+        self._mirror_sf, self._mine = sf, mine
         p = fluid.tait_pressure(rho, rho0_p, kappa_p, self.gamma)
         pm = forces.interpolate(sf.indptr, sf.indices, sf.N,
-                                np.ascontiguousarray(p, dtype=float)[:, None])[:, 0]
-        seen = np.diff(sf.indptr) > 0
-        pd = np.where(seen, pm + self.rho0 * ((self.x - self.mirror) @ self.gravity), 0.0)
+                                np.ascontiguousarray(p, dtype=float)[:, None])
+        got = [pm, (np.diff(sf.indptr) > 0).astype(float)[:, None]]
+        if v is not None:
+            got.append(forces.interpolate(sf.indptr, sf.indices, sf.N,
+                                          np.ascontiguousarray(v, dtype=float)))
+        got = self._shared(np.concatenate(got, axis=1))
+        seen = got[:, 1] > 0.5
+        pd = np.where(seen, got[:, 0] + self.rho0 * ((self.x - self.mirror) @ self.gravity),
+                      0.0)
         self.rho = fluid.tait_density(pd, self.rho0, self.kappa, self.gamma)
+        if v is not None:
+            self._extend(got[:, 2:])
+
+    def _shared(self, a) -> np.ndarray:
+        """The mirror points' values on every rank: each rank's own rows
+        (``_mine``) summed with zeros from the others (exact); ``a`` itself
+        on one rank."""
+        if self._mine is None:
+            return a
+        full = np.zeros((self.n,) + a.shape[1:])
+        full[self._mine] = a
+        return self.layout.allreduce(full)
 
     def nodal_velocity(self, v) -> np.ndarray:
         """The fluid's velocity parameters followed by the boundary nodes':
-        prescribed, or for mirror nodes the extension ``v_d = 2 v_w -
-        sum_j N_j(x_m) v_j`` (no slip, Morris et al. 1997 in Galerkin form;
-        ``v_w`` the node's ``fixed_velocity``, 0 by default), ``2 v_w + v^(x_m)``
-        behind a corner (the extension across one wall extended across the
-        other: the normal velocity of either wall vanishes on it up to the
-        corner), or ``v_m - 2 (v_m.n) n`` per wall normal (free slip)."""
+        prescribed, or for mirror nodes the extension of the interpolated
+        velocity at their mirror point (:meth:`_extend`)."""
         if self.mirror is not None and self._mirror_sf is not None:
             sf = self._mirror_sf
-            vm = forces.interpolate(sf.indptr, sf.indices, sf.N,
-                                    np.ascontiguousarray(v, dtype=float))
-            if self.mode == "freeslip":
-                for k in range(self.normals.shape[1]):
-                    nrm = self.normals[:, k, :]
-                    vm = vm - 2.0 * (vm * nrm).sum(1)[:, None] * nrm
-                self.v = vm
-            else:
-                vm = np.where(self.corner[:, None], vm, -vm)
-                self.v = vm if self.v_wall is None else 2.0 * self.v_wall + vm
+            self._extend(self._shared(forces.interpolate(
+                sf.indptr, sf.indices, sf.N, np.ascontiguousarray(v, dtype=float))))
         return self.with_fixed(v, self.v)
+
+    def _extend(self, vm) -> None:
+        """The mirror nodes' parameters from ``vm = sum_j N_j(x_m) v_j``:
+        ``v_d = 2 v_w - vm`` (no slip, Morris et al. 1997 in Galerkin form;
+        ``v_w`` the node's ``fixed_velocity``, 0 by default), ``2 v_w + vm``
+        behind a corner (the extension across one wall extended across the
+        other: the normal velocity of either wall vanishes on it up to the
+        corner), or ``vm - 2 (vm.n) n`` per wall normal (free slip)."""
+        if self.mode == "freeslip":
+            for k in range(self.normals.shape[1]):
+                nrm = self.normals[:, k, :]
+                vm = vm - 2.0 * (vm * nrm).sum(1)[:, None] * nrm
+            self.v = vm
+        else:
+            vm = np.where(self.corner[:, None], vm, -vm)
+            self.v = vm if self.v_wall is None else 2.0 * self.v_wall + vm
 
     def with_fixed(self, a, fixed) -> np.ndarray:
         """A fluid-particle array followed by the boundary nodes' values."""
@@ -188,7 +226,7 @@ class BoundaryNodes(NoBoundaryNodes):
         f += fg
 
 
-def make_boundary_nodes(case, cfg, gravity, periodic):
+def make_boundary_nodes(case, cfg, gravity, periodic, layout=None):
     """The case's boundary nodes under ``cfg.wall_nodes``, or the null object."""
     n = len(case.fixed_position) if cfg.wall_nodes != "none" else 0
     if not n:
@@ -196,4 +234,6 @@ def make_boundary_nodes(case, cfg, gravity, periodic):
     b = BoundaryNodes(case, cfg.wall_nodes, n, cfg.rho0, cfg.kappa, cfg.gamma, gravity,
                       cfg.dim)
     b.wrap(periodic)
+    if layout is not None:
+        b.distribute(layout, cfg.cutoff)
     return b

@@ -67,11 +67,6 @@ def mass_solver(opts) -> str | None:
     return opts["mass_solver"]
 
 
-def _boundary_nodes_used(case, opts) -> bool:
-    return bool(len(case.fixed_position)) and (opts["wall_nodes"] != "none" and not (
-        opts["wall_nodes"] == "case" and case.wall_nodes == "none"))
-
-
 # (applies(case, opts, ranks), message(case, opts, ranks)): what does not run.
 CAPABILITIES = [
     (lambda c, o, r: len(c.materials or [1]) > 1 and o["quadrature"] != "nodal",
@@ -103,10 +98,6 @@ CAPABILITIES = [
     (lambda c, o, r: r > 1 and bool(o.get("probes", "").strip()),
      lambda c, o, r: f"mpiexec -n {r}: -gsph_probes are not distributed yet (a "
                      f"point's support may cross ranks), or run on one rank"),
-    (lambda c, o, r: r > 1 and _boundary_nodes_used(c, o),
-     lambda c, o, r: f"mpiexec -n {r}: boundary nodes (-gsph_wall_nodes "
-                     f"noslip|freeslip) are not distributed yet; use -gsph_wall_nodes "
-                     f"none (the paper's walls), or run on one rank"),
 ]
 
 

@@ -96,8 +96,8 @@ class Evaluator:
         self.shape_state = ((np.array(nodes.x), np.array(nodes.rho))
                             if nodes.columns is None and self.keep_shape_state else None)
         x, v, rho = self.approx.wrap(nodes.x), nodes.v, nodes.rho
-        b.update_mirror(self.approx, x, nodes.mass / rho, rho, nodes.rho0, nodes.kappa)
-        vn = b.nodal_velocity(v)          # with the boundary nodes' parameters
+        b.update_mirror(self.approx, x, nodes.mass / rho, rho, nodes.rho0, nodes.kappa, v)
+        vn = b.with_fixed(v, b.v)         # with the boundary nodes' parameters
         g = self.gravity
         reg = self.regularisation
         slope = reg.slopes(nodes)
@@ -125,7 +125,8 @@ class Evaluator:
                 b.mirror_forces(self.approx, x, rho, vn, nodes, cfg, g, f)
         # the boundary nodes' rows are not unknowns (their acceleration is 0);
         # their share of the row sums (56) completes (57)
-        self.lumped_boundary = float(lumped[n:].sum())
+        self.lumped_boundary = (float(lumped[n:].sum()) if nodes.columns is None else
+                                _boundary_share(q, nr, n))
         f, lumped = f[:nr], lumped[:nr]
         acc = self.solve_mass(q, f, lumped, nodes)                             # 4
         if nr < n:          # the ghosts' rates were only means to the owned rows
@@ -223,11 +224,17 @@ class Evaluator:
         parameters with the shape functions of the last evaluation (at the
         same positions; built anew if they were values only or the ghosts
         are ``fresh``).  Returns the owned rows."""
-        sf = self.last.shape_particles
+        sf, b = self.last.shape_particles, self.boundary
+        if fresh:     # the mirror points' functions over the new node set too
+            b.update_mirror(self.approx, self.approx.wrap(nodes.x), nodes.mass / nodes.rho,
+                            nodes.rho, nodes.rho0, nodes.kappa, nodes.v)
+            vn = b.with_fixed(nodes.v, b.v)
+        else:
+            vn = b.nodal_velocity(nodes.v)
         if fresh or sf is None or sf.dNx is None:
             sf = self.last.shape_particles = self.particle_shape(
                 self.approx.wrap(nodes.x), nodes)
-        vhat, vmove, drho = self.motion(sf, nodes.x, nodes.v, nodes.rho, nodes)
+        vhat, vmove, drho = self.motion(sf, nodes.x, nodes.v, nodes.rho, nodes, vn)
         nr = nodes.n_own
         terms = self.last.terms
         if fresh and terms is not None:
@@ -236,11 +243,24 @@ class Evaluator:
             # drift's parameters instead of the evaluation's
             reg, x = self.regularisation, self.approx.wrap(nodes.x)
             slope = reg.slopes(nodes)
-            G, L = reg.gradients(sf, x, nodes, self.boundary.nodal_velocity(nodes.v), slope)
-            terms = self.last.terms = reg.terms(sf, x, nodes, self.boundary, slope, G, L)
+            G, L = reg.gradients(sf, x, nodes, vn, slope)
+            terms = self.last.terms = reg.terms(sf, x, nodes, b, slope, G, L)
         added = self.regularisation.rates(terms, vhat[:nr])
         vmove, drho, _ = _added(added, vmove[:nr], drho[:nr], None)
         return vmove, drho
+
+
+def _boundary_share(q, nr: int, n: int) -> float:
+    """The boundary nodes' part of the row sums (56), ``sum_k rho_k W_k
+    sum_d N_d(x_k)``, over this rank's own quadrature points (the first
+    ``nr``, nodal quadrature): on several ranks, where the ghost points'
+    share is another rank's, the ranks' parts add up to the serial sum."""
+    sf = q.shape
+    ip = sf.indptr
+    keep = sf.indices[:ip[nr]] >= n
+    rows = np.repeat(np.arange(nr), np.diff(ip[:nr + 1]))
+    per_point = np.bincount(rows[keep], weights=sf.N[:ip[nr]][keep], minlength=nr)
+    return float((per_point * (q.density * q.weights)[:nr]).sum())
 
 
 def _added(added, vmove, drho, acc):

@@ -95,11 +95,12 @@ class Frames:
             VOL[fl, 0] = r.table.mass / rho
             P[fl, 0] = p
             FB[fl, 0] = fallback
-            if b.n:            # the boundary nodes' current parameters
-                fx = slice(nf + nws, nf + nws + b.n)
-                V[fx] = b.v
-                VH[fx] = b.v
-                R[fx, 0] = b.rho
+            nfs = r.n_fixed_swarm
+            if nfs:            # the boundary nodes' current parameters (rank 0)
+                fx = slice(nf + nws, nf + nws + nfs)
+                V[fx] = b.v[:nfs]
+                VH[fx] = b.v[:nfs]
+                R[fx, 0] = b.rho[:nfs]
             if r.walls.moving:       # the walls where they are now
                 r.walls.at(t)
                 wl = slice(nf, nf + nws)

@@ -32,13 +32,15 @@ def initial_velocity_parameters(vhat0, nodes, evaluator, layout, init_solve: boo
     if b.n:     # prescribed parameters of the boundary nodes to the RHS
         # (mirror nodes: the mirror of v^0 itself stands in for the mirror
         # of the unknown parameters)
+        # (the ghosts' v^0 along the layout's plan: the mirror points and the
+        # owned rows' functions see them)
+        v_all = layout.with_ghosts(vhat0)
         b.update_mirror(evaluator.approx, nodes.x, nodes.mass / nodes.rho, nodes.rho,
-                        nodes.rho0, nodes.kappa)
-        b.nodal_velocity(vhat0)
+                        nodes.rho0, nodes.kappa, v_all)
         vf = forces.interpolate(sf.indptr, sf.indices, sf.N,
-                                b.with_fixed(np.zeros_like(vhat0), b.v))
-        vhat0 = vhat0 - vf
-        sf = sf.fluid_columns(n)
+                                b.with_fixed(np.zeros_like(v_all), b.v))
+        vhat0 = vhat0 - vf[:n]
+        sf = sf.fluid_columns(nodes.n)
     comm = layout.solver_comm
     A, _csr = shape_matrix(sf.indptr, sf.indices, sf.N, n, nodes.columns, nodes.n_global,
                            comm)

@@ -98,6 +98,13 @@ class Layout:
             return out
         return self.mpi.allreduce(value, op=o)
 
+    def complete_here(self, xp: np.ndarray, reach: float) -> np.ndarray | None:
+        """The points ``xp`` (a mask) this rank evaluates from complete
+        fluid neighbourhoods of radius ``reach``, each point on one rank
+        (:meth:`gsph.parallel.Decomposition.complete_here`); None on one
+        rank: all of them."""
+        return None if self.dd is None else self.dd.complete_here(xp, reach)
+
     def first_message(self, msg: str | None) -> str | None:
         """The first rank's non-empty message (every rank gets it)."""
         if self.dd is None:
@@ -167,6 +174,14 @@ class Layout:
             return self.extend(x, v, rho, table, n_global), True
         (gv,) = self.dd.refresh([v])
         return self._with_ghosts(v, gv, table, n_global), False
+
+    def with_ghosts(self, a: np.ndarray) -> np.ndarray:
+        """One row per owned particle -> the rows of the last exchange's
+        node set (the owned, then the ghosts' along the same plan)."""
+        if self.dd is None:
+            return a
+        (ga,) = self.dd.refresh([a])
+        return np.ascontiguousarray(np.concatenate([a, ga]))
 
     def invalidate(self) -> None:
         """The ghosts of the last exchange no longer serve the drift."""

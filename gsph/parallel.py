@@ -20,6 +20,15 @@ Decisions (documented in docs/mpi.md):
 - **Walls**: the wall particles are few (O(N^(1/2)) in 2D) and move only
   by prescription; every rank keeps all of them for the boundary forces,
   and rank 0 owns them in the swarm (and the output).
+- **Boundary nodes** (``-gsph_wall_nodes noslip|freeslip``): like the
+  walls, all of them on every rank (O(N^(1/2)) too; rank 0 owns them in
+  the swarm).  A mirror node's parameters come from the fluid around its
+  mirror point, which may lie farther from a rank's particles than its
+  ghosts reach (a node two supports away from them still enters its ghost
+  quadrature points); so each mirror point is evaluated on the one rank
+  whose fluid is complete around it (:meth:`Decomposition.complete_here`)
+  and the values reach every rank by one sum per evaluation, each node's
+  value plus zeros (exact).
 
 Everything here is collective on the communicator.
 """
@@ -40,6 +49,7 @@ class Decomposition:
         self.imbalance = float(imbalance)
         self.cuts = np.array([-np.inf, np.inf])
         self.plan: list[np.ndarray] | None = None     # send indices per rank
+        self.extents: np.ndarray | None = None   # every rank's (min x, max x)
         self.counts_recv: np.ndarray | None = None
         self.n_rebalances = 0
 
@@ -84,6 +94,7 @@ class Decomposition:
         lo, hi = ((float(x[:, 0].min()), float(x[:, 0].max())) if len(x)
                   else (np.inf, -np.inf))
         ext = np.array(self.mpi.allgather((lo, hi)), dtype=float)
+        self.extents = ext
         plan = []
         for q in range(self.size):
             if q == self.rank or not len(x) or ext[q, 0] > ext[q, 1]:
@@ -120,6 +131,23 @@ class Decomposition:
             shape = (len(a),) + tuple(np.shape(c)[1:])
             out.append(np.ascontiguousarray(a).reshape(shape))
         return out
+
+    def complete_here(self, xp: np.ndarray, reach: float) -> np.ndarray:
+        """Which of the points ``xp`` this rank evaluates: each point goes
+        to the lowest rank whose particles' x-extent, widened by ``halo -
+        reach``, holds it.  That rank has every fluid particle within
+        ``reach`` of the point (its own and its ghosts reach ``halo`` past
+        its extent), so its sums there are the serial ones.  A point no rank
+        takes has no fluid within ``reach`` at all: rank 0 takes it (an
+        empty sum anywhere).  Uses the extents of the last :meth:`exchange`."""
+        ext, w = self.extents, self.halo - reach
+        xs = np.asarray(xp)[:, 0]
+        owner = np.full(len(xs), -1)
+        for q in range(self.size - 1, -1, -1):       # the lowest rank wins
+            if ext[q, 0] <= ext[q, 1]:
+                owner[(xs >= ext[q, 0] - w) & (xs <= ext[q, 1] + w)] = q
+        owner[owner < 0] = 0
+        return owner == self.rank
 
     # ---------------------------------------------------------------- blocks
     def offset(self, n_local: int) -> int:

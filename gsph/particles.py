@@ -132,11 +132,13 @@ class Particles:
 
 
 def run_swarm(comm, case, dim: int, fpos, fden, fmass, table, n_wall_swarm: int,
-              boundary) -> Particles:
+              boundary, n_fixed_swarm: int | None = None) -> Particles:
     """The swarm of a run: this rank's fluid rows first, then its walls
-    (rank 0 holds them all), then the boundary nodes; global ids: fluid
-    0..nf-1 (the case's order), walls, boundary nodes."""
-    nf, nws, nd = len(fpos), n_wall_swarm, boundary.n
+    and boundary nodes (rank 0 holds them all: ``n_wall_swarm``,
+    ``n_fixed_swarm``, default all); global ids: fluid 0..nf-1 (the case's
+    order), walls, boundary nodes."""
+    nd = boundary.n if n_fixed_swarm is None else n_fixed_swarm
+    nf, nws = len(fpos), n_wall_swarm
     nf0, nw = len(case.fluid_position), len(case.wall_position)
     ws = slice(0, nws)
     rho0 = case.rho0
@@ -146,14 +148,14 @@ def run_swarm(comm, case, dim: int, fpos, fden, fmass, table, n_wall_swarm: int,
     p.fill({"position": np.concatenate([fpos, np.asarray(case.wall_position, float)
                                         .reshape(-1, dim)[ws], xd]),
             "kind": np.concatenate([np.full(nf, FLUID), np.full(nws, WALL), np.full(nd, FIXED)]),
-            "density": np.concatenate([fden, np.full(nws, rho0), boundary.rho]),
-            "mass": np.concatenate([fmass, np.zeros(nws), rho0 * boundary.vol]),
-            "volume": np.concatenate([fmass / fden, np.zeros(nws), boundary.vol]),
+            "density": np.concatenate([fden, np.full(nws, rho0), boundary.rho[:nd]]),
+            "mass": np.concatenate([fmass, np.zeros(nws), rho0 * boundary.vol[:nd]]),
+            "volume": np.concatenate([fmass / fden, np.zeros(nws), boundary.vol[:nd]]),
             "normal": np.concatenate([np.zeros((nf, dim)), np.asarray(
                 case.wall_normal, float).reshape(-1, dim)[ws], np.zeros((nd, dim))]),
             "fluid": np.concatenate([table.fluid_id, np.full(nws + nd, -1)]),
             "mls_fallback": np.zeros(nf + nws + nd, dtype=int),
-            "velocity": np.concatenate([zf, boundary.v]),
-            "nodal_velocity": np.concatenate([zf, boundary.v]),
+            "velocity": np.concatenate([zf, boundary.v[:nd]]),
+            "nodal_velocity": np.concatenate([zf, boundary.v[:nd]]),
             "id": np.concatenate([table.ids, nf0 + np.arange(nws), nf0 + nw + np.arange(nd)])})
     return p

@@ -88,14 +88,17 @@ class Simulation:
             restart.check_against(restart_from, case, nf0)
         periodic = (Periodic(case.periodic, cfg.cutoff)
                     if any(b is not None for b in case.periodic) else None)
-        self.boundary = make_boundary_nodes(case, cfg, case.gravity, periodic)
+        self.boundary = make_boundary_nodes(case, cfg, case.gravity, periodic, self.layout)
         self.walls = WallSet(case, cfg, opts, periodic)
         self.n_wall, self.n_fixed = self.walls.n, self.boundary.n
-        # every rank keeps all walls for the forces; rank 0 has them in the swarm
+        # every rank keeps all walls and boundary nodes for the forces; rank 0
+        # has them in the swarm
         self.n_wall_swarm = self.n_wall if self.layout.rank == 0 else 0
+        self.n_fixed_swarm = self.n_fixed if self.layout.rank == 0 else 0
         fpos, fden = init.position, init.density
         self.particles = run_swarm(comm, case, cfg.dim, fpos, fden, init.source_mass,
-                                   self.table, self.n_wall_swarm, self.boundary)
+                                   self.table, self.n_wall_swarm, self.boundary,
+                                   self.n_fixed_swarm)
         if restart_from is not None:
             self.particles.set("mass", self.table.mass, where=slice(0, len(rows)))
         self.domain = domain_box(case)
@@ -135,8 +138,10 @@ class Simulation:
         if self.boundary.n:      # the boundary nodes' initial values
             x0, v0, rho0 = (np.array(a) for a in self.unpack(self.Y))
             nodes = self.layout.extend(x0, v0, rho0, self.table, self.n_fluid_global)
-            self.boundary.update_mirror(self.evaluator.approx, self.evaluator.approx.wrap(x0),
-                                        nodes.mass / rho0, rho0, nodes.rho0, nodes.kappa)
+            self.boundary.update_mirror(self.evaluator.approx,
+                                        self.evaluator.approx.wrap(nodes.x),
+                                        nodes.mass / nodes.rho, nodes.rho, nodes.rho0,
+                                        nodes.kappa)
         # a quadrature with its own moving points builds them here and is
         # told of every step (see gsph/quadrature.py, "hooks")
         if hasattr(self.quadrature, "setup"):
