@@ -92,9 +92,6 @@ CAPABILITIES = [
      lambda c, o, r: f"mpiexec -n {r}: -gsph_quadrature {o['quadrature']} keeps "
                      f"quadrature points of their own that do not migrate yet; use "
                      f"-gsph_quadrature nodal, or run on one rank"),
-    (lambda c, o, r: r > 1 and any(b is not None for b in c.periodic),
-     lambda c, o, r: f"mpiexec -n {r}: case {c.name} is periodic; image points cross "
-                     f"no ranks yet, or run on one rank"),
     (lambda c, o, r: r > 1 and bool(o.get("probes", "").strip()),
      lambda c, o, r: f"mpiexec -n {r}: -gsph_probes are not distributed yet (a "
                      f"point's support may cross ranks), or run on one rank"),

@@ -52,6 +52,11 @@ class Layout:
         self.plan_valid = False      # the ghosts of the last exchange still apply
         self.n_migrations = 0
 
+    def set_periodic(self, periodic) -> None:
+        """Ghosts across the periodic sides of x (gsph/parallel.py)."""
+        if self.dd is not None and periodic is not None:
+            self.dd.period = float(periodic.L[0])
+
     @property
     def parallel(self) -> bool:
         return self.dd is not None

@@ -20,6 +20,12 @@ Decisions (documented in docs/mpi.md):
 - **Walls**: the wall particles are few (O(N^(1/2)) in 2D) and move only
   by prescription; every rank keeps all of them for the boundary forces,
   and rank 0 owns them in the swarm (and the output).
+- **Periodic x**: the slabs cut the periodic box (positions wrapped into
+  it after every step); the first and the last slab are neighbours, so the
+  ghost test measures the distance across the periodic sides too, and each
+  rank's image points (gsph/periodic.py) are made from its particles and
+  ghosts together, as on one rank from all particles.  Periodic y needs
+  nothing: the slabs span y whole.
 - **Boundary nodes** (``-gsph_wall_nodes noslip|freeslip``): like the
   walls, all of them on every rank (O(N^(1/2)) too; rank 0 owns them in
   the swarm).  A mirror node's parameters come from the fluid around its
@@ -50,6 +56,7 @@ class Decomposition:
         self.cuts = np.array([-np.inf, np.inf])
         self.plan: list[np.ndarray] | None = None     # send indices per rank
         self.extents: np.ndarray | None = None   # every rank's (min x, max x)
+        self.period = 0.0        # the periodic length along x (0: none)
         self.counts_recv: np.ndarray | None = None
         self.n_rebalances = 0
 
@@ -100,8 +107,7 @@ class Decomposition:
             if q == self.rank or not len(x) or ext[q, 0] > ext[q, 1]:
                 plan.append(np.zeros(0, dtype=np.int64))
                 continue
-            sel = (x[:, 0] >= ext[q, 0] - self.halo) & (x[:, 0] <= ext[q, 1] + self.halo)
-            plan.append(np.flatnonzero(sel))
+            plan.append(np.flatnonzero(self._within(x[:, 0], ext[q], self.halo)))
         self.plan = plan
         send = np.array([len(p) for p in plan], dtype=np.int64)
         self.counts_recv = np.array(self.mpi.alltoall(send.tolist()), dtype=np.int64)
@@ -145,9 +151,19 @@ class Decomposition:
         owner = np.full(len(xs), -1)
         for q in range(self.size - 1, -1, -1):       # the lowest rank wins
             if ext[q, 0] <= ext[q, 1]:
-                owner[(xs >= ext[q, 0] - w) & (xs <= ext[q, 1] + w)] = q
+                owner[self._within(xs, ext[q], w)] = q
         owner[owner < 0] = 0
         return owner == self.rank
+
+    def _within(self, xs: np.ndarray, ext, w: float) -> np.ndarray:
+        """Which of the x-coordinates ``xs`` lie within ``w`` of the extent
+        ``ext`` = (min, max), across the periodic sides too (a slab at one
+        end of a periodic box neighbours the one at the other end)."""
+        near = (xs >= ext[0] - w) & (xs <= ext[1] + w)
+        if self.period > 0:
+            for s in (-self.period, self.period):
+                near |= (xs + s >= ext[0] - w) & (xs + s <= ext[1] + w)
+        return near
 
     # ---------------------------------------------------------------- blocks
     def offset(self, n_local: int) -> int:

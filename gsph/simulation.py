@@ -88,6 +88,7 @@ class Simulation:
             restart.check_against(restart_from, case, nf0)
         periodic = (Periodic(case.periodic, cfg.cutoff)
                     if any(b is not None for b in case.periodic) else None)
+        self.layout.set_periodic(periodic)
         self.boundary = make_boundary_nodes(case, cfg, case.gravity, periodic, self.layout)
         self.walls = WallSet(case, cfg, opts, periodic)
         self.n_wall, self.n_fixed = self.walls.n, self.boundary.n
