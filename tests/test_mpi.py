@@ -72,6 +72,35 @@ CONFIGS = {
     "drop_lumped": ("-gsph_case", "elliptical_drop", "-ts_max_steps", "40"),
     "drop_consistent": ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.05",
                         "-gsph_mass", "consistent", "-ts_max_steps", "40"),
+    # boundary nodes (free slip, the tank's default): the mirror points
+    # evaluated on one rank each and shared (measured 2026-12-15: 2.6e-13)
+    "hydrostatic_lumped": ("-gsph_case", "hydrostatic", "-ts_max_time", "0.02"),
+    "hydrostatic_consistent": ("-gsph_case", "hydrostatic", "-gsph_mass", "consistent",
+                               "-ts_max_time", "0.02"),
+    # the drop's (99) with boundary nodes and v^0 != 0, through the impact
+    "drop_impact_lumped": ("-gsph_case", "drop_impact", "-gsph_resolution", "0.5",
+                           "-ts_max_time", "0.004"),
+    "drop_impact_consistent": ("-gsph_case", "drop_impact", "-gsph_resolution", "0.5",
+                               "-gsph_mass", "consistent", "-ts_max_time", "0.002"),
+    # no-slip nodes with a moving lid, particles changing ranks under the
+    # leapfrog: its drift after a migration sees the new node set
+    "cavity_leapfrog": ("-gsph_case", "cavity", "-gsph_cavity_nx", "16",
+                        "-gsph_scheme", "leapfrog", "-ts_max_time", "1.0"),
+    "cavity_leapfrog_consistent": ("-gsph_case", "cavity", "-gsph_cavity_nx", "16",
+                                   "-gsph_scheme", "leapfrog", "-gsph_mass", "consistent",
+                                   "-ts_max_time", "0.5"),
+    # periodic in x (the slabs' direction): ghosts across the periodic
+    # sides, the first and last slab neighbours; free-slip nodes under the
+    # bottom, their mirror points near the sides evaluated across them
+    "standing_wave": ("-gsph_case", "standing_wave", "-ts_max_time", "0.05"),
+    "standing_wave_consistent": ("-gsph_case", "standing_wave", "-gsph_mass", "consistent",
+                                 "-ts_max_time", "0.03"),
+    # periodic in x and y, particles crossing the cuts and the periodic sides.
+    # Without the shift: on the initial lattice it amplifies round-off
+    # itself (measured 2026-12-15, one rank against one rank with U changed
+    # by 1e-15: 2.3e-9 relative in v at 0.2 s; two ranks: 1.3e-9)
+    "taylor_green": ("-gsph_case", "taylor_green", "-gsph_taylor_green_nx", "20",
+                     "-gsph_shift", "0", "-ts_max_time", "0.2"),
 }
 
 
@@ -90,8 +119,13 @@ def test_two_ranks_equal_one_rank(tmp_path, name):
     if "consistent" in name:
         solver = name.split("consistent")[1].lstrip("_") or "iterated"
         assert s["mass_solver"] == s1["mass_solver"] == solver
-    if name == "gate_leapfrog":
+    if name == "taylor_green":
+        assert s["migrations"] > 0, s["migrations"]
+    if name == "gate_leapfrog" or name.startswith("cavity"):
         assert s["scheme"] == "leapfrog" and s["migrations"] > 0, s["migrations"]
+    if name.startswith(("hydrostatic", "drop_impact", "cavity", "standing_wave")):
+        assert s["n_fixed"] == s1["n_fixed"] > 0
+        assert s["mass_drift"] == pytest.approx(s1["mass_drift"], abs=1e-13)
     if name == "dam_break_lumped":      # particles did change ranks
         # docs/mpi.md: ~50 migrations and a rebalance (measured 2026-12-15:
         # 52 migrations, 2 cuts: the initial one and one rebalance)
@@ -175,8 +209,6 @@ def test_imbalance_threshold_sets_the_rebalances(tmp_path):
 
 
 @pytest.mark.parametrize("args, why", [
-    (("-gsph_case", "taylor_green"), "periodic"),
-    (("-gsph_case", "hydrostatic"), "boundary nodes"),
     (("-gsph_case", "elliptical_drop", "-gsph_quadrature", "stress_points"), "quadrature"),
 ])
 def test_what_is_not_distributed_is_refused(tmp_path, args, why):
