@@ -2,7 +2,7 @@
 particle, matched by global id, has the position, velocity parameters,
 interpolated velocity and density of the one-rank run within 1e-10
 relative, for lumped and consistent mass, through ~50 migrations and a
-rebalance (counted); a threshold near 1 rebalances more; the output file
+rebalance (counted), with boundary nodes and with periodic sides; a threshold near 1 rebalances more; the output file
 is the serial one; restarts work across rank counts (a 1-rank file on 2
 ranks too); what is not distributed yet is refused with a clear message."""
 import glob
@@ -73,7 +73,8 @@ CONFIGS = {
     "drop_consistent": ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.05",
                         "-gsph_mass", "consistent", "-ts_max_steps", "40"),
     # boundary nodes (free slip, the tank's default): the mirror points
-    # evaluated on one rank each and shared (measured 2026-12-15: 2.6e-13)
+    # evaluated on one rank each and shared (measured 2026-12-15: 6.7e-13,
+    # consistent 9.0e-13)
     "hydrostatic_lumped": ("-gsph_case", "hydrostatic", "-ts_max_time", "0.02"),
     "hydrostatic_consistent": ("-gsph_case", "hydrostatic", "-gsph_mass", "consistent",
                                "-ts_max_time", "0.02"),
