@@ -31,9 +31,8 @@ def initial_velocity_parameters(vhat0, nodes, evaluator, layout, init_solve: boo
     b = evaluator.boundary
     if b.n:     # prescribed parameters of the boundary nodes to the RHS
         # (mirror nodes: the mirror of v^0 itself stands in for the mirror
-        # of the unknown parameters)
-        # (the ghosts' v^0 along the layout's plan: the mirror points and the
-        # owned rows' functions see them)
+        # of the unknown parameters; on several ranks with the ghosts' v^0,
+        # which the mirror points and the owned rows' functions see)
         v_all = layout.with_ghosts(vhat0)
         b.update_mirror(evaluator.approx, nodes.x, nodes.mass / nodes.rho, nodes.rho,
                         nodes.rho0, nodes.kappa, v_all)
