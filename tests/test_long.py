@@ -100,13 +100,15 @@ def test_dam_break(tmp_path):
     s = run_case("dam_break", tmp_path)
     ends(s, 0.3)
     assert s["wall_crossings"] == 0
-    assert s["shape"] == "mls" and s["mls_fallback_fraction"] < 0.02   # 0.1-0.7 %
+    assert s["shape"] == "mls" and s["mls_fallback_fraction"] < 0.02   # 0-0.7 %
+    assert s["scheme"] == "leapfrog"
     # the front leads the experiment, whose gate took time to lift: by at
-    # most 0.48 a with the defaults (Shepard functions: 0.51 a; 2026-12-15)
-    assert front_error(tmp_path, s["a"]) < 0.6
-    # a clean pressure field: 0.09 rho0 g H0 measured (1.6 with Shepard
+    # most 0.480 a with the defaults (the predictor-corrector 0.482 a,
+    # Shepard functions 0.51 a; 2026-12-15)
+    assert front_error(tmp_path, s["a"]) < 0.5
+    # a clean pressure field: 0.096 rho0 g H0 measured (1.6 with Shepard
     # functions, 2.1-4.0 with linear MLS before the density diffusion)
-    assert pressure_noise(tmp_path, s["a"]) < 0.3
+    assert pressure_noise(tmp_path, s["a"]) < 0.12
 
 
 def test_elliptical_drop(tmp_path):
@@ -239,13 +241,14 @@ CONSISTENT = ("-gsph_mass", "consistent")
 
 def test_dam_break_consistent(tmp_path):
     """-gsph_mass consistent alone (the iterated solve, k = 2, half the
-    lumped time step): to 0.3 s, front within 0.54 a of the experiment and
-    pressure noise 0.096 rho0 g H0 (2026-12-15; lumped 0.48 a and 0.09)."""
+    lumped time step): to 0.3 s, front within 0.537 a of the experiment and
+    pressure noise 0.093 rho0 g H0 (2026-12-15, the leapfrog; lumped 0.480 a
+    and 0.096)."""
     s = run_case("dam_break", tmp_path, extra=CONSISTENT)
     ends(s, 0.3)
     assert s["mass_solver"] == "iterated" and s["wall_crossings"] == 0
-    assert front_error(tmp_path, s["a"]) < 0.65
-    assert pressure_noise(tmp_path, s["a"]) < 0.3
+    assert front_error(tmp_path, s["a"]) < 0.56
+    assert pressure_noise(tmp_path, s["a"]) < 0.12
 
 
 def test_elliptical_drop_consistent(tmp_path):
