@@ -1,5 +1,6 @@
 """The general dam break: -gsph_dam_break_height sets the column's height
-(default 2a), front.csv records the water height at the left wall."""
+(default 2a), front.csv records the water height at the left wall, probes on a wall
+record the impact."""
 import json
 
 import numpy as np
@@ -32,3 +33,33 @@ def test_the_tank_must_hold_the_column(tmp_path, capfd):
     code, err = run_driver_in_process([*QUIET, "-gsph_dam_break_height", str(5 * A),
                                        "-gsph_output_dir", str(tmp_path / "o")], capfd)
     assert code == 2 and "-gsph_dam_break_height" in err, err
+
+
+def test_a_taller_column_hits_the_right_wall_probe(tmp_path, capfd):
+    """A 0.15 m column (2.6 a) to 0.3 s with two probes on the right wall, a
+    quarter spacing inside the outer column of particles: the lower one is
+    empty until the front comes within a support (2h) of it, then records
+    the impact (measured 2026-12-15, nx 10: fluid from t = 0.2862 s, when
+    front.csv puts the front 2h from it at 0.2860 s; peak 14.4 kPa = 9.8
+    rho0 g H), the upper one (0.03 m) is reached later."""
+    dx = A / 10
+    x = 8 * A - max(0.5, 0.7 * 1.3) * dx - 0.25 * dx
+    code, err = run_driver_in_process([*QUIET, "-gsph_dam_break_height", "0.15",
+                                       "-gsph_probes", f"{x},{0.91 * dx + dx};{x},0.03",
+                                       "-gsph_output_dir", str(tmp_path)], capfd)
+    assert code == 0, err
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert abs(s["final_time"] - 0.3) < 1e-12 and s["wall_crossings"] == 0
+    assert s["height"] == 0.15
+    with open(tmp_path / "probes.csv") as f:
+        assert f.readline().strip() == "t,p_0,u_0,v_0,p_1,u_1,v_1"
+    p = np.genfromtxt(tmp_path / "probes.csv", delimiter=",", names=True)
+    front = np.genfromtxt(tmp_path / "front.csv", delimiter=",", names=True)
+    wet = ~np.isnan(p["p_0"])
+    t_wet = p["t"][wet][0]
+    t_reach = front["t"][np.argmax(front["x_front"] >= x - 2 * 1.3 * dx)]
+    assert abs(t_wet - t_reach) < 0.002, (t_wet, t_reach)
+    assert np.all(np.isnan(p["p_0"][p["t"] < t_reach - 0.002]))
+    assert np.nanmax(p["p_0"]) > 3 * 1000 * 9.81 * 0.15        # the impact
+    wet1 = ~np.isnan(p["p_1"])
+    assert wet1.any() and p["t"][wet1][0] > t_wet
