@@ -45,6 +45,26 @@ def _cubic_1d(u, h):
 
 
 @numba.njit(inline="always", cache=True)
+def radial(kid, q, h, sig):
+    """The radial kernels' ``(W, dW/dr)`` at ``q = r/h < 2``, ``sig`` the
+    normalisation of the dimension (:func:`kernel`, :func:`gsph.kernels3d.kernel3`)."""
+    if kid == CUBIC:
+        if q < 1.0:
+            w = sig * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+            dwdr = sig / h * (-3.0 * q + 2.25 * q * q)
+        else:
+            t = 2.0 - q
+            w = sig * 0.25 * t * t * t
+            dwdr = -sig / h * 0.75 * t * t
+    else:  # WENDLAND2
+        t = 1.0 - 0.5 * q
+        t3 = t * t * t
+        w = sig * t3 * t * (2.0 * q + 1.0)
+        dwdr = -5.0 * q * sig * t3 / h
+    return w, dwdr
+
+
+@numba.njit(inline="always", cache=True)
 def kernel(kid, dx, dy, h):
     """Return ``(W, dW/dx, dW/dy)`` at ``(dx, dy) = x - x_j``."""
     if kid == CUBIC_TENSOR:
@@ -55,21 +75,9 @@ def kernel(kid, dx, dy, h):
     q = r / h
     if q >= 2.0:
         return 0.0, 0.0, 0.0
-    if kid == CUBIC:
-        sig = 10.0 / (7.0 * math.pi * h * h)
-        if q < 1.0:
-            w = sig * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
-            dwdr = sig / h * (-3.0 * q + 2.25 * q * q)
-        else:
-            t = 2.0 - q
-            w = sig * 0.25 * t * t * t
-            dwdr = -sig / h * 0.75 * t * t
-    else:  # WENDLAND2
-        sig = 7.0 / (4.0 * math.pi * h * h)
-        t = 1.0 - 0.5 * q
-        t3 = t * t * t
-        w = sig * t3 * t * (2.0 * q + 1.0)
-        dwdr = -5.0 * q * sig * t3 / h
+    sig = (10.0 / (7.0 * math.pi * h * h) if kid == CUBIC
+           else 7.0 / (4.0 * math.pi * h * h))      # WENDLAND2
+    w, dwdr = radial(kid, q, h, sig)
     if r > 1e-300:
         return w, dwdr * dx / r, dwdr * dy / r
     return w, 0.0, 0.0

@@ -23,7 +23,7 @@ import math
 import numba
 import numpy as np
 
-from .kernels import CUBIC, CUBIC_TENSOR, _cubic_1d
+from .kernels import CUBIC, CUBIC_TENSOR, _cubic_1d, radial
 
 
 @numba.njit(inline="always", cache=True)
@@ -38,21 +38,9 @@ def kernel3(kid, dx, dy, dz, h):
     q = r / h
     if q >= 2.0:
         return 0.0, 0.0, 0.0, 0.0
-    if kid == CUBIC:
-        sig = 1.0 / (math.pi * h * h * h)
-        if q < 1.0:
-            w = sig * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
-            dwdr = sig / h * (-3.0 * q + 2.25 * q * q)
-        else:
-            t = 2.0 - q
-            w = sig * 0.25 * t * t * t
-            dwdr = -sig / h * 0.75 * t * t
-    else:  # WENDLAND2
-        sig = 21.0 / (16.0 * math.pi * h * h * h)
-        t = 1.0 - 0.5 * q
-        t3 = t * t * t
-        w = sig * t3 * t * (2.0 * q + 1.0)
-        dwdr = -5.0 * q * sig * t3 / h
+    sig = (1.0 / (math.pi * h * h * h) if kid == CUBIC
+           else 21.0 / (16.0 * math.pi * h * h * h))      # WENDLAND2
+    w, dwdr = radial(kid, q, h, sig)
     if r > 1e-300:
         ir = 1.0 / r
         return w, dwdr * dx * ir, dwdr * dy * ir, dwdr * dz * ir
