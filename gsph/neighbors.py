@@ -16,16 +16,24 @@ import numpy as np
 def _bin(xs, lo0, lo1, cell, ncx, ncy):
     n = xs.shape[0]
     ncell = ncx * ncy
-    counts = np.zeros(ncell + 1, dtype=np.int64)
     cid = np.empty(n, dtype=np.int64)
     for j in range(n):
         cx = int((xs[j, 0] - lo0) / cell)
         cy = int((xs[j, 1] - lo1) / cell)
         cx = min(max(cx, 0), ncx - 1)
         cy = min(max(cy, 0), ncy - 1)
-        c = cx * ncy + cy
-        cid[j] = c
-        counts[c + 1] += 1
+        cid[j] = cx * ncy + cy
+    return cell_order(cid, ncell)
+
+
+@numba.njit(cache=True)
+def cell_order(cid, ncell):
+    """Counting sort of the nodes by their cell ids ``cid``: the cell starts
+    (``ncell + 1``) and the nodes in cell order (any dimension)."""
+    n = cid.shape[0]
+    counts = np.zeros(ncell + 1, dtype=np.int64)
+    for j in range(n):
+        counts[cid[j] + 1] += 1
     for c in range(ncell):
         counts[c + 1] += counts[c]
     fill = counts[:-1].copy()
@@ -38,15 +46,16 @@ def _bin(xs, lo0, lo1, cell, ncx, ncy):
 
 
 @numba.njit(cache=True)
-def _box(x):
-    """Component-wise min and max of the points ``x`` (n, 2) in one pass
+def bounding_box(x):
+    """Component-wise min and max of the points ``x`` (n, d) in one pass
     (numpy's ``min(axis=0)`` and ``max(axis=0)`` on an (n, 2) array took
     about 7 ms of the 30 ms search at 1.5 10^5 points)."""
+    d = x.shape[1]
     lo = x[0].copy()
     hi = x[0].copy()
-    nan = np.zeros(2, dtype=np.bool_)
+    nan = np.zeros(d, dtype=np.bool_)
     for i in range(x.shape[0]):
-        for c in range(2):
+        for c in range(d):
             v = x[i, c]
             if v < lo[c]:
                 lo[c] = v
@@ -54,7 +63,7 @@ def _box(x):
                 hi[c] = v
             elif v != v:
                 nan[c] = True
-    for c in range(2):      # as numpy: a NaN makes its component NaN
+    for c in range(d):      # as numpy: a NaN makes its component NaN
         if nan[c]:
             lo[c] = np.nan
             hi[c] = np.nan
@@ -165,7 +174,7 @@ def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
     # tank against the fluid in a corner, or against one rank's slab,
     # would otherwise make a grid of millions of empty cells)
     same = xq is xs     # the particles' own lists: every node is near
-    qmin, qmax = _box(xq)
+    qmin, qmax = bounding_box(xq)
     qlo = qmin - cutoff
     qhi = qmax + cutoff
     near = None if same else ((xs[:, 0] >= qlo[0]) & (xs[:, 0] <= qhi[0]) &
@@ -180,7 +189,7 @@ def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
     # searched 5 x 5, tests fewer candidates but measured 1.7x slower)
     R = 1
     cell = cutoff / R
-    smin, smax = (qmin, qmax) if same else _box(xs)
+    smin, smax = (qmin, qmax) if same else bounding_box(xs)
     lo = smin - 1e-9 * cutoff
     hi = smax
     ncx = max(1, int((hi[0] - lo[0]) / cell) + 1)

@@ -17,13 +17,16 @@ Separate compiled loops rather than a dimension argument to the 2D ones:
 the 2D search is tuned to the last copy (its docstrings give the
 measurements), and a loop over a run-time number of coordinates would put
 an inner loop, and its bound checks, where the 2D code has two scalar
-differences.  :func:`gsph.neighbors.sort_rows` and
-:func:`gsph.neighbors.max_abs_difference` are dimension-free and shared.
+differences.  The dimension-free parts are shared with
+:mod:`gsph.neighbors`: the counting sort by cell (``cell_order``), the
+bounding box (``bounding_box``), ``sort_rows`` and ``max_abs_difference``.
 """
 from __future__ import annotations
 
 import numba
 import numpy as np
+
+from .neighbors import bounding_box, cell_order
 
 #: First guess of neighbours per point: the 74 of a ball of radius 2.6 dx
 #: (h = 1.3 dx) on a cubic lattice, plus a margin.
@@ -36,47 +39,13 @@ def _bin3(xs, lo0, lo1, lo2, cell, ncx, ncy, ncz):
     the cell starts (``ncell + 1``) and the nodes in cell order."""
     n = xs.shape[0]
     ncell = ncx * ncy * ncz
-    counts = np.zeros(ncell + 1, dtype=np.int64)
     cid = np.empty(n, dtype=np.int64)
     for j in range(n):
         cx = min(max(int((xs[j, 0] - lo0) / cell), 0), ncx - 1)
         cy = min(max(int((xs[j, 1] - lo1) / cell), 0), ncy - 1)
         cz = min(max(int((xs[j, 2] - lo2) / cell), 0), ncz - 1)
-        c = (cx * ncy + cy) * ncz + cz
-        cid[j] = c
-        counts[c + 1] += 1
-    for c in range(ncell):
-        counts[c + 1] += counts[c]
-    fill = counts[:-1].copy()
-    order = np.empty(n, dtype=np.int64)
-    for j in range(n):
-        c = cid[j]
-        order[fill[c]] = j
-        fill[c] += 1
-    return counts, order
-
-
-@numba.njit(cache=True)
-def _box3(x):
-    """Component-wise min and max of the points ``x`` (n, 3) in one pass;
-    a NaN makes its component NaN (as numpy's)."""
-    lo = x[0].copy()
-    hi = x[0].copy()
-    nan = np.zeros(3, dtype=np.bool_)
-    for i in range(x.shape[0]):
-        for c in range(3):
-            v = x[i, c]
-            if v < lo[c]:
-                lo[c] = v
-            elif v > hi[c]:
-                hi[c] = v
-            elif v != v:
-                nan[c] = True
-    for c in range(3):
-        if nan[c]:
-            lo[c] = np.nan
-            hi[c] = np.nan
-    return lo, hi
+        cid[j] = (cx * ncy + cy) * ncz + cz
+    return cell_order(cid, ncell)
 
 
 @numba.njit(cache=True)
@@ -148,7 +117,7 @@ def neighbor_lists3(xq: np.ndarray, xs: np.ndarray, cutoff: float,
     # the cell grid spans only the nodes near the query points' box (as in 2D:
     # far walls would otherwise make a grid of empty cells, cubed here)
     same = xq is xs
-    qmin, qmax = _box3(xq)
+    qmin, qmax = bounding_box(xq)
     if not same:
         near = np.all((xs >= qmin - cutoff) & (xs <= qmax + cutoff), axis=1)
         if not near.all():
@@ -157,7 +126,7 @@ def neighbor_lists3(xq: np.ndarray, xs: np.ndarray, cutoff: float,
                 return np.zeros(xq.shape[0] + 1, dtype=np.int32), np.zeros(0, np.int32)
             ip, ind = neighbor_lists3(xq, xs[keep], cutoff, box)
             return ip, keep[ind].astype(np.int32)
-    smin, smax = (qmin, qmax) if same else _box3(xs)
+    smin, smax = (qmin, qmax) if same else bounding_box(xs)
     lo = smin - 1e-9 * cutoff
     nc = [max(1, int((smax[c] - lo[c]) / cutoff) + 1) for c in range(3)]
     start, order = _bin3(xs, lo[0], lo[1], lo[2], cutoff, nc[0], nc[1], nc[2])
