@@ -38,7 +38,7 @@ from solvers.study_matrix import declare, plan
 from solvers.study_report import (COST_PLOT, PLOTS, markdown, resolution_warnings,
                                   write_results)
 from solvers.run import prepare_dir
-from solvers.study_runner import all_rejected, driver_options, execute
+from solvers.study_runner import driver_options, execute, stop_status
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -72,14 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"gsph-study: results in {os.path.abspath(out_dir)} (study.csv, "
           f"study.md, {', '.join(p[0] for p in PLOTS)}, {COST_PLOT}; one "
           f"directory per configuration)")
-    if signum:
-        return 128 + signum
-    bad = all_rejected(runs)
-    if bad is not None:
-        print(f"gsph-study: error: every configuration rejected its options, e.g. "
-              f"{bad.name}: {bad.row['cause']}", file=sys.stderr)
-        return 2
-    return 0
+    status = stop_status(runs, signum, "gsph-study", "configuration")
+    return 0 if status is None else status
 
 
 if __name__ == "__main__":

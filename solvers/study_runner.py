@@ -48,6 +48,20 @@ def all_rejected(runs: list[Run]) -> Run | None:
     return done[0] if done and all(r.row["exit_status"] == 2 for r in done) else None
 
 
+def stop_status(runs: list[Run], signum: int, prog: str, what: str) -> int | None:
+    """The driver's exit status where its runs did not all get their chance:
+    128 + the signal that stopped them, or 2 with its one-line error where
+    every finished run (a ``what``) rejected its options; None otherwise."""
+    if signum:
+        return 128 + signum
+    bad = all_rejected(runs)
+    if bad is not None:
+        print(f"{prog}: error: every {what} rejected its options, e.g. "
+              f"{bad.name}: {bad.row['cause']}", file=sys.stderr)
+        return 2
+    return None
+
+
 def execute(runs: list[Run], passed: list[str], jobs: int, prog: str = "gsph-study") -> int:
     """Run every configuration, ``jobs`` at once; fills each ``Run.row``.
     Returns the number of a SIGINT/SIGTERM that stopped the study, else 0.

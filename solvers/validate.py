@@ -37,7 +37,7 @@ import time
 
 from solvers.study_matrix import Run, _comma_list, _split_options
 from solvers.run import prepare_dir
-from solvers.study_runner import (COLUMNS, all_rejected, driver_options, execute,
+from solvers.study_runner import (COLUMNS, driver_options, execute, stop_status,
                                   gsph_command, result)
 from solvers.validate_report import CaseResult, Outcome, write
 from solvers.validate_set import LEVELS, SET, Entry, read_summary
@@ -220,13 +220,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f.read().split("\nThe runs")[0].rstrip())
     print(f"gsph-validate: report in {os.path.abspath(out_dir)} (validation.md, "
           f"validation.csv{''.join(', ' + f for f in figures)}; one directory per run)")
-    if signum:
-        return 128 + signum
-    bad = all_rejected(runs)
-    if bad is not None:
-        print(f"gsph-validate: error: every run rejected its options, e.g. "
-              f"{bad.name}: {bad.row['cause']}", file=sys.stderr)
-        return 2
+    status = stop_status(runs, signum, "gsph-validate", "run")
+    if status is not None:
+        return status
     failed = [o for res in results for o in [res.main, *res.convergence] if not o.ok]
     return 1 if failed else 0
 
