@@ -209,7 +209,7 @@ def frame_density_range(out):
 def test_drop_impact(tmp_path):
     s = run_case("drop_impact", tmp_path)
     ends(s, 0.05)
-    # the drop opens a crater below the pool's surface (bottom 0.0297 m under
+    # the drop opens a crater below the pool's surface (bottom 0.0295 m under
     # the surface at 0.0504 m, 2026-12-15; 0.0313 m with Shepard functions)
     assert s["crater_bottom"] < s["pool_surface_initial"] - 0.01
     lo, hi = frame_density_range(tmp_path)
