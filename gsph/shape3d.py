@@ -42,7 +42,7 @@ import numba
 import numpy as np
 
 from .kernels3d import kernel3
-from .shape import MLS, SHAPES, SHEPARD, SPH, WEIGHT_RKPM, WEIGHTS
+from .shape import MLS, SHAPES, SHEPARD, SPH, WEIGHT_RKPM, WEIGHTS, _column_filter
 
 
 @dataclass
@@ -55,10 +55,25 @@ class ShapeFunctions3:
     dNy: np.ndarray | None
     dNz: np.ndarray | None
     fallback: np.ndarray  # (nq,) int8: 1 where MLS fell back to Shepard
+    #: (density, velocity) of the fixed boundary nodes that follow the
+    #: particles as columns n.. (None: no fixed nodes)
+    fixed: tuple | None = None
 
     @property
     def n_points(self) -> int:
         return self.indptr.shape[0] - 1
+
+    def fluid_columns(self, n: int) -> "ShapeFunctions3":
+        """The same functions restricted to the columns ``j < n`` (the fluid
+        particles; columns ``>= n`` are fixed boundary nodes)."""
+        if self.indices.size == 0 or int(self.indices.max()) < n:
+            return self
+        ip, keep = _column_filter(self.indptr, self.indices, n)
+        grad = self.dNx is not None
+        return ShapeFunctions3(ip, self.indices[keep], self.N[keep],
+                               self.dNx[keep] if grad else None,
+                               self.dNy[keep] if grad else None,
+                               self.dNz[keep] if grad else None, self.fallback)
 
 
 @numba.njit(inline="always", fastmath=True)
