@@ -1,0 +1,267 @@
+"""The stabilising terms in 3D: delta-SPH density diffusion and the
+Fickian particle shift.
+
+The physics and its identities are those of :mod:`gsph.diffusion` (the
+renormalised term of Antuono et al. with the hydrostatic part subtracted)
+and :mod:`gsph.shifting` (Sun et al.'s shift, its surface and wall rules);
+this module holds their compiled kernels with a third coordinate, on the
+CSR structure of :class:`gsph.shape3d.ShapeFunctions3` and the kernels of
+:func:`gsph.kernels3d.kernel3`.  There are no periodic images in 3D, so
+``x_j - x_i`` is the plain difference.  In 3D the bulk value of
+``div r = tr(B)`` is 3, so the surface measure is ``tr(B)/3``.
+
+Kernels of their own rather than a dimension argument of the 2D ones: the
+2D loops are inlined and cached against their files, and a third
+component there would cost them work they never use.
+:func:`transport_acceleration` is the one piece written for both
+dimensions, as it is a small numpy product.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .kernels3d import kernel3
+from .shifting import CLOSE
+
+
+@numba.njit(inline="always", fastmath=True)
+def _hydrostatic_difference3(s_i, s_j, gx, gy, gz, d0, d1, d2):
+    # rho^H_j - rho^H_i, the pair's mean slope: antisymmetric
+    # (gsph.pointwise.hydrostatic_difference)
+    return 0.5 * (s_i + s_j) * (gx * d0 + gy * d1 + gz * d2)
+
+
+@numba.njit(cache=True, fastmath=True)
+def _gradients3(indptr, indices, dNx, dNy, dNz, x, rho, rho0, slope, gx, gy, gz, n_fluid):
+    n = indptr.shape[0] - 1
+    G = np.zeros((n, 3))
+    for k in range(n):
+        rk = rho[k]
+        g0 = g1 = g2 = 0.0
+        for p in range(indptr[k], indptr[k + 1]):
+            j = indices[p]
+            if j >= n_fluid or rho0[j] != rho0[k]:
+                continue
+            d0 = x[j, 0] - x[k, 0]
+            d1 = x[j, 1] - x[k, 1]
+            d2 = x[j, 2] - x[k, 2]
+            dr = rho[j] - rk - _hydrostatic_difference3(slope[k], slope[j], gx, gy, gz,
+                                                        d0, d1, d2)
+            g0 += dr * dNx[p]
+            g1 += dr * dNy[p]
+            g2 += dr * dNz[p]
+        G[k, 0] = g0
+        G[k, 1] = g1
+        G[k, 2] = g2
+    return G
+
+
+def density_gradients3(sf, x, rho, rho0, slope, gravity):
+    """``G_k = sum_j (rho_j - rho_k - rho^H_jk) grad N_j(x_k)`` at every row
+    of the particle shape functions ``sf`` (stored gradients), over the
+    fluid columns ``j < len(rho)`` of ``k``'s own fluid: the 3D
+    :func:`gsph.pointwise.density_gradient`, exact for a linear field where
+    MLS did not fall back."""
+    return _gradients3(sf.indptr, sf.indices, sf.dNx, sf.dNy, sf.dNz,
+                       np.ascontiguousarray(x), rho, rho0, slope, float(gravity[0]),
+                       float(gravity[1]), float(gravity[2]), len(rho))
+
+
+@numba.njit(cache=True, fastmath=True)
+def _diffusion3(indptr, indices, x, rho, vol, rho0, slope, gx, gy, gz, G, n_rows,
+                n_fluid, h, kid, coef):
+    D = np.zeros(n_rows)
+    for i in range(n_rows):
+        ri = rho[i]
+        s = 0.0
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            if j >= n_fluid or j == i or rho0[j] != rho0[i]:
+                continue
+            d0 = x[j, 0] - x[i, 0]
+            d1 = x[j, 1] - x[i, 1]
+            d2 = x[j, 2] - x[i, 2]
+            r2 = d0 * d0 + d1 * d1 + d2 * d2
+            if r2 <= 0.0:
+                continue
+            _, wx, wy, wz = kernel3(kid, -d0, -d1, -d2, h)     # grad_i W(x_i - x_j)
+            dr = rho[j] - ri - _hydrostatic_difference3(slope[i], slope[j], gx, gy, gz,
+                                                        d0, d1, d2)
+            c = 2.0 * dr / r2
+            p0 = c * d0 - (G[i, 0] + G[j, 0])
+            p1 = c * d1 - (G[i, 1] + G[j, 1])
+            p2 = c * d2 - (G[i, 2] + G[j, 2])
+            s += (p0 * wx + p1 * wy + p2 * wz) * vol[j]
+        D[i] = coef * s
+    return D
+
+
+def density_diffusion3(sf, x, rho, vol, rho0, slope, gravity, G, n_rows, h, kernel_id,
+                       delta, c0):
+    """``D_i`` of :mod:`gsph.diffusion` in 3D for the first ``n_rows`` rows
+    of the particle shape functions ``sf`` (its CSR gives the pairs;
+    columns at or beyond ``len(rho)`` are boundary nodes and are skipped)."""
+    return _diffusion3(sf.indptr, sf.indices, np.ascontiguousarray(x), rho, vol, rho0,
+                       slope, float(gravity[0]), float(gravity[1]), float(gravity[2]),
+                       np.ascontiguousarray(G), int(n_rows), len(rho), float(h),
+                       int(kernel_id), float(delta * h * c0))
+
+
+@numba.njit(cache=True, fastmath=True)
+def _concentration3(indptr, indices, xs, vol, n_rows, h, kid, w_dx, w_close, R):
+    gC = np.zeros((n_rows, 3))
+    gclose = np.zeros((n_rows, 3))
+    lam = np.zeros(n_rows)
+    for i in range(n_rows):
+        c0 = c1 = c2 = e0 = e1 = e2 = 0.0
+        tr = 0.0
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            if j == i:
+                continue
+            d0 = xs[j, 0] - xs[i, 0]
+            d1 = xs[j, 1] - xs[i, 1]
+            d2 = xs[j, 2] - xs[i, 2]
+            w, wx, wy, wz = kernel3(kid, -d0, -d1, -d2, h)     # grad_i W(x_i - x_j)
+            vj = vol[j]
+            q = w / w_dx
+            q *= q
+            t = vj * (1.0 + R * q * q)       # Sun et al.'s tensile term, (W/W(dx))^4
+            c0 += t * wx
+            c1 += t * wy
+            c2 += t * wz
+            if w > w_close:      # closer than CLOSE dx: the anti-clustering part,
+                q = w / w_close
+                q *= q
+                t = vj * R * (q * q - 1.0)     # zero there
+                e0 += t * wx
+                e1 += t * wy
+                e2 += t * wz
+            tr += vj * (d0 * wx + d1 * wy + d2 * wz)
+        gC[i, 0] = c0
+        gC[i, 1] = c1
+        gC[i, 2] = c2
+        gclose[i, 0] = e0
+        gclose[i, 1] = e1
+        gclose[i, 2] = e2
+        # div r / dim = tr(B)/3: 1 in the bulk, also where it is disordered
+        lam[i] = tr / 3.0
+    return gC, gclose, lam
+
+
+def concentration_gradient3(sf, xs, vol, n_rows, h, kernel_id, dx, R=0.2):
+    """``grad C_i`` with the tensile term ``R``, its anti-clustering part
+    and ``div r / 3`` (:mod:`gsph.shifting`) for the first ``n_rows`` rows
+    of the particle shape functions ``sf`` (its CSR gives the pairs),
+    against the nodes ``xs`` of volumes ``vol`` (particles, then boundary
+    nodes)."""
+    kid = int(kernel_id)
+    return _concentration3(sf.indptr, sf.indices, np.ascontiguousarray(xs),
+                           np.ascontiguousarray(vol), int(n_rows), float(h), kid,
+                           float(kernel3(kid, float(dx), 0.0, 0.0, float(h))[0]),
+                           float(kernel3(kid, float(CLOSE * dx), 0.0, 0.0, float(h))[0]),
+                           float(R))
+
+
+@numba.njit(cache=True, fastmath=True)
+def _shifting_velocity3(grad_c, grad_close, near, speed, coef):
+    n = grad_c.shape[0]
+    us = np.empty((n, 3))
+    for i in range(n):
+        g = grad_close if near[i] else grad_c
+        u0 = -coef * g[i, 0]
+        u1 = -coef * g[i, 1]
+        u2 = -coef * g[i, 2]
+        norm = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+        if norm > speed:
+            u0 *= speed / norm
+            u1 *= speed / norm
+            u2 *= speed / norm
+        us[i, 0] = u0
+        us[i, 1] = u1
+        us[i, 2] = u2
+    return us
+
+
+def shifting_velocity3(grad_c, grad_close, near, speed, h, strength):
+    """``u_s = -A h U grad C`` (:mod:`gsph.shifting`); on the rows ``near``
+    a free surface the anti-clustering part alone; its length at most ``U``."""
+    return _shifting_velocity3(np.ascontiguousarray(grad_c), np.ascontiguousarray(grad_close),
+                               np.ascontiguousarray(near, dtype=np.bool_), float(speed),
+                               float(strength * h * speed))
+
+
+@numba.njit(cache=True, fastmath=True)
+def _off_walls3(indptr, indices, x, wx, wn, us, reach):
+    out = us.copy()
+    for i in range(indptr.shape[0] - 1):
+        best = reach * reach
+        kb = -1
+        for p in range(indptr[i], indptr[i + 1]):
+            k = indices[p]
+            d0 = x[i, 0] - wx[k, 0]
+            d1 = x[i, 1] - wx[k, 1]
+            d2 = x[i, 2] - wx[k, 2]
+            r2 = d0 * d0 + d1 * d1 + d2 * d2
+            if r2 < best:
+                best = r2
+                kb = k
+        if kb >= 0:
+            un = out[i, 0] * wn[kb, 0] + out[i, 1] * wn[kb, 1] + out[i, 2] * wn[kb, 2]
+            if un >= 0.0:       # away from the wall: free
+                continue
+            out[i, 0] -= un * wn[kb, 0]
+            out[i, 1] -= un * wn[kb, 1]
+            out[i, 2] -= un * wn[kb, 2]
+    return out
+
+
+def off_walls3(us, x, walls, reach):
+    """``u_s`` without its component into the wall, along the normal of
+    the nearest wall particle within ``reach`` (:func:`gsph.shifting.off_walls`);
+    ``walls.pairs_within(x, reach)`` gives ``(wx, wn, indptr, indices)``."""
+    if not walls.n or not len(us):
+        return us
+    wx, wn, ip, ind = walls.pairs_within(np.ascontiguousarray(x[:len(us)]), reach)
+    return _off_walls3(ip, ind, np.ascontiguousarray(x), np.ascontiguousarray(wx),
+                       np.ascontiguousarray(wn), np.ascontiguousarray(us), float(reach))
+
+
+@numba.njit(cache=True, fastmath=True)
+def _velocity_gradients3(indptr, indices, dNx, dNy, dNz, v, n_rows):
+    L = np.zeros((n_rows, 9))
+    for k in range(n_rows):
+        for p in range(indptr[k], indptr[k + 1]):
+            j = indices[p]
+            gx = dNx[p]
+            gy = dNy[p]
+            gz = dNz[p]
+            for a in range(3):
+                va = v[j, a]
+                L[k, 3 * a] += va * gx
+                L[k, 3 * a + 1] += va * gy
+                L[k, 3 * a + 2] += va * gz
+    return L
+
+
+def velocity_gradients3(sf, v, n_rows):
+    """``L_ab = d v_a / d x_b = sum_j v_ja dN_j/dx_b`` (31)/(62) at the first
+    ``n_rows`` rows of ``sf`` (stored gradients), rows ``(L_00, L_01, L_02,
+    L_10, ..., L_22)``."""
+    return _velocity_gradients3(sf.indptr, sf.indices, sf.dNx, sf.dNy, sf.dNz,
+                                np.ascontiguousarray(v), int(n_rows))
+
+
+def transport_acceleration(L, us):
+    """The ALE transport of the velocity, ``(grad v) u_s`` per row, for
+    ``d = us.shape[1]`` (2 or 3) and ``L`` with ``d*d`` columns row-major
+    (``L_ab = d v_a / d x_b``)."""
+    us = np.asarray(us)
+    n, d = us.shape
+    L = np.asarray(L)
+    if L.shape != (n, d * d):
+        raise ValueError(f"L has shape {L.shape}, expected {(n, d * d)}")
+    return np.einsum("nab,nb->na", L.reshape(n, d, d), us)
