@@ -16,11 +16,11 @@ class CaseSetup:
     rho0: float                    # reference density (64)
     c0: float                      # numerical sound speed
     mu: float                      # dynamic viscosity
-    gravity: tuple[float, float]   # body force per unit mass (68)
+    gravity: tuple                 # body force per unit mass (68), dim components
     end_time: float
     output_every: float
-    fluid_position: np.ndarray     # (n, 2)
-    fluid_velocity: np.ndarray     # (n, 2): the initial *interpolated* velocity v^0 (99)
+    fluid_position: np.ndarray     # (n, dim)
+    fluid_velocity: np.ndarray     # (n, dim): the initial *interpolated* velocity v^0 (99)
     fluid_density: np.ndarray      # (n,)
     fluid_mass: np.ndarray         # (n,)
     #: several fluids: each particle's fluid id, indexing ``materials``
@@ -59,7 +59,7 @@ class CaseSetup:
     #: as at its end time, with the same final output and summary (a steady state)
     stop: Callable[[Any], bool] | None = None
     info: dict = field(default_factory=dict)
-    #: (xmin, xmax, ymin, ymax): a particle outside stops the run as diverged
+    #: (xmin, xmax, ymin, ymax[, zmin, zmax]): a particle outside stops the run as diverged
     #: (None: the initial particles' box enlarged by its size on every side)
     domain: tuple[float, float, float, float] | None = None
     #: background pressure added to the Tait pressure in the stress (64)
@@ -79,6 +79,8 @@ class CaseSetup:
     #: shrinks (serial, nodal quadrature)
     inlets: list = field(default_factory=list)
     outlets: list = field(default_factory=list)
+    #: the space dimension, 2 or 3 (the columns of every position array)
+    dimension: int = 2
 
     @property
     def open(self) -> bool:
@@ -87,7 +89,7 @@ class CaseSetup:
 
     @property
     def dim(self) -> int:
-        return 2
+        return self.dimension
 
 
 def lattice(x0, x1, y0, y1, dx):

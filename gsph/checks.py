@@ -33,13 +33,12 @@ def state_problem(y, x, v, rho, domain, rho0_p, ids) -> str | None:
         bad = ~(np.isfinite(x).all(1) & np.isfinite(v).all(1) & np.isfinite(rho))
         return (f"non-finite position, velocity or density in {int(bad.sum())} "
                 f"particles; first " + worst(bad.astype(float), x, "non-finite", ids=ids))
-    d = domain
-    outside = np.maximum.reduce([d[0] - x[:, 0], x[:, 0] - d[1],
-                                 d[2] - x[:, 1], x[:, 1] - d[3]])
+    d = np.asarray(domain).reshape(-1, 2)         # (lo, hi) per coordinate
+    outside = np.maximum(d[:, 0] - x, x - d[:, 1]).max(1, initial=-np.inf)
     if outside.max(initial=0.0) > 0.0:
+        box = ", ".join(f"{c} in [{lo:.4g}, {hi:.4g}]" for c, (lo, hi) in zip("xyz", d))
         return (f"{int((outside > 0).sum())} particles outside the domain box "
-                f"x in [{d[0]:.4g}, {d[1]:.4g}], y in [{d[2]:.4g}, {d[3]:.4g}]; "
-                f"farthest " + worst(outside, x, "distance", ids=ids))
+                f"{box}; farthest " + worst(outside, x, "distance", ids=ids))
     ratio = rho / rho0_p         # each particle's own fluid
     dev = np.maximum(0.5 - ratio, ratio - 2.0)
     if dev.max(initial=-1.0) > 0.0:
@@ -73,7 +72,7 @@ def worst(score: np.ndarray, x: np.ndarray, label: str, values=None,
     score = np.where(np.isfinite(score), score, np.inf)
     idx = np.argsort(-score, kind="stable")[:k]
     shown = score if values is None else np.asarray(values)
-    pos = ", ".join(f"({x[i, 0]:.4g}, {x[i, 1]:.4g})" for i in idx)
+    pos = ", ".join("(" + ", ".join(f"{c:.4g}" for c in x[i]) + ")" for i in idx)
     val = ", ".join(f"{shown[i]:.4g}" for i in idx)
     shown_ids = idx if ids is None else np.asarray(ids)[idx]
     return f"particles (ids) {shown_ids.tolist()} at {pos} ({label} {val})"

@@ -46,7 +46,7 @@ class Config:
         mode = case.wall_nodes if opts["wall_nodes"] == "case" else opts["wall_nodes"]
         if case.fixed_mirror is None and mode in ("noslip", "freeslip"):
             mode = "fixed" if len(case.fixed_position) else "none"
-        return cls(dim=2, kernel_id=kid, box=BOX_SUPPORT[kid], h=h, cutoff=SUPPORT * h,
+        return cls(dim=case.dim, kernel_id=kid, box=BOX_SUPPORT[kid], h=h, cutoff=SUPPORT * h,
                    gamma=opts["gamma"], rho0=case.rho0, c0=case.c0, mu=case.mu,
                    kappa=fluid.tait_kappa(case.rho0, case.c0, opts["gamma"]),
                    zeta_per_rho=opts["bulk_viscosity"] * case.c0 * h,
@@ -95,6 +95,18 @@ CAPABILITIES = [
     (lambda c, o, r: r > 1 and bool(o.get("probes", "").strip()),
      lambda c, o, r: f"mpiexec -n {r}: -gsph_probes are not distributed yet (a "
                      f"point's support may cross ranks), or run on one rank"),
+    # three dimensions (docs/architecture.md): the one-pass nodal path only
+    (lambda c, o, r: c.dim == 3 and o["quadrature"] != "nodal",
+     lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: case {c.name} is 3D, and "
+                     f"3D runs use nodal quadrature (41)-(44) only; valid: nodal"),
+    (lambda c, o, r: c.dim == 3 and not o["fused"],
+     lambda c, o, r: f"-gsph_fused 0: case {c.name} is 3D, and 3D runs have only the "
+                     f"one-pass nodal kernel; valid: 1"),
+    (lambda c, o, r: c.dim == 3 and o["move"] == "xsph",
+     lambda c, o, r: f"-gsph_move xsph: case {c.name} is 3D, and XSPH (84) is 2D "
+                     f"only; valid: interpolated, nodal"),
+    (lambda c, o, r: c.dim == 3 and bool(o.get("probes", "").strip()),
+     lambda c, o, r: f"-gsph_probes: case {c.name} is 3D, and probes are 2D only"),
 ]
 
 
@@ -107,13 +119,15 @@ def refusal(case: CaseSetup, opts: dict, ranks: int) -> str | None:
 
 
 def domain_box(case: CaseSetup) -> np.ndarray:
-    """The domain bounding box (xmin, xmax, ymin, ymax) of the check
-    "particle outside the domain": the case's, or the box of the initial
-    fluid and wall particles enlarged by its own size on every side (a
-    splash above an open tank stays inside; a blow-up leaves it)."""
+    """The domain bounding box (xmin, xmax, ymin, ymax[, zmin, zmax]) of the
+    check "particle outside the domain": the case's, or the box of the
+    initial fluid and wall particles enlarged by its own size on every side
+    (a splash above an open tank stays inside; a blow-up leaves it)."""
     if case.domain is not None:
         return np.asarray(case.domain, dtype=float)
-    pts = np.concatenate([case.fluid_position, case.wall_position])
+    d = case.dim
+    pts = np.concatenate([np.reshape(case.fluid_position, (-1, d)),
+                          np.reshape(case.wall_position, (-1, d))])
     lo, hi = pts.min(0), pts.max(0)
     ext = np.maximum(hi - lo, case.dx)
-    return np.array([lo[0] - ext[0], hi[0] + ext[0], lo[1] - ext[1], hi[1] + ext[1]])
+    return np.column_stack([lo - ext, hi + ext]).ravel()

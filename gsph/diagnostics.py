@@ -122,11 +122,15 @@ def _conservation(run) -> dict:
     lumped = (lay.allreduce(float(ev.last.lumped_mass.sum()) + ev.lumped_boundary)
               if ev.last is not None else m)
     return {"momentum_initial": c0["momentum"], "momentum_final": c1["momentum"],
-            "momentum_drift": float(np.hypot(*np.subtract(c1["momentum"],
-                                                          c0["momentum"]))) / pscale,
+            "momentum_drift": _length(np.subtract(c1["momentum"], c0["momentum"])) / pscale,
             "energy_initial": c0, "energy_final": c1,
             "energy_drift": (c1["energy"] - c0["energy"]) / escale,
             "mass_drift": (lumped - m) / m}
+
+
+def _length(v) -> float:
+    """|v| (2D: by hypot, as the summaries before 3D were)."""
+    return float(np.hypot(*v) if len(v) == 2 else np.sqrt(np.dot(v, v)))
 
 
 def _finite(value: float) -> float | None:

@@ -147,7 +147,7 @@ def max_norm(a) -> float:
 @numba.njit(cache=True)
 def state_in_range(y, x, rho, box, rho0) -> bool:
     """True when every entry of the state ``y`` is finite, every position
-    ``x`` inside ``box`` (xmin, xmax, ymin, ymax) and every ``rho / rho0``
+    ``x`` inside ``box`` (xmin, xmax, ymin, ymax[, zmin, zmax]) and every ``rho / rho0``
     in [0.5, 2]: the per-step check of a sound state in one compiled pass
     (the numpy expressions of the diagnosis, which names the particles,
     made about ten temporary arrays a step)."""
@@ -155,8 +155,9 @@ def state_in_range(y, x, rho, box, rho0) -> bool:
         if not math.isfinite(y[k]):
             return False
     for i in range(x.shape[0]):
-        if x[i, 0] < box[0] or x[i, 0] > box[1] or x[i, 1] < box[2] or x[i, 1] > box[3]:
-            return False
+        for c in range(x.shape[1]):
+            if x[i, c] < box[2 * c] or x[i, c] > box[2 * c + 1]:
+                return False
         r = rho[i] / rho0[i]
         if r < 0.5 or r > 2.0:
             return False

@@ -135,7 +135,7 @@ def _query(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R):
 
 @numba.njit(cache=True)
 def max_abs_difference(a, b) -> float:
-    """``max |a - b|`` over the entries of two (n, 2) arrays, 0 for none and
+    """``max |a - b|`` over the entries of two (n, dim) arrays, 0 for none and
     NaN if any is (as ``np.max(np.abs(a - b), initial=0.0)``, without the
     two temporaries): how far the points moved since a list with a skin was
     built."""
@@ -163,10 +163,15 @@ def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
                    box: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """CSR lists of the nodes ``xs`` within ``cutoff`` of each point ``xq``.
 
-    Serial (no communication).  Cost O(len(xq) + len(xs)).
+    Serial (no communication).  Cost O(len(xq) + len(xs)).  Points of three
+    columns are searched by :func:`gsph.neighbors3d.neighbor_lists3`, so
+    every caller serves both dimensions.
     """
     xq = np.ascontiguousarray(xq, dtype=np.float64)
     xs = np.ascontiguousarray(xs, dtype=np.float64)
+    if xq.ndim == 2 and xq.shape[1] == 3:
+        from .neighbors3d import neighbor_lists3     # it imports this module
+        return neighbor_lists3(xq, xs, cutoff, box)
     if xs.shape[0] == 0 or xq.shape[0] == 0:
         return np.zeros(xq.shape[0] + 1, dtype=np.int32), np.zeros(0, np.int32)
     # only the nodes within the cutoff of the query points' box can be
