@@ -6,7 +6,8 @@ by image points whose columns map back to their particle
 (:mod:`gsph.periodic`).  :meth:`Approximation.shape_at` evaluates SPH,
 Shepard or linear MLS functions (1)/(14)/(15) with the switch to a constant
 basis (:mod:`gsph.shape`); :meth:`Approximation.nodal_pass` is the one-pass
-nodal evaluation of :mod:`gsph.nodal`.
+nodal evaluation of :mod:`gsph.nodal`.  A 3D run (``cfg.dim == 3``) takes
+the same steps through :mod:`gsph.shape3d` and :mod:`gsph.nodal3d`.
 """
 from __future__ import annotations
 
@@ -15,8 +16,10 @@ import numpy as np
 from .monitor import timed
 from .neighbors import neighbor_lists
 from .nodal import nodal_pass
+from .nodal3d import nodal_pass3
 from .periodic import Periodic
 from .shape import ShapeFunctions, shape_functions
+from .shape3d import shape_functions3
 
 
 class Approximation:
@@ -28,6 +31,9 @@ class Approximation:
         self.cond_max = opts["mls_cond_max"]
         self.grad_max = opts["mls_grad_max"]
         self.periodic = periodic
+        three = cfg.dim == 3
+        self._shape_functions = shape_functions3 if three else shape_functions
+        self._nodal_pass = nodal_pass3 if three else nodal_pass
 
     def wrap(self, x) -> np.ndarray:
         """Positions in the periodic box (``x`` itself without periodicity)."""
@@ -55,9 +61,9 @@ class Approximation:
         with timed("gsph.neighbors"):
             ip, ind = neighbor_lists(xq, xs, c.cutoff, c.box)
         with timed("gsph.shape"):
-            sf = shape_functions(xq, xs, vs, ip, ind, c.h, c.kernel_id, self.shape,
-                                 self.weight, self.cond_max, gradients,
-                                 grad_max=self.grad_max)
+            sf = self._shape_functions(xq, xs, vs, ip, ind, c.h, c.kernel_id,
+                                       self.shape, self.weight, self.cond_max, gradients,
+                                       grad_max=self.grad_max)
         if src is not None:
             sf.indices = Periodic.remap(sf.indices, src)
         if boundary is not None and boundary.n:
@@ -75,10 +81,11 @@ class Approximation:
             ip, ind = neighbor_lists(x, xs, c.cutoff, c.box)
         r0q, kq, muq = materials
         with timed("gsph.nodal"):
-            out = nodal_pass(xs, vs, ip, ind, c.h, c.kernel_id, self.shape, self.weight,
-                             self.cond_max, vn, rho, r0q, kq, c.gamma, muq, gravity,
-                             c.zeta_per_rho, c.p_back, gradients=gradients,
-                             slope=slope, grad_v=grad_v, grad_max=self.grad_max)
+            out = self._nodal_pass(xs, vs, ip, ind, c.h, c.kernel_id, self.shape,
+                                   self.weight, self.cond_max, vn, rho, r0q, kq, c.gamma,
+                                   muq, gravity, c.zeta_per_rho, c.p_back,
+                                   gradients=gradients, slope=slope, grad_v=grad_v,
+                                   grad_max=self.grad_max)
         if boundary.n:
             out[0].fixed = (boundary.rho, boundary.v)
         return out

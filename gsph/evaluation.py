@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import forces
+from . import forces, forces3d
 from .monitor import timed
 from .neighbors import neighbor_lists
 from .regularisation import Regularisation, Terms
@@ -196,6 +196,9 @@ class Evaluator:
         with timed("gsph.rates"):
             if rates is not None:
                 vhat, drho = rates
+            elif x.shape[1] == 3:
+                vhat, drho = forces3d.particle_rates3(sfp.indptr, sfp.indices, sfp.N,
+                                                      sfp.dNx, sfp.dNy, sfp.dNz, vn, rho)
             else:
                 vhat, drho = forces.particle_rates(sfp.indptr, sfp.indices, sfp.N,
                                                    sfp.dNx, sfp.dNy, vn, rho)

@@ -1,4 +1,4 @@
-"""Wall forces in 3D (compiled loops).
+"""Wall forces and particle rates in 3D (compiled loops).
 
 :func:`wall_forces3` and :func:`distribute3` are
 :func:`gsph.forces.wall_forces` and :func:`gsph.forces.distribute` with a
@@ -7,7 +7,8 @@ fluid particles near wall particles, then spread to the neighbours ``i``
 of each such particle ``j`` through ``N_i(x_j)`` (94)/(98).  Separate
 loops, not a dimension argument, for the reason given in
 :mod:`gsph.neighbors3d`: scalar differences where a run-time number of
-coordinates would put an inner loop.
+coordinates would put an inner loop.  :func:`particle_rates3` is
+:func:`gsph.forces.particle_rates` in 3D: the leapfrog's drift.
 """
 from __future__ import annotations
 
@@ -15,6 +16,25 @@ import math
 
 import numba
 import numpy as np
+
+from .pointwise import density_rate
+from .pointwise3d import velocity_terms3
+
+
+@numba.njit(cache=True, fastmath=True)
+def particle_rates3(indptr, indices, N, dNx, dNy, dNz, v, rho):
+    """Interpolated velocity (75) and density rate (70) at the particles,
+    from stored shape-function gradients."""
+    n = indptr.shape[0] - 1
+    vhat = np.zeros((n, 3))
+    drho = np.zeros(n)
+    for i in range(n):
+        t = velocity_terms3(indices, indptr[i], indptr[i + 1], N, dNx, dNy, dNz, 0, v)
+        vhat[i, 0] = t[0]
+        vhat[i, 1] = t[1]
+        vhat[i, 2] = t[2]
+        drho[i] = density_rate(rho[i], t[3])                         # (70)
+    return vhat, drho
 
 
 @numba.njit(cache=True, fastmath=True)

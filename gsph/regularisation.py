@@ -15,7 +15,8 @@ from the stored shape-function gradients) and turns them into
 alone (the diffusion, the shift's direction, the density gradient); the
 velocity enters through :meth:`Regularisation.rates`, at the evaluation and
 again at the leapfrog's drift, whose velocity parameters are the kicked
-ones (the shift scales with their largest interpolated speed).
+ones (the shift scales with their largest interpolated speed).  A 3D run
+takes the same terms from the kernels of :mod:`gsph.regularisation3d`.
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import diffusion, shifting
+from . import diffusion, regularisation3d as r3, shifting
 from .monitor import timed
 
 
@@ -35,6 +36,7 @@ class Terms:
     direction: np.ndarray | None = None  # u_s / U (gsph.shifting)
     grad_rho: np.ndarray | None = None   # for the transport term
     grad_v: np.ndarray | None = None     # L at the evaluation, rows (L00, L01, L10, L11)
+    #                                      (3D: the nine entries, row-major)
 
 
 class Regularisation:
@@ -47,6 +49,7 @@ class Regularisation:
         self.allreduce = allreduce
         self.dx = cfg.h / opts["hdx"]
         self.close = opts["shift_close"]
+        self.three = cfg.dim == 3
 
     @property
     def active(self) -> bool:
@@ -68,6 +71,13 @@ class Regularisation:
         """``G`` and ``L`` for the three-pass path, from ``sfp``'s stored
         gradients (None where not needed)."""
         G = L = None
+        if self.three:
+            if self.active:
+                G = r3.density_gradients3(sfp, x, nodes.rho, nodes.rho0, slope,
+                                          self.gravity)
+            if self.shift > 0:
+                L = r3.velocity_gradients3(sfp, vn, nodes.n_own)
+            return G, L
         if self.active:
             G = diffusion.density_gradients(sfp, x, nodes.rho, nodes.rho0, slope,
                                             self.gravity, self.periods())
@@ -82,6 +92,8 @@ class Regularisation:
         out = Terms()
         cfg, nr, g = self.cfg, nodes.n_own, self.gravity
         with timed("gsph.regularisation"):
+            if self.three:
+                return self._terms3(out, sfp, x, nodes, boundary, slope, G, L)
             if self.delta > 0:
                 out.drho = diffusion.density_diffusion(
                     sfp, x, nodes.rho, nodes.mass / nodes.rho, nodes.rho0, slope, g, G,
@@ -101,6 +113,25 @@ class Regularisation:
                 out.grad_v = L[:nr]
         return out
 
+    def _terms3(self, out, sfp, x, nodes, boundary, slope, G, L) -> Terms:
+        """:meth:`terms` in 3D (no periodic images, no boundary nodes)."""
+        cfg, nr, g = self.cfg, nodes.n_own, self.gravity
+        vol = nodes.mass / nodes.rho
+        if self.delta > 0:
+            out.drho = r3.density_diffusion3(sfp, x, nodes.rho, vol, nodes.rho0, slope, g,
+                                             G, nr, cfg.h, cfg.kernel_id, self.delta,
+                                             cfg.c0)
+        if self.shift > 0:
+            grad_c, grad_close, lam = r3.concentration_gradient3(
+                sfp, x, vol, nodes.n, cfg.h, cfg.kernel_id, self.dx, self.close)
+            near = shifting.near_surface(sfp, lam, nr, self.surface)
+            unit = r3.shifting_velocity3(grad_c[:nr], grad_close[:nr], near, 1.0, cfg.h,
+                                         self.shift)
+            out.direction = r3.off_walls3(unit, x, self.walls, cfg.cutoff)
+            out.grad_rho = G[:nr] + slope[:nr, None] * g[None, :]
+            out.grad_v = L[:nr]
+        return out
+
     def rates(self, terms: Terms | None, vhat):
         """What the terms add to the motion velocity, the density rate and
         the acceleration (each None where nothing) for the interpolated
@@ -117,6 +148,9 @@ class Regularisation:
             transport = (terms.grad_rho * us).sum(1)
             drho = transport if drho is None else drho + transport
             L = terms.grad_v
-            acc = np.column_stack([L[:, 0] * us[:, 0] + L[:, 1] * us[:, 1],
-                                   L[:, 2] * us[:, 0] + L[:, 3] * us[:, 1]])
+            if us.shape[1] == 3:
+                acc = r3.transport_acceleration(L, us)
+            else:
+                acc = np.column_stack([L[:, 0] * us[:, 0] + L[:, 1] * us[:, 1],
+                                       L[:, 2] * us[:, 0] + L[:, 3] * us[:, 1]])
         return us, drho, acc

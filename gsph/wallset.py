@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import forces
+from . import forces, forces3d
 from .monitor import timed
 from .neighbors import max_abs_difference, neighbor_lists, sort_rows
 
@@ -70,10 +70,13 @@ class WallSet:
                 wx, wsrc = self.periodic.extend(wx, self.r0)
                 wn, wv = wn[wsrc], wv[wsrc]
             wip, wind = self._pairs(x, wx, n_own)
-            Fb, contacts = forces.wall_forces(wip, wind, x, vmove, mass, wx, wn, wv,
-                                              self.r0, self.A, self.switch, self.friction)
-            if self.distribute:
-                forces.distribute(sfp.indptr, sfp.indices, sfp.N, Fb, f, len(x))  # (94)
+            kernels = forces3d if x.shape[1] == 3 else None
+            wall_forces = forces.wall_forces if kernels is None else kernels.wall_forces3
+            Fb, contacts = wall_forces(wip, wind, x, vmove, mass, wx, wn, wv,
+                                       self.r0, self.A, self.switch, self.friction)
+            if self.distribute:                                                   # (94)
+                spread = forces.distribute if kernels is None else kernels.distribute3
+                spread(sfp.indptr, sfp.indices, sfp.N, Fb, f, len(x))
             else:
                 f[:len(x)] += Fb
         return contacts
@@ -102,7 +105,7 @@ class WallSet:
         one list per reach (the forces' r0, the shift's support)."""
         c = self._cache.get(reach)
         if (c is not None and c[0].shape == x.shape
-                and float(max_abs_difference(x, c[0])) * np.sqrt(2.0) < c[3]):
+                and float(max_abs_difference(x, c[0])) * np.sqrt(x.shape[1]) < c[3]):
             return c[1], c[2]
         skin = 0.5 * reach
         ip, ind = neighbor_lists(x, wx, reach + skin)
