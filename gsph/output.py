@@ -189,7 +189,8 @@ def write_csv(path: str, header: list[str], rows) -> None:
 def write_png(path: str, fields: dict[str, np.ndarray], time: float,
               title: str = "", color_by: str = "pressure") -> None:
     """Scatter plot of the fluid coloured by pressure (or by fluid id),
-    walls in black."""
+    walls in black; in 3D the slice through the middle of the fluid in y,
+    a tenth of its width thick, seen along y (x right, z up)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -197,6 +198,15 @@ def write_png(path: str, fields: dict[str, np.ndarray], time: float,
     x = fields["position"]
     kind = fields["kind"]
     fl = kind == 0
+    vertical = "y"
+    if x.shape[1] == 3:
+        xf = x[fl]
+        lo, hi = (xf[:, 1].min(), xf[:, 1].max()) if len(xf) else (0.0, 0.0)
+        near = np.abs(x[:, 1] - 0.5 * (lo + hi)) <= 0.05 * (hi - lo) + 1e-12 * (1 + abs(hi))
+        fl, kind = fl & near, np.where(near, kind, -1)
+        x = x[:, [0, 2]]
+        vertical = "z"
+        title = f"{title}  slice y = {0.5 * (lo + hi):.4g} m"
     fig, ax = plt.subplots(figsize=(8, 5), dpi=100)
     n = max(1, int(fl.sum()))
     size = max(0.5, min(20.0, 2.0e4 / n))
@@ -214,7 +224,7 @@ def write_png(path: str, fields: dict[str, np.ndarray], time: float,
     fig.colorbar(sc, ax=ax, label=label)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    ax.set_ylabel(f"{vertical} [m]")
     ax.set_title(f"{title}  t = {time:.4g} s")
     fig.tight_layout()
     tmp = _atomic_path(path) + ".png"
