@@ -59,7 +59,8 @@ G = "method"
 declare("gsph_case", str, "dam_break", "case to run (module in cases/)",
         choices=("dam_break", "hydrostatic", "elliptical_drop", "taylor_green",
                  "poiseuille", "two_fluid_dam_break", "gate", "drop_impact",
-                 "mould_filling", "standing_wave", "cavity"),
+                 "mould_filling", "standing_wave", "cavity", "dam_break_3d",
+                 "hydrostatic_3d"),
         group="run")
 declare("gsph_output_dir", str, "", "directory for HDF5/XDMF/CSV/PNG output "
         "(default out/<case>)", group="run")
@@ -158,7 +159,7 @@ declare("gsph_shift", float, 4.0, "particle shifting: A of the Fickian shift "
         "shifting velocity with ALE transport terms (gsph/shifting.py); 0: none",
         group=G, nonnegative=True)
 declare("gsph_shift_surface", float, 0.75, "free-surface detection of the shift: "
-        "a particle with div r / 2 below this is at the surface; it and its "
+        "a particle with div r / dim below this is at the surface; it and its "
         "neighbours keep only the shift's anti-clustering part", group=G,
         nonnegative=True)
 declare("gsph_shift_close", float, 0.2, "R of the shift's tensile term "
