@@ -8,6 +8,8 @@ their parameters from the antisymmetric (no slip) or reflected (free slip)
 extension of the fluid's interpolated velocity at their mirror point, and
 the fluid nodes' functions are integrated over the extended domain by the
 reflections of the particles near a wall (:meth:`BoundaryNodes.mirror_points`).
+The same holds in 3D, where the walls are planes and the reflections across
+two or three of them fill the edges and corners of a box.
 
 Without boundary nodes the run has :data:`NO_BOUNDARY_NODES`, whose every
 method leaves the fluid's arrays as they are.
@@ -18,7 +20,7 @@ import contextlib
 
 import numpy as np
 
-from . import fluid, forces
+from . import fluid, forces, forces3d
 
 
 class NoBoundaryNodes:
@@ -33,6 +35,10 @@ class NoBoundaryNodes:
     _mirror_sf = None
     _mine = None        # the mirror points this rank evaluates (None: all)
     layout = None       # the Layout on several ranks (None: one rank)
+
+    def __init__(self, dim: int = 2):
+        self.x = np.zeros((0, dim))
+        self.v = np.zeros((0, dim))
 
     def update_mirror(self, approx, x, vol, rho, rho0_p, kappa_p, v=None) -> None:
         pass
@@ -62,6 +68,7 @@ class NoBoundaryNodes:
 
 
 NO_BOUNDARY_NODES = NoBoundaryNodes()
+NO_BOUNDARY_NODES_3 = NoBoundaryNodes(3)
 
 
 class BoundaryNodes(NoBoundaryNodes):
@@ -81,15 +88,17 @@ class BoundaryNodes(NoBoundaryNodes):
         # along itself: the cavity's lid); None: walls at rest
         self.v_wall = (None if self.mirror is None or case.fixed_velocity is None
                        else self.v.copy())
-        # the (up to ``dim``) wall normals of each mirror node, for free slip
+        # the (up to ``dim``, else zero) wall normals of each mirror node
         self.normals = (np.zeros((n, d, d)) if case.fixed_normals is None else
                         np.asarray(case.fixed_normals, dtype=float).reshape(-1, d, d)[:n])
-        # corner nodes (two wall normals): the no-slip extension reflected
-        # across both walls, odd twice, is even through the corner
-        self.corner = np.abs(self.normals[:, 1:, :]).sum((1, 2)) > 0
+        # the no-slip extension is odd across each wall it is reflected
+        # across: odd behind a wall (one normal, or none given), even behind
+        # an edge or a 2D corner (two), odd behind a box corner (three)
+        walls = np.maximum((np.abs(self.normals).sum(2) > 0).sum(1), 1)
+        self.corner = walls % 2 == 0
         self.planes, self.corners = case.mirror_planes, case.mirror_corners
         self.rho = np.full(n, rho0)
-        self.vol = np.full(n, case.dx * case.dx)
+        self.vol = np.full(n, case.dx * case.dx if d == 2 else case.dx ** 3)
         self.rho0, self.kappa, self.gamma = rho0, kappa, gamma
         self.gravity = np.asarray(gravity, dtype=float)
         self._mirror_sf = None
@@ -156,9 +165,11 @@ class BoundaryNodes(NoBoundaryNodes):
         """The mirror nodes' parameters from ``vm = sum_j N_j(x_m) v_j``:
         ``v_d = 2 v_w - vm`` (no slip, Morris et al. 1997 in Galerkin form;
         ``v_w`` the node's ``fixed_velocity``, 0 by default), ``2 v_w + vm``
-        behind a corner (the extension across one wall extended across the
-        other: the normal velocity of either wall vanishes on it up to the
-        corner), or ``vm - 2 (vm.n) n`` per wall normal (free slip)."""
+        behind a corner or an edge of two walls (the extension across one
+        wall extended across the other: the normal velocity of either wall
+        vanishes on it up to the corner), ``2 v_w - vm`` again behind a box
+        corner (odd three times), or ``vm - 2 (vm.n) n`` per wall normal
+        (free slip: the reflection across each wall in turn)."""
         if self.mode == "freeslip":
             for k in range(self.normals.shape[1]):
                 nrm = self.normals[:, k, :]
@@ -174,31 +185,40 @@ class BoundaryNodes(NoBoundaryNodes):
 
     def mirror_points(self, x, rho, mass, rho0_p, kappa_p, reach: float):
         """Reflections of the fluid particles within ``reach`` of a mirror
-        line (twice for the corners): positions, weights (the particles'
-        volumes), densities (the particle's pressure plus ``rho0 g.(x_g -
-        x_i)``, through the inverse of (64)) and the source particles."""
-        planes = self.planes
+        line or plane, and across each of the planes of every edge or corner
+        the particle is near (two or three; orthogonal walls): positions,
+        weights (the particles' volumes), densities (the particle's pressure
+        plus ``rho0 g.(x_g - x_i)``, through the inverse of (64)) and the
+        source particles.  A plane's extent bounds it along the tangent
+        ``(-n_y, n_x)`` in 2D, along the two coordinates other than its
+        normal's largest component in 3D (:func:`_along`)."""
+        planes, d = self.planes, x.shape[1]
         if not planes:
-            return np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=int)
+            return np.zeros((0, d)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=int)
         near, dist = [], []
         for p0, nrm, ext in planes:
             p0, nrm = np.asarray(p0, float), np.asarray(nrm, float)
-            d = (x - p0) @ nrm
-            m = (d < reach) & (d > -reach)
+            dk = (x - p0) @ nrm
+            m = (dk < reach) & (dk > -reach)
             if ext is not None:
-                t = (x - p0) @ np.array([-nrm[1], nrm[0]])
-                m &= (t > ext[0] - reach) & (t < ext[1] + reach)
+                for t, (t0, t1) in zip(_along(x - p0, nrm), _extents(ext, d)):
+                    m &= (t > t0 - reach) & (t < t1 + reach)
             near.append(m)
-            dist.append(d)
+            dist.append(dk)
         pts, src = [], []
         for k, (p0, nrm, _) in enumerate(planes):
             idx = np.where(near[k])[0]
             pts.append(x[idx] - 2.0 * dist[k][idx, None] * np.asarray(nrm, float))
             src.append(idx)
-        for a, b in self.corners:
-            idx = np.where(near[a] & near[b])[0]
-            na, nb = (np.asarray(planes[a][1], float), np.asarray(planes[b][1], float))
-            pts.append(x[idx] - 2.0 * dist[a][idx, None] * na - 2.0 * dist[b][idx, None] * nb)
+        for corner in self.corners:
+            m = near[corner[0]]
+            for k in corner[1:]:
+                m = m & near[k]
+            idx = np.where(m)[0]
+            g = x[idx]
+            for k in corner:        # successive reflections (left to right, as in 2D)
+                g = g - 2.0 * dist[k][idx, None] * np.asarray(planes[k][1], float)
+            pts.append(g)
             src.append(idx)
         xg = np.concatenate(pts)
         src = np.concatenate(src)
@@ -219,18 +239,41 @@ class BoundaryNodes(NoBoundaryNodes):
             return
         sfg = approx.shape_at(xg, x, nodes.mass / rho, self)
         mug = nodes.mu[src] if self.mode != "freeslip" else np.zeros(len(src))
-        fg, _, _ = forces.galerkin_forces_materials(
-            sfg.indptr, sfg.indices, sfg.N, sfg.dNx, sfg.dNy, wg, rg, vn,
-            nodes.rho0[src], nodes.kappa[src], cfg.gamma, np.asarray(mug, dtype=float),
-            gravity[0], gravity[1], nodes.n + self.n, cfg.zeta_per_rho, cfg.p_back)
+        mug = np.asarray(mug, dtype=float)
+        if xg.shape[1] == 3:
+            fg, _, _ = forces3d.galerkin_forces_materials3(
+                sfg.indptr, sfg.indices, sfg.N, sfg.dNx, sfg.dNy, sfg.dNz, wg, rg, vn,
+                nodes.rho0[src], nodes.kappa[src], cfg.gamma, mug, gravity[0],
+                gravity[1], gravity[2], nodes.n + self.n, cfg.zeta_per_rho, cfg.p_back)
+        else:
+            fg, _, _ = forces.galerkin_forces_materials(
+                sfg.indptr, sfg.indices, sfg.N, sfg.dNx, sfg.dNy, wg, rg, vn,
+                nodes.rho0[src], nodes.kappa[src], cfg.gamma, mug, gravity[0],
+                gravity[1], nodes.n + self.n, cfg.zeta_per_rho, cfg.p_back)
         f += fg
+
+
+def _along(r, nrm):
+    """The coordinates of ``r`` (points relative to a plane's point) along
+    the plane: ``r.(-n_y, n_x)`` in 2D; in 3D the two coordinates other
+    than the normal's largest component, in order (a plane of normal x:
+    y and z; of normal z: x and y)."""
+    if len(nrm) == 2:
+        return [r @ np.array([-nrm[1], nrm[0]])]
+    k = int(np.argmax(np.abs(nrm)))
+    return [r[:, j] for j in range(3) if j != k]
+
+
+def _extents(ext, d: int):
+    """A plane's extent as a list of (t0, t1) ranges: one in 2D, two in 3D."""
+    return [ext] if d == 2 else list(ext)
 
 
 def make_boundary_nodes(case, cfg, gravity, periodic, layout=None):
     """The case's boundary nodes under ``cfg.wall_nodes``, or the null object."""
     n = len(case.fixed_position) if cfg.wall_nodes != "none" else 0
     if not n:
-        return NO_BOUNDARY_NODES
+        return NO_BOUNDARY_NODES_3 if cfg.dim == 3 else NO_BOUNDARY_NODES
     b = BoundaryNodes(case, cfg.wall_nodes, n, cfg.rho0, cfg.kappa, cfg.gamma, gravity,
                       cfg.dim)
     b.wrap(periodic)

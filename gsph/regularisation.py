@@ -114,7 +114,7 @@ class Regularisation:
         return out
 
     def _terms3(self, out, sfp, x, nodes, boundary, slope, G, L) -> Terms:
-        """:meth:`terms` in 3D (no periodic images, no boundary nodes)."""
+        """:meth:`terms` in 3D (no periodic images)."""
         cfg, nr, g = self.cfg, nodes.n_own, self.gravity
         vol = nodes.mass / nodes.rho
         if self.delta > 0:
@@ -122,8 +122,10 @@ class Regularisation:
                                              G, nr, cfg.h, cfg.kernel_id, self.delta,
                                              cfg.c0)
         if self.shift > 0:
+            # the rows' columns beyond the particles are boundary nodes
+            xs, vs = self.approx.with_boundary_nodes(x, vol, boundary)
             grad_c, grad_close, lam = r3.concentration_gradient3(
-                sfp, x, vol, nodes.n, cfg.h, cfg.kernel_id, self.dx, self.close)
+                sfp, xs, vs, nodes.n, cfg.h, cfg.kernel_id, self.dx, self.close)
             near = shifting.near_surface(sfp, lam, nr, self.surface)
             unit = r3.shifting_velocity3(grad_c[:nr], grad_close[:nr], near, 1.0, cfg.h,
                                          self.shift)
