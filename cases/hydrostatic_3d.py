@@ -1,6 +1,9 @@
 """3D hydrostatic tank: water at rest in an open box (the bottom and four
 side walls of boundary particles), initialised with the hydrostatic
-density (65); z is up.
+density (65); z is up.  As the 2D tank (cases/hydrostatic.py) it has
+free-slip boundary nodes behind the walls and the quadrature of the
+extended domain (gsph/boundary.py), without which the nodal integration's
+boundary error sets the water sloshing (``-gsph_wall_nodes none``).
 
 Checks (summary.json): ``pressure_rms`` -- the RMS over every particle of
 its raw Tait pressure minus ``rho0 g (H - z)`` (z from the bottom of the
@@ -15,7 +18,8 @@ import numpy as np
 
 from gsph import fluid, options
 from gsph.case import CaseSetup, wall_gap
-from gsph.walls3d import box_tank, box_tank_count, lattice3, lattice3_count
+from gsph.walls3d import (box_tank, box_tank_boundary_nodes, box_tank_count,
+                          box_tank_nodes_count, lattice3, lattice3_count)
 
 P = "gsph_hydrostatic_3d_"
 GRP = "case hydrostatic_3d"
@@ -58,9 +62,11 @@ def _geometry(opts: dict):
 
 
 def particle_count(opts: dict) -> int:
+    """Fluid and wall particles and boundary nodes of :func:`setup`."""
     dx, gap, H, L, W, lo, hi = _geometry(opts)
-    return lattice3_count(lo, hi, dx) + box_tank_count(L, W, 1.2 * H,
-                                                       dx * opts["wall_spacing_ratio"])
+    return (lattice3_count(lo, hi, dx)
+            + box_tank_count(L, W, 1.2 * H, dx * opts["wall_spacing_ratio"])
+            + box_tank_nodes_count(L, W, 1.2 * H, dx, gap, opts["hdx"]))
 
 
 def setup(opts: dict) -> CaseSetup:
@@ -103,4 +109,6 @@ def setup(opts: dict) -> CaseSetup:
                      output_every=options.get(P + "output_every"),
                      fluid_position=x, fluid_velocity=np.zeros_like(x),
                      fluid_density=rho, fluid_mass=rho * dx ** 3, wall_position=wx,
-                     wall_normal=wn, height_scale=H, summary=summary, dimension=3)
+                     wall_normal=wn, height_scale=H, summary=summary, dimension=3,
+                     **box_tank_boundary_nodes(L, W, 1.2 * H, dx, gap, opts["hdx"]),
+                     wall_nodes="freeslip")
