@@ -177,8 +177,9 @@ def test_2d_mirror_points_unchanged():
 
 def test_hydrostatic_3d_at_rest_with_boundary_nodes(tmp_path):
     """Half resolution (nz 8) to 1 s, free-slip boundary nodes: measured
-    pressure RMS 0.64 % of rho0 g H and max speed 1.36 % of sqrt(gH)
-    (without the nodes, -gsph_wall_nodes none: 73 % and 32 %)."""
+    pressure RMS 0.64 % of rho0 g H and max speed 1.36 % of sqrt(gH), the
+    largest at the free surface (without the nodes, -gsph_wall_nodes none:
+    71 % and 40 %)."""
     run_gsph("-gsph_case", "hydrostatic_3d", "-gsph_resolution", "0.5",
              "-gsph_output_dir", tmp_path, "-gsph_png", "0", "-gsph_monitor_every", "-1")
     with open(os.path.join(tmp_path, "summary.json")) as fh:
