@@ -39,11 +39,13 @@ class CaseSetup:
     #: mirror points (the reflection of each fixed node across its wall):
     #: the node's parameter is then 2 v_wall - v^(mirror), a no-slip wall
     fixed_mirror: np.ndarray | None = None
-    #: the (up to two, else zero) wall normals of each mirror node (free slip)
+    #: the (up to dim, else zero) wall normals of each mirror node, (n, dim, dim)
     fixed_normals: np.ndarray | None = None
-    #: mirror lines of the boundary nodes' walls, (point, normal into the
-    #: fluid, (t0, t1) extent along the tangent (-n_y, n_x) or None), and
-    #: the pairs of them that meet at a corner (gsph.simulation.mirror_points)
+    #: mirror lines (planes in 3D) of the boundary nodes' walls, (point,
+    #: normal into the fluid, extent or None: (t0, t1) along the tangent
+    #: (-n_y, n_x); in 3D two such ranges of the coordinates other than the
+    #: normal's), and the pairs (edges, 2D corners) and triples (box
+    #: corners) of them that meet (gsph.boundary.BoundaryNodes.mirror_points)
     mirror_planes: list = field(default_factory=list)
     mirror_corners: list = field(default_factory=list)
     #: the case's treatment of its boundary nodes: none, noslip, freeslip
