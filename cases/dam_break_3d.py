@@ -1,5 +1,7 @@
 """3D dam break: the 2D dam break's column (``cases/dam_break.py``) in a
-box of width ``-gsph_dam_break_3d_width``, released at t = 0; z is up.
+box of width ``-gsph_dam_break_3d_width`` (default a: 20 particle layers,
+10 at half resolution; with 5 the run sprays particles off the left wall),
+released at t = 0; z is up.
 
 With ``-gsph_dam_break_3d_column_width`` <= 0 (the default) the column
 spans the whole width: a quasi-2D flow whose front must follow the 2D
@@ -10,7 +12,9 @@ Outputs ``front.csv`` (``t, x_front, h_wall`` as in 2D: the largest x of
 any fluid particle, and the water height at the left wall x = 0, the
 largest z of the particles within 2 dx of it plus dx/2) and, in
 summary.json, the geometry, the final front and ``wall_crossings``.
-The defaults of the 2D case hold: ``-gsph_scheme leapfrog -gsph_cfl 0.25``.
+The defaults of the 2D case hold: ``-gsph_scheme leapfrog -gsph_cfl 0.25``;
+and this case bounds the row-sum masses, ``-gsph_lumped_min 0.3`` (given
+options win; docs/three-dimensions.md, "The row-sum masses in 3D").
 """
 from __future__ import annotations
 
@@ -30,7 +34,7 @@ options.declare(P + "a", float, 0.05715, "column length a along x [m]", group=GR
 options.declare(P + "height", float, -1.0, "column height [m] (<=0: 2a)", group=GRP)
 options.declare(P + "tank_length", float, -1.0, "tank length [m] (<=0: 8a)", group=GRP)
 options.declare(P + "tank_height", float, -1.0, "tank wall height [m] (<=0: 4a)", group=GRP)
-options.declare(P + "width", float, -1.0, "tank width along y [m] (<=0: a/2)", group=GRP)
+options.declare(P + "width", float, -1.0, "tank width along y [m] (<=0: a)", group=GRP)
 options.declare(P + "column_width", float, -1.0, "column width along y [m] (<=0: the "
                 "tank's, a quasi-2D flow)", group=GRP)
 options.declare(P + "nx", int, 20, "particles along the column length a (times "
@@ -57,7 +61,7 @@ def _geometry(opts: dict):
     H = 2.0 * a if H <= 0 else H
     L = 8.0 * a if L <= 0 else L
     Ht = 4.0 * a if Ht <= 0 else Ht
-    W = 0.5 * a if W <= 0 else W
+    W = a if W <= 0 else W
     nx = int(round(options.get(P + "nx") * opts["resolution"]))
     if nx < 1:
         raise options.OptionError(f"-{P}nx x -gsph_resolution gives {nx} particles")
@@ -91,6 +95,12 @@ def setup(opts: dict) -> CaseSetup:
     options.case_default(opts, "scheme", "leapfrog")      # as the 2D dam break
     if opts["scheme"] == "leapfrog":
         options.case_default(opts, "cfl", 0.25)
+    # At the 3D front tip the linear-MLS row sums (56) fall to 0.007 of the
+    # particle's mass and below zero (2D: 0.32 at the least), and a = f / M_L
+    # then blows the tip apart: the run stops at 0.11 s (nx 20) or 0.24 s
+    # (nx 10).  Bounded at 0.3 m_i, 0.04 % of the rows at the end, the front
+    # stays within 1.8 % of the 2D case's throughout.
+    options.case_default(opts, "lumped_min", 0.3)
     dx, gap, a, H, (y0, y1), L, W, Ht, z0 = _geometry(opts)
     rho0 = options.get(P + "rho0")
     mu = options.get(P + "mu") if opts["viscosity"] < 0 else opts["viscosity"]

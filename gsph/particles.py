@@ -16,10 +16,10 @@ Fields (per particle, block size in brackets):
 ``mls_fallback``    1    1 where the particle's linear MLS functions fell
                          back to Shepard (the switch of gsph.shape)
 ``id``              1    stable global id
-``history``         11   integrator history carried by migration (on
-                         several ranks only; 88 B per particle unused on
-                         one): predictor-corrector rates (x, v, rho), last
-                         acceleration, motion velocity, mass-KSP guess
+``history``   5 dim + 1  integrator history carried by migration (on
+                         several ranks only): predictor-corrector rates
+                         (x, v, rho), last acceleration, motion velocity,
+                         mass-KSP guess
 ==================  ===  ======================================================
 
 The swarm is the owner of the particle state between time steps; during a
@@ -37,7 +37,7 @@ from .compat import restore_field, swarm_field
 
 FLUID, WALL, FIXED = 0, 1, 2
 
-#: name -> (block size or 'dim', PETSc dtype)
+#: name -> (block size, 'dim' or 'history' (5 dim + 1), PETSc dtype)
 FIELDS = {
     "position": ("dim", PETSc.RealType),
     "nodal_velocity": ("dim", PETSc.RealType),
@@ -51,7 +51,7 @@ FIELDS = {
     "kind": (1, PETSc.IntType),
     "mls_fallback": (1, PETSc.IntType),
     "id": (1, PETSc.IntType),
-    "history": (11, PETSc.RealType),
+    "history": ("history", PETSc.RealType),
 }
 
 
@@ -68,14 +68,13 @@ class Particles:
         self.field_names = [name for name in FIELDS
                             if name != "history" or comm.getSize() > 1]
         for name in self.field_names:
-            bs, dtype = FIELDS[name]
-            self.swarm.registerField(name, dim if bs == "dim" else bs, dtype=dtype)
+            self.swarm.registerField(name, self.block_size(name), dtype=FIELDS[name][1])
         self.swarm.finalizeFieldRegister()
         self.swarm.setLocalSizes(0, 0)
 
     def block_size(self, name: str) -> int:
         bs = FIELDS[name][0]
-        return self.dim if bs == "dim" else bs
+        return {"dim": self.dim, "history": 5 * self.dim + 1}.get(bs, bs)
 
     def names(self) -> list[str]:
         return list(self.field_names)
