@@ -28,15 +28,20 @@ def box_tank(length: float, width: float, height: float, spacing: float):
     box.  Returns (positions (n, 3), normals (n, 3))."""
     m = [_divisions(e, spacing) for e in (length, width, height)]
     axes = [np.linspace(0.0, e, k + 1) for e, k in zip((length, width, height), m)]
-    I, J, K = np.meshgrid(*(np.arange(k + 1) for k in m), indexing="ij")
-    I, J, K = I.ravel(), J.ravel(), K.ravel()
-    normal = np.zeros((len(I), 3))
-    normal[:, 0] = (I == 0).astype(float) - (I == m[0])
-    normal[:, 1] = (J == 0).astype(float) - (J == m[1])
-    normal[:, 2] = (K == 0).astype(float)
-    on = np.any(normal != 0.0, axis=1)
-    x = np.column_stack([axes[0][I[on]], axes[1][J[on]], axes[2][K[on]]])
-    n = normal[on]
+    # the surface's lattice points only (the box's whole lattice is
+    # (m+1)^3 points: 11 million at 100k fluid particles): the bottom
+    # plane, then the ring of the side walls at each height above it
+    I, J = (a.ravel() for a in np.meshgrid(np.arange(m[0] + 1), np.arange(m[1] + 1),
+                                            indexing="ij"))
+    ring = (I == 0) | (I == m[0]) | (J == 0) | (J == m[1])
+    up = np.arange(1, m[2] + 1)
+    I = np.concatenate([I, np.tile(I[ring], len(up))])
+    J = np.concatenate([J, np.tile(J[ring], len(up))])
+    K = np.concatenate([np.zeros((m[0] + 1) * (m[1] + 1), dtype=int),
+                        np.repeat(up, int(ring.sum()))])
+    n = np.column_stack([(I == 0).astype(float) - (I == m[0]),
+                         (J == 0).astype(float) - (J == m[1]), (K == 0).astype(float)])
+    x = np.column_stack([axes[0][I], axes[1][J], axes[2][K]])
     return x, n / np.linalg.norm(n, axis=1)[:, None]
 
 
