@@ -344,3 +344,35 @@ def test_cavity(tmp_path):
     # 0.045 U at the outputs from 10 to 20 s of the same run continued,
     # docs/cases.md)
     assert du < 0.03 and dv < 0.03, (du, dv)
+
+
+def test_dam_break_3d(tmp_path):
+    """The quasi-2D 3D dam break with its defaults against the 2D case at
+    the same resolution: the front within 3 % over the whole run (1.5 %
+    measured, +0.006 % at 0.3 s; 2026-12-24)."""
+    s = run_case("dam_break_3d", tmp_path / "3d")
+    ends(s, 0.3)
+    assert s["dim"] == 3 and s["wall_crossings"] == 0
+    run_case("dam_break", tmp_path / "2d", extra=("-gsph_png", "0"))
+    f3, f2 = (np.genfromtxt(tmp_path / d / "front.csv", delimiter=",", names=True)
+              for d in ("3d", "2d"))
+    t = np.linspace(0.05, 0.3, 26)
+    dev = np.interp(t, f3["t"], f3["x_front"]) / np.interp(t, f2["t"], f2["x_front"]) - 1
+    assert np.abs(dev).max() < 0.03, dev
+    fr = last_frame(tmp_path / "3d")
+    z = fr["position"][fr["kind"].ravel() == 0, 2]
+    assert z.max() < s["height"], z.max()     # no spray: 0.032 m of 0.114 measured
+
+
+@pytest.mark.xfail(strict=True, raises=KnownFailure,
+                   reason="the 3D tank at rest reaches a max speed of 2.1 % of sqrt(gH) "
+                          "at 1 s, over its 0.5 % target, as the 2D tank's late "
+                          "growth (docs/known-problems.md 2)")
+def test_hydrostatic_3d(tmp_path):
+    s = run_case("hydrostatic_3d", tmp_path)
+    ends(s, 1.0)
+    assert s["dim"] == 3
+    # the raw particle pressures: 0.61 % RMS of rho0 g H measured (2026-12-24)
+    assert s["pressure_rms_relative"] < 0.01, s["pressure_rms_relative"]
+    if s["max_speed"] > 0.005 * s["sqrt_gH"]:
+        raise KnownFailure(f"max speed {s['max_speed'] / s['sqrt_gH']:.2%} of sqrt(gH)")
