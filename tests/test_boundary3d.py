@@ -176,14 +176,16 @@ def test_2d_mirror_points_unchanged():
 
 
 def test_hydrostatic_3d_at_rest_with_boundary_nodes(tmp_path):
-    """Half resolution (nz 8) to 1 s, free-slip boundary nodes: measured
-    pressure RMS 0.64 % of rho0 g H and max speed 1.36 % of sqrt(gH), the
-    largest at the free surface (without the nodes, -gsph_wall_nodes none:
-    71 % and 40 %)."""
-    run_gsph("-gsph_case", "hydrostatic_3d", "-gsph_resolution", "0.5",
-             "-gsph_output_dir", tmp_path, "-gsph_png", "0", "-gsph_monitor_every", "-1")
+    """Half resolution (nz 8) to 0.3 s (the default end, 1 s, runs in the
+    long lane), free-slip boundary nodes: measured pressure RMS 0.59 % of
+    rho0 g H and max speed 1.86 % of sqrt(gH), the largest at the free
+    surface (to 1 s: 0.64 % and 1.36 %; without the nodes,
+    -gsph_wall_nodes none, to 1 s: 71 % and 40 %)."""
+    run_gsph("-gsph_case", "hydrostatic_3d", "-gsph_resolution", "0.5", "-ts_max_time",
+             "0.3", "-gsph_output_dir", tmp_path, "-gsph_png", "0", "-gsph_monitor_every",
+             "-1")
     with open(os.path.join(tmp_path, "summary.json")) as fh:
         s = json.load(fh)
     assert s["n_fixed"] > 0
     assert s["pressure_rms_relative"] < 0.01
-    assert s["max_speed"] < 0.02 * s["sqrt_gH"]
+    assert s["max_speed"] < 0.025 * s["sqrt_gH"]

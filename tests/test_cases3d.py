@@ -97,7 +97,8 @@ def test_two_ranks_equal_one_rank_in_3d(tmp_path):
         for k in ("position", "nodal_velocity", "velocity", "density"):
             u, w = fa[k][...], fb[k][...]
             assert np.abs(u - w).max() <= 1e-10 * np.abs(u).max(), k
-    assert summary(tmp_path / "mpi")["ranks"] == 2
+    s = summary(tmp_path / "mpi")
+    assert s["ranks"] == 2 and s["migrations"] > 0, s["migrations"]
 
 
 @pytest.mark.parametrize("option, value, why", [
