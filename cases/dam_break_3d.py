@@ -95,11 +95,12 @@ def setup(opts: dict) -> CaseSetup:
     options.case_default(opts, "scheme", "leapfrog")      # as the 2D dam break
     if opts["scheme"] == "leapfrog":
         options.case_default(opts, "cfl", 0.25)
-    # At the 3D front tip the linear-MLS row sums (56) fall to 0.007 of the
-    # particle's mass and below zero (2D: 0.32 at the least), and a = f / M_L
-    # then blows the tip apart: the run stops at 0.11 s (nx 20) or 0.24 s
-    # (nx 10).  Bounded at 0.3 m_i, 0.04 % of the rows at the end, the front
-    # stays within 1.8 % of the 2D case's throughout.
+    # Linear-MLS row sums (56) fall near zero where the 3D flow thins (2D:
+    # 0.32 of the particle's mass at the least): unbounded they reach 0.013
+    # and the run stops at 0.227 s (nx 20; below zero with 5 layers across),
+    # a = f / M_L blowing up a corner of the left wall.  Bounded at 0.3 m_i
+    # (0.013 % of the rows at the end) the front stays within 1.5 % of the
+    # 2D case's throughout (docs/three-dimensions.md).
     options.case_default(opts, "lumped_min", 0.3)
     dx, gap, a, H, (y0, y1), L, W, Ht, z0 = _geometry(opts)
     rho0 = options.get(P + "rho0")

@@ -25,7 +25,7 @@ class Diagnostics:
         g = self.gravity
         # reference of the potential energy: the initial fluid's lowest point
         self.x_ref = (xf0[np.argmax(xf0 @ g)] if (len(xf0) and np.any(g))
-                      else np.zeros(2))
+                      else np.zeros(len(g)))
         self.initial: dict | None = None
 
     def conserved(self, x, vhat, rho, mass, rho0_p, kappa_p) -> dict:

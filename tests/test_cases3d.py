@@ -114,3 +114,36 @@ def test_what_3d_does_not_have_is_refused(tmp_path, option, value, why):
     lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("gsph: error")]
     assert len(lines) == 1 and option in lines[0] and why in lines[0], proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_the_ellipsoid_ode_is_monaghans_in_2d_and_keeps_the_volume():
+    """drop_3d's exact solution: with two axes its ODE is the 2D drop's
+    (RK4 of both to 1e-9), and the semi-axes' product, the volume over
+    4 pi / 3, stays R^3 (incompressibility)."""
+    from cases.drop_3d import ellipsoid_rates, exact_semi_axes
+    from cases.elliptical_drop import exact_semi_major_axis
+    A, a = np.array([-100.0, 100.0]), np.ones(2)
+    dt = 0.0076 / 20000
+    for _ in range(20000):
+        k1 = ellipsoid_rates(A, a)
+        k2 = ellipsoid_rates(A + 0.5 * dt * k1[0], a + 0.5 * dt * k1[1])
+        k3 = ellipsoid_rates(A + 0.5 * dt * k2[0], a + 0.5 * dt * k2[1])
+        k4 = ellipsoid_rates(A + dt * k3[0], a + dt * k3[1])
+        A = A + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        a = a + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    assert a[1] == pytest.approx(exact_semi_major_axis(0.0076), rel=1e-9)
+    s = exact_semi_axes(0.0076, 100.0)
+    assert np.prod(s) == pytest.approx(1.0, rel=1e-9)
+    assert s[2] > 1.1          # the pressure stretches the drop along z too
+
+
+def test_drop_3d_follows_its_exact_semi_axes(tmp_path):
+    """Half resolution (1018 particles) to the end: each semi-axis within
+    0.6 % of the ODE's (measured 2026-12-24: 0.41 %, 0.096 %, 0.105 %; at
+    the default 8217 particles 0.24 %, 0.091 %, 0.094 %)."""
+    run_gsph("-gsph_case", "drop_3d", "-gsph_resolution", "0.5", "-gsph_png", "0",
+             "-gsph_output_dir", tmp_path, *QUIET)
+    s = summary(tmp_path)
+    assert s["dim"] == 3 and s["final_time"] == pytest.approx(0.0076)
+    assert max(s["semi_axis_errors"]) < 0.006, s["semi_axis_errors"]
+    assert s["semi_axes"][2] > 1.1       # stretched along z, as the ODE says

@@ -364,6 +364,13 @@ def test_dam_break_3d(tmp_path):
     assert z.max() < s["height"], z.max()     # no spray: 0.032 m of 0.114 measured
 
 
+def test_drop_3d(tmp_path):
+    s = run_case("drop_3d", tmp_path)
+    ends(s, 0.0076)
+    # 0.24 %, 0.091 %, 0.094 % measured (2026-12-24, 8217 particles)
+    assert max(s["semi_axis_errors"]) < 0.004, s["semi_axis_errors"]
+
+
 @pytest.mark.xfail(strict=True, raises=KnownFailure,
                    reason="the 3D tank at rest reaches a max speed of 2.1 % of sqrt(gH) "
                           "at 1 s, over its 0.5 % target, as the 2D tank's late "
