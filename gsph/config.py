@@ -95,7 +95,7 @@ CAPABILITIES = [
     (lambda c, o, r: r > 1 and bool(o.get("probes", "").strip()),
      lambda c, o, r: f"mpiexec -n {r}: -gsph_probes are not distributed yet (a "
                      f"point's support may cross ranks), or run on one rank"),
-    # three dimensions (docs/architecture.md): the one-pass nodal path only
+    # three dimensions (docs/three-dimensions.md): the one-pass nodal path only
     (lambda c, o, r: c.dim == 3 and o["quadrature"] != "nodal",
      lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: case {c.name} is 3D, and "
                      f"3D runs use nodal quadrature (41)-(44) only; valid: nodal"),
