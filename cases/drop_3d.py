@@ -16,9 +16,15 @@ fluid, ``da_i/dt = A_i a_i``.  In 2D (two axes) this is Monaghan's
 flattens along x, stretches along y, and, as the pressure decelerates
 both, ``dA_z/dt = 2 w^2 / 3`` at t = 0 also stretches it along z.
 
-summary.json: ``semi_axes`` (the largest |x|, |y|, |z| of the particles
-over their initial values, times R) and ``semi_axes_exact`` (RK4 of the
-ODE), ``semi_axis_errors`` and ``error`` (the largest of them).
+summary.json: ``semi_axes``, those of the ellipsoid with the particles'
+second moments (a uniform ellipsoid has ``<x_i^2> = a_i^2 / 5``; the
+moments over their initial values, times R, so the lattice's own sphere
+counts as R), against ``semi_axes_exact`` (RK4 of the ODE), their
+``semi_axis_errors`` and ``error`` (the largest); ``semi_axes_extreme``,
+the largest |x|, |y|, |z| over their initial values as the 2D drop
+measures, and ``semi_axis_errors_extreme`` (one surface particle's
+position: noisier, and it grows with the resolution where the moments'
+error falls).
 """
 from __future__ import annotations
 
@@ -82,17 +88,21 @@ def setup(opts: dict) -> CaseSetup:
     vel = np.column_stack([-omega * x[:, 0], omega * x[:, 1], np.zeros(len(x))])
     c0 = opts["c0"] if opts["c0"] > 0 else options.get(P + "c0")
     extent0 = np.abs(x).max(0)
+    moments0 = (x * x).mean(0)          # equal masses: the mass-weighted mean
 
     def summary(sim):
-        xf, _, _ = sim.state()      # this rank's particles
-        ext = np.array([sim.allreduce(float(np.abs(xf[:, c]).max(initial=0.0)), "max")
-                        for c in range(3)])
-        got = ext / extent0 * R
+        g = sim.gather_fluid()              # every rank's particles
+        xf, m = g["x"], g["mass"]
+        got = np.sqrt((m[:, None] * xf * xf).sum(0) / m.sum() / moments0) * R
+        ext = np.abs(xf).max(0) / extent0 * R
         ex = exact_semi_axes(sim.time, omega)
-        err = np.abs(got - ex) / ex
+        err, err_ext = np.abs(got - ex) / ex, np.abs(ext - ex) / ex
         return {"semi_axes": got.tolist(), "semi_axes_exact": ex.tolist(),
                 "semi_axis_errors": err.tolist(), "error": float(err.max()),
-                "error_measure": "largest relative error of the three semi-axes"}
+                "error_measure": "largest relative error of the three semi-axes "
+                                 "(second moments)",
+                "semi_axes_extreme": ext.tolist(),
+                "semi_axis_errors_extreme": err_ext.tolist()}
 
     return CaseSetup(name="drop_3d", dx=dx, rho0=rho0, c0=c0,
                      mu=0.0 if opts["viscosity"] < 0 else opts["viscosity"],

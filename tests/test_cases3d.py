@@ -138,12 +138,13 @@ def test_the_ellipsoid_ode_is_monaghans_in_2d_and_keeps_the_volume():
 
 
 def test_drop_3d_follows_its_exact_semi_axes(tmp_path):
-    """Half resolution (1018 particles) to the end: each semi-axis within
-    0.6 % of the ODE's (measured 2026-12-24: 0.41 %, 0.096 %, 0.105 %; at
-    the default 8217 particles 0.24 %, 0.091 %, 0.094 %)."""
+    """Half resolution (1018 particles) to the end: each semi-axis (second
+    moments) within 0.8 % of the ODE's (measured 2026-12-24: 0.63 %,
+    0.092 %, 0.095 %; 0.18 %, 0.081 %, 0.033 % at the default 8217
+    particles, 0.073 %, 0.051 %, 0.046 % at 27,574)."""
     run_gsph("-gsph_case", "drop_3d", "-gsph_resolution", "0.5", "-gsph_png", "0",
              "-gsph_output_dir", tmp_path, *QUIET)
     s = summary(tmp_path)
     assert s["dim"] == 3 and s["final_time"] == pytest.approx(0.0076)
-    assert max(s["semi_axis_errors"]) < 0.006, s["semi_axis_errors"]
+    assert max(s["semi_axis_errors"]) < 0.008, s["semi_axis_errors"]
     assert s["semi_axes"][2] > 1.1       # stretched along z, as the ODE says

@@ -367,8 +367,9 @@ def test_dam_break_3d(tmp_path):
 def test_drop_3d(tmp_path):
     s = run_case("drop_3d", tmp_path)
     ends(s, 0.0076)
-    # 0.24 %, 0.091 %, 0.094 % measured (2026-12-24, 8217 particles)
-    assert max(s["semi_axis_errors"]) < 0.004, s["semi_axis_errors"]
+    # second-moment semi-axes: 0.18 %, 0.081 %, 0.033 % measured (2026-12-24,
+    # 8217 particles)
+    assert max(s["semi_axis_errors"]) < 0.003, s["semi_axis_errors"]
 
 
 @pytest.mark.xfail(strict=True, raises=KnownFailure,
