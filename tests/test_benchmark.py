@@ -106,6 +106,31 @@ def test_compare_pysph_script_runs_gsph_side_tiny(tmp_path):
         assert r["semi_major_axis_error"] < 0.01
 
 
+def test_compare_pysph_3d_script_runs_gsph_side_tiny(tmp_path):
+    """The 3D comparison at toy size, gsph side only: both gsph
+    configurations in the table, their speed-up lines n/a without PySPH, the
+    fluid count PySPH's matched spacing would give equal to gsph's."""
+    script = os.path.join(ROOT, "benchmarks", "compare_pysph_3d.py")
+    out = tmp_path / "cmp3d.json"
+    proc = subprocess.run([sys.executable, script, "--tiny", "--no-pysph", "--json", str(out)],
+                          capture_output=True, text=True, timeout=120, cwd=ROOT,
+                          env=clean_env())
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "| gsph | dam_break_3d | 72 |" in proc.stdout
+    assert "| gsph | dam_break_3d fast | 72 |" in proc.stdout
+    head = "time-to-solution speed-up (PySPH wall s / gsph wall s), "
+    lines = [l for l in proc.stdout.splitlines() if l.startswith(head)]
+    assert [l[len(head):].split(":")[0] for l in lines] == ["dam_break_3d", "dam_break_3d fast"]
+    assert all(": n/a (PySPH not run; gsph " in l for l in lines), lines
+    assert "72 fluid particles against gsph's 72" in proc.stdout
+    assert "no obstacle" in proc.stdout
+    recs = json.loads(out.read_text())["results"]
+    assert [r["case"] for r in recs] == ["dam_break_3d", "dam_break_3d fast"]
+    for r in recs:
+        assert r["status"] == "ok" and r["n_fluid"] == 72 and r["particles"] > r["n_fluid"]
+        assert r["final_time"] == pytest.approx(r["target_time"])
+
+
 def test_front_error_against_koshizuka_oka():
     """The front error of the comparison: zero on the data itself, the
     relative offset for a front 10 % ahead, only the data within the run."""
