@@ -43,6 +43,7 @@ bench: install
 	-$(VENV)/bin/python benchmarks/bench_dam_break.py --case elliptical_drop --sizes 113,226,452 --masses lumped --repeat 3
 	-$(VENV)/bin/python benchmarks/bench_dam_break.py --sizes 60,272 --masses lumped --repeat 3 --gsph-options "-gsph_fused 0"
 	-$(VENV)/bin/python benchmarks/compare_pysph.py --repeat 2
+	-$(VENV)/bin/python benchmarks/compare_pysph_3d.py --repeat 2
 	-$(VENV)/bin/python benchmarks/bench_mpi.py --repeat 3
 
 clean:
