@@ -47,6 +47,7 @@ runs gsph alone (no network, no PySPH; the speed-up lines say n/a).
 from __future__ import annotations
 
 import argparse
+import csv
 import glob
 import json
 import os
@@ -125,7 +126,6 @@ def run_pysph(py: str, dx: float, tf: float, work: str, cpu: int, tag: str = "")
     rec["outputs"] = len(glob.glob(os.path.join(out, "*_[0-9][0-9][0-9][0-9][0-9].*")))
     prof = os.path.join(out, "profile_info.csv")
     if os.path.exists(prof):
-        import csv
         with open(prof) as f:
             rec["steps"] = sum(int(row["calls"]) for row in csv.DictReader(f)
                                if row["function"] == "Integrator.stage1")
