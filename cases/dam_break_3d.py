@@ -48,6 +48,8 @@ options.declare(P + "mu", float, 1e-3, "dynamic viscosity [kg/(m s)]", group=GRP
                 nonnegative=True)
 
 G = 9.81
+#: the space dimension (the driver's memory estimate reads it before the set-up)
+DIMENSION = 3
 SIZE = (P + "nx",)
 
 
@@ -88,7 +90,8 @@ def particle_count(opts: dict) -> int:
     dx, gap, a, H, (y0, y1), L, W, Ht, z0 = _geometry(opts)
     lo = (gap - 0.5 * dx, y0, z0)
     hi = (gap - 0.5 * dx + a, y1, z0 + H)
-    return lattice3_count(lo, hi, dx) + box_tank_count(L, W, Ht, dx * opts["wall_spacing_ratio"])
+    return (lattice3_count(lo, hi, dx)
+            + box_tank_count(L, W, Ht, dx * opts["wall_spacing_ratio"]))
 
 
 def setup(opts: dict) -> CaseSetup:
@@ -154,4 +157,4 @@ def setup(opts: dict) -> CaseSetup:
                      wall_normal=wn, height_scale=H, on_step=on_step,
                      on_output=on_output, summary=summary,
                      info={"a": a, "height": H}, state=get_state,
-                     load_state=load_state, dimension=3)
+                     load_state=load_state, dimension=DIMENSION)

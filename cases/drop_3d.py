@@ -45,6 +45,8 @@ options.declare(P + "output_every", float, 0.0019, "output interval [s]", group=
                 positive=True)
 options.declare(P + "c0", float, 1400.0, "sound speed [m/s] (as the 2D drop's)",
                 group=GRP, positive=True)
+#: the space dimension (the driver's memory estimate reads it before the set-up)
+DIMENSION = 3
 SIZE = (P + "dx",)
 R = 1.0
 
@@ -111,4 +113,5 @@ def setup(opts: dict) -> CaseSetup:
                      fluid_position=x, fluid_velocity=vel,
                      fluid_density=np.full(len(x), rho0),
                      fluid_mass=np.full(len(x), rho0 * dx ** 3), height_scale=R,
-                     summary=summary, domain=(-10 * R, 10 * R) * 3, dimension=3)
+                     summary=summary, domain=(-10 * R, 10 * R) * 3,
+                     dimension=DIMENSION)

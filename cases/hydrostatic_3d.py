@@ -37,6 +37,8 @@ options.declare(P + "mu", float, 1e-3, "dynamic viscosity [kg/(m s)]", group=GRP
                 nonnegative=True)
 
 G = 9.81
+#: the space dimension (the driver's memory estimate reads it before the set-up)
+DIMENSION = 3
 SIZE = (P + "nz",)
 
 
@@ -109,6 +111,6 @@ def setup(opts: dict) -> CaseSetup:
                      output_every=options.get(P + "output_every"),
                      fluid_position=x, fluid_velocity=np.zeros_like(x),
                      fluid_density=rho, fluid_mass=rho * dx ** 3, wall_position=wx,
-                     wall_normal=wn, height_scale=H, summary=summary, dimension=3,
+                     wall_normal=wn, height_scale=H, summary=summary, dimension=DIMENSION,
                      **box_tank_boundary_nodes(L, W, 1.2 * H, dx, gap, opts["hdx"]),
                      wall_nodes="freeslip")

@@ -25,6 +25,10 @@ BASE_BYTES = 300 * MIB          # a run of a few particles; 275 MiB while numba 
 BYTES_PER_PARTICLE = 2 * KIB    # lumped or physical mass, nodal quadrature
 CONSISTENT_FACTOR = 2           # the shape matrix and the mass solve
 QUADRATURE_FACTOR = 4           # quadrature points besides the particles
+# 3D (benchmarks/bench_dam_break_3d.py, 2026-12-24): 2160 B per fluid and
+# wall particle at 1M fluid particles (73 neighbours a particle against 21):
+# the 3D figure is twice the 2D one.
+DIM3_FACTOR = 2
 # Under mpiexec every rank builds the whole case set-up and rank 0 gathers
 # the outputs: at -n 2 (nx 260) a rank peaked at 762 B per particle of the
 # whole run against 1002 B on one rank, so about half stays per rank.
@@ -72,9 +76,10 @@ def mem_available() -> int | None:
     return None
 
 
-def bytes_per_particle(opts: dict) -> int:
-    """The estimate's figure per particle for the run's mass and quadrature."""
-    b = BYTES_PER_PARTICLE
+def bytes_per_particle(opts: dict, dim: int = 2) -> int:
+    """The estimate's figure per particle for the run's mass, quadrature
+    and dimension."""
+    b = BYTES_PER_PARTICLE * (DIM3_FACTOR if dim == 3 else 1)
     if opts["mass"] == "consistent":
         b *= CONSISTENT_FACTOR
     if opts["quadrature"] != "nodal":
@@ -82,13 +87,13 @@ def bytes_per_particle(opts: dict) -> int:
     return b
 
 
-def memory_estimate(n: int, opts: dict, ranks: int = 1) -> float:
+def memory_estimate(n: int, opts: dict, ranks: int = 1, dim: int = 2) -> float:
     """Bytes one of ``ranks`` ranks needs for a run of ``n`` particles."""
     share = SHARED + (1.0 - SHARED) / ranks
-    return BASE_BYTES + float(n) * bytes_per_particle(opts) * share
+    return BASE_BYTES + float(n) * bytes_per_particle(opts, dim) * share
 
 
-def check_memory(n: int, opts: dict, label: str, comm=None) -> None:
+def check_memory(n: int, opts: dict, label: str, comm=None, dim: int = 2) -> None:
     """Refuse a run of ``n`` particles whose estimate exceeds MemAvailable:
     per rank times the ranks on each node, against that node's."""
     ranks, on_node, avail = 1, 1, mem_available()
@@ -107,19 +112,19 @@ def check_memory(n: int, opts: dict, label: str, comm=None) -> None:
         on_node, avail = min(known, key=lambda ka: ka[1] / ka[0])
     if avail is None:
         return
-    per_rank = memory_estimate(n, opts, ranks)
+    per_rank = memory_estimate(n, opts, ranks, dim)
     need = per_rank * on_node
     if need <= avail:
         return
     fit = max(0.0, (avail / on_node - BASE_BYTES)
-              / (bytes_per_particle(opts) * (SHARED + (1.0 - SHARED) / ranks)))
-    res = opts["resolution"] * math.sqrt(fit / n)       # n ~ resolution^2
+              / (bytes_per_particle(opts, dim) * (SHARED + (1.0 - SHARED) / ranks)))
+    res = opts["resolution"] * (fit / n) ** (1.0 / dim)     # n ~ resolution^dim
     where = (f"{_size(per_rank)} per rank, {_size(need)} for the {on_node} ranks on "
              f"a node, more than its" if ranks > 1 else f"{_size(need)}, more than the")
     raise OptionError(
         f"{label}: {n} particles need an estimated {where} {_size(avail)} of memory "
         f"available (MemAvailable; {_size(BASE_BYTES)} + "
-        f"{_size(bytes_per_particle(opts))} per particle with -gsph_mass "
+        f"{_size(bytes_per_particle(opts, dim))} per particle with -gsph_mass "
         f"{opts['mass']}, -gsph_quadrature {opts['quadrature']}); at most about "
         f"{fit:.3g} particles fit: -gsph_resolution {res:.3g} or less")
 

@@ -65,7 +65,8 @@ def _run(argv, db, unknown: list[str]) -> int:
         # before the set-up allocates anything; the CFL limit after it,
         # since a case may choose the scheme (options.paper_case_defaults)
         limits.check_memory(module.particle_count(opts), opts,
-                            _size_options(db, module, opts), PETSc.COMM_WORLD)
+                            _size_options(db, module, opts), PETSc.COMM_WORLD,
+                            getattr(module, "DIMENSION", 2))
         case = module.setup(opts)
         limits.check_cfl(opts, db)
         warning = limits.cfl_warning(opts, db)

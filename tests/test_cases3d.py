@@ -148,3 +148,13 @@ def test_drop_3d_follows_its_exact_semi_axes(tmp_path):
     assert s["dim"] == 3 and s["final_time"] == pytest.approx(0.0076)
     assert max(s["semi_axis_errors"]) < 0.008, s["semi_axis_errors"]
     assert s["semi_axes"][2] > 1.1       # stretched along z, as the ODE says
+
+
+def test_the_memory_check_counts_3d_particles_twice(tmp_path):
+    """A 3D run's estimate takes twice the 2D figure per particle (measured
+    2160 B at 1M), and refuses before anything is written."""
+    proc = run_gsph("-gsph_case", "dam_break_3d", "-gsph_dam_break_3d_nx", "400",
+                    "-gsph_output_dir", tmp_path / "out", check=False)
+    assert proc.returncode == 2, proc.stderr
+    assert "4 KiB per particle" in proc.stderr and "-gsph_dam_break_3d_nx 400" in proc.stderr
+    assert not (tmp_path / "out").exists()
