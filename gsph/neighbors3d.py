@@ -131,3 +131,61 @@ def neighbor_lists3(xq: np.ndarray, xs: np.ndarray, cutoff: float,
     nc = [max(1, int((smax[c] - lo[c]) / cutoff) + 1) for c in range(3)]
     start, order = _bin3(xs, lo[0], lo[1], lo[2], cutoff, nc[0], nc[1], nc[2])
     return _query3(xq, xs, lo, cutoff, nc[0], nc[1], nc[2], start, order, cutoff, box)
+
+
+@numba.njit(cache=True)
+def _nearest3(xq, xs, lo, cell, ncx, ncy, ncz, start, order, reach):
+    """For each point, the node nearest to it closer than ``reach`` (of a
+    tie, the lowest index), or -1: the 27 cells around the point's."""
+    nq = xq.shape[0]
+    out = np.full(nq, -1, dtype=np.int64)
+    r2max = reach * reach
+    for q in range(nq):
+        cx = int(np.floor((xq[q, 0] - lo[0]) / cell))
+        cy = int(np.floor((xq[q, 1] - lo[1]) / cell))
+        cz = int(np.floor((xq[q, 2] - lo[2]) / cell))
+        z0, z1 = max(cz - 1, 0), min(cz + 1, ncz - 1)
+        if z0 > z1:
+            continue
+        best = r2max
+        kb = -1
+        for ix in range(max(cx - 1, 0), min(cx + 2, ncx)):
+            for iy in range(max(cy - 1, 0), min(cy + 2, ncy)):
+                base = (ix * ncy + iy) * ncz
+                for p in range(start[base + z0], start[base + z1 + 1]):
+                    j = order[p]
+                    d0 = xq[q, 0] - xs[j, 0]
+                    d1 = xq[q, 1] - xs[j, 1]
+                    d2 = xq[q, 2] - xs[j, 2]
+                    r2 = d0 * d0 + d1 * d1 + d2 * d2
+                    if r2 < best or (r2 == best and kb >= 0 and j < kb):
+                        best = r2
+                        kb = j
+        out[q] = kb
+    return out
+
+
+class NearestNode3:
+    """The nodes ``xs`` binned once in cells of ``reach``; :meth:`query`
+    gives each point's nearest node closer than ``reach`` (-1: none)
+    without storing the pairs (a wall of particles at dx/3 on a plane has
+    some 400 within a 2.6 dx support: 1.4 KiB a fluid particle as a list)."""
+
+    def __init__(self, xs: np.ndarray, reach: float):
+        self.xs = np.ascontiguousarray(xs, dtype=np.float64)
+        self.reach = float(reach)
+        if len(self.xs):
+            smin, smax = bounding_box(self.xs)
+        else:
+            smin = smax = np.zeros(3)
+        self.lo = smin - 1e-9 * reach
+        self.nc = [max(1, int((smax[c] - self.lo[c]) / reach) + 1) for c in range(3)]
+        self.start, self.order = _bin3(self.xs, self.lo[0], self.lo[1], self.lo[2], reach,
+                                       *self.nc)
+
+    def query(self, xq: np.ndarray) -> np.ndarray:
+        xq = np.ascontiguousarray(xq, dtype=np.float64)
+        if not len(self.xs) or not len(xq):
+            return np.full(len(xq), -1, dtype=np.int64)
+        return _nearest3(xq, self.xs, self.lo, self.reach, *self.nc, self.start,
+                         self.order, self.reach)

@@ -195,20 +195,10 @@ def shifting_velocity3(grad_c, grad_close, near, speed, h, strength):
 
 
 @numba.njit(cache=True, fastmath=True)
-def _off_walls3(indptr, indices, x, wx, wn, us, reach):
+def _off_walls3(nearest, wn, us):
     out = us.copy()
-    for i in range(indptr.shape[0] - 1):
-        best = reach * reach
-        kb = -1
-        for p in range(indptr[i], indptr[i + 1]):
-            k = indices[p]
-            d0 = x[i, 0] - wx[k, 0]
-            d1 = x[i, 1] - wx[k, 1]
-            d2 = x[i, 2] - wx[k, 2]
-            r2 = d0 * d0 + d1 * d1 + d2 * d2
-            if r2 < best:
-                best = r2
-                kb = k
+    for i in range(us.shape[0]):
+        kb = nearest[i]
         if kb >= 0:
             un = out[i, 0] * wn[kb, 0] + out[i, 1] * wn[kb, 1] + out[i, 2] * wn[kb, 2]
             if un >= 0.0:       # away from the wall: free
@@ -222,12 +212,12 @@ def _off_walls3(indptr, indices, x, wx, wn, us, reach):
 def off_walls3(us, x, walls, reach):
     """``u_s`` without its component into the wall, along the normal of
     the nearest wall particle within ``reach`` (:func:`gsph.shifting.off_walls`);
-    ``walls.pairs_within(x, reach)`` gives ``(wx, wn, indptr, indices)``."""
+    ``walls.nearest_within(x, reach)`` gives the normals and each point's
+    nearest wall particle (-1: none within reach)."""
     if not walls.n or not len(us):
         return us
-    wx, wn, ip, ind = walls.pairs_within(np.ascontiguousarray(x[:len(us)]), reach)
-    return _off_walls3(ip, ind, np.ascontiguousarray(x), np.ascontiguousarray(wx),
-                       np.ascontiguousarray(wn), np.ascontiguousarray(us), float(reach))
+    wn, nearest = walls.nearest_within(np.ascontiguousarray(x[:len(us)]), reach)
+    return _off_walls3(nearest, np.ascontiguousarray(wn), np.ascontiguousarray(us))
 
 
 @numba.njit(cache=True, fastmath=True)

@@ -12,6 +12,7 @@ import numpy as np
 from . import forces, forces3d
 from .monitor import timed
 from .neighbors import max_abs_difference, neighbor_lists, sort_rows
+from .neighbors3d import NearestNode3
 
 
 class WallSet:
@@ -32,6 +33,7 @@ class WallSet:
         self.switch, self.friction = opts["wall_switch"], opts["wall_friction"]
         self.distribute = opts["wall_distribute"]
         self._cache = {}          # reach -> (x at build, indptr, indices, skin)
+        self._nearest = {}        # reach -> NearestNode3 (3D walls at rest)
 
     def at(self, t: float) -> None:
         """Moving walls to their positions at time ``t``."""
@@ -57,6 +59,17 @@ class WallSet:
             return wx, np.ascontiguousarray(wn), ip, ind
         ip, ind = self._cached(x, wx, reach)
         return wx, np.ascontiguousarray(wn), ip, ind
+
+    def nearest_within(self, x, reach: float):
+        """3D: the wall normals and, per point of ``x``, the nearest wall
+        particle closer than ``reach`` (of a tie the first; -1: none),
+        without a pair list (the shift's wall rule, gsph.regularisation3d).
+        No periodic images in 3D."""
+        if self.moving:
+            return self.normal, NearestNode3(self.x, reach).query(x)
+        if reach not in self._nearest:
+            self._nearest[reach] = NearestNode3(self.x, reach)
+        return self.normal, self._nearest[reach].query(x)
 
     def add_forces(self, x, vmove, mass, n_own: int, sfp, f) -> int:
         """The boundary forces (111)-(113) on the particles ``x`` (moving with

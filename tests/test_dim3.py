@@ -294,3 +294,22 @@ def test_extruded_cloud_reduces_to_the_2d_functions(weight, shape):
             np.testing.assert_allclose(summed, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
         # and d/dz sums to zero over each column (the plane is one of symmetry)
         assert np.abs(np.bincount(col, sf3.dNz[s3])).max() * H < 1e-12
+
+
+def test_nearest_node_is_the_brute_force_nearest_within_reach():
+    """NearestNode3 (the shift's wall rule in 3D): the nearest node closer
+    than the reach, of a tie the lowest index, -1 where none is; points
+    outside the nodes' box included."""
+    from gsph.neighbors3d import NearestNode3
+    rng = np.random.default_rng(3)
+    xs = rng.uniform(0.0, 1.0, (3000, 3))
+    xs[7] = xs[5]                               # a tie
+    xq = rng.uniform(-0.2, 1.2, (800, 3))
+    xq[0] = xs[5] + 1e-3
+    reach = 0.08
+    got = NearestNode3(xs, reach).query(xq)
+    d2 = ((xq[:, None, :] - xs[None]) ** 2).sum(2)
+    want = np.where(d2.min(1) < reach * reach, d2.argmin(1), -1)
+    np.testing.assert_array_equal(got, want)
+    assert got[0] == 5 and 0 < (got >= 0).sum() < len(xq)
+    assert (NearestNode3(np.zeros((0, 3)), reach).query(xq) == -1).all()

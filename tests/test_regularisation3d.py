@@ -10,8 +10,8 @@ from gsph import diffusion, fluid, shifting
 from gsph import regularisation3d as r3
 from gsph.kernels import KERNELS, kernel
 from gsph.kernels3d import kernel3, kernel_values3
-from gsph.neighbors import neighbor_lists, sort_rows
-from gsph.neighbors3d import neighbor_lists3
+from gsph.neighbors import neighbor_lists
+from gsph.neighbors3d import NearestNode3, neighbor_lists3
 from gsph.shape import shape_functions
 from gsph.shape3d import shape_functions3
 from gsph.shifting import CLOSE
@@ -197,18 +197,16 @@ def test_shifting_velocity_bounded_and_near_rows_take_the_close_part():
 
 
 class Walls:
-    """Wall particles and their normals; the pairs by the 3D search, each
-    row sorted so that of a tie the first wall particle is the nearest."""
+    """Wall particles and their normals; the nearest one by the 3D search
+    (:class:`gsph.neighbors3d.NearestNode3`, as gsph.wallset.WallSet)."""
 
     def __init__(self, x, normal):
-        self.x = np.asarray(x, float)
-        self.normal = np.asarray(normal, float)
+        self.x = np.asarray(x, float).reshape(-1, 3)
+        self.normal = np.asarray(normal, float).reshape(-1, 3)
         self.n = len(self.x)
 
-    def pairs_within(self, xq, reach):
-        ip, ind = neighbor_lists3(xq, self.x, reach)
-        sort_rows(ip, ind)
-        return self.x, self.normal, ip, ind
+    def nearest_within(self, xq, reach):
+        return self.normal, NearestNode3(self.x, reach).query(xq)
 
 
 def test_off_walls_removes_the_component_into_the_nearest_wall():
