@@ -25,7 +25,7 @@ BASE_BYTES = 300 * MIB          # a run of a few particles; 275 MiB while numba 
 BYTES_PER_PARTICLE = 2 * KIB    # lumped or physical mass, nodal quadrature
 CONSISTENT_FACTOR = 2           # the shape matrix and the mass solve
 QUADRATURE_FACTOR = 4           # quadrature points besides the particles
-# 3D (benchmarks/bench_dam_break_3d.py, 2026-12-24): 2160 B per fluid and
+# 3D (benchmarks/bench_dam_break_3d.py, 2026-12-24): 2078 B per fluid and
 # wall particle at 1M fluid particles (73 neighbours a particle against 21):
 # the 3D figure is twice the 2D one.
 DIM3_FACTOR = 2

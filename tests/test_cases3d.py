@@ -152,7 +152,7 @@ def test_drop_3d_follows_its_exact_semi_axes(tmp_path):
 
 def test_the_memory_check_counts_3d_particles_twice(tmp_path):
     """A 3D run's estimate takes twice the 2D figure per particle (measured
-    2160 B at 1M), and refuses before anything is written."""
+    2078 B at 1M), and refuses before anything is written."""
     proc = run_gsph("-gsph_case", "dam_break_3d", "-gsph_dam_break_3d_nx", "400",
                     "-gsph_output_dir", tmp_path / "out", check=False)
     assert proc.returncode == 2, proc.stderr
