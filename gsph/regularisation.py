@@ -114,18 +114,19 @@ class Regularisation:
         return out
 
     def _terms3(self, out, sfp, x, nodes, boundary, slope, G, L) -> Terms:
-        """:meth:`terms` in 3D (no periodic images)."""
+        """:meth:`terms` in 3D (no periodic images): both terms' kernel sums
+        in one pass over the pairs (:func:`gsph.regularisation3d.stabiliser_sums3`)."""
         cfg, nr, g = self.cfg, nodes.n_own, self.gravity
-        vol = nodes.mass / nodes.rho
-        if self.delta > 0:
-            out.drho = r3.density_diffusion3(sfp, x, nodes.rho, vol, nodes.rho0, slope, g,
-                                             G, nr, cfg.h, cfg.kernel_id, self.delta,
-                                             cfg.c0)
-        if self.shift > 0:
-            # the rows' columns beyond the particles are boundary nodes
-            xs, vs = self.approx.with_boundary_nodes(x, vol, boundary)
-            grad_c, grad_close, lam = r3.concentration_gradient3(
-                sfp, xs, vs, nodes.n, cfg.h, cfg.kernel_id, self.dx, self.close)
+        # the rows' columns beyond the particles are boundary nodes
+        xs, vs = self.approx.with_boundary_nodes(x, nodes.mass / nodes.rho, boundary)
+        n_d = nr if self.delta > 0 else 0
+        n_c = nodes.n if self.shift > 0 else 0
+        D, grad_c, grad_close, lam = r3.stabiliser_sums3(
+            sfp, xs, vs, nodes.rho, nodes.rho0, slope, g, G, n_d, n_c, cfg.h,
+            cfg.kernel_id, self.delta, cfg.c0, self.dx, self.close)
+        if n_d:
+            out.drho = D
+        if n_c:
             near = shifting.near_surface(sfp, lam, nr, self.surface)
             unit = r3.shifting_velocity3(grad_c[:nr], grad_close[:nr], near, 1.0, cfg.h,
                                          self.shift)

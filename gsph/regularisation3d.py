@@ -71,32 +71,92 @@ def density_gradients3(sf, x, rho, rho0, slope, gravity):
 
 
 @numba.njit(cache=True, fastmath=True)
-def _diffusion3(indptr, indices, x, rho, vol, rho0, slope, gx, gy, gz, G, n_rows,
-                n_fluid, h, kid, coef):
-    D = np.zeros(n_rows)
-    for i in range(n_rows):
+def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, n_c,
+                n_fluid, h, kid, coef, w_dx, w_close, R):
+    """One pass over the pairs for both terms, the kernel evaluated once a
+    pair: D of the first ``n_d`` rows (fluid columns of the row's own fluid)
+    and grad C, its anti-clustering part and tr(B)/3 of the first ``n_c``
+    (every column: particles and boundary nodes); ``n_d`` or ``n_c`` 0
+    leaves that term out."""
+    D = np.zeros(n_d)
+    gC = np.zeros((n_c, 3))
+    gclose = np.zeros((n_c, 3))
+    lam = np.zeros(n_c)
+    for i in range(max(n_d, n_c)):
+        do_d, do_c = i < n_d, i < n_c
         ri = rho[i]
         s = 0.0
+        c0 = c1 = c2 = e0 = e1 = e2 = 0.0
+        tr = 0.0
         for p in range(indptr[i], indptr[i + 1]):
             j = indices[p]
-            if j >= n_fluid or j == i or rho0[j] != rho0[i]:
+            if j == i:
                 continue
-            d0 = x[j, 0] - x[i, 0]
-            d1 = x[j, 1] - x[i, 1]
-            d2 = x[j, 2] - x[i, 2]
+            diffuse = do_d and j < n_fluid and rho0[j] == rho0[i]
+            if not (diffuse or do_c):
+                continue
+            d0 = xs[j, 0] - xs[i, 0]
+            d1 = xs[j, 1] - xs[i, 1]
+            d2 = xs[j, 2] - xs[i, 2]
+            w, wx, wy, wz = kernel3(kid, -d0, -d1, -d2, h)     # grad_i W(x_i - x_j)
+            vj = vol[j]
             r2 = d0 * d0 + d1 * d1 + d2 * d2
-            if r2 <= 0.0:
-                continue
-            _, wx, wy, wz = kernel3(kid, -d0, -d1, -d2, h)     # grad_i W(x_i - x_j)
-            dr = rho[j] - ri - _hydrostatic_difference3(slope[i], slope[j], gx, gy, gz,
-                                                        d0, d1, d2)
-            c = 2.0 * dr / r2
-            p0 = c * d0 - (G[i, 0] + G[j, 0])
-            p1 = c * d1 - (G[i, 1] + G[j, 1])
-            p2 = c * d2 - (G[i, 2] + G[j, 2])
-            s += (p0 * wx + p1 * wy + p2 * wz) * vol[j]
-        D[i] = coef * s
-    return D
+            if diffuse and r2 > 0.0:
+                dr = rho[j] - ri - _hydrostatic_difference3(slope[i], slope[j], gx, gy,
+                                                            gz, d0, d1, d2)
+                c = 2.0 * dr / r2
+                p0 = c * d0 - (G[i, 0] + G[j, 0])
+                p1 = c * d1 - (G[i, 1] + G[j, 1])
+                p2 = c * d2 - (G[i, 2] + G[j, 2])
+                s += (p0 * wx + p1 * wy + p2 * wz) * vj
+            if do_c:
+                q = w / w_dx
+                q *= q
+                t = vj * (1.0 + R * q * q)     # Sun et al.'s tensile term, (W/W(dx))^4
+                c0 += t * wx
+                c1 += t * wy
+                c2 += t * wz
+                if w > w_close:    # closer than CLOSE dx: the anti-clustering part,
+                    q = w / w_close
+                    q *= q
+                    t = vj * R * (q * q - 1.0)     # zero there
+                    e0 += t * wx
+                    e1 += t * wy
+                    e2 += t * wz
+                tr += vj * (d0 * wx + d1 * wy + d2 * wz)
+        if do_d:
+            D[i] = coef * s
+        if do_c:
+            gC[i, 0] = c0
+            gC[i, 1] = c1
+            gC[i, 2] = c2
+            gclose[i, 0] = e0
+            gclose[i, 1] = e1
+            gclose[i, 2] = e2
+            # div r / dim = tr(B)/3: 1 in the bulk, also where it is disordered
+            lam[i] = tr / 3.0
+    return D, gC, gclose, lam
+
+
+def stabiliser_sums3(sf, xs, vol, rho, rho0, slope, gravity, G, n_d, n_c, h, kernel_id,
+                     delta, c0, dx, R=0.2):
+    """``D`` of :mod:`gsph.diffusion` for the first ``n_d`` rows and
+    ``(grad C, its anti-clustering part, div r / 3)`` of :mod:`gsph.shifting`
+    for the first ``n_c`` rows of the particle shape functions ``sf``, in one
+    pass over its pairs: ``xs``, ``vol`` the nodes (particles, then boundary
+    nodes, which D skips: columns at or beyond ``len(rho)``); ``G`` and
+    ``slope`` of the particles (unused with ``n_d`` 0)."""
+    kid = int(kernel_id)
+    g = np.zeros((0, 3)) if G is None else np.ascontiguousarray(G)
+    return _pair_sums3(sf.indptr, sf.indices, np.ascontiguousarray(xs),
+                       np.ascontiguousarray(vol), rho, rho0,
+                       np.zeros(len(rho)) if slope is None else slope,
+                       float(gravity[0]), float(gravity[1]), float(gravity[2]), g,
+                       int(n_d), int(n_c), len(rho), float(h), kid,
+                       float(delta * h * c0),
+                       float(kernel3(kid, float(dx), 0.0, 0.0, float(h))[0]),
+                       float(kernel3(kid, float(CLOSE * dx), 0.0, 0.0, float(h))[0]),
+                       float(R))
 
 
 def density_diffusion3(sf, x, rho, vol, rho0, slope, gravity, G, n_rows, h, kernel_id,
@@ -104,52 +164,8 @@ def density_diffusion3(sf, x, rho, vol, rho0, slope, gravity, G, n_rows, h, kern
     """``D_i`` of :mod:`gsph.diffusion` in 3D for the first ``n_rows`` rows
     of the particle shape functions ``sf`` (its CSR gives the pairs;
     columns at or beyond ``len(rho)`` are boundary nodes and are skipped)."""
-    return _diffusion3(sf.indptr, sf.indices, np.ascontiguousarray(x), rho, vol, rho0,
-                       slope, float(gravity[0]), float(gravity[1]), float(gravity[2]),
-                       np.ascontiguousarray(G), int(n_rows), len(rho), float(h),
-                       int(kernel_id), float(delta * h * c0))
-
-
-@numba.njit(cache=True, fastmath=True)
-def _concentration3(indptr, indices, xs, vol, n_rows, h, kid, w_dx, w_close, R):
-    gC = np.zeros((n_rows, 3))
-    gclose = np.zeros((n_rows, 3))
-    lam = np.zeros(n_rows)
-    for i in range(n_rows):
-        c0 = c1 = c2 = e0 = e1 = e2 = 0.0
-        tr = 0.0
-        for p in range(indptr[i], indptr[i + 1]):
-            j = indices[p]
-            if j == i:
-                continue
-            d0 = xs[j, 0] - xs[i, 0]
-            d1 = xs[j, 1] - xs[i, 1]
-            d2 = xs[j, 2] - xs[i, 2]
-            w, wx, wy, wz = kernel3(kid, -d0, -d1, -d2, h)     # grad_i W(x_i - x_j)
-            vj = vol[j]
-            q = w / w_dx
-            q *= q
-            t = vj * (1.0 + R * q * q)       # Sun et al.'s tensile term, (W/W(dx))^4
-            c0 += t * wx
-            c1 += t * wy
-            c2 += t * wz
-            if w > w_close:      # closer than CLOSE dx: the anti-clustering part,
-                q = w / w_close
-                q *= q
-                t = vj * R * (q * q - 1.0)     # zero there
-                e0 += t * wx
-                e1 += t * wy
-                e2 += t * wz
-            tr += vj * (d0 * wx + d1 * wy + d2 * wz)
-        gC[i, 0] = c0
-        gC[i, 1] = c1
-        gC[i, 2] = c2
-        gclose[i, 0] = e0
-        gclose[i, 1] = e1
-        gclose[i, 2] = e2
-        # div r / dim = tr(B)/3: 1 in the bulk, also where it is disordered
-        lam[i] = tr / 3.0
-    return gC, gclose, lam
+    return stabiliser_sums3(sf, x, vol, rho, rho0, slope, gravity, G, n_rows, 0, h,
+                            kernel_id, delta, c0, h)[0]
 
 
 def concentration_gradient3(sf, xs, vol, n_rows, h, kernel_id, dx, R=0.2):
@@ -158,12 +174,9 @@ def concentration_gradient3(sf, xs, vol, n_rows, h, kernel_id, dx, R=0.2):
     of the particle shape functions ``sf`` (its CSR gives the pairs),
     against the nodes ``xs`` of volumes ``vol`` (particles, then boundary
     nodes)."""
-    kid = int(kernel_id)
-    return _concentration3(sf.indptr, sf.indices, np.ascontiguousarray(xs),
-                           np.ascontiguousarray(vol), int(n_rows), float(h), kid,
-                           float(kernel3(kid, float(dx), 0.0, 0.0, float(h))[0]),
-                           float(kernel3(kid, float(CLOSE * dx), 0.0, 0.0, float(h))[0]),
-                           float(R))
+    n = len(xs)
+    return stabiliser_sums3(sf, xs, vol, np.zeros(n), np.zeros(n), None, (0.0, 0.0, 0.0),
+                            None, 0, n_rows, h, kernel_id, 0.0, 0.0, dx, R)[1:]
 
 
 @numba.njit(cache=True, fastmath=True)
