@@ -106,6 +106,30 @@ def test_diffusion_conserves_the_volume_weighted_sum_and_diffuses():
     assert np.all(D[[k - 1, k + 1, k - 8, k + 8, k - 64, k + 64]] < 0)
 
 
+def test_one_pass_of_both_terms_equals_each_alone():
+    """stabiliser_sums3 (what a 3D run calls with both terms on) gives the
+    D of density_diffusion3 and the grad C, anti-clustering part and
+    tr(B)/3 of concentration_gradient3, over fewer D rows than C rows (the
+    owned rows against all), to round-off."""
+    x, vol = block(jitter=0.3, seed=6)
+    vol = vol * np.random.default_rng(7).uniform(0.8, 1.2, len(x))
+    sf = mls(x, vol)
+    n = len(x)
+    rho = 1000.0 + np.random.default_rng(8).normal(0, 2.0, n)
+    rho0, slope = np.full(n, 1000.0), np.full(n, 1e-4)
+    G = r3.density_gradients3(sf, x, rho, rho0, slope, GRAVITY)
+    nd = n - 50
+    D, gc, gclose, lam = r3.stabiliser_sums3(sf, x, vol, rho, rho0, slope, GRAVITY, G, nd,
+                                             n, H, KID, 0.1, 20.0, DX, 0.2)
+    D1 = r3.density_diffusion3(sf, x, rho, vol, rho0, slope, GRAVITY, G, nd, H, KID, 0.1,
+                               20.0)
+    gc1, gclose1, lam1 = r3.concentration_gradient3(sf, x, vol, n, H, KID, DX, 0.2)
+    assert D.shape == (nd,) and gc.shape == (n, 3)
+    np.testing.assert_allclose(D, D1, rtol=0, atol=1e-12 * np.abs(D1).max())
+    for a, b in ((gc, gc1), (gclose, gclose1), (lam, lam1)):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max())
+
+
 # ---------------------------------------------------------------- shifting
 def test_concentration_gradient_surface_measure_and_shift_back():
     """On a regular lattice grad C = 0 in the interior and div r / 3 = 1
