@@ -361,7 +361,7 @@ def test_dam_break_3d(tmp_path):
     assert np.abs(dev).max() < 0.03, dev
     fr = last_frame(tmp_path / "3d")
     z = fr["position"][fr["kind"].ravel() == 0, 2]
-    assert z.max() < s["height"], z.max()     # no spray: 0.032 m of 0.114 measured
+    assert z.max() < s["height"], z.max()     # no spray: 0.029 m of 0.114 measured
 
 
 def test_drop_3d(tmp_path):
