@@ -349,7 +349,7 @@ def test_cavity(tmp_path):
 def test_dam_break_3d(tmp_path):
     """The quasi-2D 3D dam break with its defaults against the 2D case at
     the same resolution: the front within 3 % over the whole run (1.5 %
-    measured, +0.006 % at 0.3 s; 2026-12-24)."""
+    measured, +0.003 % at 0.3 s; 2026-12-24)."""
     s = run_case("dam_break_3d", tmp_path / "3d")
     ends(s, 0.3)
     assert s["dim"] == 3 and s["wall_crossings"] == 0
