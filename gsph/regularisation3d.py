@@ -24,14 +24,8 @@ import numba
 import numpy as np
 
 from .kernels3d import kernel3
+from .pointwise3d import density_gradient3, hydrostatic_difference3, velocity_terms3
 from .shifting import CLOSE
-
-
-@numba.njit(inline="always", fastmath=True)
-def _hydrostatic_difference3(s_i, s_j, gx, gy, gz, d0, d1, d2):
-    # rho^H_j - rho^H_i, the pair's mean slope: antisymmetric
-    # (gsph.pointwise.hydrostatic_difference)
-    return 0.5 * (s_i + s_j) * (gx * d0 + gy * d1 + gz * d2)
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -39,23 +33,9 @@ def _gradients3(indptr, indices, dNx, dNy, dNz, x, rho, rho0, slope, gx, gy, gz,
     n = indptr.shape[0] - 1
     G = np.zeros((n, 3))
     for k in range(n):
-        rk = rho[k]
-        g0 = g1 = g2 = 0.0
-        for p in range(indptr[k], indptr[k + 1]):
-            j = indices[p]
-            if j >= n_fluid or rho0[j] != rho0[k]:
-                continue
-            d0 = x[j, 0] - x[k, 0]
-            d1 = x[j, 1] - x[k, 1]
-            d2 = x[j, 2] - x[k, 2]
-            dr = rho[j] - rk - _hydrostatic_difference3(slope[k], slope[j], gx, gy, gz,
-                                                        d0, d1, d2)
-            g0 += dr * dNx[p]
-            g1 += dr * dNy[p]
-            g2 += dr * dNz[p]
-        G[k, 0] = g0
-        G[k, 1] = g1
-        G[k, 2] = g2
+        G[k, 0], G[k, 1], G[k, 2] = density_gradient3(
+            indices, indptr[k], indptr[k + 1], dNx, dNy, dNz, 0, x, rho, rho0, slope,
+            gx, gy, gz, k, n_fluid)
     return G
 
 
@@ -102,8 +82,8 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
             vj = vol[j]
             r2 = d0 * d0 + d1 * d1 + d2 * d2
             if diffuse and r2 > 0.0:
-                dr = rho[j] - ri - _hydrostatic_difference3(slope[i], slope[j], gx, gy,
-                                                            gz, d0, d1, d2)
+                dr = rho[j] - ri - hydrostatic_difference3(slope[i], slope[j], gx, gy,
+                                                           gz, d0, d1, d2)
                 c = 2.0 * dr / r2
                 p0 = c * d0 - (G[i, 0] + G[j, 0])
                 p1 = c * d1 - (G[i, 1] + G[j, 1])
@@ -234,19 +214,12 @@ def off_walls3(us, x, walls, reach):
 
 
 @numba.njit(cache=True, fastmath=True)
-def _velocity_gradients3(indptr, indices, dNx, dNy, dNz, v, n_rows):
+def _velocity_gradients3(indptr, indices, N, dNx, dNy, dNz, v, n_rows):
     L = np.zeros((n_rows, 9))
     for k in range(n_rows):
-        for p in range(indptr[k], indptr[k + 1]):
-            j = indices[p]
-            gx = dNx[p]
-            gy = dNy[p]
-            gz = dNz[p]
-            for a in range(3):
-                va = v[j, a]
-                L[k, 3 * a] += va * gx
-                L[k, 3 * a + 1] += va * gy
-                L[k, 3 * a + 2] += va * gz
+        t = velocity_terms3(indices, indptr[k], indptr[k + 1], N, dNx, dNy, dNz, 0, v)
+        for c in range(9):
+            L[k, c] = t[4 + c]      # the sums (75) and (70) before them go unused
     return L
 
 
@@ -254,7 +227,7 @@ def velocity_gradients3(sf, v, n_rows):
     """``L_ab = d v_a / d x_b = sum_j v_ja dN_j/dx_b`` (31)/(62) at the first
     ``n_rows`` rows of ``sf`` (stored gradients), rows ``(L_00, L_01, L_02,
     L_10, ..., L_22)``."""
-    return _velocity_gradients3(sf.indptr, sf.indices, sf.dNx, sf.dNy, sf.dNz,
+    return _velocity_gradients3(sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy, sf.dNz,
                                 np.ascontiguousarray(v), int(n_rows))
 
 
