@@ -64,10 +64,10 @@ def ellipsoid_rates(A, a):
     return -A * A + two_p / (a * a), A * a
 
 
-def exact_semi_axes(t: float, omega: float, n: int = 20000) -> np.ndarray:
-    """RK4 of :func:`ellipsoid_rates` from a sphere of radius R with
-    A = (-omega, omega, 0); the semi-axes at ``t``."""
-    A, a = np.array([-omega, omega, 0.0]), np.full(3, R)
+def integrate_ellipsoid(A, a, t: float, n: int = 20000):
+    """RK4 of :func:`ellipsoid_rates` from strain rates ``A`` and semi-axes
+    ``a`` (any number of axes) to ``t``; returns ``(A, a)`` there."""
+    A, a = np.asarray(A, dtype=float), np.asarray(a, dtype=float)
     dt = t / n
     for _ in range(n):
         k1 = ellipsoid_rates(A, a)
@@ -76,7 +76,13 @@ def exact_semi_axes(t: float, omega: float, n: int = 20000) -> np.ndarray:
         k4 = ellipsoid_rates(A + dt * k3[0], a + dt * k3[1])
         A = A + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
         a = a + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-    return a
+    return A, a
+
+
+def exact_semi_axes(t: float, omega: float, n: int = 20000) -> np.ndarray:
+    """The semi-axes at ``t`` of a sphere of radius R started with
+    A = (-omega, omega, 0)."""
+    return integrate_ellipsoid([-omega, omega, 0.0], np.full(3, R), t, n)[1]
 
 
 def setup(opts: dict) -> CaseSetup:

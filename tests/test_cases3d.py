@@ -120,17 +120,9 @@ def test_the_ellipsoid_ode_is_monaghans_in_2d_and_keeps_the_volume():
     """drop_3d's exact solution: with two axes its ODE is the 2D drop's
     (RK4 of both to 1e-9), and the semi-axes' product, the volume over
     4 pi / 3, stays R^3 (incompressibility)."""
-    from cases.drop_3d import ellipsoid_rates, exact_semi_axes
+    from cases.drop_3d import exact_semi_axes, integrate_ellipsoid
     from cases.elliptical_drop import exact_semi_major_axis
-    A, a = np.array([-100.0, 100.0]), np.ones(2)
-    dt = 0.0076 / 20000
-    for _ in range(20000):
-        k1 = ellipsoid_rates(A, a)
-        k2 = ellipsoid_rates(A + 0.5 * dt * k1[0], a + 0.5 * dt * k1[1])
-        k3 = ellipsoid_rates(A + 0.5 * dt * k2[0], a + 0.5 * dt * k2[1])
-        k4 = ellipsoid_rates(A + dt * k3[0], a + dt * k3[1])
-        A = A + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-        a = a + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    _, a = integrate_ellipsoid([-100.0, 100.0], np.ones(2), 0.0076)
     assert a[1] == pytest.approx(exact_semi_major_axis(0.0076), rel=1e-9)
     s = exact_semi_axes(0.0076, 100.0)
     assert np.prod(s) == pytest.approx(1.0, rel=1e-9)
