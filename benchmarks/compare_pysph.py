@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import glob
 import json
 import os
 import re
@@ -147,19 +148,19 @@ else:                        # the semi-major axis, the first output's to the la
 """
 
 
-def run_pysph(py: str, case: str, tf: float, work: str, serial: bool, cpu: int,
-              tag: str = "") -> dict:
-    out = os.path.join(work, f"pysph_{case}{tag}")
+def run_pysph_app(py: str, case: str, app_class: str, args: list[str], out: str,
+                  serial: bool, cpu: int, result: str, work: str) -> dict:
+    """PySPH's ``case`` example (class ``app_class``) with ``args`` into
+    ``out`` under ``/usr/bin/time -v``: the record of the process (status,
+    seconds, peak RSS, particles per array, steps, output files), then the
+    result script ``result`` run on its output (its JSON added)."""
     shutil.rmtree(out, ignore_errors=True)
-    app = f"from pysph.examples.{case} import {PYSPH_APPS[case]} as A; A().run()"
-    # the drop keeps its first and last output (for its semi-major axis)
-    keep = ["--pfreq", "1000000000"] if case == "elliptical_drop" else []
-    args = ["--tf", repr(tf), "-d", out, *keep, *([] if serial else ["--openmp"])]
+    app = f"from pysph.examples.{case} import {app_class} as A; A().run()"
     cmd = [TIME, "-v", *pin(serial, cpu), py, "-c", app, *args]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=work, env=mode_env(serial))
     total = time.perf_counter() - t0
-    rec = {"code": "PySPH", "case": case, "serial": serial, "target_time": tf,
+    rec = {"code": "PySPH", "case": case, "serial": serial,
            "command": f"python -m pysph.examples.{case} " + " ".join(args),
            "status": "ok" if proc.returncode == 0 else f"exit {proc.returncode}",
            "peak_rss_mb": peak_rss_mb(proc.stderr), "process_seconds": total,
@@ -167,10 +168,12 @@ def run_pysph(py: str, case: str, tf: float, work: str, serial: bool, cpu: int,
     # "No of particles:" then one "  name: count" line per array (and a
     # "Total:" line when there are several)
     block = proc.stdout.split("No of particles:")[-1].split("-----")[0]
-    rec["particles"] = sum(int(c) for name, c in re.findall(r"^\s*(\w+):\s*(\d+)", block, re.M)
-                           if name != "Total")
+    counts = {n: int(c) for n, c in re.findall(r"^\s*(\w+):\s*(\d+)", block, re.M)}
+    rec["n_fluid"] = counts.get("fluid", 0)
+    rec["particles"] = sum(c for n, c in counts.items() if n != "Total")
     m = re.search(r"Run took:\s*([0-9.eE+-]+)", proc.stdout)
     rec["loop_seconds"] = float(m.group(1)) if m else float("nan")
+    rec["outputs"] = len(glob.glob(os.path.join(out, "*_[0-9][0-9][0-9][0-9][0-9].*")))
     prof = os.path.join(out, "profile_info.csv")
     if os.path.exists(prof):
         with open(prof) as f:
@@ -179,13 +182,25 @@ def run_pysph(py: str, case: str, tf: float, work: str, serial: bool, cpu: int,
     if proc.returncode != 0:
         rec["message"] = failure(proc.stdout + proc.stderr)
         return rec
-    q = subprocess.run([py, "-c", PYSPH_RESULT, out, case], capture_output=True, text=True)
+    q = subprocess.run([py, "-c", result, out, case], capture_output=True, text=True)
     if q.returncode == 0:
         rec.update(json.loads(q.stdout))
-        if "front_t" in rec:
-            rec["front_error"] = front_error(rec.pop("front_t"), rec.pop("front_x"), 1.0)
     else:
         rec["status"], rec["message"] = "no result", failure(q.stderr)
+    return rec
+
+
+def run_pysph(py: str, case: str, tf: float, work: str, serial: bool, cpu: int,
+              tag: str = "") -> dict:
+    # the drop keeps its first and last output (for its semi-major axis)
+    keep = ["--pfreq", "1000000000"] if case == "elliptical_drop" else []
+    out = os.path.join(work, f"pysph_{case}{tag}")
+    args = ["--tf", repr(tf), "-d", out, *keep, *([] if serial else ["--openmp"])]
+    rec = run_pysph_app(py, case, PYSPH_APPS[case], args, out, serial, cpu, PYSPH_RESULT,
+                        work)
+    rec["target_time"] = tf
+    if "front_t" in rec:
+        rec["front_error"] = front_error(rec.pop("front_t"), rec.pop("front_x"), 1.0)
     return rec
 
 

@@ -47,22 +47,16 @@ runs gsph alone (no network, no PySPH; the speed-up lines say n/a).
 from __future__ import annotations
 
 import argparse
-import csv
 import glob
 import json
 import os
-import re
-import shutil
-import subprocess
 import sys
 import tempfile
-import time
 
 import numpy as np
 
-from compare_pysph import (LINE, PYSPH_VERSION, TIME, cores, ensure_pysph, fmt, mode_env,
-                           pin, run_gsph, speedup)
-from reports import cpu_seconds, failure, peak_rss_mb
+from compare_pysph import (LINE, PYSPH_VERSION, cores, ensure_pysph, fmt, run_gsph,
+                           run_pysph_app, speedup)
 
 A, HEIGHT, LENGTH, WIDTH, TANK_HEIGHT = 1.228, 0.55, 3.22, 1.0, 1.0
 #: PySPH's dam_break_3d tank and column (pysph/examples/_db_geometry.py)
@@ -105,38 +99,9 @@ def matched_dx(n_fluid: int, dx0: float) -> float:
 
 def run_pysph(py: str, dx: float, tf: float, work: str, cpu: int, tag: str = "") -> dict:
     out = os.path.join(work, f"pysph_{CASE}{tag}")
-    shutil.rmtree(out, ignore_errors=True)
-    app = f"from pysph.examples.{CASE} import DamBreak3D as A; A().run()"
     args = ["--dx", repr(dx), "--tf", repr(tf), "-d", out]
-    cmd = [TIME, "-v", *pin(True, cpu), py, "-c", app, *args]
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=work, env=mode_env(True))
-    total = time.perf_counter() - t0
-    rec = {"code": "PySPH", "case": CASE, "serial": True, "target_time": tf,
-           "command": f"python -m pysph.examples.{CASE} " + " ".join(args),
-           "status": "ok" if proc.returncode == 0 else f"exit {proc.returncode}",
-           "peak_rss_mb": peak_rss_mb(proc.stderr), "process_seconds": total,
-           "cpu_seconds": cpu_seconds(proc.stderr)}
-    block = proc.stdout.split("No of particles:")[-1].split("-----")[0]
-    counts = {n: int(c) for n, c in re.findall(r"^\s*(\w+):\s*(\d+)", block, re.M)}
-    rec["n_fluid"] = counts.get("fluid", 0)
-    rec["particles"] = sum(c for n, c in counts.items() if n != "Total")
-    m = re.search(r"Run took:\s*([0-9.eE+-]+)", proc.stdout)
-    rec["loop_seconds"] = float(m.group(1)) if m else float("nan")
-    rec["outputs"] = len(glob.glob(os.path.join(out, "*_[0-9][0-9][0-9][0-9][0-9].*")))
-    prof = os.path.join(out, "profile_info.csv")
-    if os.path.exists(prof):
-        with open(prof) as f:
-            rec["steps"] = sum(int(row["calls"]) for row in csv.DictReader(f)
-                               if row["function"] == "Integrator.stage1")
-    if proc.returncode != 0:
-        rec["message"] = failure(proc.stdout + proc.stderr)
-        return rec
-    q = subprocess.run([py, "-c", PYSPH_RESULT, out], capture_output=True, text=True)
-    if q.returncode == 0:
-        rec.update(json.loads(q.stdout))
-    else:
-        rec["status"], rec["message"] = "no result", failure(q.stderr)
+    rec = run_pysph_app(py, CASE, "DamBreak3D", args, out, True, cpu, PYSPH_RESULT, work)
+    rec["target_time"] = tf
     return rec
 
 
