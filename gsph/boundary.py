@@ -28,8 +28,6 @@ class NoBoundaryNodes:
 
     n = 0
     mode = "none"
-    x = np.zeros((0, 2))
-    v = np.zeros((0, 2))
     rho = np.zeros(0)
     vol = np.zeros(0)
     _mirror_sf = None

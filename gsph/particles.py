@@ -144,7 +144,6 @@ def run_swarm(comm, case, dim: int, fpos, fden, fmass, table, n_wall_swarm: int,
     p = Particles(dim, comm=comm)
     xd = np.ascontiguousarray(case.fixed_position, dtype=float).reshape(-1, dim)[:nd]
     zf = np.zeros((nf + nws, dim))
-    vd = np.reshape(boundary.v[:nd], (-1, dim))     # none: (0, dim) in any dimension
     p.fill({"position": np.concatenate([fpos, np.asarray(case.wall_position, float)
                                         .reshape(-1, dim)[ws], xd]),
             "kind": np.concatenate([np.full(nf, FLUID), np.full(nws, WALL), np.full(nd, FIXED)]),
@@ -155,7 +154,7 @@ def run_swarm(comm, case, dim: int, fpos, fden, fmass, table, n_wall_swarm: int,
                 case.wall_normal, float).reshape(-1, dim)[ws], np.zeros((nd, dim))]),
             "fluid": np.concatenate([table.fluid_id, np.full(nws + nd, -1)]),
             "mls_fallback": np.zeros(nf + nws + nd, dtype=int),
-            "velocity": np.concatenate([zf, vd]),
-            "nodal_velocity": np.concatenate([zf, vd]),
+            "velocity": np.concatenate([zf, boundary.v[:nd]]),
+            "nodal_velocity": np.concatenate([zf, boundary.v[:nd]]),
             "id": np.concatenate([table.ids, nf0 + np.arange(nws), nf0 + nw + np.arange(nd)])})
     return p
