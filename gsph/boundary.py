@@ -1,15 +1,30 @@
-"""Boundary nodes: fixed nodes of the approximation behind the walls.
+"""Boundary nodes: nodes of the approximation behind the walls.
 
-With ``-gsph_wall_nodes noslip|freeslip`` (or the case's choice) the wall
-rows of boundary nodes are nodes of the approximation with prescribed
-velocity parameters and no equations of their own; they follow the fluid
-particles as columns ``n..`` of the shape functions.  Mirror nodes take
-their parameters from the antisymmetric (no slip) or reflected (free slip)
-extension of the fluid's interpolated velocity at their mirror point, and
-the fluid nodes' functions are integrated over the extended domain by the
-reflections of the particles near a wall (:meth:`BoundaryNodes.mirror_points`).
-The same holds in 3D, where the walls are planes and the reflections across
-two or three of them fill the edges and corners of a box.
+With ``-gsph_wall_nodes noslip|freeslip`` (or the case's choice) nodes
+behind the walls take part in the approximation with prescribed velocity
+parameters and no equations of their own; they follow the fluid particles
+as columns ``n..`` of the shape functions.  Two layouts
+(``-gsph_wall_nodes_layout``):
+
+- ``ghosts`` (the default): the reflections of the particles within twice
+  the support of a wall, across it (and across the two or three walls of an
+  edge or corner), rebuilt at each evaluation, with the particle's volume,
+  its pressure continued hydrostatically and its parameters reflected (free
+  slip: the normal component reversed; no slip: all of it).  The extended
+  node set is the mirror image of the fluid's, so a wall is an exact
+  symmetry line of the approximation.
+- ``rows``: the case's fixed rows of nodes, whose parameters are the
+  antisymmetric (no slip) or reflected (free slip) extension of the
+  fluid's interpolated velocity at their mirror points; the layout for walls
+  that slide along themselves (the cavity's lid).  Sliding over fixed rows
+  meets a force periodic in dx: the bottom rows' shear grows (docs/guide.md,
+  "Boundaries").
+
+Either way the fluid nodes' functions are integrated over the extended
+domain by the reflections of the particles near a wall
+(:meth:`BoundaryNodes.mirror_points`).  The same holds in 3D, where the
+walls are planes and the reflections across two or three of them fill the
+edges and corners of a box.
 
 Without boundary nodes the run has :data:`NO_BOUNDARY_NODES`, whose every
 method leaves the fluid's arrays as they are.
@@ -32,6 +47,8 @@ class NoBoundaryNodes:
     vol = np.zeros(0)
     _mirror_sf = None
     _mine = None        # the mirror points this rank evaluates (None: all)
+    follow = False      # ghost nodes (the particles' reflections) instead of rows
+    _groups = None      # ghost nodes: the (rows, planes) they reflect
     layout = None       # the Layout on several ranks (None: one rank)
 
     def __init__(self, dim: int = 2):
@@ -58,11 +75,13 @@ class NoBoundaryNodes:
         """The parameters as they are now (density, velocity, mirror shape
         functions) put back on leaving: for a look at another state (a
         probe sample) that must not change what the next step sees."""
-        saved = self.rho, self.v, self._mirror_sf, self._mine
+        saved = (self.rho, self.v, self._mirror_sf, self._mine, self.x, self.n, self.vol,
+                 self._groups)
         try:
             yield self
         finally:
-            self.rho, self.v, self._mirror_sf, self._mine = saved
+            (self.rho, self.v, self._mirror_sf, self._mine, self.x, self.n, self.vol,
+             self._groups) = saved
 
 
 NO_BOUNDARY_NODES = NoBoundaryNodes()
@@ -73,7 +92,8 @@ class BoundaryNodes(NoBoundaryNodes):
     """The boundary nodes of a case (see module doc)."""
 
     def __init__(self, case, mode: str, n: int, rho0: float, kappa: float,
-                 gamma: float, gravity, dim: int = 2):
+                 gamma: float, gravity, dim: int = 2, follow: bool = False,
+                 node_reach: float = 0.0):
         self.mode, self.n = mode, n
         d = dim
         self.x = np.ascontiguousarray(case.fixed_position, dtype=float).reshape(-1, d)[:n]
@@ -100,6 +120,12 @@ class BoundaryNodes(NoBoundaryNodes):
         self.rho0, self.kappa, self.gamma = rho0, kappa, gamma
         self.gravity = np.asarray(gravity, dtype=float)
         self._mirror_sf = None
+        # ghost nodes: the mirror images of the fluid particles themselves,
+        # rebuilt at each evaluation (update_mirror), instead of the case's
+        # fixed rows; walls sliding along themselves keep the rows
+        self.follow = bool(follow and self.mirror is not None and self.planes
+                           and self.v_wall is None)
+        self.node_reach = node_reach
 
     def wrap(self, periodic) -> None:
         if periodic is not None:
@@ -120,6 +146,9 @@ class BoundaryNodes(NoBoundaryNodes):
         (one exchange for both on several ranks)."""
         if self.mirror is None:
             return
+        if self.follow:
+            self._ghosts(x, vol, rho, rho0_p, kappa_p, v)
+            return
         mine = (None if self.layout is None else
                 self.layout.complete_here(self.mirror, self.reach))
         sf = approx.shape_at(self.mirror if mine is None else self.mirror[mine], x, vol, None)
@@ -139,6 +168,32 @@ class BoundaryNodes(NoBoundaryNodes):
         if v is not None:
             self._extend(got[:, 2:])
 
+    def _ghosts(self, x, vol, rho, rho0_p, kappa_p, v) -> None:
+        """The ghost nodes: the reflections of the particles within
+        ``node_reach`` (twice the support: the mirror quadrature points'
+        supports complete) across each wall and each edge or corner they
+        are near, with the particle's volume, its pressure plus ``rho0
+        g.(x_g - x_i)`` and its velocity parameters reflected
+        (:meth:`nodal_velocity`).  The extended node set is the mirror image
+        of the fluid's, so the walls are exact symmetry lines of the
+        approximation, as they are of the flow: sliding along a wall changes
+        nothing (fixed rows made that motion unstable at the bottom rows)."""
+        groups = self._groups = self.mirror_groups(x, self.node_reach)
+        src = np.concatenate([idx for idx, _ in groups])
+        self.x = self.reflected(groups, x)
+        self.n = len(src)
+        self.vol = np.ascontiguousarray(vol[src], dtype=float)
+        self.rho = self._reflected_density(self.x, x, rho, src, rho0_p, kappa_p)
+        if v is not None:
+            self.v = self.reflected(groups, np.asarray(v, dtype=float), vectors=True)
+
+    def ghost_count(self, x) -> int:
+        """How many ghost nodes the particles ``x`` give (this rank's own,
+        for the summary)."""
+        if not self.follow:
+            return self.n
+        return int(sum(len(idx) for idx, _ in self.mirror_groups(x, self.node_reach)))
+
     def _shared(self, a) -> np.ndarray:
         """The mirror points' values on every rank: each rank's own rows
         (``_mine``) summed with zeros from the others (exact); ``a`` itself
@@ -152,7 +207,11 @@ class BoundaryNodes(NoBoundaryNodes):
     def nodal_velocity(self, v) -> np.ndarray:
         """The fluid's velocity parameters followed by the boundary nodes':
         prescribed, or for mirror nodes the extension of the interpolated
-        velocity at their mirror point (:meth:`_extend`)."""
+        velocity at their mirror point (:meth:`_extend`); ghost nodes take
+        their particles' parameters reflected."""
+        if self.follow and self._groups is not None:
+            self.v = self.reflected(self._groups, np.asarray(v, dtype=float), vectors=True)
+            return self.with_fixed(v, self.v)
         if self.mirror is not None and self._mirror_sf is not None:
             sf = self._mirror_sf
             self._extend(self._shared(forces.interpolate(
@@ -181,58 +240,89 @@ class BoundaryNodes(NoBoundaryNodes):
         """A fluid-particle array followed by the boundary nodes' values."""
         return np.ascontiguousarray(np.concatenate([np.asarray(a, dtype=float), fixed]))
 
-    def mirror_points(self, x, rho, mass, rho0_p, kappa_p, reach: float):
-        """Reflections of the fluid particles within ``reach`` of a mirror
-        line or plane, and across each of the planes of every edge or corner
-        the particle is near (two or three; orthogonal walls): positions,
-        weights (the particles' volumes), densities (the particle's pressure
-        plus ``rho0 g.(x_g - x_i)``, through the inverse of (64)) and the
-        source particles.  A plane's extent bounds it along the tangent
-        ``(-n_y, n_x)`` in 2D, along the two coordinates other than its
-        normal's largest component in 3D (:func:`_along`)."""
-        planes, d = self.planes, x.shape[1]
-        if not planes:
-            return np.zeros((0, d)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=int)
-        near, dist = [], []
-        for p0, nrm, ext in planes:
+    def mirror_groups(self, x, reach: float) -> list:
+        """The particles within ``reach`` of a mirror line or plane, and of
+        every edge or corner (two or three planes; orthogonal walls), as
+        (rows, planes) pairs: each group is reflected across its planes in
+        turn.  A plane's extent bounds it along the tangent ``(-n_y, n_x)``
+        in 2D, along the two coordinates other than its normal's largest
+        component in 3D (:func:`_along`)."""
+        near = []
+        for p0, nrm, ext in self.planes:
             p0, nrm = np.asarray(p0, float), np.asarray(nrm, float)
             dk = (x - p0) @ nrm
             m = (dk < reach) & (dk > -reach)
             if ext is not None:
-                for t, (t0, t1) in zip(_along(x - p0, nrm), _extents(ext, d)):
+                for t, (t0, t1) in zip(_along(x - p0, nrm), _extents(ext, x.shape[1])):
                     m &= (t > t0 - reach) & (t < t1 + reach)
             near.append(m)
-            dist.append(dk)
-        pts, src = [], []
-        for k, (p0, nrm, _) in enumerate(planes):
-            idx = np.where(near[k])[0]
-            pts.append(x[idx] - 2.0 * dist[k][idx, None] * np.asarray(nrm, float))
-            src.append(idx)
+        groups = [(np.where(m)[0], (k,)) for k, m in enumerate(near)]
         for corner in self.corners:
             m = near[corner[0]]
             for k in corner[1:]:
                 m = m & near[k]
-            idx = np.where(m)[0]
-            g = x[idx]
-            for k in corner:        # successive reflections (left to right, as in 2D)
-                g = g - 2.0 * dist[k][idx, None] * np.asarray(planes[k][1], float)
-            pts.append(g)
-            src.append(idx)
-        xg = np.concatenate(pts)
-        src = np.concatenate(src)
+            groups.append((np.where(m)[0], tuple(corner)))
+        return groups
+
+    def reflected(self, groups, a, vectors: bool = False) -> np.ndarray:
+        """``a`` at the rows of ``groups`` reflected across each group's
+        planes: positions (``vectors=False``: about the planes' points) or
+        velocities (free slip: the normal component reversed per plane; no
+        slip: ``-v`` per plane, odd behind one wall, even behind an edge)."""
+        out = []
+        for idx, chain in groups:
+            a0 = np.asarray(a[idx], dtype=float)
+            g = a0
+            for k in chain:         # successive reflections (left to right)
+                p0, nrm = (np.asarray(c, float) for c in self.planes[k][:2])
+                if not vectors:     # the distance to each (orthogonal) plane is a0's
+                    g = g - 2.0 * ((a0 - p0) @ nrm)[:, None] * nrm
+                elif self.mode == "freeslip":
+                    g = g - 2.0 * (g @ nrm)[:, None] * nrm
+                else:
+                    g = -g
+            out.append(g)
+        if not out:
+            return np.zeros((0, a.shape[1]))
+        return np.ascontiguousarray(np.concatenate(out))
+
+    def mirror_points(self, x, rho, mass, rho0_p, kappa_p, reach: float):
+        """Reflections of the fluid particles within ``reach`` of a mirror
+        line or plane, and across each of the planes of every edge or corner
+        the particle is near (:meth:`mirror_groups`): positions, weights
+        (the particles' volumes), densities (the particle's pressure plus
+        ``rho0 g.(x_g - x_i)``, through the inverse of (64)) and the source
+        particles."""
+        d = x.shape[1]
+        if not self.planes:
+            return np.zeros((0, d)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=int)
+        return self._mirror_points(self.mirror_groups(x, reach), x, rho, mass, rho0_p,
+                                   kappa_p)
+
+    def _mirror_points(self, groups, x, rho, mass, rho0_p, kappa_p):
+        xg = self.reflected(groups, x)
+        src = np.concatenate([idx for idx, _ in groups])
+        rg = self._reflected_density(xg, x, rho, src, rho0_p, kappa_p)
+        return xg, mass[src] / rho[src], rg, src
+
+    def _reflected_density(self, xg, x, rho, src, rho0_p, kappa_p) -> np.ndarray:
+        """The density at ``xg`` of the pressure of particle ``src`` plus
+        ``rho0 g.(x_g - x_i)`` (the hydrostatic difference), by (64)."""
         r0, kap = rho0_p[src], kappa_p[src]
         p = fluid.tait_pressure(rho[src], r0, kap, self.gamma)
         pg = p + r0 * ((xg - x[src]) @ self.gravity)
-        rg = fluid.tait_density(pg, r0, kap, self.gamma)
-        return np.ascontiguousarray(xg), mass[src] / rho[src], rg, src
+        return fluid.tait_density(pg, r0, kap, self.gamma)
 
     def mirror_forces(self, approx, x, rho, vn, nodes, cfg, gravity, f) -> None:
         """Quadrature of the extended domain, added to ``f``: the stress of
         the extended field and the body force at the reflections of the
         particles near a wall, so the fluid nodes' functions are integrated
         over their whole support (the wall traction of (44) in volume form)."""
-        xg, wg, rg, src = self.mirror_points(x, rho, nodes.mass, nodes.rho0, nodes.kappa,
-                                             cfg.cutoff)
+        if not self.planes:
+            return
+        groups = self.mirror_groups(x, cfg.cutoff)
+        xg, wg, rg, src = self._mirror_points(groups, x, rho, nodes.mass, nodes.rho0,
+                                              nodes.kappa)
         if not len(xg):
             return
         sfg = approx.shape_at(xg, x, nodes.mass / rho, self)
@@ -273,7 +363,7 @@ def make_boundary_nodes(case, cfg, gravity, periodic, layout=None):
     if not n:
         return NO_BOUNDARY_NODES_3 if cfg.dim == 3 else NO_BOUNDARY_NODES
     b = BoundaryNodes(case, cfg.wall_nodes, n, cfg.rho0, cfg.kappa, cfg.gamma, gravity,
-                      cfg.dim)
+                      cfg.dim, follow=cfg.wall_nodes_ghosts, node_reach=2.0 * cfg.cutoff)
     b.wrap(periodic)
     if layout is not None:
         b.distribute(layout, cfg.cutoff)

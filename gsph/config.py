@@ -36,6 +36,7 @@ class Config:
     wall_A: float         # Lennard-Jones strength (113)
     mass_solver: str | None
     wall_nodes: str       # none, fixed, noslip, freeslip
+    wall_nodes_ghosts: bool   # mirror nodes as the particles' reflections
 
     @classmethod
     def resolve(cls, case: CaseSetup, opts: dict) -> "Config":
@@ -52,7 +53,8 @@ class Config:
                    zeta_per_rho=opts["bulk_viscosity"] * case.c0 * h,
                    p_back=case.background_pressure if pb < 0 else pb,
                    r0=opts["wall_r0"] * h, wall_A=A if A > 0 else 0.1 * case.c0 ** 2,
-                   mass_solver=mass_solver(opts), wall_nodes=mode)
+                   mass_solver=mass_solver(opts), wall_nodes=mode,
+                   wall_nodes_ghosts=opts["wall_nodes_layout"] == "ghosts")
 
 
 def mass_solver(opts) -> str | None:

@@ -57,7 +57,13 @@ def summary(run) -> dict:
     o, cfg, wall = run.opts, run.cfg, run.stepper.wall_seconds
     s = {
         "case": run.case.name, "dim": run.dim,
-        "n_fluid": run.n_fluid_global, "n_wall": run.n_wall, "n_fixed": run.n_fixed,
+        "n_fluid": run.n_fluid_global, "n_wall": run.n_wall,
+        # ghost nodes: how many the final state's particles give (not in the frames)
+        "n_fixed": (int(lay.allreduce(run.boundary.ghost_count(
+            run.evaluator.approx.wrap(np.array(run.unpack(run.Y)[0]))))) if run.boundary.follow
+                    else run.n_fixed),
+        "wall_nodes_layout": ("ghosts" if run.boundary.follow else
+                              "rows" if run.boundary.n else "none"),
         "ranks": lay.size,
         "steps": steps,
         "final_time": ts.getTime() if ts else 0.0,

@@ -27,15 +27,17 @@ def initial_velocity_parameters(vhat0, nodes, evaluator, layout, init_solve: boo
     n = nodes.n_own
     # (99) needs the values N only: no gradients (16 B a pair less at the
     # run's peak memory, which this set-up solve can be)
-    sf = evaluator.particle_shape(nodes.x, nodes, gradients=False)
     b = evaluator.boundary
     if b.n:     # prescribed parameters of the boundary nodes to the RHS
         # (mirror nodes: the mirror of v^0 itself stands in for the mirror
         # of the unknown parameters; on several ranks with the ghosts' v^0,
-        # which the mirror points and the owned rows' functions see)
+        # which the mirror points and the owned rows' functions see); first,
+        # as ghost nodes are made here from the particles
         v_all = layout.with_ghosts(vhat0)
         b.update_mirror(evaluator.approx, nodes.x, nodes.mass / nodes.rho, nodes.rho,
                         nodes.rho0, nodes.kappa, v_all)
+    sf = evaluator.particle_shape(nodes.x, nodes, gradients=False)
+    if b.n:
         vf = forces.interpolate(sf.indptr, sf.indices, sf.N,
                                 b.with_fixed(np.zeros_like(v_all), b.v))
         vhat0 = vhat0 - vf[:n]

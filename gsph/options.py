@@ -208,6 +208,11 @@ declare("gsph_wall_nodes", str, "case", "boundary nodes behind the walls in "
         "reflected), none (walls by (111)-(113) alone); case: the case's choice "
         "(poiseuille noslip, hydrostatic and drop_impact freeslip, the others none)",
         choices=("case", "none", "noslip", "freeslip"), group=G)
+declare("gsph_wall_nodes_layout", str, "ghosts", "mirror boundary nodes (noslip, "
+        "freeslip): ghosts, the reflections of the particles within twice the support "
+        "of a wall, moving with them; rows, the case's fixed rows behind the walls "
+        "(the only layout for walls that slide along themselves)",
+        choices=("ghosts", "rows"), group=G)
 declare("gsph_wall_switch", bool, True, "apply the boundary force only while "
         "the particle approaches the wall, f1 of (112)", group=G)
 

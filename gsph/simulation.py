@@ -91,9 +91,11 @@ class Simulation:
         self.layout.set_periodic(periodic)
         self.boundary = make_boundary_nodes(case, cfg, case.gravity, periodic, self.layout)
         self.walls = WallSet(case, cfg, opts, periodic)
-        self.n_wall, self.n_fixed = self.walls.n, self.boundary.n
         # every rank keeps all walls and boundary nodes for the forces; rank 0
-        # has them in the swarm
+        # has them in the swarm (ghost nodes, rebuilt at each evaluation from
+        # the particles, are not in it)
+        self.n_wall = self.walls.n
+        self.n_fixed = 0 if self.boundary.follow else self.boundary.n
         self.n_wall_swarm = self.n_wall if self.layout.rank == 0 else 0
         self.n_fixed_swarm = self.n_fixed if self.layout.rank == 0 else 0
         fpos, fden = init.position, init.density
