@@ -339,6 +339,32 @@ class BoundaryNodes(NoBoundaryNodes):
                 nodes.rho0[src], nodes.kappa[src], cfg.gamma, mug, gravity[0],
                 gravity[1], nodes.n + self.n, cfg.zeta_per_rho, cfg.p_back)
         f += fg
+        if self.mode == "noslip":
+            self._odd_body_force(groups, sfg, wg * rg, np.asarray(gravity, dtype=float), f)
+
+    def _odd_body_force(self, groups, sf, wrho, g, f) -> None:
+        """No slip: the body force of the extended domain with its component
+        along each wall reversed, as the extended velocity's is.  The
+        extension must satisfy the momentum equation behind the wall for the
+        extended-domain quadrature to stand for the wall traction: the odd
+        velocity's viscous term there is minus the fluid's, so the body force
+        it balances is too (kept, it drove the first rows of the Poiseuille
+        channel 30 % fast).  The normal component stays: the pressure is
+        continued hydrostatically, ``p + rho0 g.(x_g - x_i)``."""
+        dg = []
+        for idx, chain in groups:
+            gk = g
+            for k in chain:          # per wall: 2 (g.n) n - g
+                nrm = np.asarray(self.planes[k][1], float)
+                gk = 2.0 * (gk @ nrm) * nrm - gk
+            dg.append(np.broadcast_to(gk - g, (len(idx), len(g))))
+        dg = np.concatenate(dg)
+        if not np.any(dg):
+            return
+        rows = np.repeat(np.arange(len(wrho)), np.diff(sf.indptr))
+        share = sf.N * wrho[rows]
+        for c in range(f.shape[1]):
+            f[:, c] += np.bincount(sf.indices, share * dg[rows, c], minlength=f.shape[0])
 
 
 def _along(r, nrm):

@@ -159,11 +159,36 @@ def summary(d):
         return json.load(f)
 
 
+@pytest.mark.parametrize("layout", ["ghosts", "rows"])
+def test_poiseuille_steady_profile_is_nearly_balanced_at_the_walls(layout):
+    """The velocity parameters set to the steady parabola F y (d - y)/(2 nu):
+    the accelerations vanish inside and stay small at the walls, because
+    the body force behind a no-slip wall is odd along it, as the extended
+    velocity is.  Measured a/F over the rows from the wall: 0.21, 0.14,
+    0.017, 0.001 with ghosts, 0.27, 0.14, 0.017, 0.001 over fixed rows
+    (with the body force kept even behind the wall: 0.83 and 0.89 in the
+    first row, which drove it 30 % fast)."""
+    sim = make_sim("poiseuille", gsph_wall_nodes_layout=layout, gsph_init_solve="0")
+    try:
+        x, v, rho = (np.array(a) for a in sim.unpack(sim.Y))
+        d, F, nu = 1e-3, 1e-4, 1e-6           # the case's defaults
+        y = x[:, 1]
+        v[:, 0] = F / (2.0 * nu) * y * (d - y)
+        v[:, 1] = 0.0
+        a = sim.evaluate(x, v, rho, 0.0).acceleration
+        row = np.round(np.minimum(y, d - y) / sim.case.dx - 0.5).astype(int)
+        ratio = [np.abs(a[row == r, 0]).max() / F for r in range(4)]
+        assert ratio[0] < 0.35 and ratio[1] < 0.2 and ratio[3] < 0.005, ratio
+    finally:
+        sim.destroy()
+
+
 def test_poiseuille_start_up_against_the_series(tmp_path):
     """L2 error of u (over the particles, relative to the steady u_max) at
-    t = 0.2 s below 2 % at 10 particles across and 1 % at 20 (measured
-    1.77 % and 0.52 %), converging at order 1.6 or more (measured 1.76;
-    docs/validation.md: 1.9 and 1.75 at t = 1 s)."""
+    t = 0.2 s below 1.1 % at 10 particles across and 0.4 % at 20 (measured
+    0.70 % and 0.19 % on 2026-12-24; 1.77 % and 0.52 % with the body force
+    behind the walls kept even), converging at order 1.6 or more (measured
+    1.86)."""
     errs = []
     for ny in (10, 20):
         d = tmp_path / f"ny{ny}"
@@ -174,7 +199,7 @@ def test_poiseuille_start_up_against_the_series(tmp_path):
         errs.append(s["error"])
         prof = np.loadtxt(d / "profile.csv", delimiter=",", skiprows=1)
         assert prof[-1, 0] == pytest.approx(0.2)
-    assert errs[0] < 0.02 and errs[1] < 0.01
+    assert errs[0] < 0.011 and errs[1] < 0.004, errs
     assert errs[1] < 2 ** -1.6 * errs[0]
 
 
