@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, DocumentedFailure, run_gsph, stopped_as_documented
+from solvers import validate_set
 
 pytestmark = pytest.mark.long
 
@@ -126,44 +127,37 @@ def test_taylor_green(tmp_path):
     assert abs(s["decay_rate"] / s["decay_rate_exact"] - 1) < 0.07    # 2.3 %
 
 
-def raw_pressure_rms(out, depth, rho0):
+def raw_pressure_rms(out, summary):
     """RMS of the particle pressures against rho0 g (H - y) over the fluid,
-    in units of rho0 g H (y from the initial bottom of the water), at the
-    last frame: the raw field, not a fitted line."""
-    first = sorted(out.glob("particles_*.h5"))[0]
-    with h5py.File(first) as f:
-        fl = f["kind"][()].ravel() == 0
-        y_bottom = f["position"][()][fl, 1].min()
-    fr = last_frame(out)
-    fl = fr["kind"].ravel() == 0
-    y = fr["position"][fl, 1]
-    dy = np.diff(np.unique(np.round(y, 9)))
-    y0 = y_bottom - 0.5 * np.median(dy[dy > 0]) if len(dy) else y_bottom
-    exact = rho0 * G * (depth - (y - y0))
-    return float(np.sqrt(np.mean((fr["pressure"].ravel()[fl] - exact) ** 2)) / (rho0 * G * depth))
+    in units of rho0 g H, at the last frame: the raw field, not a fitted
+    line (the validation set's measure: y from the first frame's bottom row
+    less dx/2; until 2026-12-24 this file had its own copy, which took half
+    a spacing from the last frame's rows, about 5e-8 m once they were no
+    longer level, and so measured against a line dx/2 too high: 1.75 % for
+    a field 0.43 % off)."""
+    return validate_set.raw_pressure_rms(str(out), summary)
 
 
-@pytest.mark.xfail(strict=True, raises=KnownFailure,
-                   reason="the tank at rest reaches a max speed of 1.2 % of "
-                          "sqrt(gH) at 1 s, over its 1 % target (docs/known-problems.md 2)")
 def test_hydrostatic(tmp_path):
+    """The tank at rest to 1 s with its free-slip ghost nodes (2026-12-24):
+    raw pressures 0.39 % RMS of rho0 g H off hydrostatic, max speed 0.031 %
+    of sqrt(gH), bottom pressure +0.73 % (over the fixed rows of nodes
+    before: 0.43 %, 1.18 % and +0.70 %)."""
     s = run_case("hydrostatic", tmp_path)
     ends(s, 1.0)
-    rms = raw_pressure_rms(tmp_path, s["depth"], default("gsph_hydrostatic_rho0"))
-    # the targets: a clean field (0.0175 at 1 s measured on 2026-12-15; 0.41
-    # before the density diffusion) and the fluid at rest (1 % of sqrt(gH);
-    # 1.18 % measured)
-    if rms > 0.03 or s["max_speed"] > 0.01 * s["sqrt_gH"]:
-        raise KnownFailure(f"raw pressure RMS {rms:.3f} rho0 g H, max speed "
-                           f"{s['max_speed'] / s['sqrt_gH']:.3%} of sqrt(gH)")
+    rms = raw_pressure_rms(tmp_path, s)
+    assert rms < 0.006, rms
+    assert s["max_speed"] < 0.001 * s["sqrt_gH"], s["max_speed"] / s["sqrt_gH"]
     assert abs(s["bottom_pressure"] / s["bottom_pressure_exact"] - 1.0) < 0.01
 
 
 def test_poiseuille(tmp_path):
     s = run_case("poiseuille", tmp_path)
     ends(s, 1.0)
-    assert s["error"] < 0.018          # 5.86e-3 measured (2026-12-15)
-    assert abs(s["u_max"] / s["u_max_exact"] - 1.0) < 0.013     # 4.2e-3 measured
+    # 1.91e-3 and 1.4e-3 measured (2026-12-24; 5.86e-3 and 4.2e-3 before the
+    # mirror region's body force was made odd along the walls)
+    assert s["error"] < 0.004, s["error"]
+    assert abs(s["u_max"] / s["u_max_exact"] - 1.0) < 0.004
 
 
 def test_gate(tmp_path):
@@ -209,11 +203,12 @@ def frame_density_range(out):
 def test_drop_impact(tmp_path):
     s = run_case("drop_impact", tmp_path)
     ends(s, 0.05)
-    # the drop opens a crater below the pool's surface (bottom 0.0295 m under
-    # the surface at 0.0504 m, 2026-12-15; 0.0313 m with Shepard functions)
+    # the drop opens a crater below the pool's surface (bottom 0.0300 m under
+    # the surface at 0.0504 m, 2026-12-24 with ghost nodes; 0.0295 m over
+    # the fixed rows, 0.0313 m with Shepard functions, 2026-12-15)
     assert s["crater_bottom"] < s["pool_surface_initial"] - 0.01
     lo, hi = frame_density_range(tmp_path)
-    assert 0.995 < lo and hi < 1.005, (lo, hi)   # [0.9993, 1.0011] measured
+    assert 0.995 < lo and hi < 1.005, (lo, hi)   # [0.9991, 1.0016] measured (ghosts)
 
 
 def test_mould_filling(tmp_path):
@@ -260,13 +255,14 @@ def test_elliptical_drop_consistent(tmp_path):
 
 
 def test_hydrostatic_consistent(tmp_path):
-    """Raw pressures 1.71 % RMS of rho0 g H at 1 s, max speed 1.48 % of
-    sqrt(gH), bottom pressure +0.57 % (2026-12-15; lumped 1.75 %, 1.18 %)."""
+    """Raw pressures 0.41 % RMS of rho0 g H at 1 s, max speed 0.012 % of
+    sqrt(gH), bottom pressure +0.65 % (2026-12-24, ghost nodes; lumped
+    0.39 %, 0.031 %, +0.73 %)."""
     s = run_case("hydrostatic", tmp_path, extra=CONSISTENT)
     ends(s, 1.0)
-    assert raw_pressure_rms(tmp_path, s["depth"], default("gsph_hydrostatic_rho0")) < 0.03
-    assert s["max_speed"] < 0.03 * s["sqrt_gH"]
-    assert abs(s["bottom_pressure"] / s["bottom_pressure_exact"] - 1.0) < 0.015
+    assert raw_pressure_rms(tmp_path, s) < 0.006
+    assert s["max_speed"] < 0.001 * s["sqrt_gH"]
+    assert abs(s["bottom_pressure"] / s["bottom_pressure_exact"] - 1.0) < 0.01
 
 
 def test_gate_consistent(tmp_path):
@@ -289,38 +285,41 @@ def test_two_fluid_dam_break_consistent(tmp_path):
         assert 0.975 < lo and hi < 1.025, (name, lo, hi)
 
 
-@pytest.mark.xfail(strict=True, raises=KnownFailure,
-                   reason="the standing wave with linear MLS goes unstable from the bottom "
-                          "after about one period: over its 5 periods the fit is no wave "
-                          "(docs/known-problems.md 2)")
-def test_standing_wave(tmp_path):
-    s = run_case("standing_wave", tmp_path)
+def assert_clean_wave(s):
+    """The standing wave's record is one linear wave: the fitted period and
+    the zero crossings within 1 % of omega^2 = g k tanh(kH), the amplitude
+    within 5 % of the expected, the damping under 0.02 per period."""
     ends(s, 5 * s["period_exact"])
-    # the target: a linear wave over the whole run, its period within 1 % of
-    # omega^2 = g k tanh(kH) (2026-12-15, lumped mass: period -1.6 %, the
-    # zero crossings +10.8 %, the fitted amplitude 0.27 of the expected,
-    # damping -0.50 per period, i.e. growing: the fit of a record that the
-    # noise from the bottom took over after 1 s; over the first two periods
-    # +1.1 %)
-    # (a wave: the zero crossings keep the fit's period, the amplitude stays)
     T = s["period_exact"]
-    period, crossings = s["period"] / T - 1, s["period_crossings"] / T - 1
-    a = s["amplitude_fit"] / s["amplitude_expected"]
-    if not (abs(period) < 0.01 and abs(crossings) < 0.01 and abs(a - 1) < 0.2
-            and abs(s["damping_rate"]) < 0.1):
-        raise KnownFailure(f"period {period:+.2%} (zero crossings {crossings:+.2%}) of "
-                           f"linear theory, amplitude {a:.2f} of the expected, damping "
-                           f"{s['damping_rate']:+.3f} per period")
+    assert abs(s["period"] / T - 1) < 0.01, s["period"] / T - 1
+    assert abs(s["period_crossings"] / T - 1) < 0.01, s["period_crossings"] / T - 1
+    assert abs(s["amplitude_fit"] / s["amplitude_expected"] - 1) < 0.05
+    assert abs(s["damping_rate"]) < 0.02, s["damping_rate"]
+
+
+def test_standing_wave(tmp_path):
+    """2026-12-24, lumped mass, ghost nodes: period +0.75 %, zero crossings
+    +0.65 %, amplitude 1.01 of the expected, damping 0.004 per period.
+    Over the fixed rows of nodes the bottom rows went unstable within two
+    periods (-1.6 %, the crossings +10.8 %, amplitude 0.27)."""
+    assert_clean_wave(run_case("standing_wave", tmp_path))
+
+
+def test_standing_wave_consistent(tmp_path):
+    """2026-12-24: period -0.087 %, zero crossings -0.47 %, amplitude 0.999,
+    damping 0.006 per period (52,560 steps)."""
+    assert_clean_wave(run_case("standing_wave", tmp_path, extra=CONSISTENT))
 
 
 def test_drop_impact_consistent(tmp_path):
-    """Crater bottom at 0.0291 m, densities in [0.9972, 1.0022] at the
-    frames (2026-12-15; 50,146 steps)."""
+    """Crater bottom at 0.0296 m, densities in [0.9994, 1.0009] at the
+    frames (2026-12-24, ghost nodes; 50,139 steps; over the fixed rows
+    0.0291 m and [0.9972, 1.0022])."""
     s = run_case("drop_impact", tmp_path, extra=CONSISTENT)
     ends(s, 0.05)
     assert s["crater_bottom"] < s["pool_surface_initial"] - 0.01
     lo, hi = frame_density_range(tmp_path)
-    assert 0.99 < lo and hi < 1.01, (lo, hi)
+    assert 0.995 < lo and hi < 1.005, (lo, hi)
 
 
 def cavity_deviations(out):
@@ -372,15 +371,12 @@ def test_drop_3d(tmp_path):
     assert max(s["semi_axis_errors"]) < 0.003, s["semi_axis_errors"]
 
 
-@pytest.mark.xfail(strict=True, raises=KnownFailure,
-                   reason="the 3D tank at rest reaches a max speed of 2.1 % of sqrt(gH) "
-                          "at 1 s, over its 0.5 % target, as the 2D tank's late "
-                          "growth (docs/known-problems.md 2)")
 def test_hydrostatic_3d(tmp_path):
+    """The 3D tank at rest to 1 s with free-slip ghost nodes (2026-12-24):
+    raw pressures 0.41 % RMS of rho0 g H, max speed 0.032 % of sqrt(gH)
+    (the target 0.5 %; over the fixed rows of nodes 0.61 % and 2.1 %)."""
     s = run_case("hydrostatic_3d", tmp_path)
     ends(s, 1.0)
     assert s["dim"] == 3
-    # the raw particle pressures: 0.61 % RMS of rho0 g H measured (2026-12-24)
-    assert s["pressure_rms_relative"] < 0.01, s["pressure_rms_relative"]
-    if s["max_speed"] > 0.005 * s["sqrt_gH"]:
-        raise KnownFailure(f"max speed {s['max_speed'] / s['sqrt_gH']:.2%} of sqrt(gH)")
+    assert s["pressure_rms_relative"] < 0.008, s["pressure_rms_relative"]
+    assert s["max_speed"] < 0.005 * s["sqrt_gH"], s["max_speed"] / s["sqrt_gH"]

@@ -72,10 +72,13 @@ CONFIGS = {
     "drop_lumped": ("-gsph_case", "elliptical_drop", "-ts_max_steps", "40"),
     "drop_consistent": ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.05",
                         "-gsph_mass", "consistent", "-ts_max_steps", "40"),
-    # boundary nodes (free slip, the tank's default): the mirror points
-    # evaluated on one rank each and shared (measured 2026-12-15: 6.7e-13,
-    # consistent 9.0e-13)
+    # free-slip ghost nodes (the tank's default): each rank's from its own
+    # particles and its ghosts
     "hydrostatic_lumped": ("-gsph_case", "hydrostatic", "-ts_max_time", "0.02"),
+    # fixed rows of nodes: their mirror points evaluated on one rank each
+    # and shared (measured 2026-12-15: 6.7e-13, consistent 9.0e-13)
+    "hydrostatic_rows": ("-gsph_case", "hydrostatic", "-gsph_wall_nodes_layout", "rows",
+                         "-ts_max_time", "0.02"),
     "hydrostatic_consistent": ("-gsph_case", "hydrostatic", "-gsph_mass", "consistent",
                                "-ts_max_time", "0.02"),
     # the drop's (99) with boundary nodes and v^0 != 0, through the impact
@@ -91,8 +94,8 @@ CONFIGS = {
                                    "-gsph_scheme", "leapfrog", "-gsph_mass", "consistent",
                                    "-ts_max_time", "0.5"),
     # periodic in x (the slabs' direction): ghosts across the periodic
-    # sides, the first and last slab neighbours; free-slip nodes under the
-    # bottom, their mirror points near the sides evaluated across them
+    # sides, the first and last slab neighbours; free-slip ghost nodes under
+    # the bottom, reflected from particles on either side of the cut
     "standing_wave": ("-gsph_case", "standing_wave", "-ts_max_time", "0.05"),
     "standing_wave_consistent": ("-gsph_case", "standing_wave", "-gsph_mass", "consistent",
                                  "-ts_max_time", "0.03"),
@@ -126,6 +129,9 @@ def test_two_ranks_equal_one_rank(tmp_path, name):
         assert s["scheme"] == "leapfrog" and s["migrations"] > 0, s["migrations"]
     if name.startswith(("hydrostatic", "drop_impact", "cavity", "standing_wave")):
         assert s["n_fixed"] == s1["n_fixed"] > 0
+        rows = name.endswith("_rows") or name.startswith("cavity")    # the lid slides
+        assert s["wall_nodes_layout"] == s1["wall_nodes_layout"] == ("rows" if rows
+                                                                     else "ghosts")
         assert s["mass_drift"] == pytest.approx(s1["mass_drift"], abs=1e-13)
     if name == "dam_break_lumped":      # particles did change ranks
         # docs/mpi.md: ~50 migrations and a rebalance (measured 2026-12-15:
