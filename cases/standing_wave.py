@@ -13,8 +13,8 @@ Design (each choice with its reason):
   walls of a closed tank at those two antinodes are symmetry lines of this
   wave, so the flow is the closed tank's second mode, without the walls'
   corners.  Those corners are where a tank at rest with linear MLS starts to
-  move (docs/known-problems.md 2): measured here, a closed tank of water at
-  rest reached a max speed of 0.016 m/s (a quarter of the wave's A omega)
+  move over fixed rows of boundary nodes (docs/known-problems.md 2): measured
+  here before the ghost nodes, a closed tank of water at rest reached a max speed of 0.016 m/s (a quarter of the wave's A omega)
   within 1.2 s at 32 particles per wavelength, the periodic one at most 0.001 m/s
   at 2.4 s.  ``closed`` runs the closed tank: walls at both antinodes, the
   water filling exactly lambda between the fluid's integration boundaries
@@ -66,12 +66,11 @@ Design (each choice with its reason):
   upward crossings of eta - c, and ``period_early``/``damping_rate_early``
   the same fit over the first two linear periods only.
 
-Measured (docs/cases.md): with linear MLS, whatever the mass, noise grows
-from the bottom rows from the start, at an e-folding time of about 0.4 s
-whatever c0 (x2), amplitude (/2), depth (/2), shift (off), scheme
-(leapfrog), wall force (off) or boundary nodes (no slip; none is worse), and
-swamps the wave after 1 to 2 periods; the periodic tank at rest stays still.
-Shepard functions run the five periods clean.
+Measured (docs/cases.md): with the free-slip ghost nodes (the default
+layout) the five periods are a clean wave with every mass treatment.  Over
+the fixed rows of nodes (``-gsph_wall_nodes_layout rows``) noise grew from
+the bottom rows (a growing mode of the rows, docs/guide.md "Boundaries")
+and swamped the wave after 1 to 2 periods.
 
 summary.json: ``depth``, ``wavelength``, ``amplitude``, ``period``,
 ``period_exact``, ``error`` (|period/period_exact - 1|), ``damping_rate``,

@@ -206,7 +206,8 @@ declare("gsph_wall_nodes", str, "case", "boundary nodes behind the walls in "
         "extra quadrature points (the wall traction of (44) in volume form): "
         "noslip (parameters 2 v_wall - v^(mirror)), freeslip (normal component "
         "reflected), none (walls by (111)-(113) alone); case: the case's choice "
-        "(poiseuille noslip, hydrostatic and drop_impact freeslip, the others none)",
+        "(poiseuille and cavity noslip; hydrostatic, hydrostatic_3d, drop_impact and "
+        "standing_wave freeslip; the others none)",
         choices=("case", "none", "noslip", "freeslip"), group=G)
 declare("gsph_wall_nodes_layout", str, "ghosts", "mirror boundary nodes (noslip, "
         "freeslip): ghosts, the reflections of the particles within twice the support "

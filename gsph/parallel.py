@@ -26,15 +26,18 @@ Decisions (documented in docs/mpi.md):
   rank's image points (gsph/periodic.py) are made from its particles and
   ghosts together, as on one rank from all particles.  Periodic y needs
   nothing: the slabs span y whole.
-- **Boundary nodes** (``-gsph_wall_nodes noslip|freeslip``): like the
-  walls, all of them on every rank (O(N^(1/2)) too; rank 0 owns them in
-  the swarm).  A mirror node's parameters come from the fluid around its
-  mirror point, which may lie farther from a rank's particles than its
-  ghosts reach (a node two supports away from them still enters its ghost
-  quadrature points); so each mirror point is evaluated on the one rank
-  whose fluid is complete around it (:meth:`Decomposition.complete_here`)
-  and the values reach every rank by one sum per evaluation, each node's
-  value plus zeros (exact).
+- **Boundary nodes** (``-gsph_wall_nodes noslip|freeslip``): ghost nodes
+  (the default layout) are made on each rank from its particles and ghosts,
+  as on one rank from all particles: the images within one support of an
+  owned point come from particles within one support of it.  Fixed rows
+  (``-gsph_wall_nodes_layout rows``) are, like the walls, all on every rank
+  (O(N^(1/2)) too; rank 0 owns them in the swarm).  A row node's parameters
+  come from the fluid around its mirror point, which may lie farther from a
+  rank's particles than its ghosts reach (a node two supports away from
+  them still enters its ghost quadrature points); so each mirror point is
+  evaluated on the one rank whose fluid is complete around it
+  (:meth:`Decomposition.complete_here`) and the values reach every rank by
+  one sum per evaluation, each node's value plus zeros (exact).
 
 Everything here is collective on the communicator.
 """
