@@ -3,15 +3,21 @@ lid) slides along itself at ``U`` from t = 0, run to a steady state.
 
 The square ``[0, L]^2`` is filled with a lattice of spacing ``dx = L/nx``
 (particles half a spacing from the sides); no gravity; ``nu = U L / Re``.
-The four sides are no-slip walls of *boundary nodes*: four rows of the
-lattice continued behind each side and at the corners, whose velocity
-parameters are the antisymmetric extension ``v_d = 2 v_w - v^(x_m)`` of the
-fluid's across the side (``v_w = (U, 0)`` behind the lid, whose nodes do not
-move; 0 behind the other sides), ``2 v_w + v^(x_m)`` behind a corner
-(``v_w = (-U, 0)`` at the lid's corners: :func:`box_nodes`), with the
-reflections of the particles near a side as extra quadrature points
-(-gsph_wall_nodes, docs/guide.md, "Boundaries"): the no-slip sides are the
-square's edges.
+The four sides are no-slip walls of *boundary nodes* (-gsph_wall_nodes,
+docs/guide.md, "Boundaries"), with the reflections of the particles near a
+side as extra quadrature points: the no-slip sides are the square's edges.
+By default the nodes are ghosts, the particles' reflections, whose
+parameters are ``2 v_w - v`` across each side (``v_w = (U, 0)`` for the
+lid, given as its mirror plane's velocity by :func:`box_planes`; 0 for the
+others) and ``v - 2 U`` behind the lid's corners (across the lid first,
+then the side: gsph.boundary).  With ``-gsph_wall_nodes_layout rows`` they
+are four rows of the lattice continued behind each side and at the corners,
+whose parameters are the antisymmetric extension ``v_d = 2 v_w - v^(x_m)``
+of the fluid's across the side (the lid's rows do not move), ``2 v_w +
+v^(x_m)`` behind a corner (``v_w = (-U, 0)`` at the lid's corners:
+:func:`box_nodes`).  Measured 2026-12-24 (docs/cases.md): the ghosts put
+the centre lines within 0.0128 U and 0.0150 U of Ghia et al., the rows
+within 0.0184 U and 0.0271 U.
 
 No Lennard-Jones boundary particles: their force (113) and the shift's rule
 next to them (no shift into a wall within a support, gsph/shifting.py)
@@ -145,13 +151,15 @@ def box_nodes(L: float, dx: float, rows: int, U: float):
     return nodes, mirrors, normals, vel
 
 
-def box_planes(L: float) -> tuple[list, list]:
+def box_planes(L: float, U: float = 0.0) -> tuple[list, list]:
     """The mirror lines of :func:`box_nodes` (left, bottom, right, lid: point,
-    normal into the fluid, extent along the tangent) and their corners."""
-    planes = [((0.0, 0.0), (1.0, 0.0), (0.0, L)),
-              ((0.0, 0.0), (0.0, 1.0), (-L, 0.0)),
-              ((L, 0.0), (-1.0, 0.0), (-L, 0.0)),
-              ((0.0, L), (0.0, -1.0), (0.0, L))]
+    normal into the fluid, extent along the tangent, velocity along itself)
+    and their corners."""
+    rest, lid = (0.0, 0.0), (U, 0.0)
+    planes = [((0.0, 0.0), (1.0, 0.0), (0.0, L), rest),
+              ((0.0, 0.0), (0.0, 1.0), (-L, 0.0), rest),
+              ((L, 0.0), (-1.0, 0.0), (-L, 0.0), rest),
+              ((0.0, L), (0.0, -1.0), (0.0, L), lid)]
     return planes, [(0, 1), (2, 1), (0, 3), (2, 3)]
 
 
@@ -215,7 +223,7 @@ def setup(opts: dict) -> CaseSetup:
     tol, window = options.get(P + "steady_tol"), options.get(P + "steady_window")
     x = lattice(0.0, L, 0.0, L, dx)
     nodes, mirrors, normals, vel = box_nodes(L, dx, _rows(opts["hdx"]), U)
-    planes, corners = box_planes(L)
+    planes, corners = box_planes(L, U)
     u_ref, v_ref = ghia()
     energy: list[tuple[float, float, float]] = []
     done = {"steady": False, "crossings": 0}

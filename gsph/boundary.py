@@ -10,13 +10,15 @@ as columns ``n..`` of the shape functions.  Two layouts
   the support of a wall, across it (and across the two or three walls of an
   edge or corner), rebuilt at each evaluation, with the particle's volume,
   its pressure continued hydrostatically and its parameters reflected (free
-  slip: the normal component reversed; no slip: all of it).  The extended
-  node set is the mirror image of the fluid's, so a wall is an exact
-  symmetry line of the approximation.
+  slip: the normal component reversed; no slip: ``2 v_w - v``, ``v_w`` the
+  velocity a wall sliding along itself has as its plane's fourth entry).
+  The extended node set is the mirror image of the fluid's, so a wall is
+  an exact symmetry line of the approximation.
 - ``rows``: the case's fixed rows of nodes, whose parameters are the
   antisymmetric (no slip) or reflected (free slip) extension of the
   fluid's interpolated velocity at their mirror points; the layout for walls
-  that slide along themselves (the cavity's lid).  Sliding over fixed rows
+  that slide along themselves when the case gives no plane velocity.
+  Sliding over fixed rows
   meets a force periodic in dx: the bottom rows' shear grows (docs/guide.md,
   "Boundaries").
 
@@ -35,7 +37,7 @@ import contextlib
 
 import numpy as np
 
-from . import fluid, forces, forces3d
+from . import fluid, forces, forces3d, mirror
 
 
 class NoBoundaryNodes:
@@ -122,9 +124,14 @@ class BoundaryNodes(NoBoundaryNodes):
         self._mirror_sf = None
         # ghost nodes: the mirror images of the fluid particles themselves,
         # rebuilt at each evaluation (update_mirror), instead of the case's
-        # fixed rows; walls sliding along themselves keep the rows
+        # fixed rows; walls sliding along themselves keep the rows unless
+        # every plane gives its velocity
+        # a plane's optional fourth entry: its velocity along itself (a lid)
+        self.plane_v = [None if len(pl) < 4 else np.asarray(pl[3], float)
+                        for pl in self.planes]
         self.follow = bool(follow and self.mirror is not None and self.planes
-                           and self.v_wall is None)
+                           and (self.v_wall is None
+                                or all(v is not None for v in self.plane_v)))
         self.node_reach = node_reach
 
     def wrap(self, periodic) -> None:
@@ -241,50 +248,15 @@ class BoundaryNodes(NoBoundaryNodes):
         return np.ascontiguousarray(np.concatenate([np.asarray(a, dtype=float), fixed]))
 
     def mirror_groups(self, x, reach: float) -> list:
-        """The particles within ``reach`` of a mirror line or plane, and of
-        every edge or corner (two or three planes; orthogonal walls), as
-        (rows, planes) pairs: each group is reflected across its planes in
-        turn.  A plane's extent bounds it along the tangent ``(-n_y, n_x)``
-        in 2D, along the two coordinates other than its normal's largest
-        component in 3D (:func:`_along`)."""
-        near = []
-        for p0, nrm, ext in self.planes:
-            p0, nrm = np.asarray(p0, float), np.asarray(nrm, float)
-            dk = (x - p0) @ nrm
-            m = (dk < reach) & (dk > -reach)
-            if ext is not None:
-                for t, (t0, t1) in zip(_along(x - p0, nrm), _extents(ext, x.shape[1])):
-                    m &= (t > t0 - reach) & (t < t1 + reach)
-            near.append(m)
-        groups = [(np.where(m)[0], (k,)) for k, m in enumerate(near)]
-        for corner in self.corners:
-            m = near[corner[0]]
-            for k in corner[1:]:
-                m = m & near[k]
-            groups.append((np.where(m)[0], tuple(corner)))
-        return groups
+        """:func:`gsph.mirror.groups` of this case's planes and corners."""
+        return mirror.groups(self.planes, self.corners, x, reach)
 
     def reflected(self, groups, a, vectors: bool = False) -> np.ndarray:
-        """``a`` at the rows of ``groups`` reflected across each group's
-        planes: positions (``vectors=False``: about the planes' points) or
-        velocities (free slip: the normal component reversed per plane; no
-        slip: ``-v`` per plane, odd behind one wall, even behind an edge)."""
-        out = []
-        for idx, chain in groups:
-            a0 = np.asarray(a[idx], dtype=float)
-            g = a0
-            for k in chain:         # successive reflections (left to right)
-                p0, nrm = (np.asarray(c, float) for c in self.planes[k][:2])
-                if not vectors:     # the distance to each (orthogonal) plane is a0's
-                    g = g - 2.0 * ((a0 - p0) @ nrm)[:, None] * nrm
-                elif self.mode == "freeslip":
-                    g = g - 2.0 * (g @ nrm)[:, None] * nrm
-                else:
-                    g = -g
-            out.append(g)
-        if not out:
-            return np.zeros((0, a.shape[1]))
-        return np.ascontiguousarray(np.concatenate(out))
+        """Positions (``vectors=False``) or velocity parameters at the rows
+        of ``groups`` reflected across their planes (:mod:`gsph.mirror`)."""
+        if not vectors:
+            return mirror.reflect_points(self.planes, groups, a)
+        return mirror.reflect_velocities(self.planes, self.plane_v, self.mode, groups, a)
 
     def mirror_points(self, x, rho, mass, rho0_p, kappa_p, reach: float):
         """Reflections of the fluid particles within ``reach`` of a mirror
@@ -365,22 +337,6 @@ class BoundaryNodes(NoBoundaryNodes):
         share = sf.N * wrho[rows]
         for c in range(f.shape[1]):
             f[:, c] += np.bincount(sf.indices, share * dg[rows, c], minlength=f.shape[0])
-
-
-def _along(r, nrm):
-    """The coordinates of ``r`` (points relative to a plane's point) along
-    the plane: ``r.(-n_y, n_x)`` in 2D; in 3D the two coordinates other
-    than the normal's largest component, in order (a plane of normal x:
-    y and z; of normal z: x and y)."""
-    if len(nrm) == 2:
-        return [r @ np.array([-nrm[1], nrm[0]])]
-    k = int(np.argmax(np.abs(nrm)))
-    return [r[:, j] for j in range(3) if j != k]
-
-
-def _extents(ext, d: int):
-    """A plane's extent as a list of (t0, t1) ranges: one in 2D, two in 3D."""
-    return [ext] if d == 2 else list(ext)
 
 
 def make_boundary_nodes(case, cfg, gravity, periodic, layout=None):

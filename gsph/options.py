@@ -212,7 +212,8 @@ declare("gsph_wall_nodes", str, "case", "boundary nodes behind the walls in "
 declare("gsph_wall_nodes_layout", str, "ghosts", "mirror boundary nodes (noslip, "
         "freeslip): ghosts, the reflections of the particles within twice the support "
         "of a wall, moving with them; rows, the case's fixed rows behind the walls "
-        "(the only layout for walls that slide along themselves)",
+        "(the layout of walls sliding along themselves whose case gives no plane "
+        "velocity)",
         choices=("ghosts", "rows"), group=G)
 declare("gsph_wall_switch", bool, True, "apply the boundary force only while "
         "the particle approaches the wall, f1 of (112)", group=G)

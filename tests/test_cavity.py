@@ -84,11 +84,14 @@ def test_setup_lid_nodes_carry_the_lid_speed():
 
 
 def test_lid_nodes_hold_the_no_slip_extension():
-    """At rest the lid's nodes hold the extension 2 U - v^(x_m) = 2 U and
-    those behind its corners 2 (-U) + v^(x_m) = -2 U, the other nodes 0;
-    the output's fluid velocities feel the lid alone; a stirred state's
-    nodes hold the extension of the fluid's v^ at their mirror points."""
-    sim = make_sim("cavity", gsph_cavity_nx=20, gsph_cavity_U=1.5)
+    """The fixed rows (-gsph_wall_nodes_layout rows; the ghosts' rules are
+    tested in tests/test_ghost_nodes.py): at rest the lid's nodes hold the
+    extension 2 U - v^(x_m) = 2 U and those behind its corners 2 (-U) +
+    v^(x_m) = -2 U, the other nodes 0; the output's fluid velocities feel
+    the lid alone; a stirred state's nodes hold the extension of the
+    fluid's v^ at their mirror points."""
+    sim = make_sim("cavity", gsph_cavity_nx=20, gsph_cavity_U=1.5,
+                   gsph_wall_nodes_layout="rows")
     try:
         b = sim.boundary
         top = b.x[:, 1] > 1.0
@@ -157,7 +160,11 @@ def test_short_run_reports_the_centre_lines(tmp_path, capfd):
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["final_time"] == pytest.approx(0.2) and s["steady"] is False
     assert s["steady_time"] is None and s["wall_crossings"] == 0
-    assert s["n_wall"] == 0 and s["n_fixed"] == 4 * 4 * 16 + 4 * 4 * 4
+    # ghost nodes: the 5 rows within twice the support (5.2 dx) of each side
+    # reflected, and the 5 x 5 of each corner, 420 on the initial lattice;
+    # the lid's flow carries a few particles across that line (422 at 0.2 s)
+    assert s["n_wall"] == 0 and s["wall_nodes_layout"] == "ghosts"
+    assert abs(s["n_fixed"] - (4 * 5 * 16 + 4 * 5 * 5)) <= 8, s["n_fixed"]
     for key in ("u_max_deviation", "v_max_deviation", "error", "centerline_method",
                 "steady_rate", "steady_tol", "kinetic_energy", "Re"):
         assert key in s, key

@@ -138,3 +138,29 @@ def test_bottom_rows_shear_is_restored(layout):
         assert k < -5.0, k
     else:
         assert k > 10.0, k
+
+
+def test_no_slip_ghosts_behind_a_sliding_lid():
+    """The cavity's lid slides at U along itself: ghosts behind it take
+    2 U - v, behind a side wall -v, and behind the lid's corners v - 2 U
+    (across the lid first, so the side walls stay impermeable up to it, as
+    the fixed rows' corner nodes have it)."""
+    sim = make_sim("cavity", gsph_cavity_nx="16")
+    try:
+        b = sim.boundary
+        assert b.follow and b.mode == "noslip"
+        U = np.array([1.0, 0.0])
+        assert np.array_equal(b.plane_v[3], U)
+        _, v, _ = _state(sim)
+        v = np.random.default_rng(5).normal(size=v.shape)
+        vn = b.nodal_velocity(v)[len(v):]
+        at = 0
+        for idx, chain in b._groups:
+            want = {(0,): -v[idx], (1,): -v[idx], (2,): -v[idx], (3,): 2 * U - v[idx],
+                    (0, 1): v[idx], (2, 1): v[idx], (0, 3): v[idx] - 2 * U,
+                    (2, 3): v[idx] - 2 * U}[tuple(chain)]
+            np.testing.assert_allclose(vn[at:at + len(idx)], want, rtol=0, atol=1e-15)
+            at += len(idx)
+        assert at == b.n
+    finally:
+        sim.destroy()

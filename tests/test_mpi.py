@@ -90,6 +90,10 @@ CONFIGS = {
     # leapfrog: its drift after a migration sees the new node set
     "cavity_leapfrog": ("-gsph_case", "cavity", "-gsph_cavity_nx", "16",
                         "-gsph_scheme", "leapfrog", "-ts_max_time", "1.0"),
+    # the fixed rows' moving-lid path: row nodes with a wall velocity
+    "cavity_leapfrog_rows": ("-gsph_case", "cavity", "-gsph_cavity_nx", "16",
+                             "-gsph_scheme", "leapfrog", "-gsph_wall_nodes_layout", "rows",
+                             "-ts_max_time", "0.5"),
     "cavity_leapfrog_consistent": ("-gsph_case", "cavity", "-gsph_cavity_nx", "16",
                                    "-gsph_scheme", "leapfrog", "-gsph_mass", "consistent",
                                    "-ts_max_time", "0.5"),
@@ -129,7 +133,7 @@ def test_two_ranks_equal_one_rank(tmp_path, name):
         assert s["scheme"] == "leapfrog" and s["migrations"] > 0, s["migrations"]
     if name.startswith(("hydrostatic", "drop_impact", "cavity", "standing_wave")):
         assert s["n_fixed"] == s1["n_fixed"] > 0
-        rows = name.endswith("_rows") or name.startswith("cavity")    # the lid slides
+        rows = name.endswith("_rows")
         assert s["wall_nodes_layout"] == s1["wall_nodes_layout"] == ("rows" if rows
                                                                      else "ghosts")
         assert s["mass_drift"] == pytest.approx(s1["mass_drift"], abs=1e-13)
