@@ -346,6 +346,15 @@ def test_cavity(tmp_path):
     assert du < 0.03 and dv < 0.03, (du, dv)
 
 
+def test_cavity_consistent(tmp_path):
+    """Steady at 12.0 s, 0.0197 U and 0.0151 U (2026-12-24, ghost nodes;
+    80,917 steps; over the fixed rows 0.035 U on u)."""
+    s = run_case("cavity", tmp_path, extra=CONSISTENT)
+    assert s["steady"] and s["wall_crossings"] == 0
+    du, dv = cavity_deviations(tmp_path)
+    assert du < 0.03 and dv < 0.03, (du, dv)
+
+
 def test_dam_break_3d(tmp_path):
     """The quasi-2D 3D dam break with its defaults against the 2D case at
     the same resolution: the front within 3 % over the whole run (1.5 %
