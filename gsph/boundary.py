@@ -18,9 +18,8 @@ as columns ``n..`` of the shape functions.  Two layouts
   antisymmetric (no slip) or reflected (free slip) extension of the
   fluid's interpolated velocity at their mirror points; the layout for walls
   that slide along themselves when the case gives no plane velocity.
-  Sliding over fixed rows
-  meets a force periodic in dx: the bottom rows' shear grows (docs/guide.md,
-  "Boundaries").
+  Sliding over fixed rows meets a force periodic in dx: the bottom rows'
+  shear grows (docs/guide.md, "Boundaries").
 
 Either way the fluid nodes' functions are integrated over the extended
 domain by the reflections of the particles near a wall
@@ -125,8 +124,7 @@ class BoundaryNodes(NoBoundaryNodes):
         # ghost nodes: the mirror images of the fluid particles themselves,
         # rebuilt at each evaluation (update_mirror), instead of the case's
         # fixed rows; walls sliding along themselves keep the rows unless
-        # every plane gives its velocity
-        # a plane's optional fourth entry: its velocity along itself (a lid)
+        # every plane gives its velocity along itself (its fourth entry)
         self.plane_v = [None if len(pl) < 4 else np.asarray(pl[3], float)
                         for pl in self.planes]
         self.follow = bool(follow and self.mirror is not None and self.planes
@@ -312,30 +310,45 @@ class BoundaryNodes(NoBoundaryNodes):
                 gravity[1], nodes.n + self.n, cfg.zeta_per_rho, cfg.p_back)
         f += fg
         if self.mode == "noslip":
-            self._odd_body_force(groups, sfg, wg * rg, np.asarray(gravity, dtype=float), f)
+            self._no_slip_body_force(groups, sfg, wg, rg, nodes.rho0[src], rho, nodes,
+                                     np.asarray(gravity, dtype=float), f)
 
-    def _odd_body_force(self, groups, sf, wrho, g, f) -> None:
-        """No slip: the body force of the extended domain with its component
-        along each wall reversed, as the extended velocity's is.  The
-        extension must satisfy the momentum equation behind the wall for the
-        extended-domain quadrature to stand for the wall traction: the odd
-        velocity's viscous term there is minus the fluid's, so the body force
-        it balances is too (kept, it drove the first rows of the Poiseuille
-        channel 30 % fast).  The normal component stays: the pressure is
-        continued hydrostatically, ``p + rho0 g.(x_g - x_i)``."""
-        dg = []
+    def _no_slip_body_force(self, groups, sf, wg, rg, r0, rho, nodes, g, f) -> None:
+        """No slip: the body force of the extended domain that the extended
+        fields balance, so that its quadrature stands for the wall traction
+        alone.  Behind a wall reflected by ``R`` the velocity is ``s v(R x)``
+        (``s = -1`` behind one wall, ``+1`` behind an edge), so its viscous
+        term and its acceleration are ``s`` times the fluid's, which differ
+        by ``grad p - rho g``; the pressure continued hydrostatically has the
+        gradient ``R grad p + rho0 (I - R) g``; their balance is ``g_ext =
+        (R - s I) grad p / rho + (I - R + s I) g`` (the inertia cancels).  Along a
+        channel (no pressure gradient along the wall) the body force's
+        component along the wall reverses: kept, it drove the Poiseuille
+        channel's first rows 30 % fast.  In a tank at rest it is ``g``
+        itself.  ``grad p`` is the fluid's, from the linear-MLS gradient of
+        the nodes' pressures at the mirror point, ``R (grad p_ext - rho0
+        (I - R) g)``."""
+        d = len(g)
+        p = np.concatenate([fluid.tait_pressure(rho, nodes.rho0, nodes.kappa, self.gamma),
+                            fluid.tait_pressure(self.rho, self.rho0, self.kappa, self.gamma)])
+        p = np.ascontiguousarray(p[:, None])
+        grads = (sf.dNx, sf.dNy) if d == 2 else (sf.dNx, sf.dNy, sf.dNz)
+        gp_ext = np.column_stack([forces.interpolate(sf.indptr, sf.indices, dN, p)[:, 0]
+                                  for dN in grads])
+        eye, dg, at = np.eye(d), np.empty((len(wg), d)), 0
         for idx, chain in groups:
-            gk = g
-            for k in chain:          # per wall: 2 (g.n) n - g
+            R = eye
+            for k in chain:
                 nrm = np.asarray(self.planes[k][1], float)
-                gk = 2.0 * (gk @ nrm) * nrm - gk
-            dg.append(np.broadcast_to(gk - g, (len(idx), len(g))))
-        dg = np.concatenate(dg)
-        if not np.any(dg):
-            return
-        rows = np.repeat(np.arange(len(wrho)), np.diff(sf.indptr))
-        share = sf.N * wrho[rows]
-        for c in range(f.shape[1]):
+                R = (eye - 2.0 * np.outer(nrm, nrm)) @ R
+            s = (-1.0) ** len(chain)
+            m = slice(at, at + len(idx))
+            gp = (gp_ext[m] - r0[m, None] * ((eye - R) @ g)) @ R       # R symmetric
+            dg[m] = gp @ (R - s * eye) / rg[m, None] + (eye - R + s * eye) @ g - g
+            at += len(idx)
+        rows = np.repeat(np.arange(len(wg)), np.diff(sf.indptr))
+        share = sf.N * (wg * rg)[rows]
+        for c in range(d):
             f[:, c] += np.bincount(sf.indices, share * dg[rows, c], minlength=f.shape[0])
 
 

@@ -155,7 +155,7 @@ def test_poiseuille(tmp_path):
     s = run_case("poiseuille", tmp_path)
     ends(s, 1.0)
     # 1.91e-3 and 1.4e-3 measured (2026-12-24; 5.86e-3 and 4.2e-3 before the
-    # mirror region's body force was made odd along the walls)
+    # mirror region's body force was made the one its fields balance)
     assert s["error"] < 0.004, s["error"]
     assert abs(s["u_max"] / s["u_max_exact"] - 1.0) < 0.004
 

@@ -163,8 +163,9 @@ def summary(d):
 def test_poiseuille_steady_profile_is_nearly_balanced_at_the_walls(layout):
     """The velocity parameters set to the steady parabola F y (d - y)/(2 nu):
     the accelerations vanish inside and stay small at the walls, because
-    the body force behind a no-slip wall is odd along it, as the extended
-    velocity is.  Measured a/F over the rows from the wall: 0.21, 0.14,
+    the body force behind a no-slip wall balances the extended fields (with
+    no pressure gradient along the channel: odd along the wall, as the
+    extended velocity is).  Measured a/F over the rows from the wall: 0.21, 0.14,
     0.017, 0.001 with ghosts, 0.27, 0.14, 0.017, 0.001 over fixed rows
     (with the body force kept even behind the wall: 0.83 and 0.89 in the
     first row, which drove it 30 % fast)."""
@@ -226,6 +227,25 @@ def test_taylor_green_runs_to_half_a_second(tmp_path):
     s = summary(tmp_path)
     assert s["final_time"] == pytest.approx(0.5) and s["shift"] > 0
     assert s["error"] < 0.069 and s["l2_velocity_error"] < 0.05
+
+
+@pytest.mark.parametrize("layout", ["ghosts", "rows"])
+def test_no_slip_tank_starts_in_equilibrium_at_its_side_walls(layout):
+    """The tank with no-slip nodes: gravity runs along the side walls and
+    is balanced there by the pressure, not by viscosity, so the mirror
+    region's body force must stay g (measured 0.012 g in the column along
+    a side wall with either layout; reversing the component along the
+    wall, right for the Poiseuille channel, gave 0.80 g)."""
+    sim = make_sim("hydrostatic", gsph_wall_nodes="noslip", gsph_wall_nodes_layout=layout)
+    try:
+        x, v, rho = (np.array(a) for a in sim.unpack(sim.Y))
+        a = sim.evaluate(x, v, rho, 0.0).acceleration
+        dx = sim.case.dx
+        side = ((x[:, 0] < x[:, 0].min() + 1.5 * dx) | (x[:, 0] > x[:, 0].max() - 1.5 * dx)) \
+            & (x[:, 1] < x[:, 1].max() - 2.5 * dx)
+        assert np.abs(a[side]).max() < 0.05 * 9.81, np.abs(a[side]).max() / 9.81
+    finally:
+        sim.destroy()
 
 
 @pytest.mark.parametrize("nodes", ["freeslip", "none"])
