@@ -334,21 +334,21 @@ def cavity_deviations(out):
 def test_cavity(tmp_path):
     s = run_case("cavity", tmp_path)
     assert abs(s["mass_drift"]) < 1e-9 and s["wall_crossings"] == 0
-    # steady at t = 13.5 s with ghost nodes (2026-12-24; 13.0 s over the
+    # steady at t = 12.0 s with ghost nodes (2026-12-24; 13.0 s over the
     # fixed rows, 2026-12-15), long before the cap of 40 s
     assert s["steady"] and s["final_time"] < default("gsph_cavity_end_time")
     du, dv = cavity_deviations(tmp_path)
     assert abs(du - s["u_max_deviation"]) < 1e-12 and abs(dv - s["v_max_deviation"]) < 1e-12
-    # every one of Ghia et al.'s points within 3 % of the lid speed: 0.0128 U
-    # and 0.0150 U measured with ghost nodes (2026-12-24; over the fixed rows
+    # every one of Ghia et al.'s points within 3 % of the lid speed: 0.0194 U
+    # and 0.0044 U measured with ghost nodes (2026-12-24; over the fixed rows
     # 0.0184 U and 0.0271 U, whose field was noisy: 0.009 to 0.045 U at the
     # outputs from 10 to 20 s of the same run continued, docs/cases.md)
     assert du < 0.03 and dv < 0.03, (du, dv)
 
 
 def test_cavity_consistent(tmp_path):
-    """Steady at 12.0 s, 0.0197 U and 0.0151 U (2026-12-24, ghost nodes;
-    80,917 steps; over the fixed rows 0.035 U on u)."""
+    """Steady at 12.5 s, 0.0119 U and 0.0056 U (2026-12-24, ghost nodes;
+    84,304 steps; over the fixed rows 0.035 U on u)."""
     s = run_case("cavity", tmp_path, extra=CONSISTENT)
     assert s["steady"] and s["wall_crossings"] == 0
     du, dv = cavity_deviations(tmp_path)
