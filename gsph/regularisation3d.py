@@ -25,7 +25,7 @@ import numpy as np
 
 from .kernels3d import kernel3
 from .pointwise3d import density_gradient3, hydrostatic_difference3, velocity_terms3
-from .shifting import CLOSE
+from .shifting import CLOSE, close_weight, tensile_weight
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -90,16 +90,12 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
                 p2 = c * d2 - (G[i, 2] + G[j, 2])
                 s += (p0 * wx + p1 * wy + p2 * wz) * vj
             if do_c:
-                q = w / w_dx
-                q *= q
-                t = vj * (1.0 + R * q * q)     # Sun et al.'s tensile term, (W/W(dx))^4
+                t = tensile_weight(w, vj, w_dx, R)
                 c0 += t * wx
                 c1 += t * wy
                 c2 += t * wz
-                if w > w_close:    # closer than CLOSE dx: the anti-clustering part,
-                    q = w / w_close
-                    q *= q
-                    t = vj * R * (q * q - 1.0)     # zero there
+                if w > w_close:    # closer than CLOSE dx: the anti-clustering part
+                    t = close_weight(w, vj, w_close, R)
                     e0 += t * wx
                     e1 += t * wy
                     e2 += t * wz

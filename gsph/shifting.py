@@ -57,6 +57,24 @@ from .pointwise import separation, velocity_terms
 CLOSE = 0.5
 
 
+@numba.njit(cache=True, fastmath=True, inline="always")
+def tensile_weight(w, vj, w_dx, R):
+    """The pair's weight in grad C: ``V_j (1 + R (W/W(dx))^4)``, Sun et
+    al.'s tensile term (module doc); the 3D kernel's too."""
+    q = w / w_dx
+    q *= q
+    return vj * (1.0 + R * q * q)
+
+
+@numba.njit(cache=True, fastmath=True, inline="always")
+def close_weight(w, vj, w_close, R):
+    """The anti-clustering part's weight, ``V_j R ((W/W(CLOSE dx))^4 - 1)``,
+    for pairs closer than CLOSE dx (``w > w_close``; zero there)."""
+    q = w / w_close
+    q *= q
+    return vj * R * (q * q - 1.0)
+
+
 @numba.njit(cache=True, fastmath=True)
 def _concentration(indptr, indices, xs, vol, n_rows, h, kid, L0, L1, w_dx, w_close, R):
     gC = np.zeros((n_rows, 2))
@@ -72,15 +90,11 @@ def _concentration(indptr, indices, xs, vol, n_rows, h, kid, L0, L1, w_dx, w_clo
             d0, d1 = separation(xs, i, j, L0, L1)        # x_j - x_i
             w, wx, wy = kernel(kid, -d0, -d1, h)       # grad_i W(x_i - x_j)
             vj = vol[j]
-            q = w / w_dx
-            q *= q
-            t = vj * (1.0 + R * q * q)       # Sun et al.'s tensile term, (W/W(dx))^4
+            t = tensile_weight(w, vj, w_dx, R)
             c0 += t * wx
             c1 += t * wy
-            if w > w_close:      # closer than CLOSE dx: the anti-clustering part,
-                q = w / w_close
-                q *= q
-                t = vj * R * (q * q - 1.0)     # zero there
+            if w > w_close:      # closer than CLOSE dx: the anti-clustering part
+                t = close_weight(w, vj, w_close, R)
                 e0 += t * wx
                 e1 += t * wy
             b00 += vj * d0 * wx
