@@ -303,6 +303,15 @@ def phase_line(r: dict) -> str:
                      for p, t in sorted(ph.items(), key=lambda kv: -kv[1]))
 
 
+def write_results(recs: list[dict], json_path: str | None) -> int:
+    """Write the records to ``json_path`` if given; the exit status: 0 when
+    every run ended ok (both comparisons end so)."""
+    if json_path:
+        with open(json_path, "w") as f:
+            json.dump({"results": recs}, f, indent=2, default=str)
+    return 0 if all(r["status"] == "ok" for r in recs) else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--pysph-venv", default=os.path.join(ROOT, ".venv-pysph"))
@@ -405,10 +414,7 @@ def main(argv: list[str] | None = None) -> int:
         if r["code"] == "gsph" and r.get("phases") and r["case"] == "dam_break":
             print(f"gsph dam_break {'serial' if r['serial'] else 'all cores'} "
                   f"time per step by phase (-log_view): {phase_line(r)}")
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump({"results": recs}, f, indent=2, default=str)
-    return 0 if all(r["status"] == "ok" for r in recs) else 1
+    return write_results(recs, a.json)
 
 
 if __name__ == "__main__":

@@ -55,8 +55,8 @@ import tempfile
 
 import numpy as np
 
-from compare_pysph import (LINE, PYSPH_VERSION, cores, ensure_pysph, fmt, run_gsph,
-                           run_pysph_app, speedup)
+from compare_pysph import (LINE, PYSPH_VERSION, cores, ensure_pysph, fmt,
+                           run_gsph, run_pysph_app, speedup, write_results)
 
 A, HEIGHT, LENGTH, WIDTH, TANK_HEIGHT = 1.228, 0.55, 3.22, 1.0, 1.0
 #: PySPH's dam_break_3d tank and column (pysph/examples/_db_geometry.py)
@@ -199,10 +199,7 @@ def main(argv: list[str] | None = None) -> int:
             for name in configs))
     print("gsph has no obstacle: the times compare cost at matched size and end time, "
           "not the same flow")
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump({"results": recs}, f, indent=2, default=str)
-    return 0 if all(r["status"] == "ok" for r in recs) else 1
+    return write_results(recs, a.json)
 
 
 if __name__ == "__main__":
