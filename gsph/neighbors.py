@@ -115,18 +115,18 @@ def _query(xq, xs, lo0, lo1, cell, ncx, ncy, start, order, cutoff, box, R):
                 grown = np.empty(cap, dtype=np.int32)
                 grown[:k] = indices[:k]
                 indices = grown
+            # every candidate written, the count advanced only for a
+            # neighbour: no branch to mispredict (as in gsph.neighbors3d)
             if box:
                 for p in range(p0, p1):
-                    if abs(x0 - xs_s[p, 0]) < cutoff and abs(x1 - xs_s[p, 1]) < cutoff:
-                        indices[k] = order[p]
-                        k += 1
+                    indices[k] = order[p]
+                    k += (abs(x0 - xs_s[p, 0]) < cutoff) & (abs(x1 - xs_s[p, 1]) < cutoff)
             else:
                 for p in range(p0, p1):
                     d0 = x0 - xs_s[p, 0]
                     d1 = x1 - xs_s[p, 1]
-                    if d0 * d0 + d1 * d1 < c2:
-                        indices[k] = order[p]
-                        k += 1
+                    indices[k] = order[p]
+                    k += d0 * d0 + d1 * d1 < c2
         indptr[q + 1] = k
     if 4 * k < 3 * cap:     # trimmed when more than a quarter is unused
         return indptr, indices[:k].copy()

@@ -36,7 +36,7 @@ def _nodal_pass3(xs, vol, indptr, indices, h, kid, shape, weight, cond_max, grad
                  gradients, v, rho, rho0q, kappaq, gamma, muq, gx, gy, gz, n_nodes,
                  zeta_per_rho, p_back, grad_rho, slope, grad_v):
     nq = indptr.shape[0] - 1
-    N, dNx, dNy, dNz = row_buffers3(indptr, indices.shape[0], gradients)
+    N, dNx, dNy, dNz, S = row_buffers3(indptr, indices.shape[0], gradients)
     fallback = np.zeros(nq, dtype=np.int8)
     f = np.zeros((n_nodes, 3))
     lumped = np.zeros(n_nodes)
@@ -53,7 +53,7 @@ def _nodal_pass3(xs, vol, indptr, indices, h, kid, shape, weight, cond_max, grad
         if b > a:
             fallback[k] = _row3(xs[k, 0], xs[k, 1], xs[k, 2], xs, vol, indices, a, b, h,
                                 ih, kid, shape, weight, cond_max, grad_max, N, dNx, dNy,
-                                dNz, o)
+                                dNz, o, S)
         (s0, s1, s2, div, l00, l01, l02, l10, l11, l12, l20, l21,
          l22) = velocity_terms3(indices, a, b, N, dNx, dNy, dNz, o, v)  # (75), (70), (31)
         if grad_rho:      # the delta-SPH term's G (gsph.diffusion)

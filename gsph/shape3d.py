@@ -41,7 +41,7 @@ import math
 import numba
 import numpy as np
 
-from .kernels3d import kernel3
+from .kernels3d import kernel_row3
 from .shape import MLS, SHAPES, SHEPARD, SPH, WEIGHT_RKPM, WEIGHTS, _column_filter
 
 
@@ -77,21 +77,11 @@ class ShapeFunctions3:
 
 
 @numba.njit(inline="always", fastmath=True)
-def _weight3(kid, x0, x1, x2, xs, vol, j, h, weight):
-    """The MLS weight of node ``j`` and its gradient: ``W_j V_j`` (11) or
-    ``W_j`` (12)."""
-    w, wx, wy, wz = kernel3(kid, x0 - xs[j, 0], x1 - xs[j, 1], x2 - xs[j, 2], h)
-    if weight == WEIGHT_RKPM:
-        v = vol[j]
-        return w * v, wx * v, wy * v, wz * v
-    return w, wx, wy, wz
-
-
-@numba.njit(inline="always", fastmath=True)
-def _shepard3(N, dNx, dNy, dNz, a, b, o, s, sx, sy, sz):
+def _shepard3(N, dNx, dNy, dNz, a, b, o, S, s, sx, sy, sz):
     """Shepard functions ``w_j / s`` and their gradients from the weights
-    stashed in ``N`` and the gradient rows; ``s = sum w``, ``(sx, sy, sz)``
-    its gradient.  No neighbour weighs anything: all zero."""
+    ``S[3]`` and their gradients ``S[0:3]`` (:func:`gsph.kernels3d.kernel_row3`);
+    ``s = sum w``, ``(sx, sy, sz)`` its gradient.  No neighbour weighs
+    anything: all zero."""
     if not s > 0.0:
         for p in range(a, b):
             N[p] = 0.0
@@ -101,11 +91,11 @@ def _shepard3(N, dNx, dNy, dNz, a, b, o, s, sx, sy, sz):
         return
     is_ = 1.0 / s
     for p in range(a, b):
-        w = N[p]
+        w = S[3, p - a]
         N[p] = w * is_
-        dNx[p - o] = (dNx[p - o] - w * sx * is_) * is_
-        dNy[p - o] = (dNy[p - o] - w * sy * is_) * is_
-        dNz[p - o] = (dNz[p - o] - w * sz * is_) * is_
+        dNx[p - o] = (S[0, p - a] - w * sx * is_) * is_
+        dNy[p - o] = (S[1, p - a] - w * sy * is_) * is_
+        dNz[p - o] = (S[2, p - a] - w * sz * is_) * is_
 
 
 @numba.njit(inline="always", fastmath=True)
@@ -119,21 +109,32 @@ def _sym4(m00, m01, m02, m03, m11, m12, m13, m22, m23, m33, v0, v1, v2, v3):
 
 @numba.njit(fastmath=True)
 def _row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
-          cond_max, grad_max, N, dNx, dNy, dNz, o):
+          cond_max, grad_max, N, dNx, dNy, dNz, o, S):
     """The functions of one point ``(x0, x1, x2)`` over its neighbours
     ``indices[a:b]``: ``N[p]`` and the gradients ``dN*[p - o]`` (``o = 0``:
     along the CSR; ``o = a``: a scratch row, as a fused nodal pass would
-    use them).  Returns 1 where MLS fell back to Shepard.  The one 3D
-    implementation of (1), the Shepard functions and (8)-(15)."""
-    if shape == SPH:
+    use them); ``S`` a (4, row length) scratch.  Returns 1 where MLS fell
+    back to Shepard.  The one 3D implementation of (1), the Shepard
+    functions and (8)-(15).
+
+    The pairs are first copied into contiguous rows (the scaled offsets
+    ``p_j`` into the gradient rows, the weight factor into ``N``), so that
+    the kernel (:func:`gsph.kernels3d.kernel_row3`), the moment sums and
+    the functions are loops over contiguous data, which the compiler
+    vectorises; the gather is the only indirect access."""
+    rkpm = shape == SPH or weight == WEIGHT_RKPM
+    for p in range(a, b):
+        j = indices[p]
+        dNx[p - o] = (xs[j, 0] - x0) * ih
+        dNy[p - o] = (xs[j, 1] - x1) * ih
+        dNz[p - o] = (xs[j, 2] - x2) * ih
+        N[p] = vol[j] if rkpm else 1.0
+    kernel_row3(kid, N, dNx, dNy, dNz, o, a, b, h, S)   # w_j (11)/(12), grad w_j
+    if shape == SPH:                                   # (1): N_j = V_j W_j
         for p in range(a, b):
-            j = indices[p]
-            w, wx, wy, wz = kernel3(kid, x0 - xs[j, 0], x1 - xs[j, 1], x2 - xs[j, 2], h)
-            v = vol[j]
-            N[p] = v * w
-            dNx[p - o] = v * wx
-            dNy[p - o] = v * wy
-            dNz[p - o] = v * wz
+            dNx[p - o] = S[0, p - a]
+            dNy[p - o] = S[1, p - a]
+            dNz[p - o] = S[2, p - a]
         return 0
     # the moment matrix (8)-(10) and, in X, Y, Z, the sums sum grad w_j p_j p_j^T
     m00 = m01 = m02 = m03 = m11 = m12 = m13 = m22 = m23 = m33 = 0.0
@@ -141,15 +142,13 @@ def _row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
     Y00 = Y01 = Y02 = Y03 = Y11 = Y12 = Y13 = Y22 = Y23 = Y33 = 0.0
     Z00 = Z01 = Z02 = Z03 = Z11 = Z12 = Z13 = Z22 = Z23 = Z33 = 0.0
     for p in range(a, b):
-        j = indices[p]
-        w, wx, wy, wz = _weight3(kid, x0, x1, x2, xs, vol, j, h, weight)
-        N[p] = w        # stash w, grad w for the second pass
-        dNx[p - o] = wx
-        dNy[p - o] = wy
-        dNz[p - o] = wz
-        px = (xs[j, 0] - x0) * ih
-        py = (xs[j, 1] - x1) * ih
-        pz = (xs[j, 2] - x2) * ih
+        w = N[p]
+        wx = S[0, p - a]
+        wy = S[1, p - a]
+        wz = S[2, p - a]
+        px = dNx[p - o]
+        py = dNy[p - o]
+        pz = dNz[p - o]
         q11 = px * px
         q12 = px * py
         q13 = px * pz
@@ -264,7 +263,7 @@ def _row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
             if not n1 * n1i <= cond_max:
                 use_shepard = True
     if use_shepard:
-        _shepard3(N, dNx, dNy, dNz, a, b, o, m00, X00, Y00, Z00)
+        _shepard3(N, dNx, dNy, dNz, a, b, o, S, m00, X00, Y00, Z00)
         return 1 if shape == MLS else 0
     # grad M: the sums above plus the x-dependence of p_j, d p_jk / d x_k = -1/h
     X01 -= ih * m00
@@ -295,16 +294,15 @@ def _row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
     gz0 -= k3 * ih
     g2 = 0.0
     for p in range(a, b):
-        j = indices[p]
         w = N[p]
-        px = (xs[j, 0] - x0) * ih
-        py = (xs[j, 1] - x1) * ih
-        pz = (xs[j, 2] - x2) * ih
+        px = dNx[p - o]
+        py = dNy[p - o]
+        pz = dNz[p - o]
         cp = k0 + k1 * px + k2 * py + k3 * pz
         N[p] = cp * w
-        gx = (gx0 + gx1 * px + gx2 * py + gx3 * pz) * w + cp * dNx[p - o]
-        gy = (gy0 + gy1 * px + gy2 * py + gy3 * pz) * w + cp * dNy[p - o]
-        gz = (gz0 + gz1 * px + gz2 * py + gz3 * pz) * w + cp * dNz[p - o]
+        gx = (gx0 + gx1 * px + gx2 * py + gx3 * pz) * w + cp * S[0, p - a]
+        gy = (gy0 + gy1 * px + gy2 * py + gy3 * pz) * w + cp * S[1, p - a]
+        gz = (gz0 + gz1 * px + gz2 * py + gz3 * pz) * w + cp * S[2, p - a]
         dNx[p - o] = gx
         dNy[p - o] = gy
         dNz[p - o] = gz
@@ -312,31 +310,30 @@ def _row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
     if g2 * h * h <= grad_max * grad_max:
         return 0
     # the gradients amplify: the Shepard functions of the same weights
-    for p in range(a, b):
-        N[p], dNx[p - o], dNy[p - o], dNz[p - o] = _weight3(
-            kid, x0, x1, x2, xs, vol, indices[p], h, weight)
-    _shepard3(N, dNx, dNy, dNz, a, b, o, m00, X00, Y00, Z00)
+    _shepard3(N, dNx, dNy, dNz, a, b, o, S, m00, X00, Y00, Z00)
     return 1
 
 
 @numba.njit(cache=True)
 def row_buffers3(indptr, nnz, gradients):
     """``N`` along the CSR and the three gradient arrays: along the CSR
-    too, or one scratch row as long as the longest row (values alone)."""
+    too, or one scratch row as long as the longest row (values alone); and
+    the (4, longest row) scratch of :func:`_row3`."""
     N = np.empty(nnz)
-    if gradients:
-        return N, np.empty(nnz), np.empty(nnz), np.empty(nnz)
     m = 1
     for q in range(indptr.shape[0] - 1):
         m = max(m, indptr[q + 1] - indptr[q])
-    return N, np.empty(m), np.empty(m), np.empty(m)
+    S = np.empty((4, m))
+    if gradients:
+        return N, np.empty(nnz), np.empty(nnz), np.empty(nnz), S
+    return N, np.empty(m), np.empty(m), np.empty(m), S
 
 
 @numba.njit(cache=True, fastmath=True)
 def _shape_functions3(xq, xs, vol, indptr, indices, h, kid, shape, weight,
                       cond_max, grad_max, gradients):
     nq = xq.shape[0]
-    N, dNx, dNy, dNz = row_buffers3(indptr, indices.shape[0], gradients)
+    N, dNx, dNy, dNz, S = row_buffers3(indptr, indices.shape[0], gradients)
     fallback = np.zeros(nq, dtype=np.int8)
     ih = 1.0 / h
     for q in range(nq):
@@ -346,7 +343,7 @@ def _shape_functions3(xq, xs, vol, indptr, indices, h, kid, shape, weight,
             continue
         fallback[q] = _row3(xq[q, 0], xq[q, 1], xq[q, 2], xs, vol, indices, a, b, h, ih,
                             kid, shape, weight, cond_max, grad_max, N, dNx, dNy, dNz,
-                            0 if gradients else a)
+                            0 if gradients else a, S)
     return N, dNx, dNy, dNz, fallback
 
 

@@ -247,7 +247,7 @@ def test_mls3_falls_back_on_coplanar_and_collinear_neighbours(weight):
 def test_mls3_fallback_thresholds_are_the_options():
     xs, sf = evaluate3("cubic", "rkpm")
     assert not sf.fallback.any()
-    _, sf = evaluate3("cubic", "rkpm", cond_max=1.0)    # every point ill-conditioned
+    _, sf = evaluate3("cubic", "rkpm", cond_max=0.99)   # below 1: every point ill-conditioned
     assert sf.fallback.all()
     _, sf = evaluate3("cubic", "rkpm", grad_max=1e-3)   # every gradient too large
     assert sf.fallback.all()
