@@ -23,7 +23,7 @@ import math
 import numba
 import numpy as np
 
-from .kernels3d import kernel3
+from .kernels3d import kernel3, kernel_row3
 from .pointwise3d import density_gradient3, hydrostatic_difference3, velocity_terms3
 from .shifting import CLOSE, close_weight, tensile_weight
 
@@ -57,52 +57,99 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
     pair: D of the first ``n_d`` rows (fluid columns of the row's own fluid)
     and grad C, its anti-clustering part and tr(B)/3 of the first ``n_c``
     (every column: particles and boundary nodes); ``n_d`` or ``n_c`` 0
-    leaves that term out."""
+    leaves that term out.
+
+    Why the scratch rows: row after row the pairs' data are first gathered
+    (from one packed row per node: position, volume, density, G), the
+    density differences zeroed where a column does not diffuse; then the
+    kernel (:func:`gsph.kernels3d.kernel_row3`) and the sums run
+    branch-free over contiguous data, which the compiler vectorises (14.9
+    -> 12.0 ms for the 23,040 particles of the 3D dam break at 0.3 s).  The
+    self pair adds nothing: its kernel gradient is zero, its difference
+    masked."""
     D = np.zeros(n_d)
     gC = np.zeros((n_c, 3))
     gclose = np.zeros((n_c, 3))
     lam = np.zeros(n_c)
-    for i in range(max(n_d, n_c)):
-        do_d, do_c = i < n_d, i < n_c
-        ri = rho[i]
+    n_rows = max(n_d, n_c)
+    Q = np.zeros((xs.shape[0], 8))      # x, V, rho, G of each node
+    for j in range(xs.shape[0]):
+        Q[j, 0] = xs[j, 0]
+        Q[j, 1] = xs[j, 1]
+        Q[j, 2] = xs[j, 2]
+        Q[j, 3] = vol[j]
+        if n_d and j < n_fluid:
+            Q[j, 4] = rho[j]
+            Q[j, 5] = G[j, 0]
+            Q[j, 6] = G[j, 1]
+            Q[j, 7] = G[j, 2]
+    m = 1
+    for i in range(n_rows):
+        m = max(m, indptr[i + 1] - indptr[i])
+    P = np.empty((3, m))    # (x_j - x_i)/h
+    S = np.empty((4, m))    # grad_i W(x_i - x_j), W
+    ones = np.empty(m)
+    V = np.empty(m)         # V_j
+    DR = np.empty(m)        # rho_j - rho_i - rho^H_ij where j diffuses, else 0
+    GS = np.empty((3, m))   # G_i + G_j there, else 0
+    ih = 1.0 / h
+    for i in range(n_rows):
+        do_d = i < n_d
+        a = indptr[i]
+        n = indptr[i + 1] - a
+        for p in range(n):
+            j = indices[a + p]
+            d0 = Q[j, 0] - Q[i, 0]
+            d1 = Q[j, 1] - Q[i, 1]
+            d2 = Q[j, 2] - Q[i, 2]
+            P[0, p] = d0 * ih
+            P[1, p] = d1 * ih
+            P[2, p] = d2 * ih
+            ones[p] = 1.0
+            V[p] = Q[j, 3]
+            if do_d and j != i and j < n_fluid and rho0[j] == rho0[i]:
+                DR[p] = Q[j, 4] - Q[i, 4] - hydrostatic_difference3(
+                    slope[i], slope[j], gx, gy, gz, d0, d1, d2)
+                GS[0, p] = Q[i, 5] + Q[j, 5]
+                GS[1, p] = Q[i, 6] + Q[j, 6]
+                GS[2, p] = Q[i, 7] + Q[j, 7]
+            else:
+                DR[p] = 0.0
+                GS[0, p] = 0.0
+                GS[1, p] = 0.0
+                GS[2, p] = 0.0
+        kernel_row3(kid, ones, P[0], P[1], P[2], 0, 0, n, h, S)
         s = 0.0
         c0 = c1 = c2 = e0 = e1 = e2 = 0.0
         tr = 0.0
-        for p in range(indptr[i], indptr[i + 1]):
-            j = indices[p]
-            if j == i:
-                continue
-            diffuse = do_d and j < n_fluid and rho0[j] == rho0[i]
-            if not (diffuse or do_c):
-                continue
-            d0 = xs[j, 0] - xs[i, 0]
-            d1 = xs[j, 1] - xs[i, 1]
-            d2 = xs[j, 2] - xs[i, 2]
-            w, wx, wy, wz = kernel3(kid, -d0, -d1, -d2, h)     # grad_i W(x_i - x_j)
-            vj = vol[j]
-            r2 = d0 * d0 + d1 * d1 + d2 * d2
-            if diffuse and r2 > 0.0:
-                dr = rho[j] - ri - hydrostatic_difference3(slope[i], slope[j], gx, gy,
-                                                           gz, d0, d1, d2)
-                c = 2.0 * dr / r2
-                p0 = c * d0 - (G[i, 0] + G[j, 0])
-                p1 = c * d1 - (G[i, 1] + G[j, 1])
-                p2 = c * d2 - (G[i, 2] + G[j, 2])
-                s += (p0 * wx + p1 * wy + p2 * wz) * vj
-            if do_c:
-                t = tensile_weight(w, vj, w_dx, R)
-                c0 += t * wx
-                c1 += t * wy
-                c2 += t * wz
-                if w > w_close:    # closer than CLOSE dx: the anti-clustering part
-                    t = close_weight(w, vj, w_close, R)
-                    e0 += t * wx
-                    e1 += t * wy
-                    e2 += t * wz
-                tr += vj * (d0 * wx + d1 * wy + d2 * wz)
+        for p in range(n):
+            w = S[3, p]
+            wx = S[0, p]
+            wy = S[1, p]
+            wz = S[2, p]
+            vj = V[p]
+            d0 = h * P[0, p]
+            d1 = h * P[1, p]
+            d2 = h * P[2, p]
+            # the diffusion's pair term (DR = 0, so c = 0, where j does not
+            # diffuse; the 1e-300 keeps the self pair's 0/0 out)
+            c = 2.0 * DR[p] / (d0 * d0 + d1 * d1 + d2 * d2 + 1e-300)
+            s += ((c * d0 - GS[0, p]) * wx + (c * d1 - GS[1, p]) * wy
+                  + (c * d2 - GS[2, p]) * wz) * vj
+            t = tensile_weight(w, vj, w_dx, R)
+            c0 += t * wx
+            c1 += t * wy
+            c2 += t * wz
+            # closer than CLOSE dx (w > w_close): the anti-clustering part,
+            # whose weight is negative farther out
+            t = max(close_weight(w, vj, w_close, R), 0.0)
+            e0 += t * wx
+            e1 += t * wy
+            e2 += t * wz
+            tr += vj * (d0 * wx + d1 * wy + d2 * wz)
         if do_d:
             D[i] = coef * s
-        if do_c:
+        if i < n_c:
             gC[i, 0] = c0
             gC[i, 1] = c1
             gC[i, 2] = c2

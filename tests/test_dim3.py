@@ -313,3 +313,40 @@ def test_nearest_node_is_the_brute_force_nearest_within_reach():
     np.testing.assert_array_equal(got, want)
     assert got[0] == 5 and 0 < (got >= 0).sum() < len(xq)
     assert (NearestNode3(np.zeros((0, 3)), reach).query(xq) == -1).all()
+
+
+def test_nearest_node_with_kept_candidates_is_a_fresh_search_after_moves():
+    """NearestNode3 keeps each point's candidates between queries: after
+    moves, some beyond the skin, every query equals the brute-force nearest
+    (ties to the lowest index), and only the points that moved the skin or
+    more since their candidates were found are searched again; a change in
+    the number of points searches all of them."""
+    from gsph.neighbors3d import NearestNode3
+    rng = np.random.default_rng(4)
+    g = np.arange(0.0, 1.0, 0.01)
+    X, Y = np.meshgrid(g, g, indexing="ij")      # a wall plane at dx/3, dx = 0.03
+    xs = np.column_stack([X.ravel(), Y.ravel(), np.zeros(X.size)])
+    reach = 0.078
+    nn = NearestNode3(xs, reach)
+    xq = np.column_stack([rng.uniform(0.1, 0.9, (500, 2)), rng.uniform(0.0, 0.12, 500)])
+
+    def brute(x):
+        d2 = ((x[:, None, :] - xs[None]) ** 2).sum(2)
+        return np.where(d2.min(1) < reach * reach, d2.argmin(1), -1)
+
+    np.testing.assert_array_equal(nn.query(xq), brute(xq))
+    assert nn.searched == len(xq)
+    where = xq.copy()               # where each point's candidates were found
+    for step in range(12):
+        dxq = rng.normal(0.0, 0.15 * nn.skin, xq.shape)
+        dxq[rng.random(len(xq)) < 0.05] *= 10.0      # a few jump past the skin
+        xq = xq + dxq
+        stale = np.sqrt(((xq - where) ** 2).sum(1)) >= nn.skin
+        before = nn.searched
+        np.testing.assert_array_equal(nn.query(xq), brute(xq))
+        assert nn.searched - before == stale.sum()
+        where[stale] = xq[stale]
+    assert 0 < (brute(xq) >= 0).sum() < len(xq)
+    before = nn.searched
+    np.testing.assert_array_equal(nn.query(xq[:400]), brute(xq[:400]))
+    assert nn.searched - before == 400
