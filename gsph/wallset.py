@@ -12,7 +12,7 @@ import numpy as np
 from . import forces, forces3d
 from .monitor import timed
 from .neighbors import max_abs_difference, neighbor_lists, sort_rows
-from .neighbors3d import NearestNode3
+from .nearest3d import NearestNode3
 
 
 class WallSet:

@@ -98,6 +98,46 @@ def test_kernel_gradient_is_the_derivative(name):
         np.testing.assert_allclose(g, (wp - wm) / (2 * eps), atol=1e-6 * scale)
 
 
+@pytest.mark.parametrize("name", list(KERNELS))
+def test_kernel_row_equals_the_pointwise_kernel(name):
+    """kernels3d.kernel_row3 (branch-free, along a row of scaled offsets
+    p = (x_j - x)/h, times a factor) is kernel3 at x - x_j = -h p: values
+    and gradients to round-off, zero beyond the support, the gradient zero
+    at the point itself."""
+    import numba
+
+    from gsph.kernels3d import kernel_row3
+
+    @numba.njit
+    def row(kid, v, p, h, o, a):
+        N = v.copy()
+        P = p.copy()
+        S = np.zeros((4, len(v) - a))
+        kernel_row3(kid, N, P[0], P[1], P[2], o, a, len(v), h, S)
+        return N, S
+
+    rng = np.random.default_rng(5)
+    d = rng.uniform(-2.3 * H, 2.3 * H, (3000, 3))
+    d[0] = 0.0
+    d[1] = [2.0 * H, 0.0, 0.0]
+    v = rng.uniform(0.5, 2.0, len(d))
+    w, gx, gy, gz = kernel_values3(KERNELS[name], *d.T.copy(), H)
+    a = 7      # rows from an offset into the CSR, the scratch from 0
+    vv = np.concatenate([np.zeros(a), v])
+    pp = np.concatenate([np.zeros((3, a)), -d.T / H], axis=1)
+    N, S = row(KERNELS[name], vv, pp, H, 0, a)
+    scale = np.abs(np.concatenate([gx, gy, gz])).max()
+    np.testing.assert_allclose(N[a:], v * w, rtol=0, atol=1e-13 * w.max())
+    np.testing.assert_array_equal(S[3], N[a:])
+    for c, g in enumerate((gx, gy, gz)):
+        np.testing.assert_allclose(S[c], v * g, rtol=0, atol=1e-13 * scale)
+    assert S[:, 0].tolist() == [0.0, 0.0, 0.0, N[a]] and N[a] > 0
+    outside = np.linalg.norm(d, axis=1) >= 2 * H
+    if name == "cubic_tensor":
+        outside = np.abs(d).max(axis=1) >= 2 * H
+    assert outside.sum() > 100 and not N[a:][outside].any()
+
+
 def lattice(jitter=0.0, seed=0, n=8):
     g = np.arange(n) * DX + DX / 2
     X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
@@ -300,7 +340,7 @@ def test_nearest_node_is_the_brute_force_nearest_within_reach():
     """NearestNode3 (the shift's wall rule in 3D): the nearest node closer
     than the reach, of a tie the lowest index, -1 where none is; points
     outside the nodes' box included."""
-    from gsph.neighbors3d import NearestNode3
+    from gsph.nearest3d import NearestNode3
     rng = np.random.default_rng(3)
     xs = rng.uniform(0.0, 1.0, (3000, 3))
     xs[7] = xs[5]                               # a tie
@@ -321,7 +361,7 @@ def test_nearest_node_with_kept_candidates_is_a_fresh_search_after_moves():
     (ties to the lowest index), and only the points that moved the skin or
     more since their candidates were found are searched again; a change in
     the number of points searches all of them."""
-    from gsph.neighbors3d import NearestNode3
+    from gsph.nearest3d import NearestNode3
     rng = np.random.default_rng(4)
     g = np.arange(0.0, 1.0, 0.01)
     X, Y = np.meshgrid(g, g, indexing="ij")      # a wall plane at dx/3, dx = 0.03

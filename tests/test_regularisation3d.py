@@ -11,7 +11,8 @@ from gsph import regularisation3d as r3
 from gsph.kernels import KERNELS, kernel
 from gsph.kernels3d import kernel3, kernel_values3
 from gsph.neighbors import neighbor_lists
-from gsph.neighbors3d import NearestNode3, neighbor_lists3
+from gsph.nearest3d import NearestNode3
+from gsph.neighbors3d import neighbor_lists3
 from gsph.shape import shape_functions
 from gsph.shape3d import shape_functions3
 from gsph.shifting import CLOSE
@@ -222,7 +223,7 @@ def test_shifting_velocity_bounded_and_near_rows_take_the_close_part():
 
 class Walls:
     """Wall particles and their normals; the nearest one by the 3D search
-    (:class:`gsph.neighbors3d.NearestNode3`, as gsph.wallset.WallSet)."""
+    (:class:`gsph.nearest3d.NearestNode3`, as gsph.wallset.WallSet)."""
 
     def __init__(self, x, normal):
         self.x = np.asarray(x, float).reshape(-1, 3)
