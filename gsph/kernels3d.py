@@ -61,70 +61,66 @@ def kernel_values3(kid, dx, dy, dz, h):
 
 
 @numba.njit(inline="always", fastmath=True)
-def kernel_row3(kid, N, dNx, dNy, dNz, o, a, b, h, S):
-    """The kernel along one row of pairs ``p in [a, b)``, in a form the
-    compiler vectorises: on entry ``N[p]`` holds a factor ``v_p`` and
-    ``dN*[p - o]`` the scaled offsets ``(x_j - x)/h``; on return
-    ``N[p] = S[3, p - a] = v_p W`` and ``S[0:3, p - a] = v_p grad W`` (the
-    gradient with respect to the evaluation point, as :func:`kernel3`).
+def kernel_row3(kid, S, n, h):
+    """The kernel along one row of ``n`` pairs, in a form the compiler
+    vectorises.  ``S`` is a (8, >= n) scratch: on entry ``S[4:7, p]`` the
+    scaled offsets ``(x_j - x)/h`` and ``S[7, p]`` a factor ``v_p``; on
+    return ``S[3, p] = v_p W`` and ``S[0:3, p] = v_p grad W`` (the gradient
+    with respect to the evaluation point, as :func:`kernel3`).
 
     Why not :func:`kernel3` pair by pair: its branches (the piece of the
     spline, the support) keep the loop scalar; written with ``max`` the
-    pieces need none, a loop per kernel keeps the kernel test outside, and
-    the compiled loop runs several pairs per instruction (the 3D shape
-    functions of a 23,040-particle dam break: 42 ms a pass before, 12 after).
-    The pieces, in ``q = r/h``: the cubic spline's ``(2 - q)^3/4 - (1 - q)^3``
-    with each bracket clipped at 0 is (18) on both pieces; Wendland C2's
-    ``(1 - q/2)`` clipped at 0.  The radial gradient ``W'(r) (x - x_j)/r`` is
-    ``c (x_j - x)/h`` with ``c = -W'(q)/(h q)``, finite at ``q = 0``."""
+    pieces need none, and a loop per kernel keeps the kernel test outside.
+    Why one scratch array: with the inputs and outputs in separate arrays
+    the compiler could not rule out that they overlap and left the loop
+    scalar (8.6 against 3.7 ms over the 1.5M pairs of a 23,040-particle
+    3D dam break).  The pieces, in ``q = r/h``: the cubic spline's
+    ``(2 - q)^3/4 - (1 - q)^3`` with each bracket clipped at 0 is (18) on
+    both pieces; Wendland C2's ``(1 - q/2)`` clipped at 0.  The radial
+    gradient ``W'(r) (x - x_j)/r`` is ``c (x_j - x)/h`` with
+    ``c = -W'(q)/(h q)``, finite at ``q = 0``."""
     ih = 1.0 / h
     if kid == CUBIC_TENSOR:
         s1 = 2.0 / (3.0 * h)           # (19): three 1D splines, alpha = 2/3
-        for p in range(a, b):
-            w0, d0 = _spline_row(dNx[p - o])
-            w1, d1 = _spline_row(dNy[p - o])
-            w2, d2 = _spline_row(dNz[p - o])
-            v = N[p] * s1 * s1 * s1
-            w = v * w0 * w1 * w2
-            N[p] = w
-            S[3, p - a] = w
-            S[0, p - a] = v * ih * d0 * w1 * w2
-            S[1, p - a] = v * ih * w0 * d1 * w2
-            S[2, p - a] = v * ih * w0 * w1 * d2
+        for p in range(n):
+            w0, d0 = _spline_row(S[4, p])
+            w1, d1 = _spline_row(S[5, p])
+            w2, d2 = _spline_row(S[6, p])
+            v = S[7, p] * s1 * s1 * s1
+            S[3, p] = v * w0 * w1 * w2
+            S[0, p] = v * ih * d0 * w1 * w2
+            S[1, p] = v * ih * w0 * d1 * w2
+            S[2, p] = v * ih * w0 * w1 * d2
     elif kid == CUBIC:
         sig = 1.0 / (math.pi * h * h * h)
-        for p in range(a, b):
-            px = dNx[p - o]
-            py = dNy[p - o]
-            pz = dNz[p - o]
+        for p in range(n):
+            px = S[4, p]
+            py = S[5, p]
+            pz = S[6, p]
             q = math.sqrt(px * px + py * py + pz * pz)
             t2 = max(2.0 - q, 0.0)
             t1 = max(1.0 - q, 0.0)
-            v = N[p] * sig
-            w = v * (0.25 * t2 * t2 * t2 - t1 * t1 * t1)
+            v = S[7, p] * sig
             c = v * ih * (0.75 * t2 * t2 - 3.0 * t1 * t1) / max(q, 1e-300)
-            N[p] = w
-            S[3, p - a] = w
-            S[0, p - a] = c * px
-            S[1, p - a] = c * py
-            S[2, p - a] = c * pz
+            S[3, p] = v * (0.25 * t2 * t2 * t2 - t1 * t1 * t1)
+            S[0, p] = c * px
+            S[1, p] = c * py
+            S[2, p] = c * pz
     else:  # WENDLAND2
         sig = 21.0 / (16.0 * math.pi * h * h * h)
-        for p in range(a, b):
-            px = dNx[p - o]
-            py = dNy[p - o]
-            pz = dNz[p - o]
+        for p in range(n):
+            px = S[4, p]
+            py = S[5, p]
+            pz = S[6, p]
             q = math.sqrt(px * px + py * py + pz * pz)
             t = max(1.0 - 0.5 * q, 0.0)
             t3 = t * t * t
-            v = N[p] * sig
-            w = v * t3 * t * (2.0 * q + 1.0)
+            v = S[7, p] * sig
             c = v * ih * 5.0 * t3
-            N[p] = w
-            S[3, p - a] = w
-            S[0, p - a] = c * px
-            S[1, p - a] = c * py
-            S[2, p - a] = c * pz
+            S[3, p] = v * t3 * t * (2.0 * q + 1.0)
+            S[0, p] = c * px
+            S[1, p] = c * py
+            S[2, p] = c * pz
 
 
 @numba.njit(inline="always", fastmath=True)

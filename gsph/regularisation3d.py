@@ -86,9 +86,7 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
     m = 1
     for i in range(n_rows):
         m = max(m, indptr[i + 1] - indptr[i])
-    P = np.empty((3, m))    # (x_j - x_i)/h
-    S = np.empty((4, m))    # grad_i W(x_i - x_j), W
-    ones = np.empty(m)
+    S = np.empty((8, m))    # grad_i W(x_i - x_j), W; (x_j - x_i)/h, 1 (kernel_row3)
     V = np.empty(m)         # V_j
     DR = np.empty(m)        # rho_j - rho_i - rho^H_ij where j diffuses, else 0
     GS = np.empty((3, m))   # G_i + G_j there, else 0
@@ -102,10 +100,10 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
             d0 = Q[j, 0] - Q[i, 0]
             d1 = Q[j, 1] - Q[i, 1]
             d2 = Q[j, 2] - Q[i, 2]
-            P[0, p] = d0 * ih
-            P[1, p] = d1 * ih
-            P[2, p] = d2 * ih
-            ones[p] = 1.0
+            S[4, p] = d0 * ih
+            S[5, p] = d1 * ih
+            S[6, p] = d2 * ih
+            S[7, p] = 1.0
             V[p] = Q[j, 3]
             if do_d and j != i and j < n_fluid and rho0[j] == rho0[i]:
                 DR[p] = Q[j, 4] - Q[i, 4] - hydrostatic_difference3(
@@ -118,7 +116,7 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
                 GS[0, p] = 0.0
                 GS[1, p] = 0.0
                 GS[2, p] = 0.0
-        kernel_row3(kid, ones, P[0], P[1], P[2], 0, 0, n, h, S)
+        kernel_row3(kid, S, n, h)
         s = 0.0
         c0 = c1 = c2 = e0 = e1 = e2 = 0.0
         tr = 0.0
@@ -128,9 +126,9 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
             wy = S[1, p]
             wz = S[2, p]
             vj = V[p]
-            d0 = h * P[0, p]
-            d1 = h * P[1, p]
-            d2 = h * P[2, p]
+            d0 = h * S[4, p]
+            d1 = h * S[5, p]
+            d2 = h * S[6, p]
             # the diffusion's pair term (DR = 0, so c = 0, where j does not
             # diffuse; the 1e-300 keeps the self pair's 0/0 out)
             c = 2.0 * DR[p] / (d0 * d0 + d1 * d1 + d2 * d2 + 1e-300)

@@ -77,25 +77,40 @@ class ShapeFunctions3:
 
 
 @numba.njit(inline="always", fastmath=True)
-def _shepard3(N, dNx, dNy, dNz, a, b, o, S, s, sx, sy, sz):
-    """Shepard functions ``w_j / s`` and their gradients from the weights
-    ``S[3]`` and their gradients ``S[0:3]`` (:func:`gsph.kernels3d.kernel_row3`);
+def _shepard3(S, n, s, sx, sy, sz):
+    """Shepard functions ``w_j / s`` and their gradients, in place in the
+    scratch rows: from the weights ``S[3]`` and their gradients ``S[0:3]``
+    (:func:`gsph.kernels3d.kernel_row3`) into ``S[3]`` and ``S[0:3]``;
     ``s = sum w``, ``(sx, sy, sz)`` its gradient.  No neighbour weighs
     anything: all zero."""
     if not s > 0.0:
-        for p in range(a, b):
-            N[p] = 0.0
-            dNx[p - o] = 0.0
-            dNy[p - o] = 0.0
-            dNz[p - o] = 0.0
+        for p in range(n):
+            S[0, p] = 0.0
+            S[1, p] = 0.0
+            S[2, p] = 0.0
+            S[3, p] = 0.0
         return
     is_ = 1.0 / s
-    for p in range(a, b):
-        w = S[3, p - a]
-        N[p] = w * is_
-        dNx[p - o] = (S[0, p - a] - w * sx * is_) * is_
-        dNy[p - o] = (S[1, p - a] - w * sy * is_) * is_
-        dNz[p - o] = (S[2, p - a] - w * sz * is_) * is_
+    for p in range(n):
+        w = S[3, p]
+        S[3, p] = w * is_
+        S[0, p] = (S[0, p] - w * sx * is_) * is_
+        S[1, p] = (S[1, p] - w * sy * is_) * is_
+        S[2, p] = (S[2, p] - w * sz * is_) * is_
+
+
+@numba.njit(inline="always")
+def _copy_out(S, n, N, dNx, dNy, dNz, a, o):
+    """The functions from the scratch rows to ``N[a + p]`` and the
+    gradients ``dN*[a + p - o]``, one array a loop (each a plain copy)."""
+    for p in range(n):
+        N[a + p] = S[3, p]
+    for p in range(n):
+        dNx[a + p - o] = S[0, p]
+    for p in range(n):
+        dNy[a + p - o] = S[1, p]
+    for p in range(n):
+        dNz[a + p - o] = S[2, p]
 
 
 @numba.njit(inline="always", fastmath=True)
@@ -113,42 +128,43 @@ def _row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
     """The functions of one point ``(x0, x1, x2)`` over its neighbours
     ``indices[a:b]``: ``N[p]`` and the gradients ``dN*[p - o]`` (``o = 0``:
     along the CSR; ``o = a``: a scratch row, as a fused nodal pass would
-    use them); ``S`` a (4, row length) scratch.  Returns 1 where MLS fell
-    back to Shepard.  The one 3D implementation of (1), the Shepard
-    functions and (8)-(15).
+    use them); ``S`` an (8, row length) scratch, which keeps the kernel's
+    ``grad w_j`` and ``w_j`` in rows 0-3 and the scaled offsets in 4-6 on
+    return.  Returns 1 where MLS fell back to Shepard.  The one 3D
+    implementation of (1), the Shepard functions and (8)-(15).
 
-    The pairs are first copied into contiguous rows (the scaled offsets
-    ``p_j`` into the gradient rows, the weight factor into ``N``), so that
-    the kernel (:func:`gsph.kernels3d.kernel_row3`), the moment sums and
-    the functions are loops over contiguous data, which the compiler
-    vectorises; the gather is the only indirect access."""
+    Why the scratch: the pairs are first copied into it (the offsets
+    ``p_j`` and the weight factor), then the kernel
+    (:func:`gsph.kernels3d.kernel_row3`), the moment sums and the functions
+    run over it alone, which the compiler vectorises (with the rows in
+    separate arrays it could not rule out overlaps and kept the loops
+    scalar); the gather is the only indirect access, the copy out the only
+    other array written."""
+    n = b - a
     rkpm = shape == SPH or weight == WEIGHT_RKPM
-    for p in range(a, b):
-        j = indices[p]
-        dNx[p - o] = (xs[j, 0] - x0) * ih
-        dNy[p - o] = (xs[j, 1] - x1) * ih
-        dNz[p - o] = (xs[j, 2] - x2) * ih
-        N[p] = vol[j] if rkpm else 1.0
-    kernel_row3(kid, N, dNx, dNy, dNz, o, a, b, h, S)   # w_j (11)/(12), grad w_j
-    if shape == SPH:                                   # (1): N_j = V_j W_j
-        for p in range(a, b):
-            dNx[p - o] = S[0, p - a]
-            dNy[p - o] = S[1, p - a]
-            dNz[p - o] = S[2, p - a]
+    for p in range(n):
+        j = indices[a + p]
+        S[4, p] = (xs[j, 0] - x0) * ih
+        S[5, p] = (xs[j, 1] - x1) * ih
+        S[6, p] = (xs[j, 2] - x2) * ih
+        S[7, p] = vol[j] if rkpm else 1.0
+    kernel_row3(kid, S, n, h)      # w_j (11)/(12), grad w_j; (1): N_j = V_j W_j
+    if shape == SPH:
+        _copy_out(S, n, N, dNx, dNy, dNz, a, o)
         return 0
     # the moment matrix (8)-(10) and, in X, Y, Z, the sums sum grad w_j p_j p_j^T
     m00 = m01 = m02 = m03 = m11 = m12 = m13 = m22 = m23 = m33 = 0.0
     X00 = X01 = X02 = X03 = X11 = X12 = X13 = X22 = X23 = X33 = 0.0
     Y00 = Y01 = Y02 = Y03 = Y11 = Y12 = Y13 = Y22 = Y23 = Y33 = 0.0
     Z00 = Z01 = Z02 = Z03 = Z11 = Z12 = Z13 = Z22 = Z23 = Z33 = 0.0
-    for p in range(a, b):
-        w = N[p]
-        wx = S[0, p - a]
-        wy = S[1, p - a]
-        wz = S[2, p - a]
-        px = dNx[p - o]
-        py = dNy[p - o]
-        pz = dNz[p - o]
+    for p in range(n):
+        w = S[3, p]
+        wx = S[0, p]
+        wy = S[1, p]
+        wz = S[2, p]
+        px = S[4, p]
+        py = S[5, p]
+        pz = S[6, p]
         q11 = px * px
         q12 = px * py
         q13 = px * pz
@@ -263,7 +279,8 @@ def _row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
             if not n1 * n1i <= cond_max:
                 use_shepard = True
     if use_shepard:
-        _shepard3(N, dNx, dNy, dNz, a, b, o, S, m00, X00, Y00, Z00)
+        _shepard3(S, n, m00, X00, Y00, Z00)
+        _copy_out(S, n, N, dNx, dNy, dNz, a, o)
         return 1 if shape == MLS else 0
     # grad M: the sums above plus the x-dependence of p_j, d p_jk / d x_k = -1/h
     X01 -= ih * m00
@@ -293,37 +310,43 @@ def _row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
     gy0 -= k2 * ih
     gz0 -= k3 * ih
     g2 = 0.0
-    for p in range(a, b):
-        w = N[p]
-        px = dNx[p - o]
-        py = dNy[p - o]
-        pz = dNz[p - o]
+    for p in range(n):      # (14)/(15) and their gradients, in place
+        w = S[3, p]
+        px = S[4, p]
+        py = S[5, p]
+        pz = S[6, p]
         cp = k0 + k1 * px + k2 * py + k3 * pz
-        N[p] = cp * w
-        gx = (gx0 + gx1 * px + gx2 * py + gx3 * pz) * w + cp * S[0, p - a]
-        gy = (gy0 + gy1 * px + gy2 * py + gy3 * pz) * w + cp * S[1, p - a]
-        gz = (gz0 + gz1 * px + gz2 * py + gz3 * pz) * w + cp * S[2, p - a]
-        dNx[p - o] = gx
-        dNy[p - o] = gy
-        dNz[p - o] = gz
-        g2 = max(g2, gx * gx + gy * gy + gz * gz)
-    if g2 * h * h <= grad_max * grad_max:
-        return 0
-    # the gradients amplify: the Shepard functions of the same weights
-    _shepard3(N, dNx, dNy, dNz, a, b, o, S, m00, X00, Y00, Z00)
-    return 1
+        gx = (gx0 + gx1 * px + gx2 * py + gx3 * pz) * w + cp * S[0, p]
+        gy = (gy0 + gy1 * px + gy2 * py + gy3 * pz) * w + cp * S[1, p]
+        gz = (gz0 + gz1 * px + gz2 * py + gz3 * pz) * w + cp * S[2, p]
+        S[3, p] = cp * w
+        S[0, p] = gx
+        S[1, p] = gy
+        S[2, p] = gz
+    for p in range(n):      # the largest |grad N_j|^2: a loop of its own vectorises
+        t = S[0, p] * S[0, p] + S[1, p] * S[1, p] + S[2, p] * S[2, p]
+        g2 = t if t > g2 else g2
+    if not g2 * h * h <= grad_max * grad_max:
+        # the gradients amplify: the Shepard functions of the same weights
+        # (the kernel again from the offsets and factors the rows still hold)
+        kernel_row3(kid, S, n, h)
+        _shepard3(S, n, m00, X00, Y00, Z00)
+        _copy_out(S, n, N, dNx, dNy, dNz, a, o)
+        return 1
+    _copy_out(S, n, N, dNx, dNy, dNz, a, o)
+    return 0
 
 
 @numba.njit(cache=True)
 def row_buffers3(indptr, nnz, gradients):
     """``N`` along the CSR and the three gradient arrays: along the CSR
     too, or one scratch row as long as the longest row (values alone); and
-    the (4, longest row) scratch of :func:`_row3`."""
+    the (8, longest row) scratch of :func:`_row3`."""
     N = np.empty(nnz)
     m = 1
     for q in range(indptr.shape[0] - 1):
         m = max(m, indptr[q + 1] - indptr[q])
-    S = np.empty((4, m))
+    S = np.empty((8, m))
     if gradients:
         return N, np.empty(nnz), np.empty(nnz), np.empty(nnz), S
     return N, np.empty(m), np.empty(m), np.empty(m), S

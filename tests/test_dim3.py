@@ -101,20 +101,16 @@ def test_kernel_gradient_is_the_derivative(name):
 @pytest.mark.parametrize("name", list(KERNELS))
 def test_kernel_row_equals_the_pointwise_kernel(name):
     """kernels3d.kernel_row3 (branch-free, along a row of scaled offsets
-    p = (x_j - x)/h, times a factor) is kernel3 at x - x_j = -h p: values
-    and gradients to round-off, zero beyond the support, the gradient zero
-    at the point itself."""
+    p = (x_j - x)/h with a factor each) is kernel3 at x - x_j = -h p:
+    values and gradients to round-off, zero beyond the support, the
+    gradient zero at the point itself, the inputs left as they were."""
     import numba
 
     from gsph.kernels3d import kernel_row3
 
     @numba.njit
-    def row(kid, v, p, h, o, a):
-        N = v.copy()
-        P = p.copy()
-        S = np.zeros((4, len(v) - a))
-        kernel_row3(kid, N, P[0], P[1], P[2], o, a, len(v), h, S)
-        return N, S
+    def row(kid, S, n, h):
+        kernel_row3(kid, S, n, h)
 
     rng = np.random.default_rng(5)
     d = rng.uniform(-2.3 * H, 2.3 * H, (3000, 3))
@@ -122,20 +118,22 @@ def test_kernel_row_equals_the_pointwise_kernel(name):
     d[1] = [2.0 * H, 0.0, 0.0]
     v = rng.uniform(0.5, 2.0, len(d))
     w, gx, gy, gz = kernel_values3(KERNELS[name], *d.T.copy(), H)
-    a = 7      # rows from an offset into the CSR, the scratch from 0
-    vv = np.concatenate([np.zeros(a), v])
-    pp = np.concatenate([np.zeros((3, a)), -d.T / H], axis=1)
-    N, S = row(KERNELS[name], vv, pp, H, 0, a)
+    S = np.full((8, len(d) + 5), np.nan)     # rows longer than the row
+    S[4:7, :len(d)] = -d.T / H
+    S[7, :len(d)] = v
+    inputs = S[4:].copy()
+    row(KERNELS[name], S, len(d), H)
     scale = np.abs(np.concatenate([gx, gy, gz])).max()
-    np.testing.assert_allclose(N[a:], v * w, rtol=0, atol=1e-13 * w.max())
-    np.testing.assert_array_equal(S[3], N[a:])
+    np.testing.assert_allclose(S[3, :len(d)], v * w, rtol=0, atol=1e-13 * w.max())
     for c, g in enumerate((gx, gy, gz)):
-        np.testing.assert_allclose(S[c], v * g, rtol=0, atol=1e-13 * scale)
-    assert S[:, 0].tolist() == [0.0, 0.0, 0.0, N[a]] and N[a] > 0
+        np.testing.assert_allclose(S[c, :len(d)], v * g, rtol=0, atol=1e-13 * scale)
+    np.testing.assert_array_equal(S[4:], inputs)
+    assert np.isnan(S[:4, len(d):]).all()          # nothing past the row
+    assert S[:3, 0].tolist() == [0.0, 0.0, 0.0] and S[3, 0] > 0
     outside = np.linalg.norm(d, axis=1) >= 2 * H
     if name == "cubic_tensor":
         outside = np.abs(d).max(axis=1) >= 2 * H
-    assert outside.sum() > 100 and not N[a:][outside].any()
+    assert outside.sum() > 100 and not S[3, :len(d)][outside].any()
 
 
 def lattice(jitter=0.0, seed=0, n=8):
