@@ -22,9 +22,9 @@ compiler drops the rest.  Called as compiled functions instead, they
 changed the last bits of both paths (multiplies and adds contract into
 FMAs otherwise) and the three-pass kernels computed every sum.  Under
 ``fastmath`` the written order of the operations decides the rounding:
-keep it.  numba caches a kernel against its own file only: after editing
-this one, drop the cached kernels of :mod:`gsph.nodal` and
-:mod:`gsph.forces`.
+keep it.  numba caches a kernel against its own file only; the kernels
+that inline these terms are compiled afresh after an edit here because
+the cache is keyed by all the package's sources (:mod:`gsph.kernel_cache`).
 """
 from __future__ import annotations
 

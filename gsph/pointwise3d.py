@@ -18,9 +18,9 @@ The density rate (70) and the Tait law (64) do not depend on the
 dimension: :func:`gsph.pointwise.density_rate` and
 :func:`gsph.pointwise.tait_pressure` serve both.  Inlined at numba IR
 level (``inline="always"``) for the reasons given in :mod:`gsph.pointwise`;
-under ``fastmath`` the written order decides the rounding, and after
-editing this file the cached kernels of :mod:`gsph.nodal3d` must be
-dropped (numba caches a kernel against its own file only).
+under ``fastmath`` the written order decides the rounding.  After an edit
+here the kernels that inline these terms are compiled afresh
+(:mod:`gsph.kernel_cache`).
 """
 from __future__ import annotations
 
