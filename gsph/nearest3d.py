@@ -47,11 +47,12 @@ def _block_offsets(cell: float, k: int):
 @numba.njit(cache=True)
 def _nearest3(xq, xs_s, lo, cell, ncx, ncy, ncz, start, order, reach, flags, offs, lb, k):
     """For each point, the node nearest to it closer than ``reach`` (of a
-    tie, the lowest index), or -1; ``xs_s`` the nodes in cell order.  Cells: a point with
-    no node in its 5 x 5 x 5 block has none within reach (``flags``);
-    otherwise the block's cells are visited nearest first, a cell farther
-    than the best distance so far skipped, and the visit stops at the
-    first offset whose lower bound ``lb`` exceeds it."""
+    tie, the lowest index), or -1; ``xs_s`` the nodes in cell order, cells
+    of at least ``reach / k``.  A point with no node in its block of
+    (2k + 1)^3 cells has none within reach (``flags``); otherwise the
+    block's cells are visited nearest first, a cell farther than the best
+    distance so far skipped, and the visit stops at the first offset whose
+    lower bound ``lb`` exceeds it."""
     nq = xq.shape[0]
     out = np.full(nq, -1, dtype=np.int64)
     r2max = reach * reach
@@ -193,18 +194,19 @@ class NearestNode3:
     at dx/3 on a plane has some 400 within a 2.6 dx support: 1.4 KiB a
     fluid particle as a list).
 
-    Why half cells, visited nearest first: with cells of ``reach`` a point
-    beside a wall tested the ~550 wall particles of its 27 cells; with half
-    cells the nearest found in the first cells bounds the distance, and the
-    cells beyond it are skipped.  The 23,040 particles of the 3D dam break
-    at 0.3 s against its 112,232 wall particles: 10.1 ms a query before,
-    6.6 ms after (the same nearest for each); cells of a third or a quarter
-    of the reach were slower (10.8, 13.5 ms: more cells to test).
+    Why cells of about half the reach, visited nearest first: with cells of
+    ``reach`` a point beside a wall tested the ~550 wall particles of its 27
+    cells; with half cells the nearest found in the first cells bounds the
+    distance, and the cells beyond it are skipped.  The 23,040 particles of
+    the 3D dam break at 0.3 s against its 112,232 wall particles: 10.1 ms a
+    search before, 6.6 ms after (the same nearest for each); cells of a
+    third or a quarter of the reach were slower (10.8, 13.5 ms: more cells
+    to test).
 
     Why candidates with a skin: the points move little from one query to
     the next.  A search keeps, per point, the nodes within ``min(d, reach)
-    + 2 skin`` (``d`` its nearest distance), a few dozen; while no point
-    has moved ``skin`` since, its nearest now is among them (it is within
+    + 2 skin`` (``d`` its nearest distance), about 20; while the point has
+    moved less than ``skin`` since, its nearest now is among them (it is within
     ``d + delta`` of the point now, so within ``d + 2 delta`` of where the
     point was), and a query tests only those.  The same nearest, exactly,
     as a search afresh.  Each point's candidates are its own: a point that
