@@ -64,7 +64,7 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
     density differences zeroed where a column does not diffuse; then the
     kernel (:func:`gsph.kernels3d.kernel_row3`) and the sums run
     branch-free over contiguous data, which the compiler vectorises (14.9
-    -> 12.0 ms for the 23,040 particles of the 3D dam break at 0.3 s).  The
+    -> 12.8 ms for the 23,040 particles of the 3D dam break at 0.3 s).  The
     self pair adds nothing: its kernel gradient is zero, its difference
     masked."""
     D = np.zeros(n_d)
