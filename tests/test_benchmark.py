@@ -3,6 +3,7 @@ one JSON record per (size, mass) configuration."""
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -89,7 +90,9 @@ def test_compare_pysph_script_runs_gsph_side_tiny(tmp_path):
     assert [l[len(head):].split(":")[0] for l in lines] == [
         "dam_break", "elliptical_drop", "dam_break all cores", "elliptical_drop all cores"]
     assert all(": n/a (PySPH not run; gsph " in l for l in lines), lines
-    assert "time per step by phase (-log_view): nodal " in proc.stdout
+    # the phases by time: at this toy size their order is noise
+    assert re.search(r"dam_break serial time per step by phase \(-log_view\): .*nodal \d",
+                     proc.stdout), proc.stdout
     recs = json.loads(out.read_text())["results"]
     assert [(r["case"], r["serial"]) for r in recs] == [
         ("dam_break", True), ("elliptical_drop", True),

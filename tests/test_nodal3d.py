@@ -171,9 +171,10 @@ def test_gradients_kept_or_not_give_the_same_values():
     _, _, (s1, *out1) = run(xs, vol, n, v, rho, gradients=True)
     np.testing.assert_array_equal(s1.N, s0.N)
     sf = shape_functions3(xs, xs, vol, ip, ind, H, CUBIC, "mls", "rkpm", 1e6)
-    np.testing.assert_array_equal(s1.N, sf.N)
-    # the row routine is compiled into each caller: under fastmath the
-    # gradients' last bits may differ (contracted multiply-adds)
+    # the row routine is compiled into each caller: under fastmath the last
+    # bits may differ (contracted multiply-adds, and the vectorised sums'
+    # order: one fresh compile gave 5.6e-17 in the values)
+    np.testing.assert_allclose(s1.N, sf.N, rtol=0, atol=1e-15)
     for a, b in ((s1.dNx, sf.dNx), (s1.dNy, sf.dNy), (s1.dNz, sf.dNz)):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 / H)
     for a, b in zip(out0[:5], out1[:5]):
