@@ -13,7 +13,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .neighbors import bounding_box, max_abs_difference
+from .neighbors import bounding_box
 from .neighbors3d import _bin3
 
 
@@ -233,7 +233,6 @@ class NearestNode3:
         self.flags = _near_flags3(self.start, *self.nc, self.k)
         self.offs, self.lb = _block_offsets(self.cell, self.k)
         self.kept = None    # (each point where its candidates were found, the rows)
-        self.queries = 0
         self.searched = 0   # points searched afresh, over all queries
 
     def search(self, xq: np.ndarray) -> np.ndarray:
@@ -259,7 +258,6 @@ class NearestNode3:
                 sp, si = self._candidates(sub)
                 kept[0][stale] = sub
                 self.kept = (kept[0], *_replace_rows(kept[1], kept[2], stale, sp, si))
-        self.queries += 1
         return _nearest_among3(xq, self.xs, self.kept[1], self.kept[2], self.reach)
 
     def _candidates(self, xq):

@@ -65,8 +65,8 @@ class WallSet:
         particle closer than ``reach`` (of a tie the first; -1: none),
         without a pair list (the shift's wall rule, gsph.regularisation3d).
         No periodic images in 3D."""
-        if self.moving:
-            return self.normal, NearestNode3(self.x, reach).query(x)
+        if self.moving:     # binned afresh each time: kept candidates would be lost
+            return self.normal, NearestNode3(self.x, reach).search(x)
         if reach not in self._nearest:
             self._nearest[reach] = NearestNode3(self.x, reach)
         return self.normal, self._nearest[reach].query(x)
