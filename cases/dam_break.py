@@ -57,8 +57,12 @@ def geometry() -> tuple[float, float, float, float]:
 
 def particle_count(opts: dict) -> int:
     """Fluid and wall particles and boundary nodes of :func:`setup`."""
-    a, H, L, Ht = geometry()
-    nx = int(round(options.get(P + "nx") * opts["resolution"]))
+    return count(opts, *geometry(), options.get(P + "nx"))
+
+
+def count(opts: dict, a: float, H: float, L: float, Ht: float, nx0: int) -> int:
+    """The particles and nodes of :func:`build`."""
+    nx = int(round(nx0 * opts["resolution"]))
     if nx < 1:
         return 0
     dx = a / nx
@@ -68,6 +72,19 @@ def particle_count(opts: dict) -> int:
 
 
 def setup(opts: dict) -> CaseSetup:
+    a, H, L, Ht = geometry()
+    return build(opts, "dam_break", P, a, H, L, Ht, options.get(P + "nx"),
+                 options.get(P + "end_time"), options.get(P + "output_every"),
+                 options.get(P + "rho0"), options.get(P + "mu"))
+
+
+def build(opts: dict, name: str, prefix: str, a: float, H: float, L: float, Ht: float,
+          nx0: int, end_time: float, output_every: float, rho0: float,
+          mu0: float) -> CaseSetup:
+    """A column ``a`` x ``H`` at the left wall of a tank ``L`` long with
+    walls ``Ht`` high, ``nx0`` particles across ``a`` (times
+    ``-gsph_resolution``); ``prefix``: the case's options, for messages."""
+    P = prefix
     # The leapfrog at CFL 0.25 (given options win): the same front and
     # pressure noise as the predictor-corrector at its 0.125 in half the
     # steps, and it runs nx 30 and 2 ranks to the end, where the
@@ -75,17 +92,15 @@ def setup(opts: dict) -> CaseSetup:
     options.case_default(opts, "scheme", "leapfrog")
     if opts["scheme"] == "leapfrog":
         options.case_default(opts, "cfl", 0.25)
-    a, H, L, Ht = geometry()
     if L < a or Ht < H:
         raise options.OptionError(f"-{P}tank_length/-{P}tank_height: the tank "
                                   f"({L} x {Ht} m) must hold the {a} x {H} m column "
                                   f"(-{P}a x -{P}height)")
-    nx = int(round(options.get(P + "nx") * opts["resolution"]))
+    nx = int(round(nx0 * opts["resolution"]))
     if nx < 1:
         raise options.OptionError(f"-{P}nx x -gsph_resolution gives {nx} particles")
     dx = a / nx
-    rho0 = options.get(P + "rho0")
-    mu = options.get(P + "mu") if opts["viscosity"] < 0 else opts["viscosity"]
+    mu = mu0 if opts["viscosity"] < 0 else opts["viscosity"]
     c0 = opts["c0"] if opts["c0"] > 0 else 10.0 * np.sqrt(2.0 * G * H)
     kappa = fluid.tait_kappa(rho0, c0, opts["gamma"])
     gap = wall_gap(opts, dx)     # first particle centres at r0 from the walls
@@ -133,9 +148,8 @@ def setup(opts: dict) -> CaseSetup:
                 "x_front_final": front[-1][1],
                 "wall_crossings": state["crossings"]}
 
-    return CaseSetup(name="dam_break", dx=dx, rho0=rho0, c0=c0, mu=mu,
-                     gravity=(0.0, -G), end_time=options.get(P + "end_time"),
-                     output_every=options.get(P + "output_every"),
+    return CaseSetup(name=name, dx=dx, rho0=rho0, c0=c0, mu=mu,
+                     gravity=(0.0, -G), end_time=end_time, output_every=output_every,
                      fluid_position=x, fluid_velocity=np.zeros_like(x),
                      fluid_density=rho, fluid_mass=mass, wall_position=wx,
                      wall_normal=wn, height_scale=H, on_step=on_step,

@@ -263,11 +263,22 @@ class BoundaryNodes(NoBoundaryNodes):
         (the particles' volumes), densities (the particle's pressure plus
         ``rho0 g.(x_g - x_i)``, through the inverse of (64)) and the source
         particles."""
+        return self.mirror_set(x, rho, mass, rho0_p, kappa_p, reach)[1:]
+
+    def mirror_set(self, x, rho, mass, rho0_p, kappa_p, reach: float, rows=None):
+        """:meth:`mirror_points` with their groups first; ``rows``: of the
+        particles ``x[:rows]`` only (this rank's own, for sums over ranks)."""
         d = x.shape[1]
         if not self.planes:
-            return np.zeros((0, d)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=int)
-        return self._mirror_points(self.mirror_groups(x, reach), x, rho, mass, rho0_p,
-                                   kappa_p)
+            return [], np.zeros((0, d)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=int)
+        groups = self.mirror_groups(x if rows is None else x[:rows], reach)
+        return (groups,) + self._mirror_points(groups, x, rho, mass, rho0_p, kappa_p)
+
+    @property
+    def ghost_groups(self):
+        """The ghost nodes' (rows, planes) groups of the last evaluation, in
+        the order of their columns (None: fixed rows)."""
+        return self._groups if self.follow else None
 
     def _mirror_points(self, groups, x, rho, mass, rho0_p, kappa_p):
         xg = self.reflected(groups, x)
@@ -328,6 +339,16 @@ class BoundaryNodes(NoBoundaryNodes):
         itself.  ``grad p`` is the fluid's, from the linear-MLS gradient of
         the nodes' pressures at the mirror point, ``R (grad p_ext - rho0
         (I - R) g)``."""
+        dg = self.no_slip_gravity(groups, sf, wg, rg, r0, rho, nodes, g)
+        rows = np.repeat(np.arange(len(wg)), np.diff(sf.indptr))
+        share = sf.N * (wg * rg)[rows]
+        for c in range(len(g)):
+            f[:, c] += np.bincount(sf.indices, share * dg[rows, c], minlength=f.shape[0])
+
+    def no_slip_gravity(self, groups, sf, wg, rg, r0, rho, nodes, g) -> np.ndarray:
+        """``g_ext - g`` at the mirror points of ``groups`` (functions ``sf``,
+        weights ``wg``, densities ``rg``, reference densities ``r0``):
+        the no-slip wall's extra body force of :meth:`_no_slip_body_force`."""
         d = len(g)
         p = np.concatenate([fluid.tait_pressure(rho, nodes.rho0, nodes.kappa, self.gamma),
                             fluid.tait_pressure(self.rho, self.rho0, self.kappa, self.gamma)])
@@ -346,10 +367,7 @@ class BoundaryNodes(NoBoundaryNodes):
             gp = (gp_ext[m] - r0[m, None] * ((eye - R) @ g)) @ R       # R symmetric
             dg[m] = gp @ (R - s * eye) / rg[m, None] + (eye - R + s * eye) @ g - g
             at += len(idx)
-        rows = np.repeat(np.arange(len(wg)), np.diff(sf.indptr))
-        share = sf.N * (wg * rg)[rows]
-        for c in range(d):
-            f[:, c] += np.bincount(sf.indices, share * dg[rows, c], minlength=f.shape[0])
+        return dg
 
 
 def make_boundary_nodes(case, cfg, gravity, periodic, layout=None):

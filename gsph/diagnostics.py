@@ -99,6 +99,7 @@ def summary(run) -> dict:
                   "mass_injected": led.mass_injected, "mass_removed": led.mass_removed,
                   "total_mass_expected": led.expected_mass, "resizes": led.n_resizes})
     s.update(_conservation(run))
+    s.update(run.stepper.sensors.summary())
     if hasattr(run.quadrature, "summary"):
         s.update(run.quadrature.summary())
     if run.case.summary is not None:

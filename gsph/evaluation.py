@@ -45,6 +45,8 @@ class Evaluation:
     pressure_q: np.ndarray
     n_wall_contacts: int
     terms: Terms | None = None   # the regularisation's (the drift reuses them)
+    #: the owned rows' velocity the wall forces (112) saw (gsph.sensors)
+    wall_velocity: np.ndarray | None = None
 
 
 class Evaluator:
@@ -120,6 +122,7 @@ class Evaluator:
             vhat, vmove, drho = self.motion(sfp, x, v, rho, nodes, vn)         # 5
             G, L = reg.gradients(sfp, x, nodes, vn, slope)
         contacts = self.walls.add_forces(x, vmove, nodes.mass, nr, sfp, f)     # 3
+        wall_velocity = vmove[:nr]
         if b.n:
             with timed("gsph.forces"):
                 b.mirror_forces(self.approx, x, rho, vn, nodes, cfg, g, f)
@@ -137,7 +140,7 @@ class Evaluator:
         self.n_evaluations += 1
         self.fallback_fraction = float(sfp.fallback[:nr].mean()) if nr else 0.0
         self.last = Evaluation(sfp, vhat, vmove, acc, drho, f, lumped, pq, contacts,
-                               terms)
+                               terms, wall_velocity)
         return self.last
 
     def _release_last(self) -> None:

@@ -15,14 +15,12 @@
   ``v^_i = sum_j N_j(x_i) v_j`` and continuity by collocation (70)
   ``drho_i/dt = -rho_i sum_j v_j . grad N_j(x_i)`` (:mod:`gsph.pointwise` too).
 - :func:`xsph_velocity`: XSPH (84), for comparison only.
-- :func:`wall_forces` and :func:`distribute`: normal Lennard-Jones boundary
-  forces (111)-(113) on fluid particles near wall particles, then spread to
-  the neighbours ``i`` of each such particle ``j`` through ``N_i(x_j)``
+- :func:`distribute`: the Lennard-Jones boundary forces (111)-(113) of
+  :mod:`gsph.lennard_jones` on fluid particles near wall particles, spread
+  to the neighbours ``i`` of each such particle ``j`` through ``N_i(x_j)``
   (94)/(98).
 """
 from __future__ import annotations
-
-import math
 
 import numba
 import numpy as np
@@ -119,50 +117,6 @@ def xsph_velocity(indptr, indices, x, v, rho, mass, h, kid, eps):
         out[i, 0] = v[i, 0] + eps * s0
         out[i, 1] = v[i, 1] + eps * s1
     return out
-
-
-@numba.njit(cache=True, fastmath=True)
-def wall_forces(indptr, indices, xf, vf, mass, xw, nw, vw, r0, A, switch,
-                friction=0.0):
-    """Boundary forces (111)-(113) on each fluid particle j from the wall
-    particles k within r0 (CSR rows: fluid, columns: wall):
-    ``F_jk = M_j f1 f2``, ``f1 = [ (v_j - v_k^B) . n_k < 0 ]`` (112),
-    ``f2 = (A/r) [(r0/r)^4 - (r0/r)^2] n_k`` (113).  ``A`` is per unit
-    mass (m^2/s^2), as Monaghan's constant D, so ``F_j`` is a force."""
-    n = indptr.shape[0] - 1
-    F = np.zeros((n, 2))
-    count = 0
-    for j in range(n):
-        best = r0          # nearest wall particle in range (for the friction)
-        kb = -1
-        for p in range(indptr[j], indptr[j + 1]):
-            k = indices[p]
-            d0 = xf[j, 0] - xw[k, 0]
-            d1 = xf[j, 1] - xw[k, 1]
-            r = math.sqrt(d0 * d0 + d1 * d1)
-            if r < best:
-                best = r
-                kb = k
-            if r >= r0 or r <= 0.0:
-                continue
-            if switch:
-                dvn = (vf[j, 0] - vw[k, 0]) * nw[k, 0] + (vf[j, 1] - vw[k, 1]) * nw[k, 1]
-                if dvn >= 0.0:
-                    continue
-            q2 = (r0 / r) * (r0 / r)
-            mag = mass[j] * A / r * (q2 * q2 - q2)
-            F[j, 0] += mag * nw[k, 0]
-            F[j, 1] += mag * nw[k, 1]
-            count += 1
-        if friction > 0.0 and kb >= 0:
-            # tangential part of the penalty (90)-(98) on v - v^B, with the
-            # normal of the nearest wall particle in range
-            dv0 = vf[j, 0] - vw[kb, 0]
-            dv1 = vf[j, 1] - vw[kb, 1]
-            dn = dv0 * nw[kb, 0] + dv1 * nw[kb, 1]
-            F[j, 0] -= mass[j] * friction * (dv0 - dn * nw[kb, 0])
-            F[j, 1] -= mass[j] * friction * (dv1 - dn * nw[kb, 1])
-    return F, count
 
 
 @numba.njit(cache=True, fastmath=True)

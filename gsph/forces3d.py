@@ -1,13 +1,10 @@
 """Wall forces and particle rates in 3D (compiled loops).
 
-:func:`wall_forces3` and :func:`distribute3` are
-:func:`gsph.forces.wall_forces` and :func:`gsph.forces.distribute` with a
-third component: the normal Lennard-Jones boundary forces (111)-(113) on
-fluid particles near wall particles, then spread to the neighbours ``i``
-of each such particle ``j`` through ``N_i(x_j)`` (94)/(98).  Separate
-loops, not a dimension argument, for the reason given in
-:mod:`gsph.neighbors3d`: scalar differences where a run-time number of
-coordinates would put an inner loop.  :func:`particle_rates3` is
+:func:`distribute3` is :func:`gsph.forces.distribute` with a third
+component: the Lennard-Jones boundary forces (111)-(113) of
+:mod:`gsph.lennard_jones` on fluid particles near wall particles, spread to
+the neighbours ``i`` of each such particle ``j`` through ``N_i(x_j)``
+(94)/(98).  :func:`particle_rates3` is
 :func:`gsph.forces.particle_rates` in 3D: the leapfrog's drift.
 :func:`galerkin_forces_materials3` is
 :func:`gsph.forces.galerkin_forces_materials` in 3D: the forces at
@@ -15,8 +12,6 @@ quadrature points other than the particles (the boundary nodes' mirror
 points, :mod:`gsph.boundary`).
 """
 from __future__ import annotations
-
-import math
 
 import numba
 import numpy as np
@@ -68,56 +63,6 @@ def particle_rates3(indptr, indices, N, dNx, dNy, dNz, v, rho):
         vhat[i, 2] = t[2]
         drho[i] = density_rate(rho[i], t[3])                         # (70)
     return vhat, drho
-
-
-@numba.njit(cache=True, fastmath=True)
-def wall_forces3(indptr, indices, xf, vf, mass, xw, nw, vw, r0, A, switch,
-                 friction=0.0):
-    """Boundary forces (111)-(113) on each fluid particle j from the wall
-    particles k within r0 (CSR rows: fluid, columns: wall):
-    ``F_jk = M_j f1 f2``, ``f1 = [ (v_j - v_k^B) . n_k < 0 ]`` (112),
-    ``f2 = (A/r) [(r0/r)^4 - (r0/r)^2] n_k`` (113), ``A`` per unit mass;
-    with ``friction`` the tangential penalty on ``v - v^B`` against the
-    nearest wall particle in range.  Returns ``F`` (n, 3) and the number of
-    pairs that pushed."""
-    n = indptr.shape[0] - 1
-    F = np.zeros((n, 3))
-    count = 0
-    for j in range(n):
-        best = r0          # nearest wall particle in range (for the friction)
-        kb = -1
-        for p in range(indptr[j], indptr[j + 1]):
-            k = indices[p]
-            d0 = xf[j, 0] - xw[k, 0]
-            d1 = xf[j, 1] - xw[k, 1]
-            d2 = xf[j, 2] - xw[k, 2]
-            r = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            if r < best:
-                best = r
-                kb = k
-            if r >= r0 or r <= 0.0:
-                continue
-            if switch:
-                dvn = ((vf[j, 0] - vw[k, 0]) * nw[k, 0] + (vf[j, 1] - vw[k, 1]) * nw[k, 1]
-                       + (vf[j, 2] - vw[k, 2]) * nw[k, 2])
-                if dvn >= 0.0:
-                    continue
-            q2 = (r0 / r) * (r0 / r)
-            mag = mass[j] * A / r * (q2 * q2 - q2)
-            F[j, 0] += mag * nw[k, 0]
-            F[j, 1] += mag * nw[k, 1]
-            F[j, 2] += mag * nw[k, 2]
-            count += 1
-        if friction > 0.0 and kb >= 0:
-            # tangential part of the penalty (90)-(98) on v - v^B
-            dv0 = vf[j, 0] - vw[kb, 0]
-            dv1 = vf[j, 1] - vw[kb, 1]
-            dv2 = vf[j, 2] - vw[kb, 2]
-            dn = dv0 * nw[kb, 0] + dv1 * nw[kb, 1] + dv2 * nw[kb, 2]
-            F[j, 0] -= mass[j] * friction * (dv0 - dn * nw[kb, 0])
-            F[j, 1] -= mass[j] * friction * (dv1 - dn * nw[kb, 1])
-            F[j, 2] -= mass[j] * friction * (dv2 - dn * nw[kb, 2])
-    return F, count
 
 
 @numba.njit(cache=True, fastmath=True)

@@ -16,7 +16,7 @@ def groups(planes, corners, x, reach: float) -> list:
     corner, as (rows, planes) pairs: each group is reflected across its
     planes in turn.  A plane's extent bounds it along the tangent
     ``(-n_y, n_x)`` in 2D, along the two coordinates other than its
-    normal's largest component in 3D (:func:`_along`)."""
+    normal's largest component in 3D (:func:`along`)."""
     near = []
     for plane in planes:
         p0, nrm, ext = plane[:3]
@@ -24,7 +24,7 @@ def groups(planes, corners, x, reach: float) -> list:
         dk = (x - p0) @ nrm
         m = (dk < reach) & (dk > -reach)
         if ext is not None:
-            for t, (t0, t1) in zip(_along(x - p0, nrm), _extents(ext, x.shape[1])):
+            for t, (t0, t1) in zip(along(x - p0, nrm), extents(ext, x.shape[1])):
                 m &= (t > t0 - reach) & (t < t1 + reach)
         near.append(m)
     out = [(np.where(m)[0], (k,)) for k, m in enumerate(near)]
@@ -79,7 +79,7 @@ def _stacked(parts, d: int) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate(parts)) if parts else np.zeros((0, d))
 
 
-def _along(r, nrm):
+def along(r, nrm):
     """The coordinates of ``r`` (points relative to a plane's point) along
     the plane: ``r.(-n_y, n_x)`` in 2D; in 3D the two coordinates other
     than the normal's largest component, in order (a plane of normal x:
@@ -90,6 +90,6 @@ def _along(r, nrm):
     return [r[:, j] for j in range(3) if j != k]
 
 
-def _extents(ext, d: int):
+def extents(ext, d: int):
     """A plane's extent as a list of (t0, t1) ranges: one in 2D, two in 3D."""
     return [ext] if d == 2 else list(ext)

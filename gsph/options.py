@@ -60,7 +60,7 @@ declare("gsph_case", str, "dam_break", "case to run (module in cases/)",
         choices=("dam_break", "hydrostatic", "elliptical_drop", "taylor_green",
                  "poiseuille", "two_fluid_dam_break", "gate", "drop_impact",
                  "mould_filling", "standing_wave", "cavity", "dam_break_3d",
-                 "hydrostatic_3d", "drop_3d"),
+                 "hydrostatic_3d", "drop_3d", "lobovsky"),
         group="run")
 declare("gsph_output_dir", str, "", "directory for HDF5/XDMF/CSV/PNG output "
         "(default out/<case>)", group="run")
@@ -82,6 +82,15 @@ declare("gsph_probes", str, "", "points x,y;x,y;... [m] where pressure and "
 declare("gsph_probe_every", float, 0.0, "simulated seconds between probe "
         "samples, the steps landing on them (0: every step)", group="run",
         nonnegative=True)
+declare("gsph_sensors", str, "", "wall pressure sensors x,y,size;... (3D: "
+        "x,y,z,size) [m]: the mean normal traction the wall model applies on a patch "
+        "of that size centred at a point of a wall, into sensors.csv (empty: none)",
+        group="run")
+declare("gsph_sensor_every", float, 0.0, "simulated seconds between sensor "
+        "samples (0: every step)", group="run", nonnegative=True)
+declare("gsph_force_every", float, -1.0, "simulated seconds between rows of "
+        "forces.csv, the force on each wall (0: every step; -1: with each output)",
+        group="run")
 declare("gsph_png", bool, True, "write a PNG of the last frame coloured by "
         "pressure", group="run")
 

@@ -27,6 +27,7 @@ import numpy as np
 from . import fluid, forces
 from .monitor import timed
 from .options import OptionError
+from .series import Series
 
 FILE = "probes.csv"
 
@@ -61,18 +62,12 @@ class Probes:
     def __init__(self, run):
         self.run = run
         self.points = parse_points(run.opts.get("probes", ""))
-        self.every = run.opts.get("probe_every", 0.0)
-        self.index = 0                  # the next sample time is index * every
         self.last: np.ndarray | None = None   # the last sample's (n, 3) values
-        self.path = (os.path.join(run.output_dir, FILE)
-                     if run.output_dir is not None and self.on else None)
-        if self.path is not None and run.restarted is not None and os.path.exists(self.path):
-            with open(self.path) as f:
-                first = f.readline().strip()
-            if first != header(len(self.points)):
-                raise OptionError(f"-gsph_probes {run.opts['probes']!r}: {FILE} of the "
-                                  f"output directory holds other probes ({first!r}); "
-                                  f"give the same points or another -gsph_output_dir")
+        path = (os.path.join(run.output_dir, FILE)
+                if run.output_dir is not None and self.on else None)
+        self.series = Series(path, header(len(self.points)).split(","),
+                             run.opts.get("probe_every", 0.0), run.restarted is not None,
+                             run.layout.rank, f"gsph_probes {run.opts.get('probes')!r}")
 
     @property
     def on(self) -> bool:
@@ -81,48 +76,26 @@ class Probes:
     @property
     def next_sample(self) -> float:
         """The next sample time the stepper lands on (inf: none, or every step)."""
-        return self.index * self.every if self.on and self.every > 0 else math.inf
-
-    def _advance(self, t: float) -> None:
-        if self.every > 0:
-            while self.index * self.every <= t + 1e-9 * self.every:
-                self.index += 1
+        return self.series.next_sample if self.on else math.inf
 
     def start(self, t0: float) -> None:
-        """Before the first step: the file (a fresh one, or the restarted
-        run's rows up to ``t0``) and the sample of the start state, unless the
-        file has one at ``t0`` already."""
+        """Before the first step: the file and the sample of the start
+        state, unless the file has one at ``t0`` already."""
         if not self.on:
             return
-        tol = 1e-12 * max(1.0, abs(t0))
-        kept: list[str] = []
-        if self.path is not None and self.run.restarted is not None \
-                and os.path.exists(self.path):
-            with open(self.path) as f:
-                kept = [ln for ln in f.readlines()[1:]
-                        if ln.strip() and float(ln.split(",", 1)[0]) <= t0 + tol]
-        if self.path is not None and self.run.layout.rank == 0:
-            tmp = self.path + ".tmp"
-            with open(tmp, "w") as f:
-                f.write(header(len(self.points)) + "\n")
-                f.writelines(kept)
-            os.replace(tmp, self.path)
-        have_t0 = bool(kept) and abs(float(kept[-1].split(",", 1)[0]) - t0) <= tol
-        if not have_t0:
+        if not self.series.start(t0):
             self.sample(t0)
-        self._advance(t0)
+        self.series.advance(t0)
 
     def after_step(self, t: float) -> None:
-        if self.on and (self.every == 0 or t >= self.next_sample - 1e-9 * self.every):
+        if self.on and self.series.due(t):
             self.sample(t)
-            self._advance(t)
+            self.series.advance(t)
 
     def sample(self, t: float) -> None:
         with timed("gsph.probes"):
             self.last = self.values()
-        if self.path is not None and self.run.layout.rank == 0:
-            with open(self.path, "a") as f:
-                f.write(",".join(f"{v:.15g}" for v in [t, *self.last.ravel()]) + "\n")
+        self.series.append(t, self.last.ravel())
 
     def values(self) -> np.ndarray:
         """(p, u, v) at each point from the current state (NaN where no

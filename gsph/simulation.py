@@ -280,6 +280,7 @@ class Simulation:
         fr = self.frames.list
         if not fr or abs(fr[-1][0] - t) > 1e-12 * max(1, t):
             self.frames.write_output(t)
+            self.stepper.sensors.final_output(t)
         return self.summary()
 
     def summary(self) -> dict:

@@ -23,6 +23,7 @@ from petsc4py import PETSc
 
 from . import checkpoint, integrator
 from .probes import Probes
+from .sensors import WallSensors
 from .checks import SimulationDiverged, worst
 from .monitor import Progress, stage, timed
 
@@ -56,9 +57,12 @@ class Stepper:
         self.failed = False
         self.stopped = False      # the case's stop test ended the run
         self.probes = Probes(run)
+        self.sensors = WallSensors(run)
+        self.output_written = False
         self.after_step = [self._advance_points, self._wrap_periodic,
                            self._inlets, self._check, self._observe,
-                           self._probe, self._output, self._progress, self._signals,
+                           self._probe, self._output, self._sense, self._progress,
+                           self._signals,
                            self._checkpoint, self._particle_set]
 
     # ------------------------------------------------------------------ TS
@@ -166,7 +170,8 @@ class Stepper:
                 + worst(a, x, "|a|", ids=r.table.ids), r.step_count, t)
         # land exactly on output times, probe times and on the final time
         t_end = ts.getMaxTime()
-        for target in (r.frames.next_output, self.probes.next_sample, t_end):
+        for target in (r.frames.next_output, self.probes.next_sample,
+                       self.sensors.next_sample, t_end):
             if t < target - 1e-12 * max(1.0, abs(target)) and t + dt > target:
                 dt = target - t
         if t + dt > t_end - 1e-12 * max(1.0, abs(t_end)):
@@ -213,13 +218,17 @@ class Stepper:
 
     def _output(self, ts, t, dt):
         r = self.run
-        if r.frames.due(t, ts.getMaxTime()):
+        self.output_written = r.frames.due(t, ts.getMaxTime())
+        if self.output_written:
             r.frames.write_output(t)
             # the case's stop test (a steady state): the TS ends here, and
             # the run with it as at its end time (this output is the last)
             if r.case.stop is not None and r.case.stop(r.view):
                 self.stopped = True
                 ts.setConvergedReason(PETSc.TS.ConvergedReason.CONVERGED_USER)
+
+    def _sense(self, ts, t, dt):
+        self.sensors.after_step(t, self.output_written)
 
     def _progress(self, ts, t, dt):
         self.progress(t, self.run.step_count, dt)
@@ -283,6 +292,7 @@ class Stepper:
         rl = r.relayout
         try:
             self.probes.start(ts.getTime())     # the start state's sample
+            self.sensors.start(ts.getTime())
             if r.case.open:      # a restart from a step where particles were due
                 change = rl.inflow_changes(ts.getTime())
                 if change is not None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import forces, forces3d
+from .lennard_jones import wall_forces
 from .monitor import timed
 from .neighbors import max_abs_difference, neighbor_lists, sort_rows
 from .nearest3d import NearestNode3
@@ -83,12 +84,10 @@ class WallSet:
                 wx, wsrc = self.periodic.extend(wx, self.r0)
                 wn, wv = wn[wsrc], wv[wsrc]
             wip, wind = self._pairs(x, wx, n_own)
-            kernels = forces3d if x.shape[1] == 3 else None
-            wall_forces = forces.wall_forces if kernels is None else kernels.wall_forces3
-            Fb, contacts = wall_forces(wip, wind, x, vmove, mass, wx, wn, wv,
-                                       self.r0, self.A, self.switch, self.friction)
+            Fb, contacts, _ = wall_forces(wip, wind, x, vmove, mass, wx, wn, wv,
+                                          self.r0, self.A, self.switch, self.friction, False)
             if self.distribute:                                                   # (94)
-                spread = forces.distribute if kernels is None else kernels.distribute3
+                spread = forces.distribute if x.shape[1] == 2 else forces3d.distribute3
                 spread(sfp.indptr, sfp.indices, sfp.N, Fb, f, len(x))
             else:
                 f[:len(x)] += Fb

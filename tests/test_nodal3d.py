@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from gsph import forces
-from gsph.forces3d import distribute3, wall_forces3
+from gsph.forces3d import distribute3
+from gsph.lennard_jones import wall_forces
 from gsph.kernels import KERNELS
 from gsph.neighbors3d import neighbor_lists3
 from gsph.nodal3d import nodal_pass3
@@ -295,13 +296,19 @@ def wall_reference(ip, ind, xf, vf, mass, xw, nw, vw, r0, A, switch, friction):
 @pytest.mark.parametrize("switch", [False, True])
 @pytest.mark.parametrize("friction", [0.0, 2.5])
 def test_wall_forces3_against_the_formulas(switch, friction):
+    """The one kernel of (111)-(113) in 3D against the formulas written
+    out, its reactions on the wall particles summing to minus the fluid's
+    forces (Newton's third law, to round-off), and in a plane the 2D law."""
     xf, vf, mass, xw, nw, vw = wall_setup()
     r0, A = 0.12, 3.0
     ip, ind = neighbor_lists3(xf, xw, 1.5 * r0)       # some pairs out of range
-    F, count = wall_forces3(ip, ind, xf, vf, mass, xw, nw, vw, r0, A, switch, friction)
+    F, count, R = wall_forces(ip, ind, xf, vf, mass, xw, nw, vw, r0, A, switch, friction,
+                              True)
     Fr, cr = wall_reference(ip, ind, xf, vf, mass, xw, nw, vw, r0, A, switch, friction)
     assert count == cr > 0
     np.testing.assert_allclose(F, Fr, rtol=0, atol=1e-12 * np.abs(Fr).max())
+    assert R.shape == xw.shape and np.count_nonzero(R.any(1)) > 1
+    np.testing.assert_allclose(R.sum(0), -F.sum(0), rtol=0, atol=1e-12 * np.abs(F).sum())
     # in a plane, with in-plane normals and velocities: the 2D law
     flat = [a.copy() for a in (xf, vf, xw, nw, vw)]
     for a in flat:
@@ -309,10 +316,11 @@ def test_wall_forces3_against_the_formulas(switch, friction):
     xf0, vf0, xw0, nw0, vw0 = flat
     nw0 /= np.linalg.norm(nw0, axis=1)[:, None]
     ip, ind = neighbor_lists3(xf0, xw0, 1.5 * r0)
-    F3, c3 = wall_forces3(ip, ind, xf0, vf0, mass, xw0, nw0, vw0, r0, A, switch, friction)
-    F2, c2 = forces.wall_forces(ip, ind, xf0[:, :2].copy(), vf0[:, :2].copy(), mass,
-                                xw0[:, :2].copy(), nw0[:, :2].copy(), vw0[:, :2].copy(),
-                                r0, A, switch, friction)
+    F3, c3, _ = wall_forces(ip, ind, xf0, vf0, mass, xw0, nw0, vw0, r0, A, switch,
+                            friction, False)
+    F2, c2, _ = wall_forces(ip, ind, xf0[:, :2].copy(), vf0[:, :2].copy(), mass,
+                            xw0[:, :2].copy(), nw0[:, :2].copy(), vw0[:, :2].copy(),
+                            r0, A, switch, friction, False)
     assert c3 == c2
     np.testing.assert_allclose(F3[:, :2], F2, rtol=0, atol=1e-12 * np.abs(F2).max())
     assert np.all(F3[:, 2] == 0.0)

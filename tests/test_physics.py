@@ -6,6 +6,7 @@ import pytest
 
 from conftest import make_sim
 from gsph import fluid, forces
+from gsph.lennard_jones import wall_forces
 from gsph.neighbors import neighbor_lists
 from gsph.shape import shape_functions
 
@@ -234,12 +235,12 @@ def test_wall_force_law_switch_and_distribution(drop):
     mass = np.array([2.0, 2.0, 2.0])
     ip = np.array([0, 1, 2, 3], dtype=np.int32)
     ind = np.zeros(3, dtype=np.int32)
-    F, count = forces.wall_forces(ip, ind, xf, vf, mass, xw, nw, vw, r0, A, True)
+    F, count, _ = wall_forces(ip, ind, xf, vf, mass, xw, nw, vw, r0, A, True, 0.0, False)
     r = 0.03
     expect = 2.0 * A / r * ((r0 / r) ** 4 - (r0 / r) ** 2)            # (113)
     np.testing.assert_allclose(F[0], [0.0, expect])
     assert count == 1 and not F[1].any() and not F[2].any()           # (112)
-    F2, _ = forces.wall_forces(ip, ind, xf, vf, mass, xw, nw, vw, r0, A, False)
+    F2, _, _ = wall_forces(ip, ind, xf, vf, mass, xw, nw, vw, r0, A, False, 0.0, False)
     assert F2[2, 1] > 0                                               # switch off
     # (94): spreading through a partition of unity keeps the total force
     x, _, rho = sim.unpack(sim.Y)
@@ -287,5 +288,5 @@ def test_wall_friction_is_tangential():
     xw = np.array([[0.0, 0.0]]); nw = np.array([[0.0, 1.0]]); vw = np.array([[0.5, 0.0]])
     xf = np.array([[0.0, 0.04]]); vf = np.array([[2.0, 0.3]])       # receding: no LJ
     ip = np.array([0, 1], dtype=np.int32); ind = np.zeros(1, dtype=np.int32)
-    F, _ = forces.wall_forces(ip, ind, xf, vf, np.array([3.0]), xw, nw, vw, r0, 1.0, True, 10.0)
+    F, _, _ = wall_forces(ip, ind, xf, vf, np.array([3.0]), xw, nw, vw, r0, 1.0, True, 10.0, False)
     np.testing.assert_allclose(F[0], [-3.0 * 10.0 * (2.0 - 0.5), 0.0])
