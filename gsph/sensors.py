@@ -83,8 +83,10 @@ class WallSensors:
 
     def _locate(self, point, size, raw):
         """The sensor's wall: the one plane within a particle spacing of
-        ``point`` (the walls' particles lie as far from their planes)."""
-        on = wall_loads.planes_through(self.planes, point[None, :], self.run.case.dx)[0]
+        ``point`` (the walls' particles lie as far from their planes) whose
+        extent holds it (a point near a corner: the wall it is on)."""
+        on = wall_loads.planes_through(self.planes, point[None, :], self.run.case.dx,
+                                       margin=0.0)[0]
         if len(on) != 1:
             walls = ", ".join(f"{n} through {tuple(float(c) for c in p[0])}"
                               for n, p in zip(self.names, self.planes)) or "none"
@@ -148,7 +150,8 @@ class WallSensors:
                      if self.sensors else np.zeros(0))
             both = self.run.layout.allreduce(np.concatenate([on_fluid.ravel(), patch]))
         d = self.run.dim
-        self.last_forces = -both[:on_fluid.size].reshape(on_fluid.shape)[:self.n_walls]
+        # + 0.0: a wall without load reads 0, not -0
+        self.last_forces = 0.0 - both[:on_fluid.size].reshape(on_fluid.shape)[:self.n_walls]
         area = np.array([size ** (d - 1) for _, _, size in self.sensors])
         self.last_pressures = both[on_fluid.size:] / area if self.sensors else np.zeros(0)
         if sensors:

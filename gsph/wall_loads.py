@@ -53,10 +53,12 @@ def wall_names(planes, dim: int) -> list[str]:
     return names + ["other"]
 
 
-def planes_through(planes, x, tol: float, normals=None) -> list[tuple]:
+def planes_through(planes, x, tol: float, normals=None, margin=None) -> list[tuple]:
     """For each point of ``x``, the planes (indices) it lies on within
-    ``tol``, inside their extents (and, given ``normals``, facing the same
-    side: a wall particle's normal within 72 degrees of the plane's)."""
+    ``tol``, inside their extents widened by ``margin`` (default ``tol``)
+    and, given ``normals``, facing the same side: a wall particle's normal
+    within 72 degrees of the plane's."""
+    margin = tol if margin is None else margin
     on = np.zeros((len(x), len(planes)), dtype=bool)
     for k, plane in enumerate(planes):
         p0, nrm, ext = np.asarray(plane[0], float), np.asarray(plane[1], float), plane[2]
@@ -65,7 +67,7 @@ def planes_through(planes, x, tol: float, normals=None) -> list[tuple]:
             m &= normals @ nrm > 0.3
         if ext is not None:
             for t, (t0, t1) in zip(mirror.along(x - p0, nrm), mirror.extents(ext, x.shape[1])):
-                m &= (t > t0 - tol) & (t < t1 + tol)
+                m &= (t > t0 - margin) & (t < t1 + margin)
         on[:, k] = m
     return [tuple(np.where(row)[0]) for row in on]
 

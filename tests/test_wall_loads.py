@@ -1,0 +1,152 @@
+"""Wall loads (gsph.wall_loads, gsph.sensors): exact answers and identities.
+
+- At rest the sensors read rho0 g (H - y) and the side walls carry
+  rho0 g H^2 / 2, the bottom the water's weight (hydrostatic, free-slip
+  ghost nodes).
+- The loads are the whole of what the walls apply: the fluid rows' forces
+  minus their weight equal the sum of the loads over the walls, to
+  round-off, for Lennard-Jones walls, free-slip and no-slip ghost nodes,
+  periodic images, and in 3D.
+- forces.csv on two ranks is the serial one; a restart continues it;
+  bad sensors are refused with one line.
+"""
+import csv
+
+import numpy as np
+import pytest
+
+from conftest import make_sim, run_gsph, run_mpi
+
+QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
+G = 9.81
+
+
+def read(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_tank_at_rest_reads_hydrostatic(tmp_path):
+    """The tank (ny 10, free-slip ghost nodes) to t = 0.2 s, sampled every
+    step: a sensor at the bottom's centre and two on the left wall read
+    rho0 g (H - y); the side walls carry rho0 g H^2/2 and the bottom the
+    water's weight.  The tank rings acoustically about its rest state, so
+    each reading is bounded over the run and its mean more tightly
+    (measured: means within 0.47 %, every sample within 0.9 %; the side
+    walls' mean 0.43 %, the bottom within 0.8 % of the weight)."""
+    H, dx = 0.5, 0.05
+    inset = max(0.5 * dx, 0.7 * 1.3 * dx) - 0.5 * dx
+    bottom, left = inset, inset
+    ys = (bottom + 0.1, bottom + 0.3)
+    sensors = ";".join([f"0.5,{bottom},0.1"] + [f"{left},{y},0.1" for y in ys])
+    run_gsph("-gsph_case", "hydrostatic", "-gsph_hydrostatic_ny", "10", "-ts_max_time",
+             "0.2", "-gsph_output_every", "0.05", "-gsph_sensors", sensors,
+             "-gsph_output_dir", tmp_path, *QUIET)
+    head, p = read(tmp_path / "sensors.csv")
+    assert head == ["t", "p_0", "p_1", "p_2"] and len(p) > 50
+    exact = 1000.0 * G * (H - np.array([0.0, 0.1, 0.3]))
+    err = p[:, 1:] / exact - 1.0
+    assert np.abs(err).max() < 1.5e-2 and np.abs(err.mean(0)).max() < 7.5e-3
+    head, F = read(tmp_path / "forces.csv")
+    assert head == ["t", "Fx_xmin", "Fy_xmin", "Fx_ymin", "Fy_ymin", "Fx_xmax", "Fy_xmax"]
+    assert len(F) == 5                                   # t = 0, 0.05, ..., 0.2
+    side = 0.5 * 1000.0 * G * H ** 2
+    assert abs(-F[:, 1].mean() / side - 1.0) < 7.5e-3         # pushed outwards: -x
+    np.testing.assert_allclose(F[:, 5], -F[:, 1], rtol=1e-12)  # the mirror image
+    import h5py
+    with h5py.File(tmp_path / "particles_0000.h5") as f:
+        weight = float(f["mass"][()].sum()) * G
+    np.testing.assert_allclose(-F[:, 4], weight, rtol=1.5e-2)  # pushed down
+    assert np.abs(F[:, [2, 3, 6]]).max() < 1e-9 * side        # free slip: no shear
+
+
+@pytest.mark.parametrize("case, opts", [
+    ("hydrostatic", {"gsph_hydrostatic_ny": 8}),
+    ("dam_break", {"gsph_dam_break_nx": 8, "gsph_wall_nodes": "freeslip"}),
+    ("dam_break", {"gsph_dam_break_nx": 8}),
+    ("poiseuille", {"gsph_poiseuille_ny": 8}),
+    ("hydrostatic_3d", {"gsph_hydrostatic_3d_nz": 6}),
+])
+def test_loads_are_what_the_walls_apply(case, opts):
+    """After 40 steps, at one state: the fluid rows' forces of an
+    evaluation minus the weight their quadrature points carry, ``sum_i
+    f_i - g sum_k m_k``, are the loads summed over every wall, to
+    round-off (the wall model's whole action on the fluid), and the
+    loads are not zero."""
+    sim = make_sim(case, **opts)
+    try:
+        sim.setup_ts()
+        sim.ts.setMaxSteps(40)
+        sim.stepper.run_loop()
+        x, v, rho = (np.array(a) for a in sim.unpack(sim.Y))
+        ev = sim.evaluate(x, v, rho)
+        total = ev.force.sum(0) - np.asarray(sim.case.gravity) * sim.table.mass.sum()
+        s = sim.stepper.sensors
+        s.sample(sim.time, sensors=False, forces=False)
+        on_walls = s.last_forces.sum(0)
+        scale = np.abs(s.last_forces).max()
+        assert scale > 0
+        np.testing.assert_allclose(-on_walls, total, rtol=0, atol=1e-9 * scale)
+    finally:
+        sim.destroy()
+
+
+def test_two_ranks_give_the_serial_forces(tmp_path):
+    """The dam break (Lennard-Jones walls) and the tank (ghost nodes) on
+    two ranks: forces.csv and sensors.csv as the serial run's to
+    round-off."""
+    for case, extra in (("dam_break", ["-gsph_dam_break_nx", "10", "-ts_max_time", "0.06",
+                                       "-gsph_sensors", "0.03,0.0,0.01"]),
+                        ("hydrostatic", ["-gsph_hydrostatic_ny", "10", "-ts_max_time",
+                                         "0.05", "-gsph_sensors", "0.5,0.016,0.1"])):
+        one, two = tmp_path / f"{case}1", tmp_path / f"{case}2"
+        common = ["-gsph_case", case, *extra, "-gsph_output_every", "0.01", *QUIET]
+        run_gsph(*common, "-gsph_output_dir", one)
+        run_mpi(2, *common, "-gsph_output_dir", two)
+        for name in ("forces.csv", "sensors.csv"):
+            h1, a1 = read(one / name)
+            h2, a2 = read(two / name)
+            assert h1 == h2 and a1.shape == a2.shape
+            np.testing.assert_allclose(a2, a1, rtol=1e-9, atol=1e-9 * np.abs(a1).max())
+        assert np.abs(read(one / "forces.csv")[1][1:, 1:]).max() > 0
+
+
+def test_restart_continues_the_series(tmp_path):
+    """A restart from the frame at t = 0.04 s keeps forces.csv and
+    sensors.csv up to it and appends: the rows are the uninterrupted run's."""
+    common = ["-gsph_case", "dam_break", "-gsph_dam_break_nx", "8", "-gsph_output_every",
+              "0.02", "-gsph_sensors", "0.03,0.0,0.01", *QUIET]
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    run_gsph(*common, "-ts_max_time", "0.08", "-gsph_output_dir", whole)
+    run_gsph(*common, "-ts_max_time", "0.08", "-gsph_output_dir", part)
+    run_gsph("-gsph_restart", part / "particles_0002.h5", "-ts_max_time", "0.08", *QUIET)
+    for name in ("forces.csv", "sensors.csv"):
+        _, a = read(whole / name)
+        _, b = read(part / name)
+        assert a.shape == b.shape
+        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("value, words", [
+    ("0.3,0.3,0.01", "lies on 0 walls"),
+    ("0.3,0.02", "expected x,y,size"),
+    ("0.3,0.02,0", "a size > 0"),
+])
+def test_bad_sensors_are_refused(tmp_path, value, words):
+    proc = run_gsph("-gsph_case", "dam_break", "-gsph_sensors", value, "-gsph_output_dir",
+                    tmp_path, *QUIET, check=False)
+    assert proc.returncode == 2 and words in proc.stderr
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_lobovsky_has_its_four_far_wall_sensors(tmp_path):
+    """The wall-impact case's defaults: four sensors on the far wall (3,
+    15, 30 and 80 mm), t sqrt(g/H) = 6 as its end; a few steps run."""
+    run_gsph("-gsph_case", "lobovsky", "-gsph_lobovsky_nx", "20", "-ts_max_steps", "20",
+             "-gsph_output_dir", tmp_path, *QUIET)
+    head, p = read(tmp_path / "sensors.csv")
+    assert head == ["t", "p_0", "p_1", "p_2", "p_3"] and len(p) == 21
+    import json
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["case"] == "lobovsky" and set(s["wall_forces_final"]) == {"xmin", "ymin", "xmax"}
