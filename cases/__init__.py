@@ -6,7 +6,7 @@ import importlib
 
 CASES = ("dam_break", "hydrostatic", "elliptical_drop", "taylor_green", "poiseuille",
          "two_fluid_dam_break", "gate", "drop_impact", "mould_filling", "standing_wave",
-         "cavity", "dam_break_3d", "hydrostatic_3d", "drop_3d", "lobovsky")
+         "cavity", "dam_break_3d", "hydrostatic_3d", "drop_3d", "lobovsky", "jet_impact")
 
 
 def load(name: str):

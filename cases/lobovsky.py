@@ -6,8 +6,10 @@ Pressure sensors on the far wall at 3, 15, 30 and 80 mm above the bottom
 (``sensors.csv``: ``p_0`` ... ``p_3``, the mean normal traction of the wall
 model over a patch :data:`PATCH` high, :mod:`gsph.sensors`), the force on
 each wall in ``forces.csv``, and the front in ``front.csv`` as in
-``dam_break``, whose set-up this is with these dimensions.  It runs to
-t sqrt(g/H) = 6.  Given ``-gsph_sensors`` replace the four.
+``dam_break``, whose set-up this is with these dimensions, and free-slip
+ghost boundary nodes behind the walls (``-gsph_wall_nodes freeslip``) besides
+the Lennard-Jones wall particles.  It runs to t sqrt(g/H) = 6.  Given
+``-gsph_sensors`` replace the four.
 
 The patch: the experiment's transducers are flush-mounted with a sensing
 face a few millimetres across; the patch is 5 mm high, half the default
@@ -69,4 +71,8 @@ def setup(opts: dict) -> CaseSetup:
     case = dam_break.build(opts, "lobovsky", P, a, H, L, Ht, options.get(P + "nx"), end,
                            options.get(P + "output_every"), 1000.0, 1e-3)
     case.info.update({"tank_length": L})
+    # free-slip ghost nodes: a wall model that carries the pressure to the
+    # wall (docs/validation.md, "Wall loads": with the Lennard-Jones walls
+    # alone the sensors' run-up means do not converge)
+    case.wall_nodes = "freeslip"
     return case

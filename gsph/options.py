@@ -60,7 +60,7 @@ declare("gsph_case", str, "dam_break", "case to run (module in cases/)",
         choices=("dam_break", "hydrostatic", "elliptical_drop", "taylor_green",
                  "poiseuille", "two_fluid_dam_break", "gate", "drop_impact",
                  "mould_filling", "standing_wave", "cavity", "dam_break_3d",
-                 "hydrostatic_3d", "drop_3d", "lobovsky"),
+                 "hydrostatic_3d", "drop_3d", "lobovsky", "jet_impact"),
         group="run")
 declare("gsph_output_dir", str, "", "directory for HDF5/XDMF/CSV/PNG output "
         "(default out/<case>)", group="run")

@@ -374,6 +374,8 @@ def test_particle_count_without_the_set_up(case):
         if case == "mould_filling":      # the jet brings about 14280 by the end
             built += 14280 * res ** 2 - len(s.fluid_position)
             tol = 0.1
+        if case == "jet_impact":         # and the sheets along the wall, once steady
+            built += module.sheets(opts)
         assert abs(n - built) <= tol * built, (n, built)
 
 

@@ -150,3 +150,53 @@ def test_lobovsky_has_its_four_far_wall_sensors(tmp_path):
     import json
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["case"] == "lobovsky" and set(s["wall_forces_final"]) == {"xmin", "ymin", "xmax"}
+
+
+def test_momentum_balance_of_the_dam_break(tmp_path):
+    """The default dam break to 0.15 s (the front hits the far wall at
+    about 0.11 s), frames every 0.01 s, forces.csv every step: over each
+    interval between frames the change of the fluid's momentum sum m v^
+    less its weight's impulse is the impulse of the forces on the walls,
+    to 1 % of rho g H^2 (measured: 0.52 % at worst over the whole run to
+    0.3 s; at nx 10, 3.9 % during the impact: with a = f / M_L the
+    momentum changes by sum_j dM_L,j/dt v_j besides the forces, a term
+    that falls with the resolution)."""
+    import glob
+    import h5py
+    run_gsph("-gsph_case", "dam_break", "-ts_max_time", "0.15", "-gsph_output_every",
+             "0.01", "-gsph_force_every", "0", "-gsph_output_dir", tmp_path, *QUIET)
+    P, T = [], []
+    for name in sorted(glob.glob(str(tmp_path / "particles_*.h5"))):
+        with h5py.File(name) as f:
+            fl = f["kind"][()] == 0
+            m = f["mass"][()][fl]
+            P.append((m[:, None] * f["velocity"][()][fl]).sum(0))
+            T.append(f.attrs["time"])
+            weight = m.sum() * np.array([0.0, -G])
+    P, T = np.array(P), np.array(T)
+    _, F = read(tmp_path / "forces.csv")
+    on_fluid = -np.stack([F[:, 1::2].sum(1), F[:, 2::2].sum(1)], axis=1)
+    H = 2 * 0.05715
+    scale = 1000.0 * G * H * H
+    assert len(T) == 16 and np.abs(on_fluid).max() > 0.3 * scale
+    for i in range(len(T) - 1):
+        s = (F[:, 0] >= T[i] - 1e-12) & (F[:, 0] <= T[i + 1] + 1e-12)
+        impulse = np.trapz(on_fluid[s], F[s, 0], axis=0)
+        change = P[i + 1] - P[i] - weight * (T[i + 1] - T[i])
+        assert np.abs(change - impulse).max() < 0.01 * scale * (T[i + 1] - T[i]), T[i]
+
+
+def test_jet_impact_runs_and_reports_its_force(tmp_path):
+    """The jet on a wall, coarse (8 particles across) for 200 steps: the
+    inflow enters, the wall force and the stagnation sensor are in
+    summary.json against rho U^2 b and rho U^2 / 2 (their values at its
+    default resolution and end are the long lane's)."""
+    import json
+    run_gsph("-gsph_case", "jet_impact", "-gsph_jet_impact_nb", "8", "-ts_max_steps", "200",
+             "-gsph_output_dir", tmp_path, *QUIET)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["n_injected"] > 0 and s["wall_force_exact"] == pytest.approx(20.0)
+    assert s["stagnation_pressure_exact"] == pytest.approx(500.0)
+    assert np.isfinite(s["wall_force_error"]) and np.isfinite(s["stagnation_pressure"])
+    head, F = read(tmp_path / "forces.csv")
+    assert head[:3] == ["t", "Fx_ymax", "Fy_ymax"] and len(F) > 20
