@@ -390,3 +390,56 @@ def test_hydrostatic_3d(tmp_path):
     assert s["dim"] == 3
     assert s["pressure_rms_relative"] < 0.008, s["pressure_rms_relative"]
     assert s["max_speed"] < 0.005 * s["sqrt_gH"], s["max_speed"] / s["sqrt_gH"]
+
+
+def test_jet_impact(tmp_path):
+    """The steady jet on a wall with its defaults to 0.4 s (2026-12-24,
+    195 s): the stagnation sensor reads rho U^2/2 to -2.7 %, the wall
+    clear of the outlets' last 2b takes rho U^2 b to -1.8 %."""
+    s = run_case("jet_impact", tmp_path)
+    ends(s, 0.4)
+    assert s["n_injected"] > 0 and s["n_removed"] > 0
+    assert abs(s["stagnation_pressure_error"]) < 0.05, s["stagnation_pressure_error"]
+    assert abs(s["wall_force_central_error"]) < 0.02, s["wall_force_central_error"]
+
+
+@pytest.mark.xfail(strict=True, raises=KnownFailure, reason="docs/known-problems.md: "
+                   "the particles next to an outlet are in tension and pull on the wall")
+def test_jet_impact_whole_wall(tmp_path):
+    """The whole wall's force, outlets' ends included, against rho U^2 b
+    within 2 % (measured -7.3 %)."""
+    s = run_case("jet_impact", tmp_path)
+    if abs(s["wall_force_error"]) >= 0.02:
+        raise KnownFailure(f"whole wall {s['wall_force_error']:+.3f}")
+
+
+def test_lobovsky(tmp_path):
+    """The wall-impact dam break with its defaults (free-slip ghost nodes)
+    to t sqrt(g/H) = 6 (2026-12-24, 125 s): the front reaches the far wall
+    at t* 2.39 (the experiment's 2.4-2.5 within 5 %), every sensor reads
+    and the far wall is pushed outwards at the end."""
+    from solvers import wall_pressure
+    s = run_case("lobovsky", tmp_path)
+    ends(s, 6.0 * math.sqrt(0.3 / G))
+    front = np.loadtxt(tmp_path / "front.csv", delimiter=",", skiprows=1)
+    t_star = front[:, 0] * math.sqrt(G / 0.3)
+    arrival = t_star[np.argmax(front[:, 1] >= 1.61 - 0.02)]
+    assert 2.3 < arrival < 2.55, arrival
+    t, p, _ = wall_pressure.read(tmp_path)
+    assert p.shape[1] == 4 and len(t) > 8000
+    f = wall_pressure.figures(t, p)
+    assert all(m > 0.3 for m in f["mean"][1:]), f["mean"]      # 0.67, 0.88, 0.53
+    assert s["wall_forces_final"]["xmax"][0] > 0
+
+
+@pytest.mark.xfail(strict=True, raises=KnownFailure, reason="docs/known-problems.md: "
+                   "impact pressure rings at the walls")
+def test_lobovsky_impact_is_physical(tmp_path):
+    """No sensor below -0.5 rho g H after the front arrives, and the
+    highest reading after a moving average over dt* = 0.02 below 5 rho g H
+    (measured at nx 60: -12.4 and 13.9; at nx 120: -12.0 and 5.5)."""
+    from solvers import wall_pressure
+    run_case("lobovsky", tmp_path)
+    f = wall_pressure.figures(*wall_pressure.read(tmp_path)[:2])
+    if min(f["low"]) < -0.5 or max(f["peak"]) >= 5.0:
+        raise KnownFailure(f"lowest {min(f['low']):.2f}, peak {max(f['peak']):.2f}")
