@@ -133,9 +133,13 @@ class WallSensors:
         nr = r.n_fluid
         if r.walls.n and ev.last is not None:
             r.walls.at(r.time)
-            wx = ev.approx.wrap(x)
-            wall_loads.lennard_jones_loads(r.walls, self.wall_chains, self.spacing, wx,
-                                           ev.last.wall_velocity[:nr], r.table.mass, loads)
+            # the velocity the last evaluation's wall forces saw; after a new
+            # particle set and before its first evaluation, the motion velocity
+            wv = ev.last.wall_velocity
+            if wv is None or len(wv) != nr:
+                wv = ev.last.move_velocity
+            wall_loads.lennard_jones_loads(r.walls, self.wall_chains, self.spacing,
+                                           ev.approx.wrap(x), wv, r.table.mass, loads)
         if r.boundary.n:
             nodes = r.layout.extend(x, v, rho, r.table, r.n_fluid_global)
             wall_loads.boundary_node_loads(ev.approx, r.boundary, r.cfg, nodes, nr,

@@ -193,7 +193,8 @@ def test_second_signal_stops_at_once(second_signal):
     # under load), never a damaged file: the files themselves are replaced
     # by rename only
     names = sorted(n for n in os.listdir(out) if not n.startswith("."))
-    assert names == ["front.csv", "particles.xdmf", "particles_0000.h5", "particles_0001.h5"]
+    assert names == ["forces.csv", "front.csv", "particles.xdmf", "particles_0000.h5",
+                     "particles_0001.h5"]
     assert "interrupted by SIGINT" not in err
 
 
