@@ -27,7 +27,7 @@ import numpy as np
 from . import fluid, forces
 from .monitor import timed
 from .options import OptionError
-from .series import Series
+from .series import Series, parse_rows
 
 FILE = "probes.csv"
 
@@ -35,21 +35,8 @@ FILE = "probes.csv"
 def parse_points(raw: str) -> np.ndarray:
     """``"x,y;x,y"`` -> an (n, 2) array; an :class:`OptionError` naming
     ``-gsph_probes`` otherwise (empty: no probes)."""
-    pts = []
-    for item in (s.strip() for s in raw.split(";")):
-        if not item:
-            continue
-        try:
-            xy = [float(c) for c in item.split(",")]
-        except ValueError:
-            xy = []
-        if len(xy) != 2:
-            raise OptionError(f"-gsph_probes {raw!r}: expected points x,y separated "
-                              f"by ';', got {item!r}")
-        if not all(math.isfinite(c) for c in xy):
-            raise OptionError(f"-gsph_probes {raw!r}: the point {item!r} is not finite")
-        pts.append(xy)
-    return np.array(pts, dtype=float).reshape(-1, 2)
+    return np.array(parse_rows(raw, "gsph_probes", 2, "points x,y"),
+                    dtype=float).reshape(-1, 2)
 
 
 def header(n: int) -> str:

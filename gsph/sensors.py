@@ -21,24 +21,18 @@ import numpy as np
 from . import wall_loads
 from .monitor import timed
 from .options import OptionError
-from .series import Series
+from .series import Series, parse_rows
 
 
 def parse_sensors(raw: str, dim: int) -> list[tuple[np.ndarray, float]]:
     """``"x,y,size;..."`` -> [(point, size)]; an :class:`OptionError`
     naming ``-gsph_sensors`` otherwise."""
+    what = ("x,y,z" if dim == 3 else "x,y") + ",size"
     out = []
-    for item in (s.strip() for s in raw.split(";")):
-        if not item:
-            continue
-        try:
-            vals = [float(c) for c in item.split(",")]
-        except ValueError:
-            vals = []
-        if len(vals) != dim + 1 or not all(math.isfinite(c) for c in vals) or vals[-1] <= 0:
-            coords = "x,y,z" if dim == 3 else "x,y"
-            raise OptionError(f"-gsph_sensors {raw!r}: expected {coords},size with a "
-                              f"finite point and a size > 0, separated by ';', got {item!r}")
+    for vals in parse_rows(raw, "gsph_sensors", dim + 1, what):
+        if vals[-1] <= 0:
+            raise OptionError(f"-gsph_sensors {raw!r}: the size of {what} must be > 0, "
+                              f"got {vals[-1]:g}")
         out.append((np.array(vals[:dim]), vals[-1]))
     return out
 

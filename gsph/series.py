@@ -15,6 +15,26 @@ import os
 from .options import OptionError
 
 
+def parse_rows(raw: str, option: str, width: int, what: str) -> list[list[float]]:
+    """``"a,b;c,d"`` -> rows of ``width`` finite numbers; an
+    :class:`OptionError` naming ``-option`` otherwise (empty: no rows)."""
+    rows = []
+    for item in (s.strip() for s in raw.split(";")):
+        if not item:
+            continue
+        try:
+            vals = [float(c) for c in item.split(",")]
+        except ValueError:
+            vals = []
+        if len(vals) != width:
+            raise OptionError(f"-{option} {raw!r}: expected {what} separated by ';', "
+                              f"got {item!r}")
+        if not all(math.isfinite(c) for c in vals):
+            raise OptionError(f"-{option} {raw!r}: the point {item!r} is not finite")
+        rows.append(vals)
+    return rows
+
+
 class Series:
     """One CSV series of a run (``path`` None: sampled, not written)."""
 

@@ -131,7 +131,7 @@ def test_restart_continues_the_series(tmp_path):
 @pytest.mark.parametrize("value, words", [
     ("0.3,0.3,0.01", "lies on 0 walls"),
     ("0.3,0.02", "expected x,y,size"),
-    ("0.3,0.02,0", "a size > 0"),
+    ("0.3,0.02,0", "must be > 0"),
 ])
 def test_bad_sensors_are_refused(tmp_path, value, words):
     proc = run_gsph("-gsph_case", "dam_break", "-gsph_sensors", value, "-gsph_output_dir",
