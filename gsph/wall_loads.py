@@ -131,7 +131,7 @@ def patch_forces(loads: PointLoads, planes, sensors) -> np.ndarray:
     out = np.zeros(len(sensors))
     for s, (k, centre, size) in enumerate(sensors):
         nrm = np.asarray(planes[k][1], float)
-        on = np.array([k in loads.chains[c] for c in chain], dtype=bool)
+        on = np.array([k in c for c in loads.chains], dtype=bool)[chain]
         if not on.any():
             continue
         frac = np.ones(int(on.sum()))
