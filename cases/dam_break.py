@@ -30,9 +30,12 @@ from gsph.walls import tank, tank_boundary_nodes
 P = "gsph_dam_break_"
 GRP = "case dam_break"
 options.declare(P + "a", float, 0.05715, "column width a [m]", group=GRP, positive=True)
-options.declare(P + "height", float, -1.0, "column height [m] (<=0: 2a)", group=GRP)
-options.declare(P + "tank_length", float, -1.0, "tank length [m] (<=0: 8a)", group=GRP)
-options.declare(P + "tank_height", float, -1.0, "tank wall height [m] (<=0: 4a)", group=GRP)
+options.declare(P + "height", float, -1.0, "column height [m] (not given: 2a)", group=GRP,
+                positive=True)
+options.declare(P + "tank_length", float, -1.0, "tank length [m] (not given: 8a)", group=GRP,
+                positive=True)
+options.declare(P + "tank_height", float, -1.0, "tank wall height [m] (not given: 4a)", group=GRP,
+                positive=True)
 options.declare(P + "nx", int, 20, "particles across the column width (times -gsph_resolution)",
                 group=GRP, positive=True)
 options.declare(P + "end_time", float, 0.3, "final time [s]", group=GRP, positive=True)

@@ -31,12 +31,16 @@ P = "gsph_dam_break_3d_"
 GRP = "case dam_break_3d"
 options.declare(P + "a", float, 0.05715, "column length a along x [m]", group=GRP,
                 positive=True)
-options.declare(P + "height", float, -1.0, "column height [m] (<=0: 2a)", group=GRP)
-options.declare(P + "tank_length", float, -1.0, "tank length [m] (<=0: 8a)", group=GRP)
-options.declare(P + "tank_height", float, -1.0, "tank wall height [m] (<=0: 4a)", group=GRP)
-options.declare(P + "width", float, -1.0, "tank width along y [m] (<=0: a)", group=GRP)
-options.declare(P + "column_width", float, -1.0, "column width along y [m] (<=0: the "
-                "tank's, a quasi-2D flow)", group=GRP)
+options.declare(P + "height", float, -1.0, "column height [m] (not given: 2a)", group=GRP,
+                positive=True)
+options.declare(P + "tank_length", float, -1.0, "tank length [m] (not given: 8a)", group=GRP,
+                positive=True)
+options.declare(P + "tank_height", float, -1.0, "tank wall height [m] (not given: 4a)", group=GRP,
+                positive=True)
+options.declare(P + "width", float, -1.0, "tank width along y [m] (not given: a)", group=GRP,
+                positive=True)
+options.declare(P + "column_width", float, -1.0, "column width along y [m] (not given: "
+                "the tank's, a quasi-2D flow)", group=GRP, positive=True)
 options.declare(P + "nx", int, 20, "particles along the column length a (times "
                 "-gsph_resolution)", group=GRP, positive=True)
 options.declare(P + "end_time", float, 0.3, "final time [s]", group=GRP, positive=True)

@@ -68,8 +68,8 @@ options.declare(P + "mu", float, 0.01, "viscosity [kg/(m s)]", group=GRP,
                 nonnegative=True)
 options.declare(P + "c0", float, 1000.0, "sound speed [m/s] (-gsph_c0 overrides)",
                 group=GRP, positive=True)
-options.declare(P + "end_time", float, -1.0, "final time [s] (<=0: the last frame, "
-                "t_hit + 15.6 ms)", group=GRP)
+options.declare(P + "end_time", float, -1.0, "final time [s] (not given: the last "
+                "frame, t_hit + 15.6 ms)", group=GRP, positive=True)
 
 G = 9.81
 RHO0 = 1000.0

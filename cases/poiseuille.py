@@ -40,8 +40,8 @@ from gsph.walls import wall_polyline
 P = "gsph_poiseuille_"
 GRP = "case poiseuille"
 options.declare(P + "width", float, 1e-3, "channel width d [m]", group=GRP, positive=True)
-options.declare(P + "length", float, -1.0, "periodic length [m] (<=0: d/2; at least "
-                "twice the kernel support)", group=GRP)
+options.declare(P + "length", float, -1.0, "periodic length [m] (not given: d/2; at "
+                "least twice the kernel support)", group=GRP, positive=True)
 options.declare(P + "ny", int, 20, "particles across the channel (times -gsph_resolution)",
                 group=GRP, positive=True)
 options.declare(P + "force", float, 1e-4, "body force per unit mass F along x [m/s^2]",

@@ -105,8 +105,8 @@ options.declare(P + "nx", int, 48, "particles per wavelength (times -gsph_resolu
                 group=GRP, positive=True)
 options.declare(P + "periods", float, 5.0, "final time in linear periods 2 pi/omega",
                 group=GRP, positive=True)
-options.declare(P + "output_every", float, -1.0, "output interval [s] (<=0: a quarter "
-                "of the linear period)", group=GRP)
+options.declare(P + "output_every", float, -1.0, "output interval [s] (not given: a "
+                "quarter of the linear period)", group=GRP, positive=True)
 options.declare(P + "rho0", float, 1000.0, "water density [kg/m^3]", group=GRP, positive=True)
 options.declare(P + "mu", float, 1e-3, "dynamic viscosity [kg/(m s)]", group=GRP,
                 nonnegative=True)

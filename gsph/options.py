@@ -33,6 +33,11 @@ class Option:
     #: default need not be (-1: "not given", the case's own value)
     positive: bool = False
     nonnegative: bool = False
+    #: the closed interval a value given must lie in (None: unbounded on
+    #: that side), and why, for the message
+    low: float | None = None
+    high: float | None = None
+    why: str = ""
 
 
 _TABLE: dict[str, Option] = {}
@@ -40,10 +45,12 @@ _TABLE: dict[str, Option] = {}
 
 def declare(name: str, type_: type, default: Any, help: str, *,
             choices: Sequence[str] | None = None, group: str = "general",
-            positive: bool = False, nonnegative: bool = False) -> Option:
+            positive: bool = False, nonnegative: bool = False,
+            low: float | None = None, high: float | None = None,
+            why: str = "") -> Option:
     """Declare an option (idempotent for identical redeclarations)."""
     opt = Option(name, type_, default, help, tuple(choices) if choices else None,
-                 group, positive, nonnegative)
+                 group, positive, nonnegative, low, high, why)
     _TABLE[name] = opt
     return opt
 
@@ -89,7 +96,9 @@ declare("gsph_kernel", str, "cubic", "kernel: cubic spline (18), tensor-product 
         "cubic (19), Wendland C2", choices=("cubic", "cubic_tensor", "wendland2"),
         group=G)
 declare("gsph_hdx", float, 1.3, "smoothing length h over particle spacing",
-        group=G, positive=True)
+        group=G, positive=True, low=1.0, high=4.0,
+        why="below 1 the support 2h holds too few neighbours for linear shape "
+            "functions and the shift's weights; above 4 hundreds in 2D")
 declare("gsph_shape", str, "mls", "shape functions: SPH (1), Shepard, linear MLS "
         "(14)-(15)", choices=("sph", "shepard", "mls"), group=G)
 declare("gsph_weight", str, "rkpm", "MLS weights: rkpm = W*V (11), mls = W (12)",
@@ -97,7 +106,7 @@ declare("gsph_weight", str, "rkpm", "MLS weights: rkpm = W*V (11), mls = W (12)"
 declare("gsph_mls_cond_max", float, 20.0, "per-point fallback to Shepard when the "
         "1-norm condition number of the moment matrix, isotropically scaled "
         "(1 on a full lattice, 5-8 at the corners of a block), exceeds this",
-        group=G, positive=True)
+        group=G, positive=True, low=1.0, why="a condition number is at least 1")
 declare("gsph_mls_grad_max", float, 2.0, "per-point fallback to Shepard when "
         "the largest |grad N_j| h of the linear MLS functions exceeds this (the "
         "gradients amplify where the neighbours cluster or line up)", group=G,
@@ -140,7 +149,8 @@ declare("gsph_mass_iterations", int, 2, "iterated consistent mass: the "
         group=G, positive=True)
 declare("gsph_lumped_min", float, 0.0, "lumped mass: bound the row-sum "
         "masses (56) below by this fraction of the physical masses in a = f/M_L "
-        "(0: no bound)", group=G, nonnegative=True)
+        "(0: no bound)", group=G, nonnegative=True, low=0.0, high=1.0,
+        why="a fraction of the physical masses")
 declare("gsph_move", str, "interpolated", "particle motion: interpolated "
         "velocity (75)-(76), nodal parameters, or XSPH (84)",
         choices=("interpolated", "nodal", "xsph"), group=G)
@@ -161,13 +171,15 @@ declare("gsph_shift", float, 4.0, "particle shifting: A of the Fickian shift "
 declare("gsph_shift_surface", float, 0.75, "free-surface detection of the shift: "
         "a particle with div r / dim below this is at the surface; it and its "
         "neighbours keep only the shift's anti-clustering part", group=G,
-        nonnegative=True)
+        nonnegative=True, low=0.0, high=1.0,
+        why="div r / dim is 1 in the bulk; above 1 every particle is at the surface")
 declare("gsph_shift_close", float, 0.2, "R of the shift's tensile term "
         "1 + R (W_ij/W(dx))^4 (Sun et al. 2017) and of its anti-clustering part "
         "R ((W_ij/W(dx/2))^4 - 1) for neighbours closer than dx/2, the only part "
         "that acts near a free surface", group=G, nonnegative=True)
 declare("gsph_xsph_eps", float, 0.5, "XSPH epsilon in (84)", group=G,
-        nonnegative=True)
+        nonnegative=True, low=0.0, high=1.0,
+        why="the weight of the neighbours' mean velocity")
 
 G = "fluid"
 declare("gsph_gamma", float, 7.0, "Tait exponent gamma (64)", group=G, positive=True)
@@ -189,7 +201,8 @@ declare("gsph_background_pressure", float, -1.0, "background pressure p_b in Pa 
 
 G = "walls"
 declare("gsph_wall_spacing_ratio", float, 1.0 / 3.0, "wall particle spacing over "
-        "fluid spacing (paper: 1/3)", group=G, positive=True)
+        "fluid spacing (paper: 1/3)", group=G, positive=True, high=1.0,
+        why="walls coarser than the fluid let particles through")
 declare("gsph_wall_r0", float, 0.7, "Lennard-Jones cut-off r0 over h (113); "
         "paper: 0.7", group=G, positive=True)
 declare("gsph_wall_strength", float, -1.0, "Lennard-Jones constant A of (113) in "
@@ -238,7 +251,8 @@ declare("gsph_debug", bool, False, "check after every step that no particle "
         "at the end)", group=G)
 declare("gsph_mpi_imbalance", float, 1.1, "under mpiexec: recompute the slab "
         "cuts from the particle counts when a rank holds more than this times "
-        "the mean number of fluid particles", group=G, positive=True)
+        "the mean number of fluid particles", group=G, positive=True, low=1.0,
+        why="the largest count is at least the mean")
 
 
 def _parse_bool(raw: str) -> bool:
@@ -284,7 +298,31 @@ def get(name: str, options: PETSc.Options | None = None) -> Any:
             raise OptionError(f"-{name} {value!r}: must be > 0")
         if given and opt.nonnegative and value < 0:
             raise OptionError(f"-{name} {value!r}: must be >= 0")
+        if given and not _in_range(opt, value):
+            raise OptionError(f"-{name} {value!r}: must be in {_range_text(opt)}"
+                              + (f" ({opt.why})" if opt.why else ""))
     return value
+
+
+def _in_range(opt: Option, value: float) -> bool:
+    return ((opt.low is None or value >= opt.low)
+            and (opt.high is None or value <= opt.high))
+
+
+def _range_text(opt: Option) -> str:
+    lo = "-inf" if opt.low is None else f"{opt.low:g}"
+    hi = "inf" if opt.high is None else f"{opt.high:g}"
+    return f"[{lo}, {hi}]"
+
+
+def check_given(options: PETSc.Options | None = None) -> None:
+    """Validate every declared option the database holds, also those that
+    the run does not read (another case's parameters): a bad value is bad
+    input wherever it is."""
+    db = options if options is not None else PETSc.Options()
+    for name in sorted(db.getAll()):
+        if name in _TABLE:
+            get(name, db)
 
 
 def read(names: Sequence[str] | None = None) -> dict[str, Any]:
@@ -353,6 +391,8 @@ def print_help(file=None) -> None:
             line = f"  -{o.name} <{default}> ({o.type.__name__})"
             if o.choices:
                 line += " choices: " + "|".join(o.choices)
+            if o.low is not None or o.high is not None:
+                line += " range: " + _range_text(o)
             print(line, file=f)
             print(f"        {o.help}", file=f)
     print("\n  solvers: -mass_ksp_* / -mass_pc_* (consistent mass solve), "

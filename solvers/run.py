@@ -61,6 +61,7 @@ def _run(argv, db, unknown: list[str]) -> int:
         used = restart.run_options(db)
         opts = options.read([k for k in options.table()
                              if not any(k.startswith(f"gsph_{c}_") for c in cases.CASES)])
+        options.check_given(db)         # other cases' options too
         module = cases.load(opts["case"])
         # before the set-up allocates anything; the CFL limit after it,
         # since a case may choose the scheme (options.paper_case_defaults)
