@@ -43,7 +43,7 @@ def _run(argv, db, unknown: list[str]) -> int:
     from petsc4py import PETSc
 
     import cases
-    from gsph import options, output, restart
+    from gsph import options, output, petsc_checks, restart
     from gsph.mass import MassSolveError
     from gsph.simulation import RunInterrupted, Simulation, SimulationDiverged
     from solvers import limits
@@ -62,6 +62,7 @@ def _run(argv, db, unknown: list[str]) -> int:
         opts = options.read([k for k in options.table()
                              if not any(k.startswith(f"gsph_{c}_") for c in cases.CASES)])
         options.check_given(db)         # other cases' options too
+        petsc_checks.check_types(db)    # before any KSP, PC or TS is built
         module = cases.load(opts["case"])
         # before the set-up allocates anything; the CFL limit after it,
         # since a case may choose the scheme (options.paper_case_defaults)
@@ -97,14 +98,18 @@ def _run(argv, db, unknown: list[str]) -> int:
     try:
         sim = Simulation(case, opts, output_dir=out_dir, restart_from=rdata,
                          options_used=used)
-    except MassSolveError as exc:
-        print(f"gsph: set-up failed: {exc}", file=_stderr())
-        return 3
+    except (MassSolveError, PETSc.Error) as exc:
+        bad = isinstance(exc, PETSc.Error) and petsc_checks.is_bad_input(exc)
+        text = petsc_checks.describe(exc) if isinstance(exc, PETSc.Error) else str(exc)
+        if not bad:
+            print(f"gsph: set-up failed: {text}", file=_stderr())
+            return 3
+        print(f"gsph: error: a solver option: {text}", file=_stderr())
+        _remove_if_empty(out_dir, created, rank)
+        return 2
     except (options.OptionError, ValueError) as exc:     # inconsistent set-up
         print(f"gsph: error: {exc}", file=_stderr())
-        PETSc.COMM_WORLD.barrier()
-        if rank == 0 and created and not os.listdir(out_dir):   # leave nothing behind
-            os.rmdir(out_dir)
+        _remove_if_empty(out_dir, created, rank)
         return 2
     if rank == 0:
         start = (f"restart from {rdata.path} (step {rdata.step}, t = {rdata.time:.6g} s)"
@@ -121,9 +126,11 @@ def _run(argv, db, unknown: list[str]) -> int:
               f"{exc.path}; continue with: gsph -gsph_restart {exc.path}",
               file=_stderr())
         return 128 + exc.signum
-    except (SimulationDiverged, MassSolveError) as exc:
+    except (SimulationDiverged, MassSolveError, PETSc.Error) as exc:
         step = getattr(exc, "step", sim.step_count)
         t = sim.ts.getTime() if sim.ts is not None else 0.0
+        if isinstance(exc, PETSc.Error):        # a KSP or TS failing in the run
+            exc = petsc_checks.describe(exc)
         path = os.path.join(out_dir, f"failed_{step:06d}.h5")
         try:
             sim.frames.write_state(path, failed=str(exc))
@@ -149,6 +156,15 @@ def _run(argv, db, unknown: list[str]) -> int:
               f"particles_*.h5, summary.json, last_frame.png)")
     sim.destroy()
     return 0
+
+
+def _remove_if_empty(out_dir: str, created: bool, rank: int) -> None:
+    """Bad input leaves nothing behind: the output directory this run
+    created goes again while empty (after every rank is done with it)."""
+    from petsc4py import PETSc
+    PETSc.COMM_WORLD.barrier()
+    if rank == 0 and created and not os.listdir(out_dir):
+        os.rmdir(out_dir)
 
 
 class _Null:
