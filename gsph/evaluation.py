@@ -90,6 +90,8 @@ class Evaluator:
 
     def evaluate(self, nodes, t: float) -> Evaluation:
         cfg, b = self.cfg, self.boundary
+        if self.opts.get("fault_rank", -1) >= 0:
+            _planted_fault(self.opts["fault_rank"])
         n, nr = nodes.n, nodes.n_own
         self._release_last()
         self.walls.at(t)
@@ -251,6 +253,14 @@ class Evaluator:
         added = self.regularisation.rates(terms, vhat[:nr])
         vmove, drho, _ = _added(added, vmove[:nr], drho[:nr], None)
         return vmove, drho
+
+
+def _planted_fault(rank: int) -> None:
+    """-gsph_fault_rank: the error of the failure path's test, raised on
+    that rank only, while the others go on to their next collective."""
+    from petsc4py import PETSc
+    if PETSc.COMM_WORLD.getRank() == rank:
+        raise RuntimeError(f"planted fault on rank {rank} (-gsph_fault_rank)")
 
 
 def _boundary_share(q, nr: int, n: int) -> float:

@@ -249,6 +249,11 @@ declare("gsph_dt_min", float, 1e-12, "stop when the adaptive dt falls below this
 declare("gsph_debug", bool, False, "check after every step that no particle "
         "was lost or duplicated (global count, ids, total mass; always checked "
         "at the end)", group=G)
+declare("gsph_traceback", bool, False, "on an internal error (an exception "
+        "nothing else handles) print the Python traceback before its one line",
+        group=G)
+declare("gsph_fault_rank", int, -1, "the failure path's test: raise an error "
+        "inside the first evaluation on this rank (-1: never)", group=G)
 declare("gsph_mpi_imbalance", float, 1.1, "under mpiexec: recompute the slab "
         "cuts from the particle counts when a rank holds more than this times "
         "the mean number of fluid particles", group=G, positive=True, low=1.0,

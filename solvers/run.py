@@ -8,8 +8,10 @@ Options come from the PETSc options database only (see ``gsph -help``).
 
 Exit status: 0 success, 2 bad input (one line naming the option, nothing
 written), 3 the run diverged or a solver failed (the state that failed is
-written to ``failed_<step>.h5``; earlier outputs are kept), 128 + signal
-number after SIGINT/SIGTERM (``checkpoint.h5`` written first).
+written to ``failed_<step>.h5``; earlier outputs are kept), or an internal
+error (one line naming the rank and the exception; under mpiexec every rank
+is ended by ``MPI_Abort``), 128 + signal number after SIGINT/SIGTERM
+(``checkpoint.h5`` written first).
 """
 from __future__ import annotations
 
@@ -34,9 +36,41 @@ def main(argv: list[str] | None = None) -> int:
     unknown: list[str] = []
     try:
         return _run(argv, db, unknown)
+    except Exception as exc:      # noqa: BLE001 - a bug: one line, every rank ends
+        return internal_error(exc, db)
     finally:        # misspelled options, at the end of every run (-options_left style)
         for msg in unknown:
             print(f"gsph: warning: {msg}", file=_stderr())
+
+
+def internal_error(exc: BaseException, db) -> int:
+    """An exception nothing else caught, on this rank: one line naming the
+    rank, the exception and where it was raised (the traceback too with
+    -gsph_traceback), exit status 3; under mpiexec ``MPI_Abort`` ends every
+    rank, which would otherwise wait in their next collective."""
+    import traceback
+
+    from petsc4py import PETSc
+
+    from gsph import options
+    comm = PETSc.COMM_WORLD
+    rank, size = comm.getRank(), comm.getSize()
+    frames = traceback.extract_tb(exc.__traceback__)
+    where = (f" (at {os.path.basename(frames[-1].filename)}:{frames[-1].lineno})"
+             if frames else "")
+    cause = " ".join(str(exc).split()) or "no message"
+    try:
+        full = options.get("gsph_traceback", db)
+    except options.OptionError:
+        full = False
+    if full:
+        traceback.print_exception(exc, file=sys.stderr)
+    print(f"gsph: rank {rank} of {size}: internal error: {type(exc).__name__}: "
+          f"{cause}{where}", file=sys.stderr, flush=True)
+    if size > 1:
+        sys.stdout.flush()
+        comm.tompi4py().Abort(3)
+    return 3
 
 
 def _run(argv, db, unknown: list[str]) -> int:
