@@ -1,8 +1,14 @@
 """The stabilisers of linear MLS: the switch's two measures, the delta-SPH
 density diffusion, the particle shift, the lumped-mass bound and the wall
 force with boundary nodes; each against an identity that holds to
-round-off or a property a wrong sign or a lost term breaks."""
+round-off or a property a wrong sign or a lost term breaks.  Every term
+of the delta-SPH diffusion, the shift and its transport terms, the bulk
+viscosity and the lumped-mass floor also against a plain double loop of
+its formula on a jittered block with free surfaces, to 1e-12, where 2 % on
+any coefficient fails."""
 import numpy as np
+
+from conftest import make_sim
 
 from gsph import diffusion, forces, shifting
 from gsph.kernels import KERNELS
@@ -188,3 +194,229 @@ def test_wall_force_reaches_the_fluid_whole_with_boundary_nodes():
     forces.distribute(sf.indptr, sf.indices, sf.N, Fb, f, len(x))
     assert not f[len(x):].any()
     np.testing.assert_allclose(f[:len(x)].sum(0), Fb.sum(0), rtol=1e-13)
+
+
+# ------------------------------------ every term against a plain double loop
+# The stabilisers' sums written out again from their docstrings (gsph/diffusion.py,
+# gsph/shifting.py, (60), gsph/evaluation.py's guarded) over every pair of a
+# jittered block, whose four sides are free surfaces: the library's terms agree
+# to round-off, and each coefficient changed by 2 % in the plain loop misses them
+# by far more than that, so the test pins every one.
+TOL = 1e-12
+FACTORS = ("delta", "two", "hydro", "G", "A", "R", "close", "power", "half_trace",
+           "surface")
+
+
+def cubic_w(dx, dy, h):
+    """The cubic spline (18) and its gradient at x - x_j = (dx, dy)."""
+    r = np.hypot(dx, dy)
+    q, sig = r / h, 10.0 / (7.0 * np.pi * h * h)
+    if q >= 2.0:
+        return 0.0, 0.0, 0.0
+    if q < 1.0:
+        w, dq = sig * (1 - 1.5 * q * q + 0.75 * q ** 3), sig * (-3 * q + 2.25 * q * q)
+    else:
+        w, dq = sig * 0.25 * (2 - q) ** 3, -sig * 0.75 * (2 - q) ** 2
+    return (w, dq / h * dx / r, dq / h * dy / r) if r > 0 else (w, 0.0, 0.0)
+
+
+def reference(x, vol, rho, v, slope, g, sf, c0, delta, A, R, surface, f=None):
+    """D, u_s, the transport terms, from the formulas; ``f`` scales one
+    coefficient (name -> factor) for the sensitivity check."""
+    f = dict.fromkeys(FACTORS, 1.0) | (f or {})
+    n, h = len(x), H
+    pairs = [[j for j in range(n) if j != i and np.hypot(*(x[j] - x[i])) < 2 * h]
+             for i in range(n)]
+    rows = [(sf.indices[sf.indptr[i]:sf.indptr[i + 1]], slice(sf.indptr[i], sf.indptr[i + 1]))
+            for i in range(n)]
+
+    def drh(i, j):
+        return f["hydro"] * 0.5 * (slope[i] + slope[j]) * (g @ (x[j] - x[i]))
+
+    G = np.zeros((n, 2))
+    L = np.zeros((n, 2, 2))
+    vhat = np.zeros((n, 2))
+    for i, (cols, s) in enumerate(rows):
+        for j, nx_, ny_, nj in zip(cols, sf.dNx[s], sf.dNy[s], sf.N[s]):
+            G[i] += (rho[j] - rho[i] - drh(i, j)) * np.array([nx_, ny_])
+            L[i] += np.outer(v[j], [nx_, ny_])
+            vhat[i] += nj * v[j]
+    D = np.zeros(n)
+    gC, gclose, lam = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(n)
+    w_dx = cubic_w(DX, 0.0, h)[0]
+    w_close = cubic_w(f["close"] * 0.5 * DX, 0.0, h)[0]
+    p = 4.0 * f["power"]
+    for i in range(n):
+        for j in pairs[i]:
+            d = x[j] - x[i]
+            w, wx, wy = cubic_w(-d[0], -d[1], h)
+            gw = np.array([wx, wy])
+            psi = f["two"] * 2.0 * (rho[j] - rho[i] - drh(i, j)) * d / (d @ d) \
+                - f["G"] * (G[i] + G[j])
+            D[i] += psi @ gw * vol[j]
+            gC[i] += vol[j] * (1.0 + f["R"] * R * (w / w_dx) ** p) * gw
+            if w > w_close:
+                gclose[i] += vol[j] * f["R"] * R * ((w / w_close) ** p - 1.0) * gw
+            lam[i] += f["half_trace"] * 0.5 * vol[j] * (d @ gw)
+    D *= f["delta"] * delta * h * c0
+    U = np.hypot(vhat[:, 0], vhat[:, 1]).max()
+    us = np.zeros((n, 2))
+    clipped = np.zeros(n, bool)
+    for i in range(n):
+        near = any(lam[j] < f["surface"] * surface for j in [i, *pairs[i]])
+        u = -f["A"] * A * h * U * (gclose[i] if near else gC[i])
+        clipped[i] = np.hypot(*u) > U
+        us[i] = u * U / np.hypot(*u) if clipped[i] else u
+    grad_rho = G + slope[:, None] * g[None, :]
+    return dict(drho=D + (grad_rho * us).sum(1), us=us,
+                acc=np.einsum("iab,ib->ia", L, us), D=D, lam=lam, clipped=clipped,
+                close=np.abs(gclose).sum(1) > 0)
+
+
+def library(x, vol, rho, v, slope_on, g, c0, delta, A, R, surface):
+    """The same terms by gsph.regularisation's own path (three-pass
+    gradients, terms, rates), its parts given as the run gives them."""
+    from types import SimpleNamespace as NS
+
+    from gsph import fluid
+    from gsph.regularisation import Regularisation
+    n = len(x)
+    kappa = fluid.tait_kappa(1000.0, c0, 7.0)
+    cfg = NS(h=H, dim=2, gamma=7.0, kernel_id=KID, c0=c0, cutoff=2 * H)
+    opts = {"delta": delta, "delta_hydrostatic": slope_on, "shift": A,
+            "shift_surface": surface, "shift_close": R, "hdx": H / DX}
+    approx = NS(periodic=None, with_boundary_nodes=lambda xx, vv, b: (xx, vv))
+    reg = Regularisation(cfg, opts, approx, NS(n=0), g, lambda val, op: val)
+    nodes = NS(rho=rho, rho0=np.full(n, 1000.0), kappa=np.full(n, kappa), mass=vol * rho,
+               n=n, n_own=n)
+    sf = mls(x, vol)
+    slope = reg.slopes(nodes)
+    G, L = reg.gradients(sf, x, nodes, v, slope)
+    terms = reg.terms(sf, x, nodes, None, slope, G, L)
+    us, drho, acc = reg.rates(terms, v_hat(sf, v))
+    lam = shifting.concentration_gradient(sf, x, vol, n, H, KID, (0.0, 0.0), DX, R)[2]
+    return dict(us=us, drho=drho, acc=acc, D=terms.drho, lam=lam), sf, slope
+
+
+def v_hat(sf, v):
+    return np.array([sf.N[sf.indptr[i]:sf.indptr[i + 1]] @ v[sf.indices[sf.indptr[i]:
+                                                                       sf.indptr[i + 1]]]
+                     for i in range(len(sf.indptr) - 1)])
+
+
+def rel(a, b):
+    return np.abs(a - b).max() / np.abs(b).max()
+
+
+def stabiliser_state(seed=5):
+    from gsph import fluid
+    x, vol = block(10, 9, jitter=0.3, seed=seed)
+    # a pair closer than dx/2 at the left surface: the anti-clustering part
+    x[4 * 10 + 1] = x[4 * 10] + [0.35 * DX, 0.05 * DX]
+    rng = np.random.default_rng(seed)
+    g = np.array([0.0, -9.81])
+    c0 = 20.0
+    kappa = fluid.tait_kappa(1000.0, c0, 7.0)
+    rho = fluid.hydrostatic_density(x[:, 1], 1.0, 1000.0, kappa, 7.0, 9.81) \
+        + rng.normal(0.0, 1.5, len(x))
+    v = np.column_stack([0.4 * x[:, 0] - 0.2 * x[:, 1], 0.1 * x[:, 0] * x[:, 1]]) \
+        + rng.normal(0.0, 0.05, x.shape)
+    return x, vol, rho, v, g, c0
+
+
+def test_stabiliser_terms_match_the_plain_loops():
+    """delta h c0 sum psi . grad W V (with the hydrostatic part and the
+    renormalising G), the shift u_s = -A h U grad C with its tensile and
+    anti-clustering parts, the surface rows, the bound |u_s| <= U and the
+    ALE transport terms grad rho . u_s and (grad v) u_s: to 1e-12."""
+    x, vol, rho, v, g, c0 = stabiliser_state()
+    delta, A, R, surface = 0.1, 4.0, 0.2, 0.75
+    lib, sf, slope = library(x, vol, rho, v, True, g, c0, delta, A, R, surface)
+    ref = reference(x, vol, rho, v, slope, g, sf, c0, delta, A, R, surface)
+    assert slope.min() > 0
+    # the state exercises every branch: surface rows, clipped and free shifts
+    assert 0 < (ref["lam"] < surface).sum() < len(x) // 2
+    assert 0 < ref["clipped"].sum() < len(x)
+    assert ref["close"].sum() >= 2
+    for k in ("D", "us", "drho", "acc", "lam"):
+        assert rel(lib[k], ref[k]) < TOL, (k, rel(lib[k], ref[k]))
+
+
+def test_each_stabiliser_coefficient_is_pinned():
+    """Each coefficient of the plain loops changed by 2 % misses the
+    library's terms by far more than the tolerance (the surface threshold,
+    a comparison, by 10 %: it acts only on the rows it moves across)."""
+    x, vol, rho, v, g, c0 = stabiliser_state()
+    lib, sf, slope = library(x, vol, rho, v, True, g, c0, 0.1, 4.0, 0.2, 0.75)
+    for name in FACTORS:
+        ref = reference(x, vol, rho, v, slope, g, sf, c0, 0.1, 4.0, 0.2, 0.75,
+                        {name: 1.02 if name != "surface" else 1.1})
+        worst = max(rel(lib[k], ref[k]) for k in ("D", "us", "drho", "acc", "lam"))
+        assert worst > 1e3 * TOL, (name, worst)
+
+
+# ------------------- bulk viscosity and the lumped-mass floor in a real evaluation
+def column_evaluation(seed=7, **opts):
+    """One evaluation of a jittered dam-break column (free top and side,
+    nx 8, three-pass path: grad N stored) at a random velocity field: the
+    forces, row sums, accelerations, shape functions and constants."""
+    sim = make_sim("dam_break", gsph_dam_break_nx=8, gsph_fused=0, gsph_delta=0,
+                   gsph_shift=0, gsph_shape="mls", **opts)
+    try:
+        x, v, rho = (np.array(a) for a in sim.unpack(sim.Y))
+        rng = np.random.default_rng(seed)
+        dx = sim.cfg.h / 1.3
+        x += 0.2 * dx * rng.uniform(-1, 1, x.shape)
+        v = rng.normal(0.0, 0.5, v.shape)
+        rho = rho * (1.0 + 1e-3 * rng.normal(size=rho.shape))
+        ev = sim.evaluate(x, v, rho, 0.0)
+        return dict(f=np.array(ev.force), acc=np.array(ev.acceleration),
+                    lumped=np.array(ev.lumped_mass), sf=ev.shape_particles, v=v,
+                    rho=rho, mass=np.array(sim.mass), c0=sim.cfg.c0, h=sim.cfg.h)
+    finally:
+        sim.destroy()
+
+
+def bulk_force(e, alpha):
+    """The bulk stress zeta div(v) I, zeta = alpha rho c0 h, at each nodal
+    quadrature point q (weight V_q = m_q/rho_q), in f_i -= sigma grad N_i(x_q) V_q."""
+    sf, v = e["sf"], e["v"]
+    f = np.zeros_like(v)
+    for q in range(len(v)):
+        s = slice(sf.indptr[q], sf.indptr[q + 1])
+        cols, gx, gy = sf.indices[s], sf.dNx[s], sf.dNy[s]
+        div = (v[cols, 0] * gx + v[cols, 1] * gy).sum()
+        zeta = alpha * e["rho"][q] * e["c0"] * e["h"]
+        f[cols, 0] -= zeta * div * gx * e["mass"][q] / e["rho"][q]
+        f[cols, 1] -= zeta * div * gy * e["mass"][q] / e["rho"][q]
+    return f
+
+
+def test_bulk_viscosity_is_zeta_div_v_in_the_stress():
+    """-gsph_bulk_viscosity alpha adds exactly the bulk stress's force to
+    (67), and a = f/M_L takes it whole; 2 % on zeta misses by far."""
+    alpha = 0.5
+    e0, e1 = column_evaluation(), column_evaluation(gsph_bulk_viscosity=alpha)
+    df = e1["f"] - e0["f"]
+    ref = bulk_force(e1, alpha)
+    assert rel(df, ref) < TOL, rel(df, ref)
+    assert rel(e1["acc"] - e0["acc"], ref / e1["lumped"][:, None]) < TOL
+    assert rel(df, bulk_force(e1, 1.02 * alpha)) > 1e3 * TOL
+
+
+def test_lumped_floor_bounds_the_row_sums_in_the_acceleration():
+    """-gsph_lumped_min b: a = f / max(M_L, b m) row by row (some rows
+    bounded, the others as before); 2 % on b misses by far."""
+    e0 = column_evaluation()
+    ratio = e0["lumped"] / e0["mass"]
+    b = float(np.quantile(ratio, 0.3))
+    assert 0 < b < 1
+    e = column_evaluation(gsph_lumped_min=b)
+    bounded = e["lumped"] < b * e["mass"]
+    assert 0 < bounded.sum() < len(bounded)
+    np.testing.assert_array_equal(e["lumped"], e0["lumped"])     # the row sums stay
+    ref = e["f"] / np.maximum(e["lumped"], b * e["mass"])[:, None]
+    assert rel(e["acc"], ref) < TOL
+    np.testing.assert_allclose(e["acc"][~bounded], e0["acc"][~bounded], rtol=1e-13)
+    off = e["f"] / np.maximum(e["lumped"], 1.02 * b * e["mass"])[:, None]
+    assert rel(e["acc"], off) > 1e3 * TOL
