@@ -24,6 +24,23 @@ class SimulationDiverged(RuntimeError):
         self.time = time
 
 
+class NonFiniteState(FloatingPointError):
+    """An evaluation was handed NaN or Inf (a stage of the step blew up
+    before the step's own check could see it); the stepper reports it as
+    :class:`SimulationDiverged`."""
+
+
+def check_finite(x, v, rho) -> None:
+    """:class:`NonFiniteState` naming the first rows, unless every
+    position, velocity parameter and density is finite."""
+    if np.isfinite(x).all() and np.isfinite(v).all() and np.isfinite(rho).all():
+        return
+    bad = ~(np.isfinite(x).all(1) & np.isfinite(v).all(1) & np.isfinite(rho))
+    raise NonFiniteState(f"an evaluation was handed non-finite positions, "
+                         f"velocities or densities in {int(bad.sum())} particles; first "
+                         + worst(bad.astype(float), x, "non-finite"))
+
+
 def state_problem(y, x, v, rho, domain, rho0_p, ids) -> str | None:
     """What is wrong with the state (``y`` the packed state, ``x, v, rho``
     its views), naming the worst particles; None if it is sound."""

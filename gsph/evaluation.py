@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import forces, forces3d
+from .checks import check_finite
 from .monitor import timed
 from .neighbors import neighbor_lists
 from .regularisation import Regularisation, Terms
@@ -92,6 +93,7 @@ class Evaluator:
         cfg, b = self.cfg, self.boundary
         if self.opts.get("fault_rank", -1) >= 0:
             _planted_fault(self.opts["fault_rank"])
+        check_finite(nodes.x, nodes.v, nodes.rho)      # else the searches fail obscurely
         n, nr = nodes.n, nodes.n_own
         self._release_last()
         self.walls.at(t)

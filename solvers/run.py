@@ -27,50 +27,23 @@ def main(argv: list[str] | None = None) -> int:
 
     import cases
     from gsph import options
+    from solvers import ending
 
     cases.declare_all()
     db = PETSc.Options()
     if db.hasName("help") or db.hasName("h"):
         options.print_help()
         return 0
+    ending.start()
     unknown: list[str] = []
     try:
-        return _run(argv, db, unknown)
+        code = _run(argv, db, unknown)
+        return code if code == 0 else ending.finish(code)
     except Exception as exc:      # noqa: BLE001 - a bug: one line, every rank ends
-        return internal_error(exc, db)
+        return ending.internal_error(exc, db)
     finally:        # misspelled options, at the end of every run (-options_left style)
         for msg in unknown:
             print(f"gsph: warning: {msg}", file=_stderr())
-
-
-def internal_error(exc: BaseException, db) -> int:
-    """An exception nothing else caught, on this rank: one line naming the
-    rank, the exception and where it was raised (the traceback too with
-    -gsph_traceback), exit status 3; under mpiexec ``MPI_Abort`` ends every
-    rank, which would otherwise wait in their next collective."""
-    import traceback
-
-    from petsc4py import PETSc
-
-    from gsph import options
-    comm = PETSc.COMM_WORLD
-    rank, size = comm.getRank(), comm.getSize()
-    frames = traceback.extract_tb(exc.__traceback__)
-    where = (f" (at {os.path.basename(frames[-1].filename)}:{frames[-1].lineno})"
-             if frames else "")
-    cause = " ".join(str(exc).split()) or "no message"
-    try:
-        full = options.get("gsph_traceback", db)
-    except options.OptionError:
-        full = False
-    if full:
-        traceback.print_exception(exc, file=sys.stderr)
-    print(f"gsph: rank {rank} of {size}: internal error: {type(exc).__name__}: "
-          f"{cause}{where}", file=sys.stderr, flush=True)
-    if size > 1:
-        sys.stdout.flush()
-        comm.tompi4py().Abort(3)
-    return 3
 
 
 def _run(argv, db, unknown: list[str]) -> int:
@@ -78,9 +51,11 @@ def _run(argv, db, unknown: list[str]) -> int:
 
     import cases
     from gsph import options, output, petsc_checks, restart
+    from gsph.checks import NonFiniteState
     from gsph.mass import MassSolveError
     from gsph.simulation import RunInterrupted, Simulation, SimulationDiverged
     from solvers import limits
+    from solvers.ending import report, together
 
     try:
         rdata = None
@@ -123,7 +98,7 @@ def _run(argv, db, unknown: list[str]) -> int:
         PETSc.COMM_WORLD.barrier()        # every rank looked before any creates
         prepare_dir(out_dir)
     except (options.OptionError, ValueError) as exc:
-        print(f"gsph: error: {exc}", file=_stderr())
+        report(f"gsph: error: {exc}")
         return 2
     rank = PETSc.COMM_WORLD.getRank()
     unknown.extend(options.unknown_options())
@@ -132,17 +107,17 @@ def _run(argv, db, unknown: list[str]) -> int:
     try:
         sim = Simulation(case, opts, output_dir=out_dir, restart_from=rdata,
                          options_used=used)
-    except (MassSolveError, PETSc.Error) as exc:
+    except (MassSolveError, PETSc.Error, NonFiniteState) as exc:
         bad = isinstance(exc, PETSc.Error) and petsc_checks.is_bad_input(exc)
         text = petsc_checks.describe(exc) if isinstance(exc, PETSc.Error) else str(exc)
         if not bad:
-            print(f"gsph: set-up failed: {text}", file=_stderr())
+            report(f"gsph: set-up failed: {text}")
             return 3
-        print(f"gsph: error: a solver option: {text}", file=_stderr())
+        report(f"gsph: error: a solver option: {text}")
         _remove_if_empty(out_dir, created, rank)
         return 2
     except (options.OptionError, ValueError) as exc:     # inconsistent set-up
-        print(f"gsph: error: {exc}", file=_stderr())
+        report(f"gsph: error: {exc}")
         _remove_if_empty(out_dir, created, rank)
         return 2
     if rank == 0:
@@ -156,23 +131,22 @@ def _run(argv, db, unknown: list[str]) -> int:
     try:
         summary = sim.run()
     except RunInterrupted as exc:
-        print(f"gsph: {exc} at step {exc.step}, t = {exc.time:.6g} s; checkpoint "
-              f"{exc.path}; continue with: gsph -gsph_restart {exc.path}",
-              file=_stderr())
+        report(f"gsph: {exc} at step {exc.step}, t = {exc.time:.6g} s; checkpoint "
+               f"{exc.path}; continue with: gsph -gsph_restart {exc.path}")
         return 128 + exc.signum
-    except (SimulationDiverged, MassSolveError, PETSc.Error) as exc:
+    except (SimulationDiverged, MassSolveError, PETSc.Error, NonFiniteState) as exc:
         step = getattr(exc, "step", sim.step_count)
         t = sim.ts.getTime() if sim.ts is not None else 0.0
         if isinstance(exc, PETSc.Error):        # a KSP or TS failing in the run
             exc = petsc_checks.describe(exc)
+        together(3)         # the failed state's file is written by every rank
         path = os.path.join(out_dir, f"failed_{step:06d}.h5")
         try:
             sim.frames.write_state(path, failed=str(exc))
         except Exception as wexc:  # noqa: BLE001 - report and keep going
             path = f"(could not write the failed state: {wexc})"
-        print(f"gsph: run stopped at step {step}, t = {t:.6g} s: {exc}\n"
-              f"gsph: failed state: {path}; earlier outputs in {out_dir} are "
-              f"intact", file=_stderr())
+        report(f"gsph: run stopped at step {step}, t = {t:.6g} s: {exc}")
+        report(f"gsph: failed state: {path}; earlier outputs in {out_dir} are intact")
         return 3
     summary["output_dir"] = os.path.abspath(out_dir)
     summary["command"] = " ".join(["gsph"] + argv[1:])
@@ -196,6 +170,9 @@ def _remove_if_empty(out_dir: str, created: bool, rank: int) -> None:
     """Bad input leaves nothing behind: the output directory this run
     created goes again while empty (after every rank is done with it)."""
     from petsc4py import PETSc
+
+    from solvers.ending import together
+    together(2)         # every rank failed, or this one ends them all
     PETSc.COMM_WORLD.barrier()
     if rank == 0 and created and not os.listdir(out_dir):
         os.rmdir(out_dir)

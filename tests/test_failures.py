@@ -215,20 +215,25 @@ def test_bad_restart_file_on_two_ranks(frame, tmp_path):
                 tmp_path / "o", *QUIET, check=False, timeout=30)
     assert p.returncode == 2 and needle in p.stderr, p.stderr
     assert "Traceback" not in p.stderr and not (tmp_path / "o").exists()
+    # both ranks failed alike: a clean exit, no rank ended the others
+    assert "MPI_ABORT" not in p.stderr and "went on" not in p.stderr
 
 
 # ------------------------------------------------------ a rank's failure
-def test_an_exception_on_one_rank_ends_every_rank(tmp_path):
-    """-gsph_fault_rank 1 raises inside rank 1's first evaluation while rank
-    0 goes on into a collective: MPI_Abort ends both (the timeout guards
-    against the hang), one line names the rank and the cause."""
-    p = run_mpi(2, *TINY, "-gsph_fault_rank", "1", "-gsph_output_dir", tmp_path / "o",
-                *QUIET, check=False, timeout=30)
+@pytest.mark.parametrize("rank", [0, 1])
+def test_an_exception_on_one_rank_ends_every_rank(tmp_path, rank):
+    """-gsph_fault_rank raises inside that rank's first evaluation while the
+    other goes on into a collective: after solvers/ending.py's grace the
+    failing rank ends both by MPI_Abort (the timeout guards against the
+    hang), one line names the rank and the cause."""
+    p = run_mpi(2, *TINY, "-gsph_fault_rank", str(rank), "-gsph_output_dir",
+                tmp_path / "o", *QUIET, check=False, timeout=30)
     assert p.returncode == 3, p.stderr
     lines = [ln for ln in p.stderr.splitlines() if "internal error" in ln]
     assert len(lines) == 1 and lines[0].startswith(
-        "gsph: rank 1 of 2: internal error: RuntimeError: planted fault on rank 1 "
-        "(-gsph_fault_rank) (at evaluation.py:"), p.stderr
+        f"gsph: rank {rank} of 2: internal error: RuntimeError: planted fault on rank "
+        f"{rank} (-gsph_fault_rank) (at evaluation.py:"), p.stderr
+    assert f"gsph: rank {rank} of 2: the other ranks went on; ending every rank" in p.stderr
     assert "Traceback" not in p.stderr
 
 
