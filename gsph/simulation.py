@@ -68,6 +68,25 @@ class Simulation:
     def __init__(self, case: CaseSetup, opts: dict, output_dir: str | None = None,
                  comm=PETSc.COMM_WORLD, restart_from: restart.RestartData | None = None,
                  options_used: dict[str, str] | None = None):
+        try:
+            self._build(case, opts, output_dir, comm, restart_from, options_used)
+        except BaseException:
+            # a set-up that fails half-way (a bad -gsph_probes found late)
+            # frees the PETSc objects it made: left to the garbage collector
+            # after PETSc's finalize, a KSP with a python PC crashes the exit
+            self._discard_partial()
+            raise
+
+    def _discard_partial(self) -> None:
+        _LIVE.discard(self)
+        stepper = getattr(self, "stepper", None)
+        parts = [getattr(stepper, "ts", None), getattr(self, "consistent", None),
+                 getattr(self, "Y", None), getattr(self, "particles", None)]
+        for part in parts:
+            if part is not None:
+                part.destroy()
+
+    def _build(self, case, opts, output_dir, comm, restart_from, options_used) -> None:
         why = refusal(case, opts, comm.getSize())
         if why is not None:
             raise ValueError(why)
