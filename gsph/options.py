@@ -146,7 +146,9 @@ declare("gsph_mass_solver", str, "iterated", "consistent mass solve: iterated "
 declare("gsph_mass_iterations", int, 2, "iterated consistent mass: the "
         "iteration count k (1 = lumped); rough modes are amplified by at most "
         "k and the acoustic and viscous time-step limits are scaled by 1/k",
-        group=G, positive=True)
+        group=G, positive=True, high=100,
+        why="the time step shrinks as 1/k; a converged solve is -gsph_mass_solver "
+            "factored or assembled")
 declare("gsph_lumped_min", float, 0.0, "lumped mass: bound the row-sum "
         "masses (56) below by this fraction of the physical masses in a = f/M_L "
         "(0: no bound)", group=G, nonnegative=True, low=0.0, high=1.0,
@@ -315,9 +317,11 @@ def _in_range(opt: Option, value: float) -> bool:
 
 
 def _range_text(opt: Option) -> str:
-    lo = "-inf" if opt.low is None else f"{opt.low:g}"
-    hi = "inf" if opt.high is None else f"{opt.high:g}"
-    return f"[{lo}, {hi}]"
+    """``[low, high]``; ``(0, high]`` for a positive option without a low."""
+    lo = (f"[{opt.low:g}" if opt.low is not None else "(0" if opt.positive
+          else "[0" if opt.nonnegative else "(-inf")
+    hi = "inf)" if opt.high is None else f"{opt.high:g}]"
+    return f"{lo}, {hi}"
 
 
 def check_given(options: PETSc.Options | None = None) -> None:

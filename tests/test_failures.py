@@ -52,8 +52,9 @@ def test_a_value_outside_the_declared_range_is_refused(opt, capfd, tmp_path):
     for v in outside:
         if (opt.positive and v <= 0) or (opt.nonnegative and v < 0):
             continue            # the sign's own message (tests/test_errors.py)
+        v = opt.type(v)
         line = refused(("-" + opt.name, repr(v)), capfd, tmp_path)
-        assert f"-{opt.name} {v!r}: must be in [" in line, line
+        assert f"-{opt.name} {v!r}: must be in {options._range_text(opt)}" in line, line
     assert not options._in_range(opt, outside[0])
 
 
@@ -79,6 +80,9 @@ def test_the_range_bounds_are_valid():
     (("-gsph_dam_break_tank_length", "-1"), "-gsph_dam_break_tank_length -1.0: must be > 0"),
     (("-gsph_dam_break_height", "inf"), "-gsph_dam_break_height inf: must be a finite number"),
     (("-gsph_lumped_min", "1.5"), "-gsph_lumped_min 1.5: must be in [0, 1]"),
+    # a billion iterations per mass solve: a hang in all but name
+    (("-gsph_mass", "consistent", "-gsph_mass_iterations", "1000000000"),
+     "-gsph_mass_iterations 1000000000: must be in (0, 100] (the time step"),
     # another case's parameter: a bad value is bad input all the same
     (("-gsph_case", "hydrostatic", "-gsph_dam_break_3d_width", "nan"),
      "-gsph_dam_break_3d_width nan: must be a finite number"),
