@@ -23,7 +23,7 @@ from petsc4py import PETSc
 
 from . import checkpoint, integrator
 from .probes import Probes
-from .checks import NonFiniteState, SimulationDiverged, worst
+from .checks import SimulationDiverged, worst
 from .monitor import Progress, stage, timed
 
 # petsc4py (3.18) wrappers of a TS whose solve raised from a callback
@@ -300,7 +300,8 @@ class Stepper:
             self.failed = True
             err = self.error if self.error is not None else exc
             _FAILED_CALLBACKS.append(err)
-            if isinstance(err, NonFiniteState):
+            from .checks import NonFiniteState
+            if isinstance(err, NonFiniteState):      # the step's own check, in effect
                 raise SimulationDiverged(str(err), r.step_count, ts.getTime()) from None
             raise err from None
         finally:
