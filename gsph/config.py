@@ -8,6 +8,7 @@ before anything is built (the driver turns it into exit status 2).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +41,7 @@ class Config:
 
     @classmethod
     def resolve(cls, case: CaseSetup, opts: dict) -> "Config":
+        check_scales(case, opts)
         kid = KERNELS[opts["kernel"]]
         h = opts["hdx"] * case.dx
         pb = opts["background_pressure"]
@@ -55,6 +57,23 @@ class Config:
                    r0=opts["wall_r0"] * h, wall_A=A if A > 0 else 0.1 * case.c0 ** 2,
                    mass_solver=mass_solver(opts), wall_nodes=mode,
                    wall_nodes_ghosts=opts["wall_nodes_layout"] == "ghosts")
+
+
+def check_scales(case: CaseSetup, opts: dict) -> None:
+    """The scalars the method derives from the options must be finite and
+    positive: a sound speed of 1e300 overflows c0^2 in the Tait constant
+    and the wall strength, one of 1e-300 makes both 0 (NaN densities at the
+    start); a bad input (OptionError, exit 2) naming the options."""
+    from .options import OptionError
+    c0, rho0, gamma = float(case.c0), float(case.rho0), float(opts["gamma"])
+    h = opts["hdx"] * case.dx
+    kappa = rho0 * c0 * c0 / gamma if math.isfinite(c0) else math.inf
+    for what, value in (("the Tait constant rho0 c0^2/gamma", kappa),
+                        ("c0^2", c0 * c0), ("the smoothing length h", h)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise OptionError(f"sound speed c0 {c0:g} m/s (-gsph_c0 or the case's c0), "
+                              f"rho0 {rho0:g} kg/m^3, -gsph_gamma {gamma:g}, h {h:g} m: "
+                              f"{what} is {value:g}; valid: finite and > 0")
 
 
 def mass_solver(opts) -> str | None:

@@ -50,7 +50,9 @@ def _run(argv, db, unknown: list[str]) -> int:
     from petsc4py import PETSc
 
     import cases
-    from gsph import options, output, petsc_checks, restart
+    import numpy as np
+
+    from gsph import config, options, output, petsc_checks, restart
     from gsph.checks import NonFiniteState
     from gsph.mass import MassSolveError
     from gsph.simulation import RunInterrupted, Simulation, SimulationDiverged
@@ -78,7 +80,9 @@ def _run(argv, db, unknown: list[str]) -> int:
         limits.check_memory(module.particle_count(opts), opts,
                             _size_options(db, module, opts), PETSc.COMM_WORLD,
                             getattr(module, "DIMENSION", 2))
-        case = module.setup(opts)
+        with np.errstate(all="ignore"):    # a meaningless c0: refused just below
+            case = module.setup(opts)
+        config.check_scales(case, opts)
         limits.check_cfl(opts, db)
         warning = limits.cfl_warning(opts, db)
         if warning is not None:

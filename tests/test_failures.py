@@ -80,6 +80,10 @@ def test_the_range_bounds_are_valid():
     (("-gsph_dam_break_tank_length", "-1"), "-gsph_dam_break_tank_length -1.0: must be > 0"),
     (("-gsph_dam_break_height", "inf"), "-gsph_dam_break_height inf: must be a finite number"),
     (("-gsph_lumped_min", "1.5"), "-gsph_lumped_min 1.5: must be in [0, 1]"),
+    # derived scalars: c0^2 overflows, or the Tait constant underflows to 0
+    (("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_c0", "1e300"),
+     "sound speed c0 1e+300 m/s (-gsph_c0 or the case's c0), rho0 1 kg/m^3"),
+    (("-gsph_c0", "1e-300"), "the Tait constant rho0 c0^2/gamma is 0; valid: finite and > 0"),
     # a billion iterations per mass solve: a hang in all but name
     (("-gsph_mass", "consistent", "-gsph_mass_iterations", "1000000000"),
      "-gsph_mass_iterations 1000000000: must be in (0, 100] (the time step"),

@@ -93,19 +93,23 @@ def test_random_options_end_cleanly(k, tmp_path):
     check(draws()[k], tmp_path / "o")
 
 
-#: draws of larger budgets (other seeds) that found faults, kept as drawn:
-#: c0 1e-300 gave NaN densities and an internal error in the neighbour
-#: search (now exit 3, the rows named); a bad -gsph_probes found inside the
-#: set-up of a consistent mass left its KSP to the garbage collector after
-#: PETSc's finalize, a segmentation fault at exit (now exit 2)
+#: draws of larger budgets (other seeds, one of them on two ranks) that
+#: found faults, kept as drawn: c0 1e-300 gave NaN densities and an internal
+#: error in the neighbour search, c0 1e300 an OverflowError in the set-up
+#: (now both refused: the Tait constant is 0 or inf); a bad -gsph_probes
+#: found inside the set-up of a consistent mass left its KSP to the garbage
+#: collector after PETSc's finalize, a segmentation fault at exit
 FOUND = [
     ["-gsph_case", "dam_break", "-gsph_dam_break_nx", "6", "-ts_rk_type", "2a",
      "-gsph_c0", "1e-300"],
     ["-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1", "-gsph_probes",
      "1;2", "-gsph_shift", "1", "-gsph_mass", "consistent"],
+    ["-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+     "-gsph_elliptical_drop_c0", "1e300", "-gsph_shift", "1e300", "-gsph_wall_distribute",
+     "1"],
 ]
 
 
 @pytest.mark.parametrize("args", FOUND, ids=lambda a: " ".join(a[2:]))
 def test_found_by_the_fuzz(args, tmp_path):
-    assert check(args, tmp_path / "o") == (3 if "-gsph_c0" in args else 2)
+    assert check(args, tmp_path / "o") == 2
