@@ -9,9 +9,10 @@ Options come from the PETSc options database only (see ``gsph -help``).
 Exit status: 0 success, 2 bad input (one line naming the option, nothing
 written), 3 the run diverged or a solver failed (the state that failed is
 written to ``failed_<step>.h5``; earlier outputs are kept), or an internal
-error (one line naming the rank and the exception; under mpiexec every rank
-is ended by ``MPI_Abort``), 128 + signal number after SIGINT/SIGTERM
-(``checkpoint.h5`` written first).
+error (one line naming the rank and the exception), 128 + signal number
+after SIGINT/SIGTERM (``checkpoint.h5`` written first).  Under mpiexec a
+failure ends every rank (:mod:`solvers.ending`): cleanly when all ranks
+fail alike, by ``MPI_Abort`` when one fails alone.
 """
 from __future__ import annotations
 
@@ -143,13 +144,13 @@ def _run(argv, db, unknown: list[str]) -> int:
         t = sim.ts.getTime() if sim.ts is not None else 0.0
         if isinstance(exc, PETSc.Error):        # a KSP or TS failing in the run
             exc = petsc_checks.describe(exc)
+        report(f"gsph: run stopped at step {step}, t = {t:.6g} s: {exc}")
         together(3)         # the failed state's file is written by every rank
         path = os.path.join(out_dir, f"failed_{step:06d}.h5")
         try:
             sim.frames.write_state(path, failed=str(exc))
         except Exception as wexc:  # noqa: BLE001 - report and keep going
             path = f"(could not write the failed state: {wexc})"
-        report(f"gsph: run stopped at step {step}, t = {t:.6g} s: {exc}")
         report(f"gsph: failed state: {path}; earlier outputs in {out_dir} are intact")
         return 3
     summary["output_dir"] = os.path.abspath(out_dir)
