@@ -233,9 +233,12 @@ def _number(db, name: str, conv, what: str):
     from gsph.options import OptionError
     raw = db.getString(name, "")
     try:
-        return raw, conv(raw)
+        value = conv(raw)
     except ValueError:
         raise OptionError(f"-{name} {raw!r}: expected {what}") from None
+    if value != value or value in (float("inf"), float("-inf")):
+        raise OptionError(f"-{name} {raw!r}: must be a finite number")
+    return raw, value
 
 
 def prepare_dir(path: str) -> None:

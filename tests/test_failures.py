@@ -80,6 +80,8 @@ def test_the_range_bounds_are_valid():
     (("-gsph_dam_break_tank_length", "-1"), "-gsph_dam_break_tank_length -1.0: must be > 0"),
     (("-gsph_dam_break_height", "inf"), "-gsph_dam_break_height inf: must be a finite number"),
     (("-gsph_lumped_min", "1.5"), "-gsph_lumped_min 1.5: must be in [0, 1]"),
+    (("-ts_max_time", "nan"), "-ts_max_time 'nan': must be a finite number"),
+    (("-ts_max_time", "inf"), "-ts_max_time 'inf': must be a finite number"),
     # derived scalars: c0^2 overflows, or the Tait constant underflows to 0
     (("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_c0", "1e300"),
      "sound speed c0 1e+300 m/s (-gsph_c0 or the case's c0), rho0 1 kg/m^3"),
