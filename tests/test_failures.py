@@ -5,8 +5,9 @@ is refused before anything is built, a bad PETSc value that only
 setFromOptions finds ends with exit 2 naming the option; a restart file
 with a non-finite value, fields of different lengths, an unknown kind, a
 duplicated id or the wrong dimension is refused naming the field and the
-particle, on one rank and on two; an exception on one rank of two ends
-every rank with one line naming the rank and the cause."""
+particle, on one rank and on two; an exception on one rank of two, or
+bad input given to one rank alone, ends every rank with one line naming
+the rank and the cause."""
 import math
 import shutil
 
@@ -244,6 +245,24 @@ def test_an_exception_on_one_rank_ends_every_rank(tmp_path, rank):
         f"gsph: rank {rank} of 2: internal error: RuntimeError: planted fault on rank "
         f"{rank} (-gsph_fault_rank) (at evaluation.py:"), p.stderr
     assert f"gsph: rank {rank} of 2: the other ranks went on; ending every rank" in p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_bad_input_on_one_rank_alone_ends_every_rank(tmp_path):
+    """Two ranks started with different options (mpiexec's colon form):
+    rank 1 refuses -gsph_hdx 0.5 while rank 0 goes on to the set-up's
+    barrier; rank 1 names itself and the cause and ends both, exit 2."""
+    import subprocess
+
+    from conftest import GSPH, ROOT, clean_env
+    common = [*TINY, "-gsph_output_dir", str(tmp_path / "o"), *QUIET]
+    p = subprocess.run(["mpiexec", "-n", "1", GSPH, *common, ":", "-n", "1", GSPH, *common,
+                        "-gsph_hdx", "0.5"], capture_output=True, text=True, timeout=30,
+                       cwd=ROOT, env=clean_env(NUMBA_NUM_THREADS="1",
+                                               OMPI_MCA_mpi_yield_when_idle="1"))
+    assert p.returncode == 2, p.stderr
+    assert "gsph: rank 1 of 2: error: -gsph_hdx 0.5: must be in [1, 4]" in p.stderr, p.stderr
+    assert "gsph: rank 1 of 2: the other ranks went on; ending every rank" in p.stderr
     assert "Traceback" not in p.stderr
 
 
