@@ -20,7 +20,7 @@ steps restarted for N/2 more (serial).
 :func:`load` checks the file before anything runs (every rank reads it
 whole, so every rank refuses alike): the particle fields all of one length,
 known kinds, unique ids, finite values, positive fluid densities and
-masses, positions of the file's dimension, finite integrator history; a
+masses, positions of the file's dimension, a finite integrator history; a
 bad file is an :class:`~gsph.options.OptionError` naming the field and the
 particle (its id and row in the file).
 """
@@ -128,6 +128,10 @@ def load(path: str) -> RestartData:
 KINDS = {0: "fluid", 1: "wall", 2: "boundary node"}
 #: the fluid particles' fields that must be positive
 POSITIVE = ("density", "mass")
+#: the integrator's history in the group ``restart``, which must be finite
+#: (a case's own records may hold NaN: the cavity's rate before a whole
+#: window, the dam break's wall height of an older file)
+HISTORY = ("rates", "acceleration", "move_velocity", "ksp_guess")
 
 
 def _particle(ids, row: int) -> str:
@@ -184,8 +188,8 @@ def _check_history(path: str, arrays: dict, fluid_ids) -> None:
     """Finite integrator history in the group ``restart``: per fluid
     particle (rows in id order) or the packed rates (x, v, rho blocks)."""
     n = len(fluid_ids)
-    for k, a in sorted(arrays.items()):
-        a = np.asarray(a)
+    for k in HISTORY:
+        a = np.asarray(arrays.get(k, np.zeros(0)))
         if a.dtype.kind != "f" or np.isfinite(a).all():
             continue
         first = int(np.flatnonzero(~np.isfinite(a.ravel()))[0])

@@ -218,6 +218,20 @@ def test_the_frame_itself_restarts(frame, tmp_path, capfd):
     assert code == 0, err
 
 
+def test_nan_in_a_case_record_is_no_fault(tmp_path, capfd):
+    """The cavity records NaN as its energy rate before a whole window: its
+    frames restart (only the particles and the integrator must be finite)."""
+    d = tmp_path / "cavity"
+    run_gsph("-gsph_case", "cavity", "-gsph_cavity_nx", "8", "-ts_max_steps", "3",
+             "-gsph_output_every", "1e-4", "-gsph_output_dir", d, *QUIET)
+    path = sorted(d.glob("particles_*.h5"))[-1]
+    with h5py.File(path, "r") as f:
+        assert np.isnan(f["restart/case/energy"][...]).any()
+    code, err = run_driver_in_process(["-gsph_restart", str(path), "-ts_max_steps", "5",
+                                       *QUIET], capfd)
+    assert code == 0, err
+
+
 def test_bad_restart_file_on_two_ranks(frame, tmp_path):
     """Every rank reads the file and refuses it alike: exit 2, the one line,
     no rank left waiting (the timeout guards against a hang)."""
