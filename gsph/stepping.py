@@ -310,6 +310,9 @@ class Stepper:
             self.failed = True
             err = self.error if self.error is not None else exc
             _FAILED_CALLBACKS.append(err)
+            from .checks import NonFiniteState
+            if isinstance(err, NonFiniteState):      # the step's own check, in effect
+                raise SimulationDiverged(str(err), r.step_count, ts.getTime()) from None
             raise err from None
         finally:
             st.pop()

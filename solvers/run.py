@@ -8,8 +8,11 @@ Options come from the PETSc options database only (see ``gsph -help``).
 
 Exit status: 0 success, 2 bad input (one line naming the option, nothing
 written), 3 the run diverged or a solver failed (the state that failed is
-written to ``failed_<step>.h5``; earlier outputs are kept), 128 + signal
-number after SIGINT/SIGTERM (``checkpoint.h5`` written first).
+written to ``failed_<step>.h5``; earlier outputs are kept), or an internal
+error (one line naming the rank and the exception), 128 + signal number
+after SIGINT/SIGTERM (``checkpoint.h5`` written first).  Under mpiexec a
+failure ends every rank (:mod:`solvers.ending`): cleanly when all ranks
+fail alike, by ``MPI_Abort`` when one fails alone.
 """
 from __future__ import annotations
 
@@ -25,15 +28,20 @@ def main(argv: list[str] | None = None) -> int:
 
     import cases
     from gsph import options
+    from solvers import ending
 
     cases.declare_all()
     db = PETSc.Options()
     if db.hasName("help") or db.hasName("h"):
         options.print_help()
         return 0
+    ending.start()
     unknown: list[str] = []
     try:
-        return _run(argv, db, unknown)
+        code = _run(argv, db, unknown)
+        return code if code == 0 else ending.finish(code)
+    except Exception as exc:      # noqa: BLE001 - a bug: one line, every rank ends
+        return ending.internal_error(exc, db)
     finally:        # misspelled options, at the end of every run (-options_left style)
         for msg in unknown:
             print(f"gsph: warning: {msg}", file=_stderr())
@@ -43,10 +51,14 @@ def _run(argv, db, unknown: list[str]) -> int:
     from petsc4py import PETSc
 
     import cases
-    from gsph import options, output, restart
+    import numpy as np
+
+    from gsph import config, options, output, petsc_checks, restart
+    from gsph.checks import NonFiniteState
     from gsph.mass import MassSolveError
     from gsph.simulation import RunInterrupted, Simulation, SimulationDiverged
     from solvers import limits
+    from solvers.ending import report, together
 
     try:
         rdata = None
@@ -61,13 +73,17 @@ def _run(argv, db, unknown: list[str]) -> int:
         used = restart.run_options(db)
         opts = options.read([k for k in options.table()
                              if not any(k.startswith(f"gsph_{c}_") for c in cases.CASES)])
+        options.check_given(db)         # other cases' options too
+        petsc_checks.check_types(db)    # before any KSP, PC or TS is built
         module = cases.load(opts["case"])
         # before the set-up allocates anything; the CFL limit after it,
         # since a case may choose the scheme (options.paper_case_defaults)
         limits.check_memory(module.particle_count(opts), opts,
                             _size_options(db, module, opts), PETSc.COMM_WORLD,
                             getattr(module, "DIMENSION", 2))
-        case = module.setup(opts)
+        with np.errstate(all="ignore"):    # a meaningless c0: refused just below
+            case = module.setup(opts)
+        config.check_scales(case, opts)
         limits.check_cfl(opts, db)
         warning = limits.cfl_warning(opts, db)
         if warning is not None:
@@ -87,7 +103,7 @@ def _run(argv, db, unknown: list[str]) -> int:
         PETSc.COMM_WORLD.barrier()        # every rank looked before any creates
         prepare_dir(out_dir)
     except (options.OptionError, ValueError) as exc:
-        print(f"gsph: error: {exc}", file=_stderr())
+        report(f"gsph: error: {exc}")
         return 2
     rank = PETSc.COMM_WORLD.getRank()
     unknown.extend(options.unknown_options())
@@ -96,14 +112,18 @@ def _run(argv, db, unknown: list[str]) -> int:
     try:
         sim = Simulation(case, opts, output_dir=out_dir, restart_from=rdata,
                          options_used=used)
-    except MassSolveError as exc:
-        print(f"gsph: set-up failed: {exc}", file=_stderr())
-        return 3
+    except (MassSolveError, PETSc.Error, NonFiniteState) as exc:
+        bad = isinstance(exc, PETSc.Error) and petsc_checks.is_bad_input(exc)
+        text = petsc_checks.describe(exc) if isinstance(exc, PETSc.Error) else str(exc)
+        if not bad:
+            report(f"gsph: set-up failed: {text}")
+            return 3
+        report(f"gsph: error: a solver option: {text}")
+        _remove_if_empty(out_dir, created, rank)
+        return 2
     except (options.OptionError, ValueError) as exc:     # inconsistent set-up
-        print(f"gsph: error: {exc}", file=_stderr())
-        PETSc.COMM_WORLD.barrier()
-        if rank == 0 and created and not os.listdir(out_dir):   # leave nothing behind
-            os.rmdir(out_dir)
+        report(f"gsph: error: {exc}")
+        _remove_if_empty(out_dir, created, rank)
         return 2
     if rank == 0:
         start = (f"restart from {rdata.path} (step {rdata.step}, t = {rdata.time:.6g} s)"
@@ -116,21 +136,22 @@ def _run(argv, db, unknown: list[str]) -> int:
     try:
         summary = sim.run()
     except RunInterrupted as exc:
-        print(f"gsph: {exc} at step {exc.step}, t = {exc.time:.6g} s; checkpoint "
-              f"{exc.path}; continue with: gsph -gsph_restart {exc.path}",
-              file=_stderr())
+        report(f"gsph: {exc} at step {exc.step}, t = {exc.time:.6g} s; checkpoint "
+               f"{exc.path}; continue with: gsph -gsph_restart {exc.path}")
         return 128 + exc.signum
-    except (SimulationDiverged, MassSolveError) as exc:
+    except (SimulationDiverged, MassSolveError, PETSc.Error, NonFiniteState) as exc:
         step = getattr(exc, "step", sim.step_count)
         t = sim.ts.getTime() if sim.ts is not None else 0.0
+        if isinstance(exc, PETSc.Error):        # a KSP or TS failing in the run
+            exc = petsc_checks.describe(exc)
+        report(f"gsph: run stopped at step {step}, t = {t:.6g} s: {exc}")
+        together(3)         # the failed state's file is written by every rank
         path = os.path.join(out_dir, f"failed_{step:06d}.h5")
         try:
             sim.frames.write_state(path, failed=str(exc))
         except Exception as wexc:  # noqa: BLE001 - report and keep going
             path = f"(could not write the failed state: {wexc})"
-        print(f"gsph: run stopped at step {step}, t = {t:.6g} s: {exc}\n"
-              f"gsph: failed state: {path}; earlier outputs in {out_dir} are "
-              f"intact", file=_stderr())
+        report(f"gsph: failed state: {path}; earlier outputs in {out_dir} are intact")
         return 3
     summary["output_dir"] = os.path.abspath(out_dir)
     summary["command"] = " ".join(["gsph"] + argv[1:])
@@ -148,6 +169,18 @@ def _run(argv, db, unknown: list[str]) -> int:
               f"particles_*.h5, summary.json, last_frame.png)")
     sim.destroy()
     return 0
+
+
+def _remove_if_empty(out_dir: str, created: bool, rank: int) -> None:
+    """Bad input leaves nothing behind: the output directory this run
+    created goes again while empty (after every rank is done with it)."""
+    from petsc4py import PETSc
+
+    from solvers.ending import together
+    together(2)         # every rank failed, or this one ends them all
+    PETSc.COMM_WORLD.barrier()
+    if rank == 0 and created and not os.listdir(out_dir):
+        os.rmdir(out_dir)
 
 
 class _Null:
@@ -200,9 +233,12 @@ def _number(db, name: str, conv, what: str):
     from gsph.options import OptionError
     raw = db.getString(name, "")
     try:
-        return raw, conv(raw)
+        value = conv(raw)
     except ValueError:
         raise OptionError(f"-{name} {raw!r}: expected {what}") from None
+    if value != value or value in (float("inf"), float("-inf")):
+        raise OptionError(f"-{name} {raw!r}: must be a finite number")
+    return raw, value
 
 
 def prepare_dir(path: str) -> None:
