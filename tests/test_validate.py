@@ -21,17 +21,21 @@ SCRIPT = os.path.join(os.path.dirname(sys.executable), "gsph-validate")
 COMMAND = [SCRIPT] if os.path.exists(SCRIPT) else [sys.executable, "-m", "solvers.validate"]
 PNG = b"\x89PNG\r\n\x1a\n"
 
-# (case, measure key) -> bound on the quick level's error; measured 2026-12-15
-# in brackets
-BOUNDS = {("dam_break", "front_max"): 0.3,           # 0.13 a
-          ("dam_break", "front_rms"): 0.1,           # 5.0 %
-          ("elliptical_drop", "semi_major_axis"): 1e-3,   # 0.037 %
-          ("hydrostatic", "bottom_pressure"): 0.02,  # 0.61 %
-          ("hydrostatic", "pressure_rms"): 0.02,     # 0.54 %
-          ("hydrostatic", "max_speed"): 0.03,        # 0.95 %
-          ("poiseuille", "profile"): 0.04,           # 1.77 %
-          ("taylor_green", "max_speed"): 0.01,       # 0.25 %
-          ("taylor_green", "l2"): 0.04}              # 1.41 %
+# (case, measure key) -> bound on the quick level's error, about three times
+# the value measured 2026-12-24 (in brackets): every measure has one
+BOUNDS = {("dam_break", "front_max"): 0.4,           # 0.130 a
+          ("dam_break", "front_rms"): 0.15,          # 5.0 %
+          ("elliptical_drop", "semi_major_axis"): 1.1e-3,   # 0.037 %
+          ("hydrostatic", "bottom_pressure"): 0.018,  # 0.59 %
+          ("hydrostatic", "pressure_rms"): 0.015,    # 0.49 %
+          ("hydrostatic", "max_speed"): 0.002,       # 0.060 %
+          ("poiseuille", "profile"): 0.021,          # 0.70 %
+          ("poiseuille", "u_max"): 0.065,            # 2.2 %
+          ("taylor_green", "max_speed"): 0.0075,     # 0.25 %
+          ("taylor_green", "l2"): 0.042,             # 1.41 %
+          ("taylor_green", "decay_rate"): 0.52,      # 17.5 % (20 x 20, 0.2 s)
+          ("standing_wave", "period"): 0.32,         # 10.5 % (resolution 0.25, 2 periods)
+          ("cavity", "centerlines"): 0.51}           # 0.171 U (20 x 20, t = 1 s: not steady yet)
 
 
 def run_validate(*args, timeout=600):
@@ -92,9 +96,7 @@ def check_rows(md, rows):
             cell = next(r for r in table if r[0] == f"`{entry.case}`" and r[1] == m.what)[3]
             shown = 100 * value if m.unit == "%" else value
             assert cell == (f"{shown:.3g} %" if m.unit == "%" else f"{shown:.3g} {m.unit}")
-            bound = BOUNDS.get((entry.case, m.key))
-            if bound is not None:
-                assert value < bound, (entry.case, m.key, value, bound)
+            assert value < BOUNDS[(entry.case, m.key)], (entry.case, m.key, value)
     for entry in missing:
         assert f"case {entry.case} not available." in md
 
