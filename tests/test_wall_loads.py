@@ -200,3 +200,15 @@ def test_jet_impact_runs_and_reports_its_force(tmp_path):
     assert np.isfinite(s["wall_force_error"]) and np.isfinite(s["stagnation_pressure"])
     head, F = read(tmp_path / "forces.csv")
     assert head[:3] == ["t", "Fx_ymax", "Fy_ymax"] and len(F) > 20
+
+
+def test_sensor_and_force_cadence(tmp_path):
+    """-gsph_sensor_every and -gsph_force_every: the rows land on the
+    multiples of their intervals, t = 0 included."""
+    run_gsph("-gsph_case", "hydrostatic", "-gsph_hydrostatic_ny", "8", "-ts_max_time",
+             "0.05", "-gsph_sensors", "0.5,0.02,0.1", "-gsph_sensor_every", "0.01",
+             "-gsph_force_every", "0.025", "-gsph_output_dir", tmp_path, *QUIET)
+    _, p = read(tmp_path / "sensors.csv")
+    np.testing.assert_allclose(p[:, 0], np.arange(6) * 0.01, atol=1e-12)
+    _, F = read(tmp_path / "forces.csv")
+    np.testing.assert_allclose(F[:, 0], [0.0, 0.025, 0.05], atol=1e-12)
