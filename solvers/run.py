@@ -153,6 +153,14 @@ def _run(argv, db, unknown: list[str]) -> int:
             path = f"(could not write the failed state: {wexc})"
         report(f"gsph: failed state: {path}; earlier outputs in {out_dir} are intact")
         return 3
+    except OSError as exc:      # a full disk, a directory gone or made read-only
+        written = [os.path.join(out_dir, name) for _, name, _ in sim.frames.list]
+        last = next((f for f in reversed(written) if os.path.exists(f)), None)
+        report(f"gsph: run stopped at step {sim.step_count}, t = {sim.time:.6g} s: "
+               f"cannot write {exc.filename or 'the output'}: {exc.strerror or exc}; "
+               f"the files written before are intact"
+               + (f"; continue with: gsph -gsph_restart {last}" if last else ""))
+        return 3
     summary["output_dir"] = os.path.abspath(out_dir)
     summary["command"] = " ".join(["gsph"] + argv[1:])
     if rdata is not None:

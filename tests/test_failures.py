@@ -305,3 +305,46 @@ def test_nan_and_inf_of_every_number_option_are_refused():
             finally:
                 db.delValue(opt.name)
     assert math.isfinite(options.get("gsph_hdx"))
+
+
+def test_a_write_failure_loses_nothing(tmp_path, capfd, monkeypatch):
+    """The disk fills at the third frame (an OSError from the writer): one
+    line and exit 3; the frames before it are readable, and the restart
+    from the last of them ends where the uninterrupted run does."""
+    import errno
+
+    import h5py
+    import numpy as np
+
+    from conftest import run_driver_in_process
+    from gsph import output
+
+    common = ["-gsph_case", "dam_break", "-gsph_dam_break_nx", "6", "-ts_max_time", "0.06",
+              "-gsph_output_every", "0.02", "-gsph_monitor_every", "-1", "-gsph_png", "0"]
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    code, err = run_driver_in_process([*common, "-gsph_output_dir", str(whole)], capfd)
+    assert code == 0, err
+    real, calls = output.write_particles, []
+
+    def full_disk(path, *a, **k):
+        calls.append(path)
+        if len(calls) == 3:
+            raise OSError(errno.ENOSPC, "No space left on device", path)
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(output, "write_particles", full_disk)
+    code, err = run_driver_in_process([*common, "-gsph_output_dir", str(cut)], capfd)
+    monkeypatch.setattr(output, "write_particles", real)
+    lines = [ln for ln in err.splitlines() if ln.startswith("gsph:")]
+    assert code == 3 and "Traceback" not in err and len(lines) == 1, err
+    assert "No space left on device" in lines[0] and "particles_0001.h5" in lines[0]
+    for name in ("particles_0000.h5", "particles_0001.h5"):
+        with h5py.File(cut / name) as f:
+            assert f["density"].shape[0] > 0
+    assert not (cut / "particles_0002.h5").exists()
+    code, err = run_driver_in_process(["-gsph_restart", str(cut / "particles_0001.h5"),
+                                       "-gsph_monitor_every", "-1", "-gsph_png", "0"], capfd)
+    assert code == 0, err
+    with h5py.File(whole / "particles_0003.h5") as a, h5py.File(cut / "particles_0003.h5") as b:
+        for key in ("position", "nodal_velocity", "density"):
+            np.testing.assert_array_equal(a[key][()], b[key][()])
