@@ -15,10 +15,6 @@
   ``v^_i = sum_j N_j(x_i) v_j`` and continuity by collocation (70)
   ``drho_i/dt = -rho_i sum_j v_j . grad N_j(x_i)`` (:mod:`gsph.pointwise` too).
 - :func:`xsph_velocity`: XSPH (84), for comparison only.
-- :func:`distribute`: the Lennard-Jones boundary forces (111)-(113) of
-  :mod:`gsph.lennard_jones` on fluid particles near wall particles, spread
-  to the neighbours ``i`` of each such particle ``j`` through ``N_i(x_j)``
-  (94)/(98).
 """
 from __future__ import annotations
 
@@ -117,37 +113,3 @@ def xsph_velocity(indptr, indices, x, v, rho, mass, h, kid, eps):
         out[i, 0] = v[i, 0] + eps * s0
         out[i, 1] = v[i, 1] + eps * s1
     return out
-
-
-@numba.njit(cache=True, fastmath=True)
-def distribute(indptr, indices, N, F, f, n_fluid):
-    """Add F_j N_i(x_j) to f_i for every neighbour i of each point j (94).
-
-    Where boundary nodes (columns ``>= n_fluid``) share the row, the share
-    they would take is given back to the fluid columns, ``N_i / sum_fluid N``:
-    their rows are not unknowns, and the wall force must reach the fluid
-    whole (rows without boundary nodes are partitions of unity already)."""
-    n = indptr.shape[0] - 1
-    for j in range(n):
-        fx = F[j, 0]
-        fy = F[j, 1]
-        if fx == 0.0 and fy == 0.0:
-            continue
-        a = indptr[j]
-        b = indptr[j + 1]
-        scale = 1.0
-        s = 0.0
-        mixed = False
-        for p in range(a, b):
-            if indices[p] >= n_fluid:
-                mixed = True
-            else:
-                s += N[p]
-        if mixed and s != 0.0:
-            scale = 1.0 / s
-        for p in range(a, b):
-            i = indices[p]
-            if mixed and i >= n_fluid:
-                continue
-            f[i, 0] += N[p] * scale * fx
-            f[i, 1] += N[p] * scale * fy

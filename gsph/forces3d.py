@@ -1,10 +1,6 @@
-"""Wall forces and particle rates in 3D (compiled loops).
+"""Particle rates and forces at other quadrature points in 3D (compiled loops).
 
-:func:`distribute3` is :func:`gsph.forces.distribute` with a third
-component: the Lennard-Jones boundary forces (111)-(113) of
-:mod:`gsph.lennard_jones` on fluid particles near wall particles, spread to
-the neighbours ``i`` of each such particle ``j`` through ``N_i(x_j)``
-(94)/(98).  :func:`particle_rates3` is
+:func:`particle_rates3` is
 :func:`gsph.forces.particle_rates` in 3D: the leapfrog's drift.
 :func:`galerkin_forces_materials3` is
 :func:`gsph.forces.galerkin_forces_materials` in 3D: the forces at
@@ -63,39 +59,3 @@ def particle_rates3(indptr, indices, N, dNx, dNy, dNz, v, rho):
         vhat[i, 2] = t[2]
         drho[i] = density_rate(rho[i], t[3])                         # (70)
     return vhat, drho
-
-
-@numba.njit(cache=True, fastmath=True)
-def distribute3(indptr, indices, N, F, f, n_fluid):
-    """Add F_j N_i(x_j) to f_i for every neighbour i of each point j (94).
-
-    Where boundary nodes (columns ``>= n_fluid``) share the row, their
-    share is given back to the fluid columns, ``N_i / sum_fluid N``: their
-    rows are not unknowns, and the wall force must reach the fluid whole."""
-    n = indptr.shape[0] - 1
-    for j in range(n):
-        fx = F[j, 0]
-        fy = F[j, 1]
-        fz = F[j, 2]
-        if fx == 0.0 and fy == 0.0 and fz == 0.0:
-            continue
-        a = indptr[j]
-        b = indptr[j + 1]
-        scale = 1.0
-        s = 0.0
-        mixed = False
-        for p in range(a, b):
-            if indices[p] >= n_fluid:
-                mixed = True
-            else:
-                s += N[p]
-        if mixed and s != 0.0:
-            scale = 1.0 / s
-        for p in range(a, b):
-            i = indices[p]
-            if mixed and i >= n_fluid:
-                continue
-            c = N[p] * scale
-            f[i, 0] += c * fx
-            f[i, 1] += c * fy
-            f[i, 2] += c * fz

@@ -1,4 +1,4 @@
-"""The Lennard-Jones wall forces (111)-(113), one compiled kernel for 2D and 3D.
+"""The Lennard-Jones wall forces (111)-(113) and their spreading (94), compiled once for 2D and 3D.
 
 Each fluid particle ``j`` feels from every wall particle ``k`` within the
 cut-off ``r0``
@@ -13,6 +13,8 @@ and, with ``friction``, the tangential part of the penalty (90)-(98) on
 ``v_j - v^B`` against its nearest wall particle in range.  The wall
 particle takes the reaction ``-F_jk`` (and the friction's), which is the
 force the fluid puts on the wall (:mod:`gsph.wall_loads`).
+:func:`distribute` spreads each particle's force onto the nodes through
+its shape functions, ``f_i += F_j N_i(x_j)`` (94)/(98).
 """
 from __future__ import annotations
 
@@ -76,3 +78,41 @@ def wall_forces(indptr, indices, xf, vf, mass, xw, nw, vw, r0, A, switch, fricti
                 if reactions:
                     R[kb, c] += ft
     return F, count, R
+
+
+@numba.njit(cache=True, fastmath=True)
+def distribute(indptr, indices, N, F, f, n_fluid):
+    """Add F_j N_i(x_j) to f_i for every neighbour i of each point j (94),
+    in any dimension (the columns of ``F``).
+
+    Where boundary nodes (columns ``>= n_fluid``) share the row, the share
+    they would take is given back to the fluid columns, ``N_i / sum_fluid N``:
+    their rows are not unknowns, and the wall force must reach the fluid
+    whole (rows without boundary nodes are partitions of unity already)."""
+    n = indptr.shape[0] - 1
+    d = F.shape[1]
+    for j in range(n):
+        zero = True
+        for c in range(d):
+            if F[j, c] != 0.0:
+                zero = False
+        if zero:
+            continue
+        a = indptr[j]
+        b = indptr[j + 1]
+        scale = 1.0
+        s = 0.0
+        mixed = False
+        for p in range(a, b):
+            if indices[p] >= n_fluid:
+                mixed = True
+            else:
+                s += N[p]
+        if mixed and s != 0.0:
+            scale = 1.0 / s
+        for p in range(a, b):
+            i = indices[p]
+            if mixed and i >= n_fluid:
+                continue
+            for c in range(d):
+                f[i, c] += N[p] * scale * F[j, c]

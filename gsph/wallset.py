@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import forces, forces3d
-from .lennard_jones import wall_forces
+from .lennard_jones import distribute, wall_forces
 from .monitor import timed
 from .neighbors import max_abs_difference, neighbor_lists, sort_rows
 from .nearest3d import NearestNode3
@@ -87,8 +86,7 @@ class WallSet:
             Fb, contacts, _ = wall_forces(wip, wind, x, vmove, mass, wx, wn, wv,
                                           self.r0, self.A, self.switch, self.friction, False)
             if self.distribute:                                                   # (94)
-                spread = forces.distribute if x.shape[1] == 2 else forces3d.distribute3
-                spread(sfp.indptr, sfp.indices, sfp.N, Fb, f, len(x))
+                distribute(sfp.indptr, sfp.indices, sfp.N, Fb, f, len(x))
             else:
                 f[:len(x)] += Fb
         return contacts

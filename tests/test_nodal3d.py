@@ -6,9 +6,7 @@ the 2D pass, and the wall forces against their formulas (111)-(113), (94)."""
 import numpy as np
 import pytest
 
-from gsph import forces
-from gsph.forces3d import distribute3
-from gsph.lennard_jones import wall_forces
+from gsph.lennard_jones import distribute, wall_forces
 from gsph.kernels import KERNELS
 from gsph.neighbors3d import neighbor_lists3
 from gsph.nodal3d import nodal_pass3
@@ -343,7 +341,7 @@ def test_distribute3_spreads_and_conserves_the_force():
     F[5] = 0.0
     f0 = rng.normal(size=(n_cols, 3))             # adds to what is there
     f = f0.copy()
-    distribute3(ip, ind, N, F, f, n_fluid)
+    distribute(ip, ind, N, F, f, n_fluid)
     fluid = ind < n_fluid
     mixed = np.bincount(row, ~fluid, minlength=n_rows) > 0
     sfl = np.bincount(row, np.where(fluid, N, 0.0))
@@ -357,5 +355,5 @@ def test_distribute3_spreads_and_conserves_the_force():
     np.testing.assert_array_equal(f[n_fluid:], f0[n_fluid:])
     # the first two components are the 2D spreading's
     f2 = f0[:, :2].copy()
-    forces.distribute(ip, ind, N, np.ascontiguousarray(F[:, :2]), f2, n_fluid)
+    distribute(ip, ind, N, np.ascontiguousarray(F[:, :2]), f2, n_fluid)
     np.testing.assert_allclose(f[:, :2], f2, rtol=0, atol=1e-14 * np.abs(f2).max())

@@ -6,7 +6,7 @@ import pytest
 
 from conftest import make_sim
 from gsph import fluid, forces
-from gsph.lennard_jones import wall_forces
+from gsph.lennard_jones import distribute, wall_forces
 from gsph.neighbors import neighbor_lists
 from gsph.shape import shape_functions
 
@@ -247,7 +247,7 @@ def test_wall_force_law_switch_and_distribution(drop):
     sf = sim.particle_shape_functions(x, rho)
     Fb = np.random.default_rng(4).normal(size=(sim.n_fluid, 2))
     f = np.zeros_like(Fb)
-    forces.distribute(sf.indptr, sf.indices, sf.N, Fb, f, sim.n_fluid)
+    distribute(sf.indptr, sf.indices, sf.N, Fb, f, sim.n_fluid)
     np.testing.assert_allclose(f.sum(0), Fb.sum(0), rtol=1e-11, atol=1e-11)
 
 

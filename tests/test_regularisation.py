@@ -10,7 +10,8 @@ import numpy as np
 
 from conftest import make_sim
 
-from gsph import diffusion, forces, shifting
+from gsph import diffusion, shifting
+from gsph.lennard_jones import distribute
 from gsph.kernels import KERNELS
 from gsph.neighbors import neighbor_lists
 from gsph.shape import shape_functions
@@ -191,7 +192,7 @@ def test_wall_force_reaches_the_fluid_whole_with_boundary_nodes():
     Fb = np.zeros((len(x), 2))
     Fb[:8, 1] = np.linspace(1.0, 2.0, 8)           # the bottom row's wall forces
     f = np.zeros((len(xs), 2))
-    forces.distribute(sf.indptr, sf.indices, sf.N, Fb, f, len(x))
+    distribute(sf.indptr, sf.indices, sf.N, Fb, f, len(x))
     assert not f[len(x):].any()
     np.testing.assert_allclose(f[:len(x)].sum(0), Fb.sum(0), rtol=1e-13)
 
