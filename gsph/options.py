@@ -38,6 +38,8 @@ class Option:
     low: float | None = None
     high: float | None = None
     why: str = ""
+    #: a file name ending so (".py") is valid besides the choices
+    files: str | None = None
 
 
 _TABLE: dict[str, Option] = {}
@@ -47,10 +49,10 @@ def declare(name: str, type_: type, default: Any, help: str, *,
             choices: Sequence[str] | None = None, group: str = "general",
             positive: bool = False, nonnegative: bool = False,
             low: float | None = None, high: float | None = None,
-            why: str = "") -> Option:
+            why: str = "", files: str | None = None) -> Option:
     """Declare an option (idempotent for identical redeclarations)."""
     opt = Option(name, type_, default, help, tuple(choices) if choices else None,
-                 group, positive, nonnegative, low, high, why)
+                 group, positive, nonnegative, low, high, why, files)
     _TABLE[name] = opt
     return opt
 
@@ -63,7 +65,8 @@ def table() -> dict[str, Option]:
 # The solver's own options.  Every number the paper fixes is a named default.
 # --------------------------------------------------------------------------
 G = "method"
-declare("gsph_case", str, "dam_break", "case to run (module in cases/)",
+declare("gsph_case", str, "dam_break", "case to run: a module of cases/, or a "
+        "case file of your own (path/to/my_case.py, docs/cases.md)", files=".py",
         choices=("dam_break", "hydrostatic", "elliptical_drop", "taylor_green",
                  "poiseuille", "two_fluid_dam_break", "gate", "drop_impact",
                  "mould_filling", "standing_wave", "cavity", "dam_break_3d",
@@ -304,9 +307,11 @@ def get(name: str, options: PETSc.Options | None = None) -> Any:
                               ) from None
     else:
         value = opt.default
-    if opt.choices is not None and value not in opt.choices:
+    if (opt.choices is not None and value not in opt.choices
+            and not (opt.files and str(value).endswith(opt.files))):
         raise OptionError(f"-{name} {value!r}: unknown value; valid choices: "
-                          + ", ".join(opt.choices))
+                          + ", ".join(opt.choices)
+                          + (f", or a file name ending in {opt.files}" if opt.files else ""))
     if opt.type in (int, float):
         if not math.isfinite(value):
             raise OptionError(f"-{name} {value!r}: must be a finite number")
@@ -409,6 +414,8 @@ def print_help(file=None) -> None:
             line = f"  -{o.name} <{default}> ({o.type.__name__})"
             if o.choices:
                 line += " choices: " + "|".join(o.choices)
+                if o.files:
+                    line += f"|FILE{o.files}"
             if o.low is not None or o.high is not None:
                 line += " range: " + _range_text(o)
             print(line, file=f)

@@ -54,6 +54,7 @@ def _run(argv, db, unknown: list[str]) -> int:
     import numpy as np
 
     from gsph import config, options, output, petsc_checks, restart
+    from gsph.case import CaseSetup
     from gsph.checks import NonFiniteState
     from gsph.mass import MassSolveError
     from gsph.simulation import RunInterrupted, Simulation, SimulationDiverged
@@ -65,7 +66,8 @@ def _run(argv, db, unknown: list[str]) -> int:
         rpath = options.get("gsph_restart")
         if rpath:
             rdata = restart.load(rpath)
-            if db.hasName("gsph_case") and db.getString("gsph_case") != rdata.case:
+            if db.hasName("gsph_case") and db.getString("gsph_case") not in (
+                    rdata.case, rdata.options.get("gsph_case")):     # a case file's path
                 raise options.OptionError(
                     f"-gsph_restart {rpath!r}: belongs to case {rdata.case!r}, "
                     f"not to -gsph_case {db.getString('gsph_case')!r}")
@@ -78,11 +80,21 @@ def _run(argv, db, unknown: list[str]) -> int:
         module = cases.load(opts["case"])
         # before the set-up allocates anything; the CFL limit after it,
         # since a case may choose the scheme (options.paper_case_defaults)
-        limits.check_memory(module.particle_count(opts), opts,
-                            _size_options(db, module, opts), PETSc.COMM_WORLD,
-                            getattr(module, "DIMENSION", 2))
+        counted = module.particle_count is not None   # a case file may not count
+        if counted:
+            limits.check_memory(module.particle_count(opts), opts,
+                                _size_options(db, module, opts), PETSc.COMM_WORLD,
+                                getattr(module, "DIMENSION", 2))
         with np.errstate(all="ignore"):    # a meaningless c0: refused just below
             case = module.setup(opts)
+        if not isinstance(case, CaseSetup):
+            raise options.OptionError(f"-gsph_case {opts['case']!r}: setup(opts) returned "
+                                      f"{type(case).__name__}, not a CaseSetup")
+        if not counted:
+            limits.check_memory(len(case.fluid_position) + len(case.wall_position)
+                                + len(case.fixed_position), opts,
+                                _size_options(db, module, opts), PETSc.COMM_WORLD,
+                                case.dim)
         config.check_scales(case, opts)
         limits.check_cfl(opts, db)
         warning = limits.cfl_warning(opts, db)
