@@ -212,3 +212,23 @@ def test_sensor_and_force_cadence(tmp_path):
     np.testing.assert_allclose(p[:, 0], np.arange(6) * 0.01, atol=1e-12)
     _, F = read(tmp_path / "forces.csv")
     np.testing.assert_allclose(F[:, 0], [0.0, 0.025, 0.05], atol=1e-12)
+
+
+def test_sensor_in_3d_reads_the_bottom_pressure(tmp_path):
+    """The 3D tank at rest (nz 8, free-slip ghosts), 20 steps: a 4 cm square
+    sensor at the bottom's centre reads rho0 g H within 1 % (measured
+    0.004 % at t = 0, 0.36 % after 20 steps), and the bottom carries the
+    water's weight within 1 % (measured 0.49 % at t = 0, 0.11 % after)."""
+    import h5py
+    dx = 0.2 / 8
+    bottom = max(0.5 * dx, 0.7 * 1.3 * dx) - 0.5 * dx
+    run_gsph("-gsph_case", "hydrostatic_3d", "-gsph_hydrostatic_3d_nz", "8",
+             "-ts_max_steps", "20", "-gsph_sensors", f"0.1,0.1,{bottom},0.04",
+             "-gsph_output_dir", tmp_path, *QUIET)
+    _, p = read(tmp_path / "sensors.csv")
+    np.testing.assert_allclose(p[:, 1], 1000.0 * G * 0.2, rtol=1e-2)
+    head, F = read(tmp_path / "forces.csv")
+    assert "Fz_zmin" in head
+    with h5py.File(tmp_path / "particles_0000.h5") as f:
+        weight = float(f["mass"][()][f["kind"][()] == 0].sum()) * G
+    np.testing.assert_allclose(-F[:, head.index("Fz_zmin")], weight, rtol=1e-2)
