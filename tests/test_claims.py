@@ -68,7 +68,8 @@ def test_help_gives_each_option_its_default_type_choices_and_help():
         head = f"  -{name} <{default}> ({o.type.__name__})"
         k = next(i for i, l in enumerate(lines) if l.startswith(head + " ") or l == head)
         if o.choices:
-            assert lines[k].endswith(" choices: " + "|".join(o.choices)), lines[k]
+            files = f"|FILE{o.files}" if o.files else ""
+            assert lines[k].endswith(" choices: " + "|".join(o.choices) + files), lines[k]
         assert lines[k + 1].strip() == o.help.strip(), name
 
 
