@@ -51,15 +51,13 @@ def _run(argv, db, unknown: list[str]) -> int:
     from petsc4py import PETSc
 
     import cases
-    import numpy as np
 
     from gsph import config, options, output, petsc_checks, restart
-    from gsph.case import CaseSetup
     from gsph.checks import NonFiniteState
     from gsph.mass import MassSolveError
     from gsph.simulation import RunInterrupted, Simulation, SimulationDiverged
     from solvers import limits
-    from solvers.ending import report, together
+    from solvers.ending import report
 
     try:
         rdata = None
@@ -77,24 +75,7 @@ def _run(argv, db, unknown: list[str]) -> int:
                              if not any(k.startswith(f"gsph_{c}_") for c in cases.CASES)])
         options.check_given(db)         # other cases' options too
         petsc_checks.check_types(db)    # before any KSP, PC or TS is built
-        module = cases.load(opts["case"])
-        # before the set-up allocates anything; the CFL limit after it,
-        # since a case may choose the scheme (options.paper_case_defaults)
-        counted = module.particle_count is not None   # a case file may not count
-        if counted:
-            limits.check_memory(module.particle_count(opts), opts,
-                                _size_options(db, module, opts), PETSc.COMM_WORLD,
-                                getattr(module, "DIMENSION", 2))
-        with np.errstate(all="ignore"):    # a meaningless c0: refused just below
-            case = module.setup(opts)
-        if not isinstance(case, CaseSetup):
-            raise options.OptionError(f"-gsph_case {opts['case']!r}: setup(opts) returned "
-                                      f"{type(case).__name__}, not a CaseSetup")
-        if not counted:
-            limits.check_memory(len(case.fluid_position) + len(case.wall_position)
-                                + len(case.fixed_position), opts,
-                                _size_options(db, module, opts), PETSc.COMM_WORLD,
-                                case.dim)
+        module, case = _case(db, opts)
         config.check_scales(case, opts)
         limits.check_cfl(opts, db)
         warning = limits.cfl_warning(opts, db)
@@ -151,28 +132,8 @@ def _run(argv, db, unknown: list[str]) -> int:
         report(f"gsph: {exc} at step {exc.step}, t = {exc.time:.6g} s; checkpoint "
                f"{exc.path}; continue with: gsph -gsph_restart {exc.path}")
         return 128 + exc.signum
-    except (SimulationDiverged, MassSolveError, PETSc.Error, NonFiniteState) as exc:
-        step = getattr(exc, "step", sim.step_count)
-        t = sim.ts.getTime() if sim.ts is not None else 0.0
-        if isinstance(exc, PETSc.Error):        # a KSP or TS failing in the run
-            exc = petsc_checks.describe(exc)
-        report(f"gsph: run stopped at step {step}, t = {t:.6g} s: {exc}")
-        together(3)         # the failed state's file is written by every rank
-        path = os.path.join(out_dir, f"failed_{step:06d}.h5")
-        try:
-            sim.frames.write_state(path, failed=str(exc))
-        except Exception as wexc:  # noqa: BLE001 - report and keep going
-            path = f"(could not write the failed state: {wexc})"
-        report(f"gsph: failed state: {path}; earlier outputs in {out_dir} are intact")
-        return 3
-    except OSError as exc:      # a full disk, a directory gone or made read-only
-        written = [os.path.join(out_dir, name) for _, name, _ in sim.frames.list]
-        last = next((f for f in reversed(written) if os.path.exists(f)), None)
-        report(f"gsph: run stopped at step {sim.step_count}, t = {sim.time:.6g} s: "
-               f"cannot write {exc.filename or 'the output'}: {exc.strerror or exc}; "
-               f"the files written before are intact"
-               + (f"; continue with: gsph -gsph_restart {last}" if last else ""))
-        return 3
+    except (SimulationDiverged, MassSolveError, PETSc.Error, NonFiniteState, OSError) as exc:
+        return _stopped(exc, sim, out_dir)
     summary["output_dir"] = os.path.abspath(out_dir)
     summary["command"] = " ".join(["gsph"] + argv[1:])
     if rdata is not None:
@@ -189,6 +150,69 @@ def _run(argv, db, unknown: list[str]) -> int:
               f"particles_*.h5, summary.json, last_frame.png)")
     sim.destroy()
     return 0
+
+
+def _case(db, opts):
+    """The case's module and set-up, the memory checked before the set-up
+    allocates anything (after it for a case file that does not count its
+    particles); the CFL limit after it, since a case may choose the scheme
+    (options.paper_case_defaults)."""
+    from petsc4py import PETSc
+
+    import cases
+    import numpy as np
+
+    from gsph.case import CaseSetup
+    from gsph.options import OptionError
+    from solvers import limits
+
+    module = cases.load(opts["case"])
+    label = _size_options(db, module, opts)
+    if module.particle_count is not None:
+        limits.check_memory(module.particle_count(opts), opts, label, PETSc.COMM_WORLD,
+                            getattr(module, "DIMENSION", 2))
+    with np.errstate(all="ignore"):    # a meaningless c0: refused by the caller
+        case = module.setup(opts)
+    if not isinstance(case, CaseSetup):
+        raise OptionError(f"-gsph_case {opts['case']!r}: setup(opts) returned "
+                          f"{type(case).__name__}, not a CaseSetup")
+    if module.particle_count is None:
+        limits.check_memory(len(case.fluid_position) + len(case.wall_position)
+                            + len(case.fixed_position), opts, label, PETSc.COMM_WORLD,
+                            case.dim)
+    return module, case
+
+
+def _stopped(exc, sim, out_dir: str) -> int:
+    """The end of a run that failed after its start: diverged, a solver that
+    failed (the failed state written by every rank) or a write that failed
+    (a full disk, a directory gone); exit status 3."""
+    from petsc4py import PETSc
+
+    from gsph import petsc_checks
+    from solvers.ending import report, together
+
+    if isinstance(exc, OSError):
+        written = [os.path.join(out_dir, name) for _, name, _ in sim.frames.list]
+        last = next((f for f in reversed(written) if os.path.exists(f)), None)
+        report(f"gsph: run stopped at step {sim.step_count}, t = {sim.time:.6g} s: "
+               f"cannot write {exc.filename or 'the output'}: {exc.strerror or exc}; "
+               f"the files written before are intact"
+               + (f"; continue with: gsph -gsph_restart {last}" if last else ""))
+        return 3
+    step = getattr(exc, "step", sim.step_count)
+    t = sim.ts.getTime() if sim.ts is not None else 0.0
+    if isinstance(exc, PETSc.Error):        # a KSP or TS failing in the run
+        exc = petsc_checks.describe(exc)
+    report(f"gsph: run stopped at step {step}, t = {t:.6g} s: {exc}")
+    together(3)         # the failed state's file is written by every rank
+    path = os.path.join(out_dir, f"failed_{step:06d}.h5")
+    try:
+        sim.frames.write_state(path, failed=str(exc))
+    except Exception as wexc:  # noqa: BLE001 - report and keep going
+        path = f"(could not write the failed state: {wexc})"
+    report(f"gsph: failed state: {path}; earlier outputs in {out_dir} are intact")
+    return 3
 
 
 def _remove_if_empty(out_dir: str, created: bool, rank: int) -> None:
