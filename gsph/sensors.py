@@ -134,7 +134,8 @@ class WallSensors:
                 wv = ev.last.move_velocity
             wall_loads.lennard_jones_loads(r.walls, self.wall_chains, self.spacing,
                                            ev.approx.wrap(x), wv, r.table.mass, loads)
-        if r.boundary.n:
+        if r.boundary.follow:     # on every rank: the halo exchange is collective,
+            # while a rank far from the walls has no ghost nodes of its own
             nodes = r.layout.extend(x, v, rho, r.table, r.n_fluid_global)
             wall_loads.boundary_node_loads(ev.approx, r.boundary, r.cfg, nodes, nr,
                                            r.case.gravity, loads)
