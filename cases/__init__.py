@@ -54,7 +54,7 @@ def load_file(path: str):
     except Exception as exc:      # noqa: BLE001 - the user's code, reported in one line
         del sys.modules[name]
         raise ValueError(f"-gsph_case {path!r}: importing it failed: "
-                         f"{type(exc).__name__}: {exc}") from None
+                         f"{type(exc).__name__}: {' '.join(str(exc).split())}") from None
     if not callable(getattr(module, "setup", None)):
         del sys.modules[name]
         raise ValueError(f"-gsph_case {path!r}: defines no setup(opts) returning a "

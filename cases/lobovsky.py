@@ -35,8 +35,8 @@ options.declare(P + "tank_height", float, 0.6, "tank wall height [m]", group=GRP
                 positive=True)
 options.declare(P + "nx", int, 60, "particles along the column length (times "
                 "-gsph_resolution)", group=GRP, positive=True)
-options.declare(P + "end_time", float, -1.0, "final time [s] (<=0: t sqrt(g/H) = 6)",
-                group=GRP)
+options.declare(P + "end_time", float, -1.0, "final time [s] (not given: t sqrt(g/H) = 6)",
+                group=GRP, positive=True)
 options.declare(P + "output_every", float, 0.02, "output interval [s]", group=GRP,
                 positive=True)
 

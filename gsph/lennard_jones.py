@@ -30,8 +30,9 @@ def wall_forces(indptr, indices, xf, vf, mass, xw, nw, vw, r0, A, switch, fricti
     """The forces (111)-(113) on the fluid particles ``xf`` (CSR rows) from
     the wall particles ``xw`` (columns) within ``r0``, in any dimension
     (the columns of ``xf``).  ``reactions`` is a run-time flag, not a
-    default argument: the compiled loops then round as the written-out 2D
-    sums of the kernel before it did (bit for bit).  Returns ``F`` (n, dim), the number of pairs
+    default argument, and the switch's sum runs from the last component
+    down: compiled so, the loops round as written-out 2D sums do, which keeps
+    the 2D runs bit for bit what a 2D-only kernel gives.  Returns ``F`` (n, dim), the number of pairs
     that pushed and, with ``reactions``, the force on each wall particle
     (else an empty array)."""
     n = indptr.shape[0] - 1

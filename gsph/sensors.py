@@ -20,6 +20,7 @@ import numpy as np
 
 from . import wall_loads
 from .monitor import timed
+from .case import wall_gap
 from .options import OptionError
 from .series import Series, parse_rows
 
@@ -48,25 +49,33 @@ class WallSensors:
         walls = run.walls
         spacing = case.dx * opts["wall_spacing_ratio"]
         self.spacing = spacing
-        # the wall particles lie within a spacing of their walls' mirror planes
-        self.wall_chains = wall_loads.planes_through(self.planes, walls.x, case.dx,
+        # the wall particles lie the wall gap less half a spacing from their
+        # walls' mirror planes (the fluid's integration boundary)
+        self.tol = wall_gap(opts, case.dx) + spacing
+        self.wall_chains = wall_loads.planes_through(self.planes, walls.x, self.tol,
                                                      walls.normal)
         with_other = any(len(c) == 0 for c in self.wall_chains)
         self.n_walls = len(wall_names) if with_other else len(wall_names) - 1
         b = run.boundary
-        self.nodes_ok = b.n == 0 or b.follow
+        # the boundary nodes' loads are the shares of the particles as
+        # quadrature points (nodal quadrature) on ghost nodes
+        self.nodes_ok = b.n == 0 or (b.follow and opts["quadrature"] == "nodal")
         raw = opts.get("sensors", "")
         self.sensors = [self._locate(p, size, raw) for p, size in parse_sensors(raw, cfg.dim)]
         if self.sensors and not self.nodes_ok:
-            raise OptionError(f"-gsph_sensors {raw!r}: wall loads need ghost boundary "
-                              f"nodes (-gsph_wall_nodes_layout ghosts) or none, not fixed rows")
+            raise OptionError(f"-gsph_sensors {raw!r}: wall loads with boundary nodes need "
+                              f"ghost nodes (-gsph_wall_nodes_layout ghosts) and nodal "
+                              f"quadrature (-gsph_quadrature nodal)")
+        if opts["force_every"] < 0 and opts["force_every"] != -1:
+            raise OptionError(f"-gsph_force_every {opts['force_every']!r}: must be >= 0, "
+                              f"or -1 (with each output)")
         self.on = bool(walls.n or b.n) and self.nodes_ok
         out, rank, again = run.output_dir, run.layout.rank, run.restarted is not None
         axes = wall_loads.AXES[:cfg.dim]
         cols = ["t"] + [f"F{a}_{w}" for w in wall_names[:self.n_walls] for a in axes]
         self.forces = Series(None if out is None or not self.on else
                              os.path.join(out, "forces.csv"), cols,
-                             max(opts["force_every"], 0.0), again, rank, "gsph_force_every")
+                             max(opts["force_every"], 0.0), again, rank, "gsph_output_dir")
         self.with_output = opts["force_every"] < 0
         self.series = Series(None if out is None or not self.sensors else
                              os.path.join(out, "sensors.csv"),
@@ -76,10 +85,10 @@ class WallSensors:
         self.last_pressures: np.ndarray | None = None
 
     def _locate(self, point, size, raw):
-        """The sensor's wall: the one plane within a particle spacing of
-        ``point`` (the walls' particles lie as far from their planes) whose
+        """The sensor's wall: the one plane within the walls' own distance
+        of ``point`` (a point on the wall particles or on the plane) whose
         extent holds it (a point near a corner: the wall it is on)."""
-        on = wall_loads.planes_through(self.planes, point[None, :], self.run.case.dx,
+        on = wall_loads.planes_through(self.planes, point[None, :], self.tol,
                                        margin=0.0)[0]
         if len(on) != 1:
             walls = ", ".join(f"{n} through {tuple(float(c) for c in p[0])}"
@@ -95,9 +104,10 @@ class WallSensors:
                    else math.inf)
 
     def start(self, t0: float) -> None:
-        if self.sensors and not self.series.start(t0):
+        agree = self.run.layout.first_message      # rank 0's reading of the files
+        if self.sensors and not self.series.start(t0, agree):
             self.sample(t0, sensors=True, forces=False)
-        if self.on and not self.forces.start(t0):
+        if self.on and not self.forces.start(t0, agree):
             self.sample(t0, sensors=False, forces=True)
         self.series.advance(t0)
         self.forces.advance(t0)
@@ -137,6 +147,9 @@ class WallSensors:
         if r.boundary.follow:     # on every rank: the halo exchange is collective,
             # while a rank far from the walls has no ghost nodes of its own
             nodes = r.layout.extend(x, v, rho, r.table, r.n_fluid_global)
+            # this exchange must not stand for the next drift's (as the
+            # output's does not: gsph.frames.Frames.sync_swarm)
+            r.layout.invalidate()
             wall_loads.boundary_node_loads(ev.approx, r.boundary, r.cfg, nodes, nr,
                                            r.case.gravity, loads)
         return loads

@@ -65,9 +65,11 @@ class Series:
             while self.index * self.every <= t + 1e-9 * self.every:
                 self.index += 1
 
-    def start(self, t0: float) -> bool:
+    def start(self, t0: float, agree=None) -> bool:
         """The file before the first step (a fresh one, or the restarted
-        run's rows up to ``t0``); returns whether it holds a row at ``t0``."""
+        run's rows up to ``t0``); returns whether it holds a row at ``t0``,
+        as rank 0 read it where ``agree`` hands rank 0's word to every rank
+        (the answer decides a collective sample)."""
         tol = 1e-12 * max(1.0, abs(t0))
         kept: list[str] = []
         if self.path is not None and self.restarted and os.path.exists(self.path):
@@ -80,7 +82,10 @@ class Series:
                 f.write(self.header + "\n")
                 f.writelines(kept)
             os.replace(tmp, self.path)
-        return bool(kept) and abs(float(kept[-1].split(",", 1)[0]) - t0) <= tol
+        has = bool(kept) and abs(float(kept[-1].split(",", 1)[0]) - t0) <= tol
+        if agree is not None:
+            has = agree(("1" if has else "0") if self.rank == 0 else None) == "1"
+        return has
 
     def append(self, t: float, values) -> None:
         if self.path is not None and self.rank == 0:

@@ -61,6 +61,9 @@ def _run(argv, db, unknown: list[str]) -> int:
 
     try:
         rdata = None
+        if db.hasName("gsph_case") and db.getString("gsph_case").endswith(".py"):
+            # a case file by its absolute path: a restart from elsewhere finds it
+            db.setValue("gsph_case", os.path.abspath(db.getString("gsph_case")))
         rpath = options.get("gsph_restart")
         if rpath:
             rdata = restart.load(rpath)
@@ -172,7 +175,15 @@ def _case(db, opts):
         limits.check_memory(module.particle_count(opts), opts, label, PETSc.COMM_WORLD,
                             getattr(module, "DIMENSION", 2))
     with np.errstate(all="ignore"):    # a meaningless c0: refused by the caller
-        case = module.setup(opts)
+        try:
+            case = module.setup(opts)
+        except (OptionError, ValueError):
+            raise
+        except Exception as exc:     # noqa: BLE001 - a case file's own error, one line
+            if not opts["case"].endswith(".py"):
+                raise
+            raise OptionError(f"-gsph_case {opts['case']!r}: setup(opts) failed: "
+                              f"{type(exc).__name__}: {' '.join(str(exc).split())}") from None
     if not isinstance(case, CaseSetup):
         raise OptionError(f"-gsph_case {opts['case']!r}: setup(opts) returned "
                           f"{type(case).__name__}, not a CaseSetup")

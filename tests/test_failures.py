@@ -131,7 +131,7 @@ def test_valid_petsc_types_run(capfd, tmp_path):
 
 
 def test_bad_petsc_type_is_a_clean_exit_of_the_process(tmp_path):
-    """The issue's input as a process: exit 2 and one line, no PETSc
+    """The reported input as a process: exit 2 and one line, no PETSc
     error stack, no segmentation fault."""
     p = run_gsph("-gsph_mass", "consistent", "-mass_ksp_type", "foo", *TINY[2:],
                  "-gsph_output_dir", tmp_path / "o", *QUIET, check=False)

@@ -187,17 +187,20 @@ def test_momentum_balance_of_the_dam_break(tmp_path):
 
 
 def test_jet_impact_runs_and_reports_its_force(tmp_path):
-    """The jet on a wall, coarse (8 particles across) for 200 steps: the
-    inflow enters, the wall force and the stagnation sensor are in
-    summary.json against rho U^2 b and rho U^2 / 2 (their values at its
-    default resolution and end are the long lane's)."""
+    """The jet on a wall, coarse (8 particles across) to 0.08 s: the inflow
+    enters and leaves, the wall takes about rho U^2 b over the run's last
+    half (measured: the wall clear of the outlets +1.7 %, the whole wall
+    -9.2 %; the stagnation sensor +79 % at this resolution; the default
+    resolution's figures are the long lane's)."""
     import json
-    run_gsph("-gsph_case", "jet_impact", "-gsph_jet_impact_nb", "8", "-ts_max_steps", "200",
+    run_gsph("-gsph_case", "jet_impact", "-gsph_jet_impact_nb", "8", "-ts_max_time", "0.08",
              "-gsph_output_dir", tmp_path, *QUIET)
     s = json.loads((tmp_path / "summary.json").read_text())
-    assert s["n_injected"] > 0 and s["wall_force_exact"] == pytest.approx(20.0)
+    assert s["n_injected"] > 0 and s["n_removed"] > 0
+    assert s["wall_force_exact"] == pytest.approx(20.0)
     assert s["stagnation_pressure_exact"] == pytest.approx(500.0)
-    assert np.isfinite(s["wall_force_error"]) and np.isfinite(s["stagnation_pressure"])
+    assert abs(s["wall_force_central_error"]) < 0.05
+    assert abs(s["wall_force_error"]) < 0.2 and 0.0 < s["stagnation_pressure"] < 2000.0
     head, F = read(tmp_path / "forces.csv")
     assert head[:3] == ["t", "Fx_ymax", "Fy_ymax"] and len(F) > 20
 
@@ -232,3 +235,24 @@ def test_sensor_in_3d_reads_the_bottom_pressure(tmp_path):
     with h5py.File(tmp_path / "particles_0000.h5") as f:
         weight = float(f["mass"][()][f["kind"][()] == 0].sum()) * G
     np.testing.assert_allclose(-F[:, head.index("Fz_zmin")], weight, rtol=1e-2)
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_sampling_changes_nothing_of_the_run(tmp_path, ranks):
+    """The dam break on free-slip ghost nodes (the leapfrog, whose drift
+    reuses the last evaluation's functions), sensors and forces every step
+    or not at all: the frames are the same, bit for bit."""
+    import h5py
+    common = ["-gsph_case", "dam_break", "-gsph_dam_break_nx", "10", "-gsph_wall_nodes",
+              "freeslip", "-ts_max_time", "0.03", "-gsph_output_every", "0.01", *QUIET]
+    runs = {"quiet": [], "sampled": ["-gsph_sensors", "0.03,0.0,0.01", "-gsph_force_every",
+                                     "0"]}
+    for name, extra in runs.items():
+        args = [*common, *extra, "-gsph_output_dir", tmp_path / name]
+        run_gsph(*args) if ranks == 1 else run_mpi(ranks, *args)
+    for k in range(4):
+        frame = f"particles_{k:04d}.h5"
+        with h5py.File(tmp_path / "quiet" / frame) as a, \
+                h5py.File(tmp_path / "sampled" / frame) as b:
+            for key in ("position", "nodal_velocity", "density"):
+                np.testing.assert_array_equal(a[key][()], b[key][()])
