@@ -31,9 +31,10 @@ run: install
 test: install
 	$(VENV)/bin/python -m pytest -q -n 2 tests
 
-# Every case with its defaults to its own end (docs/validation.md: how long).
+# Every case with its defaults to its own end (docs/validation.md: how long),
+# and the long budget of random options.
 test-long: install
-	$(VENV)/bin/python -m pytest -q --long -rxXs tests/test_long.py
+	$(VENV)/bin/python -m pytest -q --long -rxXs tests/test_long.py tests/test_fuzz_options.py
 
 # The performance tables of docs/benchmarks.md come from these commands (best of N runs:
 # the machine is shared).

@@ -14,7 +14,8 @@ from conftest import run_gsph
 from gsph import options
 
 SEED = 34
-DRAWS = 24
+DRAWS = 12          # the quick lane's budget
+LONG_DRAWS = 120    # the long lane's (make test-long)
 QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0", "-ts_max_steps", "2")
 #: cheap cases at a tiny size (the size options are not drawn)
 TINY = {"hydrostatic": ("-gsph_hydrostatic_ny", "6"),
@@ -83,13 +84,19 @@ def check(args, out, timeout=60):
     return proc.returncode
 
 
-def draws(seed=SEED, n=DRAWS):
+def draws(seed=SEED, n=LONG_DRAWS):
     rng = random.Random(seed)
     return [draw(rng) for _ in range(n)]
 
 
 @pytest.mark.parametrize("k", range(DRAWS))
 def test_random_options_end_cleanly(k, tmp_path):
+    check(draws()[k], tmp_path / "o")
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("k", range(DRAWS, LONG_DRAWS))
+def test_more_random_options_end_cleanly(k, tmp_path):
     check(draws()[k], tmp_path / "o")
 
 
