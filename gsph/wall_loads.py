@@ -81,6 +81,7 @@ class PointLoads:
         self.dim = dim
         self.parts: list[tuple] = []
         self.chains: list[tuple] = []
+        self._joined = None          # the parts concatenated, once per set of parts
 
     def chain_ids(self, chains) -> np.ndarray:
         ids = []
@@ -95,12 +96,15 @@ class PointLoads:
         if len(x):
             self.parts.append((np.asarray(x, float), np.asarray(force, float),
                                self.chain_ids(chains), np.broadcast_to(width, (len(x),))))
+            self._joined = None
 
     def arrays(self):
         d = self.dim
         if not self.parts:
             return np.zeros((0, d)), np.zeros((0, d)), np.zeros(0, int), np.zeros(0)
-        return tuple(np.concatenate(a) for a in zip(*self.parts))
+        if self._joined is None:
+            self._joined = tuple(np.concatenate(a) for a in zip(*self.parts))
+        return self._joined
 
 
 def by_wall(loads: PointLoads, planes, n_walls: int) -> np.ndarray:
