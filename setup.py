@@ -4,7 +4,7 @@ setup(
     name="gsph",
     version="0.1.0",
     description="Galerkin meshless SPH with moving-least-squares shape functions on PETSc",
-    packages=["gsph", "solvers", "cases"],
+    packages=["gsph", "gsph.generated", "solvers", "cases"],
     # the reference data the cases and gsph-validate compare against
     package_data={"cases": ["data/*.csv"]},
     python_requires=">=3.9",

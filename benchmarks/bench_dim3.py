@@ -23,7 +23,7 @@ import numpy as np
 from gsph.kernels import KERNELS
 from gsph.neighbors import neighbor_lists
 from gsph.neighbors3d import neighbor_lists3
-from gsph.nodal import nodal_pass
+from gsph.generated.nodal2 import nodal_pass
 from gsph.shape import shape_functions
 from gsph.shape3d import shape_functions3
 

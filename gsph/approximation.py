@@ -6,8 +6,8 @@ by image points whose columns map back to their particle
 (:mod:`gsph.periodic`).  :meth:`Approximation.shape_at` evaluates SPH,
 Shepard or linear MLS functions (1)/(14)/(15) with the switch to a constant
 basis (:mod:`gsph.shape`); :meth:`Approximation.nodal_pass` is the one-pass
-nodal evaluation of :mod:`gsph.nodal`.  A 3D run (``cfg.dim == 3``) takes
-the same steps through :mod:`gsph.shape3d` and :mod:`gsph.nodal3d`.
+nodal evaluation of :mod:`gsph.generated.nodal2` (``nodal3`` in 3D), both
+taken from the run's dimension's :mod:`gsph.ops`.
 """
 from __future__ import annotations
 
@@ -15,11 +15,9 @@ import numpy as np
 
 from .monitor import timed
 from .neighbors import neighbor_lists
-from .nodal import nodal_pass
-from .nodal3d import nodal_pass3
+from .ops import for_dim
 from .periodic import Periodic
-from .shape import ShapeFunctions, shape_functions
-from .shape3d import shape_functions3
+from .shape import ShapeFunctions
 
 
 class Approximation:
@@ -31,9 +29,9 @@ class Approximation:
         self.cond_max = opts["mls_cond_max"]
         self.grad_max = opts["mls_grad_max"]
         self.periodic = periodic
-        three = cfg.dim == 3
-        self._shape_functions = shape_functions3 if three else shape_functions
-        self._nodal_pass = nodal_pass3 if three else nodal_pass
+        ops = for_dim(cfg.dim)
+        self._shape_functions = ops.shape_functions
+        self._nodal_pass = ops.nodal_pass
 
     def wrap(self, x) -> np.ndarray:
         """Positions in the periodic box (``x`` itself without periodicity)."""
@@ -72,7 +70,7 @@ class Approximation:
 
     def nodal_pass(self, x, vol, boundary, vn, rho, materials, gravity,
                    gradients: bool, slope=None, grad_v: bool = False):
-        """:func:`gsph.nodal.nodal_pass` at the particles ``x`` against the
+        """:func:`gsph.generated.nodal2.nodal_pass` (or ``nodal3``) at the particles ``x`` against the
         nodes: shape functions, stresses, forces, row sums and rates in one
         pass (no periodic images: their columns are remapped afterwards)."""
         c = self.cfg

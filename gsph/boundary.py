@@ -36,7 +36,9 @@ import contextlib
 
 import numpy as np
 
-from . import fluid, forces, forces3d, mirror
+from . import fluid, mirror
+from .interpolation import interpolate
+from .ops import for_dim
 
 
 class NoBoundaryNodes:
@@ -159,12 +161,12 @@ class BoundaryNodes(NoBoundaryNodes):
         sf = approx.shape_at(self.mirror if mine is None else self.mirror[mine], x, vol, None)
         self._mirror_sf, self._mine = sf, mine
         p = fluid.tait_pressure(rho, rho0_p, kappa_p, self.gamma)
-        pm = forces.interpolate(sf.indptr, sf.indices, sf.N,
-                                np.ascontiguousarray(p, dtype=float)[:, None])
+        pm = interpolate(sf.indptr, sf.indices, sf.N,
+                         np.ascontiguousarray(p, dtype=float)[:, None])
         got = [pm, (np.diff(sf.indptr) > 0).astype(float)[:, None]]
         if v is not None:
-            got.append(forces.interpolate(sf.indptr, sf.indices, sf.N,
-                                          np.ascontiguousarray(v, dtype=float)))
+            got.append(interpolate(sf.indptr, sf.indices, sf.N,
+                                   np.ascontiguousarray(v, dtype=float)))
         got = self._shared(np.concatenate(got, axis=1))
         seen = got[:, 1] > 0.5
         pd = np.where(seen, got[:, 0] + self.rho0 * ((self.x - self.mirror) @ self.gravity),
@@ -219,7 +221,7 @@ class BoundaryNodes(NoBoundaryNodes):
             return self.with_fixed(v, self.v)
         if self.mirror is not None and self._mirror_sf is not None:
             sf = self._mirror_sf
-            self._extend(self._shared(forces.interpolate(
+            self._extend(self._shared(interpolate(
                 sf.indptr, sf.indices, sf.N, np.ascontiguousarray(v, dtype=float))))
         return self.with_fixed(v, self.v)
 
@@ -309,16 +311,10 @@ class BoundaryNodes(NoBoundaryNodes):
         sfg = approx.shape_at(xg, x, nodes.mass / rho, self)
         mug = nodes.mu[src] if self.mode != "freeslip" else np.zeros(len(src))
         mug = np.asarray(mug, dtype=float)
-        if xg.shape[1] == 3:
-            fg, _, _ = forces3d.galerkin_forces_materials3(
-                sfg.indptr, sfg.indices, sfg.N, sfg.dNx, sfg.dNy, sfg.dNz, wg, rg, vn,
-                nodes.rho0[src], nodes.kappa[src], cfg.gamma, mug, gravity[0],
-                gravity[1], gravity[2], nodes.n + self.n, cfg.zeta_per_rho, cfg.p_back)
-        else:
-            fg, _, _ = forces.galerkin_forces_materials(
-                sfg.indptr, sfg.indices, sfg.N, sfg.dNx, sfg.dNy, wg, rg, vn,
-                nodes.rho0[src], nodes.kappa[src], cfg.gamma, mug, gravity[0],
-                gravity[1], nodes.n + self.n, cfg.zeta_per_rho, cfg.p_back)
+        fg, _, _ = for_dim(xg.shape[1]).galerkin_forces_materials(
+            sfg.indptr, sfg.indices, sfg.N, *sfg.grads, wg, rg, vn, nodes.rho0[src],
+            nodes.kappa[src], cfg.gamma, mug, *(float(c) for c in gravity),
+            nodes.n + self.n, cfg.zeta_per_rho, cfg.p_back)
         f += fg
         if self.mode == "noslip":
             self._no_slip_body_force(groups, sfg, wg, rg, nodes.rho0[src], rho, nodes,
@@ -353,9 +349,8 @@ class BoundaryNodes(NoBoundaryNodes):
         p = np.concatenate([fluid.tait_pressure(rho, nodes.rho0, nodes.kappa, self.gamma),
                             fluid.tait_pressure(self.rho, self.rho0, self.kappa, self.gamma)])
         p = np.ascontiguousarray(p[:, None])
-        grads = (sf.dNx, sf.dNy) if d == 2 else (sf.dNx, sf.dNy, sf.dNz)
-        gp_ext = np.column_stack([forces.interpolate(sf.indptr, sf.indices, dN, p)[:, 0]
-                                  for dN in grads])
+        gp_ext = np.column_stack([interpolate(sf.indptr, sf.indices, dN, p)[:, 0]
+                                  for dN in sf.grads])
         eye, dg, at = np.eye(d), np.empty((len(wg), d)), 0
         for idx, chain in groups:
             R = eye

@@ -120,12 +120,6 @@ CAPABILITIES = [
     (lambda c, o, r: c.dim == 3 and o["quadrature"] != "nodal",
      lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: case {c.name} is 3D, and "
                      f"3D runs use nodal quadrature (41)-(44) only; valid: nodal"),
-    (lambda c, o, r: c.dim == 3 and not o["fused"],
-     lambda c, o, r: f"-gsph_fused 0: case {c.name} is 3D, and 3D runs have only the "
-                     f"one-pass nodal kernel; valid: 1"),
-    (lambda c, o, r: c.dim == 3 and o["move"] == "xsph",
-     lambda c, o, r: f"-gsph_move xsph: case {c.name} is 3D, and XSPH (84) is 2D "
-                     f"only; valid: interpolated, nodal"),
     (lambda c, o, r: c.dim == 3 and bool(o.get("probes", "").strip()),
      lambda c, o, r: f"-gsph_probes: case {c.name} is 3D, and probes are 2D only"),
 ]

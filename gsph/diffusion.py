@@ -12,7 +12,7 @@ drift::
     psi_ji = 2 (rho_j - rho_i - rho^H_ji) (x_j - x_i)/|x_j - x_i|^2 - (G_i + G_j),
 
 with ``V_j = M_j/rho_j`` and ``G`` the gradient of the density's deviation
-from rest, by the shape functions (:func:`gsph.pointwise.density_gradient`;
+from rest, by the shape functions (:func:`gsph.generated.pointwise2.density_gradient`;
 the linear MLS gradient is exact for a linear field, which is what the
 renormalisation asks).  ``D`` vanishes for any linear density field and for
 the hydrostatic one, over any neighbourhood, truncated ones included.
@@ -26,8 +26,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .kernels import kernel
-from .pointwise import density_gradient, hydrostatic_difference, separation
+from .generated.kernels2 import kernel
+from .generated.pointwise2 import density_gradient, hydrostatic_difference, separation
 
 
 def hydrostatic_slopes(rho, rho0, kappa, gamma, hydro=True):
@@ -53,7 +53,7 @@ def _gradients(indptr, indices, dNx, dNy, x, rho, rho0, slope, gx, gy, n_fluid, 
 
 
 def density_gradients(sf, x, rho, rho0, slope, gravity, periods):
-    """``G`` of :func:`gsph.pointwise.density_gradient` at every row of the
+    """``G`` of :func:`gsph.generated.pointwise2.density_gradient` at every row of the
     particle shape functions ``sf`` (stored gradients)."""
     return _gradients(sf.indptr, sf.indices, sf.dNx, sf.dNy, np.ascontiguousarray(x),
                       rho, rho0, slope, float(gravity[0]), float(gravity[1]), len(rho),

@@ -25,10 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import forces, forces3d
 from .checks import check_finite
 from .monitor import timed
 from .neighbors import neighbor_lists
+from .ops import for_dim
 from .regularisation import Regularisation, Terms
 from .shape import ShapeFunctions
 
@@ -59,6 +59,7 @@ class Evaluator:
         self.approx, self.boundary, self.walls = approx, boundary, walls
         self.quadrature, self.consistent, self.qctx = quadrature, consistent, qctx
         self.gravity = gravity
+        self.ops = for_dim(cfg.dim)
         self.regularisation = Regularisation(cfg, opts, approx, walls, gravity,
                                              allreduce or (lambda v, op: v))
         self.table = table          # the owned rows' KSP guess lives there
@@ -119,9 +120,9 @@ class Evaluator:
             q = self.quadrature.points(self.qctx, x, rho, nodes.mass, sfp)
             with timed("gsph.forces"):                                         # 2
                 r0q, kq, muq = self.materials(nodes, q.shape.n_points)
-                f, lumped, pq = forces.galerkin_forces_materials(
-                    q.shape.indptr, q.shape.indices, q.shape.N, q.shape.dNx, q.shape.dNy,
-                    q.weights, q.density, vn, r0q, kq, cfg.gamma, muq, g[0], g[1],
+                f, lumped, pq = self.ops.galerkin_forces_materials(
+                    q.shape.indptr, q.shape.indices, q.shape.N, *q.shape.grads,
+                    q.weights, q.density, vn, r0q, kq, cfg.gamma, muq, *g,
                     n + b.n, cfg.zeta_per_rho, cfg.p_back)
             vhat, vmove, drho = self.motion(sfp, x, v, rho, nodes, vn)         # 5
             G, L = reg.gradients(sfp, x, nodes, vn, slope)
@@ -203,12 +204,9 @@ class Evaluator:
         with timed("gsph.rates"):
             if rates is not None:
                 vhat, drho = rates
-            elif x.shape[1] == 3:
-                vhat, drho = forces3d.particle_rates3(sfp.indptr, sfp.indices, sfp.N,
-                                                      sfp.dNx, sfp.dNy, sfp.dNz, vn, rho)
             else:
-                vhat, drho = forces.particle_rates(sfp.indptr, sfp.indices, sfp.N,
-                                                   sfp.dNx, sfp.dNy, vn, rho)
+                vhat, drho = self.ops.particle_rates(sfp.indptr, sfp.indices, sfp.N,
+                                                     *sfp.grads, vn, rho)
             move = self.opts["move"]
             if move == "interpolated":
                 vmove = vhat
@@ -225,7 +223,7 @@ class Evaluator:
                     xs, src = per.extend(per.wrap(xs))
                     vs, rs, ms = (np.ascontiguousarray(a[src]) for a in (vs, rs, ms))
                     ip, ind = neighbor_lists(xs[:len(x)], xs, cfg.cutoff, cfg.box)
-                vmove = forces.xsph_velocity(ip, ind, xs, vs, rs, ms, cfg.h,
+                vmove = self.ops.xsph_velocity(ip, ind, xs, vs, rs, ms, cfg.h,
                                              cfg.kernel_id, self.opts["xsph_eps"])
         return vhat, vmove, drho
 

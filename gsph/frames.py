@@ -14,7 +14,8 @@ import time
 
 import numpy as np
 
-from . import checkpoint, fluid, forces, output
+from . import checkpoint, fluid, output
+from .interpolation import interpolate
 from .monitor import timed
 
 
@@ -76,7 +77,7 @@ class Frames:
         sf = self._output_shape(nodes)
         b.update_mirror(ev.approx, nodes.x, nodes.mass / nodes.rho, nodes.rho,
                         nodes.rho0, nodes.kappa)
-        vhat = forces.interpolate(sf.indptr, sf.indices, sf.N, b.nodal_velocity(nodes.v))
+        vhat = interpolate(sf.indptr, sf.indices, sf.N, b.nodal_velocity(nodes.v))
         fallback = np.array(sf.fallback[:nf])
         del sf
         vhat = vhat[:nf]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from petsc4py import PETSc
 
-from . import forces
+from .interpolation import interpolate
 from .mass import MassSolveError, reason_name, shape_matrix
 
 
@@ -38,7 +38,7 @@ def initial_velocity_parameters(vhat0, nodes, evaluator, layout, init_solve: boo
                         nodes.rho0, nodes.kappa, v_all)
     sf = evaluator.particle_shape(nodes.x, nodes, gradients=False)
     if b.n:
-        vf = forces.interpolate(sf.indptr, sf.indices, sf.N,
+        vf = interpolate(sf.indptr, sf.indices, sf.N,
                                 b.with_fixed(np.zeros_like(v_all), b.v))
         vhat0 = vhat0 - vf[:n]
         sf = sf.fluid_columns(nodes.n)

@@ -3,8 +3,8 @@ the package's sources.
 
 Why: numba checks a cached kernel against its own file only (that file's
 modification time and size). A kernel that calls or inlines functions of
-other modules, as every pair loop here does (``gsph.kernels3d``,
-``gsph.pointwise3d``, ``gsph.shape3d._row3`` inside ``gsph.nodal3d``), stays
+other modules, as every pair loop here does (the kernels and per-point
+terms of ``gsph.generated``, ``gsph.shape3d.row3`` inside the 3D nodal pass), stays
 cached when only those modules change: after an edit or a ``git pull`` a
 run, or the tests, would use the old code without a word. With the cache
 keyed by a hash of all of gsph's sources, any change compiles the kernels
@@ -26,13 +26,18 @@ KEEP = 8
 
 def source_key(package_dir: str) -> str:
     """A hash of the names and contents of the ``.py`` files of the package
-    directory (sorted), the version the compiled kernels belong to."""
+    directory and of its ``generated`` modules (sorted), the version the
+    compiled kernels belong to."""
     h = hashlib.sha1()
-    for name in sorted(os.listdir(package_dir)):
-        if name.endswith(".py"):
-            h.update(name.encode())
-            with open(os.path.join(package_dir, name), "rb") as f:
-                h.update(f.read())
+    for sub in ("", "generated"):
+        folder = os.path.join(package_dir, sub)
+        if not os.path.isdir(folder):
+            continue
+        for name in sorted(os.listdir(folder)):
+            if name.endswith(".py"):
+                h.update(os.path.join(sub, name).encode())
+                with open(os.path.join(folder, name), "rb") as f:
+                    h.update(f.read())
     return h.hexdigest()[:16]
 
 

@@ -1,22 +1,25 @@
-"""Kernels W(x - x_j, h) and their gradients with respect to the evaluation
-point x, in 2D.  All have support radius 2h (a square of half-side 2h for the
-tensor product).
+"""The kernels W(x - x_j, h): their ids, supports and the parts that do not
+depend on the dimension.  All have support radius 2h (a square or cube of
+half-side 2h for the tensor product).
 
 - ``cubic``: cubic spline (18),
-  ``W = 10/(7 pi h^2) {1 - 3/2 s^2 + 3/4 s^3 (s<1); 1/4 (2-s)^3 (1<=s<2)}``.
+  ``W = alpha_d/h^d {1 - 3/2 s^2 + 3/4 s^3 (s<1); 1/4 (2-s)^3 (1<=s<2)}``,
+  ``alpha_2 = 10/(7 pi)``, ``alpha_3 = 1/pi``.
 - ``cubic_tensor``: tensor product (19) of the 1D cubic spline
-  (``alpha = 2/3``): ``W = W1(x^1 - x_j^1) W1(x^2 - x_j^2)``.
-- ``wendland2``: Wendland C2, ``W = 7/(4 pi h^2) (1 - q/2)^4 (2q + 1)``.
+  (``alpha = 2/3``): ``W = W1(x^1 - x_j^1) W1(x^2 - x_j^2) ...``.
+- ``wendland2``: Wendland C2, ``W = alpha_d/h^d (1 - q/2)^4 (2q + 1)``,
+  ``alpha_2 = 7/(4 pi)``, ``alpha_3 = 21/(16 pi)``.
 
-Kernels are selected by integer id inside compiled loops; :data:`KERNELS`
-maps option names to ids.
+The kernels of each dimension, ``kernel(kid, dx, .., h)`` and its
+vectorised and row forms, are in :mod:`gsph.generated.kernels2` and
+:mod:`gsph.generated.kernels3`, written from one template
+(:mod:`gsph.codegen`).  Kernels are selected by integer id inside compiled
+loops; :data:`KERNELS` maps option names to ids.
 """
 from __future__ import annotations
 
-import math
 
 import numba
-import numpy as np
 
 CUBIC, CUBIC_TENSOR, WENDLAND2 = 0, 1, 2
 KERNELS = {"cubic": CUBIC, "cubic_tensor": CUBIC_TENSOR, "wendland2": WENDLAND2}
@@ -26,7 +29,7 @@ SUPPORT = 2.0  # support radius in units of h
 
 
 @numba.njit(inline="always", cache=True)
-def _cubic_1d(u, h):
+def cubic_1d(u, h):
     """1D cubic spline value and derivative d/du at signed distance u."""
     s = abs(u) / h
     sig = 2.0 / (3.0 * h)
@@ -47,7 +50,8 @@ def _cubic_1d(u, h):
 @numba.njit(inline="always", cache=True)
 def radial(kid, q, h, sig):
     """The radial kernels' ``(W, dW/dr)`` at ``q = r/h < 2``, ``sig`` the
-    normalisation of the dimension (:func:`kernel`, :func:`gsph.kernels3d.kernel3`)."""
+    normalisation of the dimension (the ``kernel`` of
+    :mod:`gsph.generated.kernels2` and :mod:`gsph.generated.kernels3`)."""
     if kid == CUBIC:
         if q < 1.0:
             w = sig * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
@@ -62,34 +66,3 @@ def radial(kid, q, h, sig):
         w = sig * t3 * t * (2.0 * q + 1.0)
         dwdr = -5.0 * q * sig * t3 / h
     return w, dwdr
-
-
-@numba.njit(inline="always", cache=True)
-def kernel(kid, dx, dy, h):
-    """Return ``(W, dW/dx, dW/dy)`` at ``(dx, dy) = x - x_j``."""
-    if kid == CUBIC_TENSOR:
-        wx, dwx = _cubic_1d(dx, h)
-        wy, dwy = _cubic_1d(dy, h)
-        return wx * wy, dwx * wy, wx * dwy
-    r = math.sqrt(dx * dx + dy * dy)
-    q = r / h
-    if q >= 2.0:
-        return 0.0, 0.0, 0.0
-    sig = (10.0 / (7.0 * math.pi * h * h) if kid == CUBIC
-           else 7.0 / (4.0 * math.pi * h * h))      # WENDLAND2
-    w, dwdr = radial(kid, q, h, sig)
-    if r > 1e-300:
-        return w, dwdr * dx / r, dwdr * dy / r
-    return w, 0.0, 0.0
-
-
-@numba.njit(cache=True)
-def kernel_values(kid, dx, dy, h):
-    """Vectorised :func:`kernel` for tests: arrays of W, dW/dx, dW/dy."""
-    n = dx.shape[0]
-    w = np.empty(n)
-    gx = np.empty(n)
-    gy = np.empty(n)
-    for i in range(n):
-        w[i], gx[i], gy[i] = kernel(kid, dx[i], dy[i], h)
-    return w, gx, gy

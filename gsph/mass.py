@@ -296,17 +296,6 @@ class ConsistentMass:
         self.ksp.destroy()
 
 
-def consistent_mass(comm, solver: str | None, iterations: int):
-    """The consistent-mass solve ``solver`` (config.mass_solver; None: the
-    diagonal masses, no solve)."""
-    if solver is None:
-        return None
-    if solver == "iterated":
-        from .mass_iterated import IteratedMass
-        return IteratedMass(comm=comm, iterations=iterations)
-    return ConsistentMass(comm=comm, solver=solver)
-
-
 def reason_name(reason: int) -> str:
     for k, v in PETSc.KSP.ConvergedReason.__dict__.items():
         if not k.startswith("_") and v == reason:

@@ -21,14 +21,12 @@ steps and bring the 1/lambda_min amplification back.  ``k = 1`` is the
 lumped mass.
 
 Because ``p_k(S) <= k`` in the M_L-norm (S = M_L^-1/2 M M_L^-1/2, whose
-eigenvalues lie in (0, 1]: measured on the dam break at its start and at
-its failure, and tested), the highest frequency of the linear system is at
-most ``sqrt(k)`` times the lumped one.  That bound did not hold the dam
-break (k = 2, measured 2026-12-15): its wall foot stops at t = 0.084 s
-with the acoustic limit at 0.125/sqrt(2) = 0.088, and runs to 0.3 s at
-0.071 and 0.0625, while the lumped mass runs at 0.125 and stops at 0.177.
-:func:`dt_factor` therefore scales the time step by ``1/k``, the measured
-need at k = 2 (gsph.stepping).
+eigenvalues lie in (0, 1], as a test checks), the highest frequency of the
+linear system is at most ``sqrt(k)`` times the lumped one.  A time step
+scaled by ``1/sqrt(k)`` does not hold the dam break's wall foot at k = 2;
+:func:`dt_factor` therefore scales it by ``1/k``, what the dam break needs
+at k = 2 (gsph.stepping; the runs are in docs/benchmarks.md, "Why the
+kernels are written as they are").
 
 M is never formed: each iteration applies ``N`` and ``N^T`` (PETSc AIJ
 MatMult / MatMultTranspose of the shape matrix, the quadrature points'
@@ -43,7 +41,7 @@ from __future__ import annotations
 import numpy as np
 from petsc4py import PETSc
 
-from .mass import shape_matrix
+from .mass import ConsistentMass, shape_matrix
 
 
 def dt_factor(iterations: int) -> float:
@@ -169,3 +167,13 @@ class IteratedMass:
             self.mat = None
         self._op.release()
         self.ksp.destroy()
+
+
+def consistent_mass(comm, solver: str | None, iterations: int):
+    """The consistent-mass solve ``solver`` (config.mass_solver; None: the
+    diagonal masses, no solve)."""
+    if solver is None:
+        return None
+    if solver == "iterated":
+        return IteratedMass(comm=comm, iterations=iterations)
+    return ConsistentMass(comm=comm, solver=solver)

@@ -12,10 +12,10 @@ import math
 
 import numpy as np
 
-from . import forces
 from .cells import dual_cloud, lattice_origin, occupied_cells, voronoi_areas
-from .quadrature import (QuadraturePoints, _concat_shape, _option, interpolated_density,
-                         interpolated_velocity, shape_at)
+from .interpolation import interpolate
+from .quadrature import (QuadraturePoints, concat_shape, interpolated_density,
+                         interpolated_velocity, run_option, shape_at)
 from .shape import ShapeFunctions
 
 
@@ -42,7 +42,7 @@ class _Advected:
         d = np.asarray(x - x_ref, dtype=float)
         if sf.fixed is not None:        # boundary nodes do not move
             d = np.concatenate([d, np.zeros((len(sf.fixed[0]), 2))])
-        return xs_ref + forces.interpolate(sf.indptr, sf.indices, sf.N,
+        return xs_ref + interpolate(sf.indptr, sf.indices, sf.N,
                                            np.ascontiguousarray(d))
 
     def _end_step(self, sim, dt) -> np.ndarray:
@@ -73,12 +73,12 @@ class AttachedQuadrature(_Advected):
     name = "attached"
 
     def setup(self, sim):
-        ns = int(_option(sim, "quadrature_attached_points"))
+        ns = int(run_option(sim, "quadrature_attached_points"))
         m = math.isqrt(ns)
         if ns < 1 or m * m != ns:
             raise ValueError(f"-gsph_quadrature_attached_points {ns}: valid "
                              "choices: 1, 4, 9, 16 (an m x m sub-lattice)")
-        self.motion = _option(sim, "quadrature_attached_motion")
+        self.motion = run_option(sim, "quadrature_attached_motion")
         if self.motion not in ("rigid", "interpolated"):
             raise ValueError(f"-gsph_quadrature_attached_motion {self.motion!r}: "
                              "valid choices: rigid, interpolated")
@@ -249,7 +249,7 @@ class NodalStressQuadrature(StressPointQuadrature):
         sf, ws, rs, xq = self._stress_points(sim, x, rho)
         wp = self.ratio * mass / rho                              # (52)
         self.volume += float(wp.sum())
-        return QuadraturePoints(_concat_shape(shape_particles, sf),
+        return QuadraturePoints(concat_shape(shape_particles, sf),
                                 np.concatenate([wp, ws]),
                                 np.concatenate([np.asarray(rho), rs]),
                                 np.concatenate([np.asarray(x), xq]))

@@ -3,8 +3,7 @@
 :class:`NearestNode3` gives each point its nearest node (wall particle)
 closer than a reach, or -1, without a pair list: the nodes binned once,
 the search visiting cells nearest first, and each point's candidates kept
-while it moves less than a skin (the class docstring gives why and what
-it measured).  A module of its own beside :mod:`gsph.neighbors3d`, whose
+while it moves less than a skin (the class docstring gives why).  A module of its own beside :mod:`gsph.neighbors3d`, whose
 job is the neighbour lists; the binning and the bounding box are shared
 with it.
 """
@@ -13,8 +12,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .neighbors import bounding_box
-from .neighbors3d import _bin3
+from .binning import bounding_box
+from .neighbors3d import bin3
 
 
 @numba.njit(cache=True)
@@ -197,11 +196,8 @@ class NearestNode3:
     Why cells of about half the reach, visited nearest first: with cells of
     ``reach`` a point beside a wall tested the ~550 wall particles of its 27
     cells; with half cells the nearest found in the first cells bounds the
-    distance, and the cells beyond it are skipped.  The 23,040 particles of
-    the 3D dam break at 0.3 s against its 112,232 wall particles: 10.1 ms a
-    search before, 6.6 ms after (the same nearest for each); cells of a
-    third or a quarter of the reach were slower (10.8, 13.5 ms: more cells
-    to test).
+    distance, and the cells beyond it are skipped; smaller cells still
+    have more cells to test than they save (docs/benchmarks.md).
 
     Why candidates with a skin: the points move little from one query to
     the next.  A search keeps, per point, the nodes within ``min(d, reach)
@@ -226,7 +222,7 @@ class NearestNode3:
             smin = smax = np.zeros(3)
         self.lo = smin - 1e-9 * reach
         self.nc = [max(1, int((smax[c] - self.lo[c]) / self.cell) + 1) for c in range(3)]
-        self.start, self.order = _bin3(self.xs, self.lo[0], self.lo[1], self.lo[2],
+        self.start, self.order = bin3(self.xs, self.lo[0], self.lo[1], self.lo[2],
                                        self.cell, *self.nc)
         # in cell order: a cell's nodes are read from one contiguous range
         self.xs_s = np.ascontiguousarray(self.xs[self.order])

@@ -11,6 +11,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from .binning import bounding_box, cell_order
+from .neighbors3d import neighbor_lists3
+
 
 @numba.njit(cache=True)
 def _bin(xs, lo0, lo1, cell, ncx, ncy):
@@ -24,50 +27,6 @@ def _bin(xs, lo0, lo1, cell, ncx, ncy):
         cy = min(max(cy, 0), ncy - 1)
         cid[j] = cx * ncy + cy
     return cell_order(cid, ncell)
-
-
-@numba.njit(cache=True)
-def cell_order(cid, ncell):
-    """Counting sort of the nodes by their cell ids ``cid``: the cell starts
-    (``ncell + 1``) and the nodes in cell order (any dimension)."""
-    n = cid.shape[0]
-    counts = np.zeros(ncell + 1, dtype=np.int64)
-    for j in range(n):
-        counts[cid[j] + 1] += 1
-    for c in range(ncell):
-        counts[c + 1] += counts[c]
-    fill = counts[:-1].copy()
-    order = np.empty(n, dtype=np.int64)
-    for j in range(n):
-        c = cid[j]
-        order[fill[c]] = j
-        fill[c] += 1
-    return counts, order
-
-
-@numba.njit(cache=True)
-def bounding_box(x):
-    """Component-wise min and max of the points ``x`` (n, d) in one pass
-    (numpy's ``min(axis=0)`` and ``max(axis=0)`` on an (n, 2) array took
-    about 7 ms of the 30 ms search at 1.5 10^5 points)."""
-    d = x.shape[1]
-    lo = x[0].copy()
-    hi = x[0].copy()
-    nan = np.zeros(d, dtype=np.bool_)
-    for i in range(x.shape[0]):
-        for c in range(d):
-            v = x[i, c]
-            if v < lo[c]:
-                lo[c] = v
-            elif v > hi[c]:
-                hi[c] = v
-            elif v != v:
-                nan[c] = True
-    for c in range(d):      # as numpy: a NaN makes its component NaN
-        if nan[c]:
-            lo[c] = np.nan
-            hi[c] = np.nan
-    return lo, hi
 
 
 @numba.njit(cache=True)
@@ -170,7 +129,6 @@ def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
     xq = np.ascontiguousarray(xq, dtype=np.float64)
     xs = np.ascontiguousarray(xs, dtype=np.float64)
     if xq.ndim == 2 and xq.shape[1] == 3:
-        from .neighbors3d import neighbor_lists3     # it imports this module
         return neighbor_lists3(xq, xs, cutoff, box)
     if xs.shape[0] == 0 or xq.shape[0] == 0:
         return np.zeros(xq.shape[0] + 1, dtype=np.int32), np.zeros(0, np.int32)
@@ -191,7 +149,7 @@ def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
         ip, ind = neighbor_lists(xq, xs[keep], cutoff, box)
         return ip, keep[ind].astype(np.int32)
     # cells of the cutoff searched 3 x 3 (R = 2, cells of half the cutoff
-    # searched 5 x 5, tests fewer candidates but measured 1.7x slower)
+    # searched 5 x 5, tests fewer candidates but costs more cell visits)
     R = 1
     cell = cutoff / R
     smin, smax = (qmin, qmax) if same else bounding_box(xs)

@@ -9,9 +9,8 @@ cells of the cutoff and copied in cell order, each query searching the
 3 x 3 x 3 cells around its own, the ``3`` cells of one z-column being one
 contiguous range; rows written straight into the CSR arrays, grown when
 full.  Cells of half the cutoff searched 5 x 5 x 5 (or a third, 7 x 7 x 7)
-test fewer candidates (15.6 or 12.7 cutoff^3 instead of 27) but measured
-no faster, within the run-to-run spread of the 3 x 3 x 3 search at 39 304
-points (as :mod:`benchmarks.bench_dim3` sets them up).
+test fewer candidates (15.6 or 12.7 cutoff^3 instead of 27) but are no
+faster (docs/benchmarks.md).
 
 Separate compiled loops rather than a dimension argument to the 2D ones:
 the 2D search is tuned to the last copy (its docstrings give the
@@ -26,7 +25,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .neighbors import bounding_box, cell_order
+from .binning import bounding_box, cell_order
 
 #: First guess of neighbours per point: the 74 of a ball of radius 2.6 dx
 #: (h = 1.3 dx) on a cubic lattice, plus a margin.
@@ -34,7 +33,7 @@ _GUESS = 80
 
 
 @numba.njit(cache=True)
-def _bin3(xs, lo0, lo1, lo2, cell, ncx, ncy, ncz):
+def bin3(xs, lo0, lo1, lo2, cell, ncx, ncy, ncz):
     """Counting sort of the nodes by cell ``(cx ncy + cy) ncz + cz``:
     the cell starts (``ncell + 1``) and the nodes in cell order."""
     n = xs.shape[0]
@@ -88,7 +87,7 @@ def _query3(xq, xs, lo, cell, ncx, ncy, ncz, start, order, cutoff, box):
                     indices = grown
                 # every candidate written, the count advanced only for a
                 # neighbour: no branch to mispredict on the one in seven
-                # candidates that is (20.7 ms -> 10.9 ms for 23,040 points)
+                # candidates that is
                 if box:
                     for p in range(p0, p1):
                         indices[k] = order[p]
@@ -130,5 +129,5 @@ def neighbor_lists3(xq: np.ndarray, xs: np.ndarray, cutoff: float,
     smin, smax = (qmin, qmax) if same else bounding_box(xs)
     lo = smin - 1e-9 * cutoff
     nc = [max(1, int((smax[c] - lo[c]) / cutoff) + 1) for c in range(3)]
-    start, order = _bin3(xs, lo[0], lo[1], lo[2], cutoff, nc[0], nc[1], nc[2])
+    start, order = bin3(xs, lo[0], lo[1], lo[2], cutoff, nc[0], nc[1], nc[2])
     return _query3(xq, xs, lo, cutoff, nc[0], nc[1], nc[2], start, order, cutoff, box)

@@ -24,7 +24,8 @@ import os
 
 import numpy as np
 
-from . import fluid, forces
+from . import fluid
+from .interpolation import interpolate
 from .monitor import timed
 from .options import OptionError
 from .series import Series, parse_rows
@@ -101,7 +102,7 @@ class Probes:
             if b.n:     # the boundary nodes' pressures, from their densities
                 p = b.with_fixed(p, fluid.tait_pressure(b.rho, b.rho0, b.kappa, b.gamma))
         sf = ev.approx.shape_at(self.points, x, vol, b if b.n else None, gradients=False)
-        out = forces.interpolate(sf.indptr, sf.indices, sf.N,
+        out = interpolate(sf.indptr, sf.indices, sf.N,
                                  np.ascontiguousarray(np.column_stack([p, vn])))
         counts = np.concatenate([[0], np.cumsum(sf.indices < n)])
         seen = counts[sf.indptr[1:]] - counts[sf.indptr[:-1]] > 0

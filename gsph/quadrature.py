@@ -6,7 +6,7 @@ Every integral is a sum over quadrature points ``k`` with weights ``W_k``:
 ``f_i^ext = sum_k N_i(x_k) b_k W_k`` (44)/(47)/(68).
 A variant supplies the points, their weights and densities and the shape
 functions there; the mass matrix and the forces use the same code for all
-(:func:`gsph.forces.galerkin_forces`, :func:`gsph.mass.consistent_mass_csr`
+(``galerkin_forces`` of :mod:`gsph.ops`, :func:`gsph.mass.consistent_mass_csr`
 take any number of quadrature rows).
 
 Variants (``-gsph_quadrature``):
@@ -53,8 +53,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import forces
 from .cells import lattice_origin, occupied_cells
+from .interpolation import interpolate
 from .shape import ShapeFunctions
 
 
@@ -67,7 +67,7 @@ class QuadraturePoints:
 
 
 # ----------------------------------------------------------------- helpers
-def _option(sim, name: str):
+def run_option(sim, name: str):
     """``sim.opts[name]`` or the declared default of ``-gsph_<name>``."""
     if name in sim.opts:
         return sim.opts[name]
@@ -93,16 +93,16 @@ def _nodal(sf: ShapeFunctions, u, which: int) -> np.ndarray:
 
 def interpolated_density(sf: ShapeFunctions, rho) -> np.ndarray:
     """(49) ``rho_k = sum_j N_j(x_k) rho_j``."""
-    return forces.interpolate(sf.indptr, sf.indices, sf.N,
+    return interpolate(sf.indptr, sf.indices, sf.N,
                               _nodal(sf, rho, 0)[:, None])[:, 0]
 
 
 def interpolated_velocity(sf: ShapeFunctions, v) -> np.ndarray:
     """(48) ``v^s = sum_j v_j N_j(x^s)``."""
-    return forces.interpolate(sf.indptr, sf.indices, sf.N, _nodal(sf, v, 1))
+    return interpolate(sf.indptr, sf.indices, sf.N, _nodal(sf, v, 1))
 
 
-def _concat_shape(a: ShapeFunctions, b: ShapeFunctions) -> ShapeFunctions:
+def concat_shape(a: ShapeFunctions, b: ShapeFunctions) -> ShapeFunctions:
     """Rows of ``a`` followed by the rows of ``b`` (same columns)."""
     ip = np.concatenate([a.indptr, b.indptr[1:] + a.indptr[-1]]).astype(np.int32)
     return ShapeFunctions(ip, np.concatenate([a.indices, b.indices]),
@@ -143,7 +143,7 @@ class BackgroundQuadrature:
     name = "background"
 
     def setup(self, sim):
-        self.order = int(_option(sim, "quadrature_background_order"))
+        self.order = int(run_option(sim, "quadrature_background_order"))
         if self.order not in (1, 2, 3):
             raise ValueError(f"-gsph_quadrature_background_order {self.order}: "
                              "valid choices: 1, 2, 3")
@@ -173,21 +173,3 @@ class BackgroundQuadrature:
     def summary(self) -> dict:
         return {"quadrature_points": self.n_points,
                 "quadrature_background_area": self.area}
-
-
-def quadratures() -> dict:
-    """Every variant by its ``-gsph_quadrature`` name."""
-    from .moving_points import (AttachedQuadrature, NodalStressQuadrature,
-                                StressPointQuadrature)
-    return {"nodal": NodalQuadrature, "background": BackgroundQuadrature,
-            "attached": AttachedQuadrature, "stress_points": StressPointQuadrature,
-            "nodal_stress": NodalStressQuadrature}
-
-
-def make_quadrature(name: str):
-    QUADRATURES = quadratures()
-    try:
-        return QUADRATURES[name]()
-    except KeyError:
-        raise ValueError(f"-gsph_quadrature {name!r}: unknown; valid choices: "
-                         + ", ".join(QUADRATURES)) from None

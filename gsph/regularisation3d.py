@@ -6,7 +6,7 @@ renormalised term of Antuono et al. with the hydrostatic part subtracted)
 and :mod:`gsph.shifting` (Sun et al.'s shift, its surface and wall rules);
 this module holds their compiled kernels with a third coordinate, on the
 CSR structure of :class:`gsph.shape3d.ShapeFunctions3` and the kernels of
-:func:`gsph.kernels3d.kernel3`.  There are no periodic images in 3D, so
+:func:`gsph.generated.kernels3.kernel`.  There are no periodic images in 3D, so
 ``x_j - x_i`` is the plain difference.  In 3D the bulk value of
 ``div r = tr(B)`` is 3, so the surface measure is ``tr(B)/3``.
 
@@ -23,8 +23,8 @@ import math
 import numba
 import numpy as np
 
-from .kernels3d import kernel3, kernel_row3
-from .pointwise3d import density_gradient3, hydrostatic_difference3, velocity_terms3
+from .generated.kernels3 import kernel, kernel_row
+from .generated.pointwise3 import density_gradient, hydrostatic_difference, velocity_terms
 from .shifting import CLOSE, close_weight, tensile_weight
 
 
@@ -33,9 +33,9 @@ def _gradients3(indptr, indices, dNx, dNy, dNz, x, rho, rho0, slope, gx, gy, gz,
     n = indptr.shape[0] - 1
     G = np.zeros((n, 3))
     for k in range(n):
-        G[k, 0], G[k, 1], G[k, 2] = density_gradient3(
+        G[k, 0], G[k, 1], G[k, 2] = density_gradient(
             indices, indptr[k], indptr[k + 1], dNx, dNy, dNz, 0, x, rho, rho0, slope,
-            gx, gy, gz, k, n_fluid)
+            gx, gy, gz, k, n_fluid, 0.0, 0.0, 0.0)
     return G
 
 
@@ -43,7 +43,7 @@ def density_gradients3(sf, x, rho, rho0, slope, gravity):
     """``G_k = sum_j (rho_j - rho_k - rho^H_jk) grad N_j(x_k)`` at every row
     of the particle shape functions ``sf`` (stored gradients), over the
     fluid columns ``j < len(rho)`` of ``k``'s own fluid: the 3D
-    :func:`gsph.pointwise.density_gradient`, exact for a linear field where
+    :func:`gsph.generated.pointwise3.density_gradient`, exact for a linear field where
     MLS did not fall back."""
     return _gradients3(sf.indptr, sf.indices, sf.dNx, sf.dNy, sf.dNz,
                        np.ascontiguousarray(x), rho, rho0, slope, float(gravity[0]),
@@ -62,9 +62,8 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
     Why the scratch rows: row after row the pairs' data are first gathered
     (from one packed row per node: position, volume, density, G), the
     density differences zeroed where a column does not diffuse; then the
-    kernel (:func:`gsph.kernels3d.kernel_row3`) and the sums run
-    branch-free over contiguous data, which the compiler vectorises (14.9
-    -> 12.8 ms for the 23,040 particles of the 3D dam break at 0.3 s).  The
+    kernel (:func:`gsph.generated.kernels3.kernel_row`) and the sums run
+    branch-free over contiguous data, which the compiler vectorises.  The
     self pair adds nothing: its kernel gradient is zero, its difference
     masked."""
     D = np.zeros(n_d)
@@ -86,7 +85,7 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
     m = 1
     for i in range(n_rows):
         m = max(m, indptr[i + 1] - indptr[i])
-    S = np.empty((8, m))    # grad_i W(x_i - x_j), W; (x_j - x_i)/h, 1 (kernel_row3)
+    S = np.empty((8, m))    # grad_i W(x_i - x_j), W; (x_j - x_i)/h, 1 (kernel_row)
     V = np.empty(m)         # V_j
     DR = np.empty(m)        # rho_j - rho_i - rho^H_ij where j diffuses, else 0
     GS = np.empty((3, m))   # G_i + G_j there, else 0
@@ -106,7 +105,7 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
             S[7, p] = 1.0
             V[p] = Q[j, 3]
             if do_d and j != i and j < n_fluid and rho0[j] == rho0[i]:
-                DR[p] = Q[j, 4] - Q[i, 4] - hydrostatic_difference3(
+                DR[p] = Q[j, 4] - Q[i, 4] - hydrostatic_difference(
                     slope[i], slope[j], gx, gy, gz, d0, d1, d2)
                 GS[0, p] = Q[i, 5] + Q[j, 5]
                 GS[1, p] = Q[i, 6] + Q[j, 6]
@@ -116,7 +115,7 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
                 GS[0, p] = 0.0
                 GS[1, p] = 0.0
                 GS[2, p] = 0.0
-        kernel_row3(kid, S, n, h)
+        kernel_row(kid, S, n, h)
         s = 0.0
         c0 = c1 = c2 = e0 = e1 = e2 = 0.0
         tr = 0.0
@@ -175,8 +174,8 @@ def stabiliser_sums3(sf, xs, vol, rho, rho0, slope, gravity, G, n_d, n_c, h, ker
                        float(gravity[0]), float(gravity[1]), float(gravity[2]), g,
                        int(n_d), int(n_c), len(rho), float(h), kid,
                        float(delta * h * c0),
-                       float(kernel3(kid, float(dx), 0.0, 0.0, float(h))[0]),
-                       float(kernel3(kid, float(CLOSE * dx), 0.0, 0.0, float(h))[0]),
+                       float(kernel(kid, float(dx), 0.0, 0.0, float(h))[0]),
+                       float(kernel(kid, float(CLOSE * dx), 0.0, 0.0, float(h))[0]),
                        float(R))
 
 
@@ -258,7 +257,7 @@ def off_walls3(us, x, walls, reach):
 def _velocity_gradients3(indptr, indices, N, dNx, dNy, dNz, v, n_rows):
     L = np.zeros((n_rows, 9))
     for k in range(n_rows):
-        t = velocity_terms3(indices, indptr[k], indptr[k + 1], N, dNx, dNy, dNz, 0, v)
+        t = velocity_terms(indices, indptr[k], indptr[k + 1], N, dNx, dNy, dNz, 0, v)
         for c in range(9):
             L[k, c] = t[4 + c]      # the sums (75) and (70) before them go unused
     return L

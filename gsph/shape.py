@@ -34,7 +34,7 @@ import math
 import numba
 import numpy as np
 
-from .kernels import kernel
+from .generated.kernels2 import kernel
 
 SPH, SHEPARD, MLS = 0, 1, 2
 SHAPES = {"sph": SPH, "shepard": SHEPARD, "mls": MLS}
@@ -60,12 +60,17 @@ class ShapeFunctions:
     def n_points(self) -> int:
         return self.indptr.shape[0] - 1
 
+    @property
+    def grads(self) -> tuple:
+        """The gradient components ``(dNx, dNy)``."""
+        return self.dNx, self.dNy
+
     def fluid_columns(self, n: int) -> "ShapeFunctions":
         """The same functions restricted to the columns ``j < n`` (the fluid
         particles; columns ``>= n`` are fixed boundary nodes)."""
         if self.indices.size == 0 or int(self.indices.max()) < n:
             return self
-        ip, keep = _column_filter(self.indptr, self.indices, n)
+        ip, keep = column_filter(self.indptr, self.indices, n)
         grad = self.dNx is not None
         return ShapeFunctions(ip, self.indices[keep], self.N[keep],
                               self.dNx[keep] if grad else None,
@@ -102,12 +107,13 @@ def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight,
     """The functions of one evaluation point ``(x0, x1)`` over its
     neighbours ``indices[a:b]``: ``N[p]`` and the gradients ``dNx[p - o]``,
     ``dNy[p - o]`` (``o = 0``: stored along the CSR; ``o = a``: a scratch
-    row, as the fused nodal pass of :mod:`gsph.nodal` uses them).  Returns
+    row, as the fused nodal pass of :mod:`gsph.generated.nodal2` uses them).  Returns
     1 where MLS fell back to Shepard.  The one implementation of (1), the
     Shepard functions and (8)-(15), for every caller (compiled as
-    :func:`_row`, and as :func:`_row_inline` inlined into
-    :func:`_shape_functions`, about 10 % faster there; inlining it into the
-    nodal pass too gained nothing and cost 2.4 s of first-run compilation)."""
+    :func:`row`, and as :func:`_row_inline` inlined into
+    :func:`_shape_functions`, where inlining pays; the nodal pass calls
+    :func:`row`, as inlining it there gains nothing and lengthens the first
+    run's compilation)."""
     fb = 0
     if shape == SPH:
         for p in range(a, b):
@@ -243,7 +249,7 @@ def _row_source(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight,
     return 1
 
 
-_row = numba.njit(fastmath=True)(_row_source)
+row = numba.njit(fastmath=True)(_row_source)
 _row_inline = numba.njit(inline="always", fastmath=True)(_row_source)
 
 
@@ -269,7 +275,7 @@ def _shape_functions(xq, xs, vol, indptr, indices, h, kid, shape, weight,
 
 @numba.njit(cache=True)
 def row_buffers(indptr, nnz, gradients):
-    """``N`` along the CSR and the gradient arrays for :func:`_row`: along
+    """``N`` along the CSR and the gradient arrays for :func:`row`: along
     the CSR too (``o = 0``), or one scratch row as long as the longest row
     (``o = a``; the values alone are kept)."""
     N = np.empty(nnz)
@@ -304,7 +310,7 @@ def shape_functions(xq, xs, vol, indptr, indices, h, kernel_id, shape="mls",
 
 
 @numba.njit(cache=True)
-def _column_filter(indptr, indices, n):
+def column_filter(indptr, indices, n):
     """CSR row pointers and the kept entries for the columns < n."""
     nq = indptr.shape[0] - 1
     out = np.zeros(nq + 1, dtype=indptr.dtype)

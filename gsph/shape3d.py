@@ -20,7 +20,7 @@ the largest ``|grad N_j| h`` exceeds ``grad_max``; the flag is returned
 per point.
 
 Why a 3D row routine of its own rather than one for both dimensions: the
-2D routine (:func:`gsph.shape._row`) keeps the moment matrix, its two
+2D routine (:func:`gsph.shape.row`) keeps the moment matrix, its two
 gradients and its inverse in 24 scalars, which is what makes it fast; a
 dimension-generic routine would hold them in small arrays (allocated per
 point, or passed as scratch and indexed in loops the compiler cannot
@@ -41,8 +41,8 @@ import math
 import numba
 import numpy as np
 
-from .kernels3d import kernel_row3
-from .shape import MLS, SHAPES, SHEPARD, SPH, WEIGHT_RKPM, WEIGHTS, _column_filter
+from .generated.kernels3 import kernel_row
+from .shape import MLS, SHAPES, SHEPARD, SPH, WEIGHT_RKPM, WEIGHTS, column_filter
 
 
 @dataclass
@@ -63,12 +63,17 @@ class ShapeFunctions3:
     def n_points(self) -> int:
         return self.indptr.shape[0] - 1
 
+    @property
+    def grads(self) -> tuple:
+        """The gradient components ``(dNx, dNy, dNz)``."""
+        return self.dNx, self.dNy, self.dNz
+
     def fluid_columns(self, n: int) -> "ShapeFunctions3":
         """The same functions restricted to the columns ``j < n`` (the fluid
         particles; columns ``>= n`` are fixed boundary nodes)."""
         if self.indices.size == 0 or int(self.indices.max()) < n:
             return self
-        ip, keep = _column_filter(self.indptr, self.indices, n)
+        ip, keep = column_filter(self.indptr, self.indices, n)
         grad = self.dNx is not None
         return ShapeFunctions3(ip, self.indices[keep], self.N[keep],
                                self.dNx[keep] if grad else None,
@@ -80,7 +85,7 @@ class ShapeFunctions3:
 def _shepard3(S, n, s, sx, sy, sz):
     """Shepard functions ``w_j / s`` and their gradients, in place in the
     scratch rows: from the weights ``S[3]`` and their gradients ``S[0:3]``
-    (:func:`gsph.kernels3d.kernel_row3`) into ``S[3]`` and ``S[0:3]``;
+    (:func:`gsph.generated.kernels3.kernel_row`) into ``S[3]`` and ``S[0:3]``;
     ``s = sum w``, ``(sx, sy, sz)`` its gradient.  No neighbour weighs
     anything: all zero."""
     if not s > 0.0:
@@ -123,7 +128,7 @@ def _sym4(m00, m01, m02, m03, m11, m12, m13, m22, m23, m33, v0, v1, v2, v3):
 
 
 @numba.njit(fastmath=True)
-def _row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
+def row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
           cond_max, grad_max, N, dNx, dNy, dNz, o, S):
     """The functions of one point ``(x0, x1, x2)`` over its neighbours
     ``indices[a:b]``: ``N[p]`` and the gradients ``dN*[p - o]`` (``o = 0``:
@@ -135,7 +140,7 @@ def _row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
 
     Why the scratch: the pairs are first copied into it (the offsets
     ``p_j`` and the weight factor), then the kernel
-    (:func:`gsph.kernels3d.kernel_row3`), the moment sums and the functions
+    (:func:`gsph.generated.kernels3.kernel_row`), the moment sums and the functions
     run over it alone, which the compiler vectorises (with the rows in
     separate arrays it could not rule out overlaps and kept the loops
     scalar); the gather is the only indirect access, the copy out the only
@@ -148,7 +153,7 @@ def _row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
         S[5, p] = (xs[j, 1] - x1) * ih
         S[6, p] = (xs[j, 2] - x2) * ih
         S[7, p] = vol[j] if rkpm else 1.0
-    kernel_row3(kid, S, n, h)      # w_j (11)/(12), grad w_j; (1): N_j = V_j W_j
+    kernel_row(kid, S, n, h)      # w_j (11)/(12), grad w_j; (1): N_j = V_j W_j
     if shape == SPH:
         _copy_out(S, n, N, dNx, dNy, dNz, a, o)
         return 0
@@ -329,7 +334,7 @@ def _row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
     if not g2 * h * h <= grad_max * grad_max:
         # the gradients amplify: the Shepard functions of the same weights
         # (the kernel again from the offsets and factors the rows still hold)
-        kernel_row3(kid, S, n, h)
+        kernel_row(kid, S, n, h)
         _shepard3(S, n, m00, X00, Y00, Z00)
         _copy_out(S, n, N, dNx, dNy, dNz, a, o)
         return 1
@@ -341,7 +346,7 @@ def _row3(x0, x1, x2, xs, vol, indices, a, b, h, ih, kid, shape, weight,
 def row_buffers3(indptr, nnz, gradients):
     """``N`` along the CSR and the three gradient arrays: along the CSR
     too, or one scratch row as long as the longest row (values alone); and
-    the (8, longest row) scratch of :func:`_row3`."""
+    the (8, longest row) scratch of :func:`row3`."""
     N = np.empty(nnz)
     m = 1
     for q in range(indptr.shape[0] - 1):
@@ -364,7 +369,7 @@ def _shape_functions3(xq, xs, vol, indptr, indices, h, kid, shape, weight,
         b = indptr[q + 1]
         if b == a:
             continue
-        fallback[q] = _row3(xq[q, 0], xq[q, 1], xq[q, 2], xs, vol, indices, a, b, h, ih,
+        fallback[q] = row3(xq[q, 0], xq[q, 1], xq[q, 2], xs, vol, indices, a, b, h, ih,
                             kid, shape, weight, cond_max, grad_max, N, dNx, dNy, dNz,
                             0 if gradients else a, S)
     return N, dNx, dNy, dNz, fallback

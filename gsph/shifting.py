@@ -48,8 +48,8 @@ import math
 import numba
 import numpy as np
 
-from .kernels import kernel
-from .pointwise import separation, velocity_terms
+from .generated.kernels2 import kernel
+from .generated.pointwise2 import separation, velocity_terms
 
 #: the anti-clustering part acts on neighbours closer than this times dx
 #: (1 dx also pushes apart the neighbours of a flow that compresses the

@@ -36,11 +36,11 @@ from .approximation import Approximation
 from .frames import Frames
 from .initial import initial_velocity_parameters
 from .layout import Layout
-from .mass import consistent_mass
+from .mass_iterated import consistent_mass
 from .monitor import timed
 from .particles import run_swarm
 from .periodic import Periodic
-from .quadrature import make_quadrature
+from .quadrature_table import make_quadrature
 from .relayout import Ledger, Relayout
 from .stepping import RunInterrupted, Stepper
 from .table import FluidTable, Materials, initial_fluid

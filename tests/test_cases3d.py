@@ -103,8 +103,6 @@ def test_two_ranks_equal_one_rank_in_3d(tmp_path):
 
 @pytest.mark.parametrize("option, value, why", [
     ("-gsph_quadrature", "background", "3D runs use nodal quadrature"),
-    ("-gsph_fused", "0", "only the one-pass nodal kernel"),
-    ("-gsph_move", "xsph", "XSPH (84) is 2D only"),
     ("-gsph_probes", "0.1,0.01", "probes are 2D only"),
 ])
 def test_what_3d_does_not_have_is_refused(tmp_path, option, value, why):

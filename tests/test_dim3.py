@@ -4,8 +4,9 @@ neighbour search against all pairs, and the shape functions' identities
 import numpy as np
 import pytest
 
-from gsph.kernels import KERNELS, kernel_values
-from gsph.kernels3d import kernel_values3
+from gsph.generated.kernels2 import kernel_values
+from gsph.generated.kernels3 import kernel_values as kernel_values3
+from gsph.kernels import KERNELS
 from gsph.neighbors3d import neighbor_lists3
 from gsph.shape3d import shape_functions3
 
@@ -100,13 +101,13 @@ def test_kernel_gradient_is_the_derivative(name):
 
 @pytest.mark.parametrize("name", list(KERNELS))
 def test_kernel_row_equals_the_pointwise_kernel(name):
-    """kernels3d.kernel_row3 (branch-free, along a row of scaled offsets
+    """kernels3.kernel_row (branch-free, along a row of scaled offsets
     p = (x_j - x)/h with a factor each) is kernel3 at x - x_j = -h p:
     values and gradients to round-off, zero beyond the support, the
     gradient zero at the point itself, the inputs left as they were."""
     import numba
 
-    from gsph.kernels3d import kernel_row3
+    from gsph.generated.kernels3 import kernel_row as kernel_row3
 
     @numba.njit
     def row(kid, S, n, h):

@@ -1,5 +1,5 @@
-"""The fused 3D nodal pass (gsph.nodal3d) and the 3D wall forces
-(gsph.forces3d): exactness for linear fields (16)-(17), conservation of the
+"""The fused 3D nodal pass (gsph.generated.nodal3) and the 3D wall forces
+(gsph.generated.forces3): exactness for linear fields (16)-(17), conservation of the
 internal forces and partition of unity of the body forces and lumped
 masses, a numpy reference of the same formulas, the quasi-2D limit against
 the 2D pass, and the wall forces against their formulas (111)-(113), (94)."""
@@ -9,7 +9,7 @@ import pytest
 from gsph.lennard_jones import distribute, wall_forces
 from gsph.kernels import KERNELS
 from gsph.neighbors3d import neighbor_lists3
-from gsph.nodal3d import nodal_pass3
+from gsph.generated.nodal3 import nodal_pass as nodal_pass3
 from gsph.shape3d import shape_functions3
 
 DX = 0.1
@@ -205,9 +205,9 @@ def test_quasi_2d_cloud_reduces_to_the_2d_pass(weight):
     with no z component: on the middle level (a plane of symmetry, the
     odd z moments vanish and the moment matrix splits) the column sums of
     the 3D functions are the 2D ones, so v^, the in-plane L and the density
-    rate of the 3D pass are those of gsph.nodal.nodal_pass."""
+    rate of the 3D pass are those of the 2D nodal_pass."""
     from gsph.neighbors import neighbor_lists
-    from gsph.nodal import nodal_pass
+    from gsph.generated.nodal2 import nodal_pass
     nz = 7
     xs2, xs3 = extruded(nz)
     n2 = len(xs2)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import make_sim, run_gsph
-from gsph import forces
+from gsph.generated import forces2 as forces
 from gsph.neighbors import neighbor_lists
 from gsph.periodic import Periodic
 from gsph.shape import shape_functions

@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 from conftest import make_sim
-from gsph import fluid, forces
+from gsph import fluid
+from gsph.generated import forces2 as forces
+from gsph.interpolation import interpolate
 from gsph.lennard_jones import distribute, wall_forces
 from gsph.neighbors import neighbor_lists
 from gsph.shape import shape_functions
@@ -63,7 +65,7 @@ def test_linear_field_exact_rates_and_initial_parameters(drop):
     w = np.column_stack([np.sin(2 * x[:, 1]), x[:, 0] ** 2])
     vw = sim.initial_velocity_parameters(w)
     assert min(sim.init_iterations) > 0 and np.abs(vw - w).max() > 0.01
-    r = forces.interpolate(sf.indptr, sf.indices, sf.N, vw) - w
+    r = interpolate(sf.indptr, sf.indices, sf.N, vw) - w
     assert np.abs(r).max() < 7e-12 * np.abs(w).max()
     vhat, drho = forces.particle_rates(sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy,
                                        vhat0, rho)
@@ -170,13 +172,13 @@ def test_evaluation_uniform_compression_density_rate(viscous_drop):
 
 @pytest.mark.parametrize("shape", ["sph", "shepard", "mls"])
 def test_fused_nodal_pass_equals_the_three_passes(shape):
-    """gsph.nodal.nodal_pass against shape_functions + galerkin_forces_materials
+    """The fused nodal_pass against shape_functions + galerkin_forces_materials
     + particle_rates, on a disordered cloud with extra (fixed) nodes after the
     particles, varying densities, viscosity and bulk viscosity, two fluids'
     materials: the same sums to round-off, the values alone or with the
     gradients, and the gradients themselves."""
     from gsph.neighbors import neighbor_lists
-    from gsph.nodal import nodal_pass
+    from gsph.generated.nodal2 import nodal_pass
     from gsph.shape import shape_functions
     rng = np.random.default_rng(3)
     dx, h = 0.1, 0.13

@@ -4,7 +4,9 @@ the Tait pressure (64), the Newtonian stress (60)-(62), the velocity sums
 row-sum mass (56); and the kernels that use them against the same sums."""
 import numpy as np
 
-from gsph import fluid, forces, pointwise
+from gsph import fluid
+from gsph.generated import forces2 as forces
+from gsph.generated import pointwise2 as pointwise
 
 
 def _row(seed=5, n_nodes=9, m=6):

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 from conftest import DocumentedFailure, make_sim, run_gsph, stopped_as_documented
-from gsph import forces, options
+from gsph import options
+from gsph.generated import forces2 as forces
 from gsph.cells import dual_cloud, lattice_origin, occupied_cells
 from gsph.mass import consistent_mass_csr
-from gsph.quadrature import quadratures
+from gsph.quadrature_table import quadratures
 
 QUADRATURES = quadratures()
 VARIANTS = list(QUADRATURES)
@@ -45,7 +46,7 @@ def tank(request):
 def test_choices_match_registry():
     assert options.table()["gsph_quadrature"].choices == tuple(QUADRATURES)
     with pytest.raises(ValueError, match="valid choices: nodal, background"):
-        from gsph.quadrature import make_quadrature
+        from gsph.quadrature_table import make_quadrature
         make_quadrature("gauss")
 
 

@@ -8,8 +8,10 @@ import pytest
 
 from gsph import diffusion, fluid, shifting
 from gsph import regularisation3d as r3
-from gsph.kernels import KERNELS, kernel
-from gsph.kernels3d import kernel3, kernel_values3
+from gsph.generated.kernels2 import kernel
+from gsph.generated.kernels3 import kernel as kernel3
+from gsph.generated.kernels3 import kernel_values as kernel_values3
+from gsph.kernels import KERNELS
 from gsph.neighbors import neighbor_lists
 from gsph.nearest3d import NearestNode3
 from gsph.neighbors3d import neighbor_lists3

@@ -3,7 +3,8 @@ and SPH properties, the ill-conditioning fallback, analytic gradients."""
 import numpy as np
 import pytest
 
-from gsph.kernels import KERNELS, kernel_values
+from gsph.generated.kernels2 import kernel_values
+from gsph.kernels import KERNELS
 from gsph.neighbors import neighbor_lists
 from gsph.shape import shape_functions
 

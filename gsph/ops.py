@@ -1,0 +1,40 @@
+"""The compiled operations of each dimension, chosen once per run.
+
+Every kernel of the method is written once, as a template that
+:mod:`gsph.codegen` writes out for 2D and for 3D (``gsph/generated``); the
+MLS rows and neighbour searches of each dimension are in :mod:`gsph.shape`
+and :mod:`gsph.shape3d`.  A run takes the operations of its dimension from
+:data:`OPS` once (``for_dim(cfg.dim)``); the modules that use them pass
+gradients as ``*sf.grads`` and gravity as ``*g`` and never ask for the
+dimension themselves.
+"""
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+from . import shape, shape3d
+from .generated import forces2, forces3, kernels2, kernels3, nodal2, nodal3
+
+
+def _ops(dim, kernels, forces, nodal, shape_functions, shape_class):
+    return SimpleNamespace(
+        dim=dim,
+        kernel=kernels.kernel,                      # (18), (19), Wendland C2
+        kernel_values=kernels.kernel_values,
+        galerkin_forces=forces.galerkin_forces,     # (67), (68), (56) at points
+        galerkin_forces_materials=forces.galerkin_forces_materials,
+        particle_rates=forces.particle_rates,       # (75), (70)
+        xsph_velocity=forces.xsph_velocity,         # (84)
+        nodal_pass=nodal.nodal_pass,                # all of the above, one pass
+        shape_functions=shape_functions,            # (1), Shepard, (8)-(15)
+        ShapeFunctions=shape_class)
+
+
+OPS = {2: _ops(2, kernels2, forces2, nodal2, shape.shape_functions, shape.ShapeFunctions),
+       3: _ops(3, kernels3, forces3, nodal3, shape3d.shape_functions3,
+               shape3d.ShapeFunctions3)}
+
+
+def for_dim(dim: int) -> SimpleNamespace:
+    """The operations of a ``dim``-dimensional run."""
+    return OPS[dim]
