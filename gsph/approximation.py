@@ -17,7 +17,7 @@ from .monitor import timed
 from .neighbors import neighbor_lists
 from .ops import for_dim
 from .periodic import Periodic
-from .shape import ShapeFunctions
+from .shape_functions import ShapeFunctions
 
 
 class Approximation:

@@ -30,7 +30,7 @@ from .monitor import timed
 from .neighbors import neighbor_lists
 from .ops import for_dim
 from .regularisation import Regularisation, Terms
-from .shape import ShapeFunctions
+from .shape_functions import ShapeFunctions
 
 
 @dataclass

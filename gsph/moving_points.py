@@ -14,9 +14,9 @@ import numpy as np
 
 from .cells import dual_cloud, lattice_origin, occupied_cells, voronoi_areas
 from .interpolation import interpolate
-from .quadrature import (QuadraturePoints, concat_shape, interpolated_density,
-                         interpolated_velocity, run_option, shape_at)
-from .shape import ShapeFunctions
+from .quadrature import (QuadraturePoints, interpolated_density, interpolated_velocity,
+                         run_option, shape_at)
+from .shape_functions import ShapeFunctions, concat_shape
 
 
 class _Advected:

@@ -16,7 +16,7 @@ from . import shape, shape3d
 from .generated import forces2, forces3, kernels2, kernels3, nodal2, nodal3
 
 
-def _ops(dim, kernels, forces, nodal, shape_functions, shape_class):
+def _ops(dim, kernels, forces, nodal, shape_functions):
     return SimpleNamespace(
         dim=dim,
         kernel=kernels.kernel,                      # (18), (19), Wendland C2
@@ -26,13 +26,11 @@ def _ops(dim, kernels, forces, nodal, shape_functions, shape_class):
         particle_rates=forces.particle_rates,       # (75), (70)
         xsph_velocity=forces.xsph_velocity,         # (84)
         nodal_pass=nodal.nodal_pass,                # all of the above, one pass
-        shape_functions=shape_functions,            # (1), Shepard, (8)-(15)
-        ShapeFunctions=shape_class)
+        shape_functions=shape_functions)            # (1), Shepard, (8)-(15)
 
 
-OPS = {2: _ops(2, kernels2, forces2, nodal2, shape.shape_functions, shape.ShapeFunctions),
-       3: _ops(3, kernels3, forces3, nodal3, shape3d.shape_functions3,
-               shape3d.ShapeFunctions3)}
+OPS = {2: _ops(2, kernels2, forces2, nodal2, shape.shape_functions),
+       3: _ops(3, kernels3, forces3, nodal3, shape3d.shape_functions3)}
 
 
 def for_dim(dim: int) -> SimpleNamespace:

@@ -55,7 +55,7 @@ import numpy as np
 
 from .cells import lattice_origin, occupied_cells
 from .interpolation import interpolate
-from .shape import ShapeFunctions
+from .shape_functions import ShapeFunctions
 
 
 @dataclass
@@ -100,16 +100,6 @@ def interpolated_density(sf: ShapeFunctions, rho) -> np.ndarray:
 def interpolated_velocity(sf: ShapeFunctions, v) -> np.ndarray:
     """(48) ``v^s = sum_j v_j N_j(x^s)``."""
     return interpolate(sf.indptr, sf.indices, sf.N, _nodal(sf, v, 1))
-
-
-def concat_shape(a: ShapeFunctions, b: ShapeFunctions) -> ShapeFunctions:
-    """Rows of ``a`` followed by the rows of ``b`` (same columns)."""
-    ip = np.concatenate([a.indptr, b.indptr[1:] + a.indptr[-1]]).astype(np.int32)
-    return ShapeFunctions(ip, np.concatenate([a.indices, b.indices]),
-                          np.concatenate([a.N, b.N]), np.concatenate([a.dNx, b.dNx]),
-                          np.concatenate([a.dNy, b.dNy]),
-                          np.concatenate([a.fallback, b.fallback]),
-                          a.fixed if a.fixed is not None else b.fixed)
 
 
 # --------------------------------------------------------------- variants

@@ -5,7 +5,7 @@ The physics and its identities are those of :mod:`gsph.diffusion` (the
 renormalised term of Antuono et al. with the hydrostatic part subtracted)
 and :mod:`gsph.shifting` (Sun et al.'s shift, its surface and wall rules);
 this module holds their compiled kernels with a third coordinate, on the
-CSR structure of :class:`gsph.shape3d.ShapeFunctions3` and the kernels of
+CSR structure of :class:`gsph.shape_functions.ShapeFunctions` and the kernels of
 :func:`gsph.generated.kernels3.kernel`.  There are no periodic images in 3D, so
 ``x_j - x_i`` is the plain difference.  In 3D the bulk value of
 ``div r = tr(B)`` is 3, so the surface measure is ``tr(B)/3``.

@@ -27,54 +27,18 @@ The loops run in numba with scalar accumulators and an explicit symmetric
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
 
 import numba
 import numpy as np
 
 from .generated.kernels2 import kernel
+from .shape_functions import ShapeFunctions
 
 SPH, SHEPARD, MLS = 0, 1, 2
 SHAPES = {"sph": SPH, "shepard": SHEPARD, "mls": MLS}
 WEIGHT_RKPM, WEIGHT_MLS = 0, 1
 WEIGHTS = {"rkpm": WEIGHT_RKPM, "mls": WEIGHT_MLS}
-
-
-@dataclass
-class ShapeFunctions:
-    """N_j(x_q) and grad N_j(x_q) stored along a CSR structure (rows: points
-    ``q``, columns: nodes ``j``)."""
-    indptr: np.ndarray   # (nq+1,) int32
-    indices: np.ndarray  # (nnz,) int32, node ids
-    N: np.ndarray        # (nnz,)
-    dNx: np.ndarray | None   # (nnz,); None where only the values were kept
-    dNy: np.ndarray | None   # (nnz,)
-    fallback: np.ndarray  # (nq,) int8: 1 where MLS fell back to Shepard
-    #: (density, velocity) of the fixed boundary nodes that follow the
-    #: particles as columns n.. (None: no fixed nodes)
-    fixed: tuple | None = None
-
-    @property
-    def n_points(self) -> int:
-        return self.indptr.shape[0] - 1
-
-    @property
-    def grads(self) -> tuple:
-        """The gradient components ``(dNx, dNy)``."""
-        return self.dNx, self.dNy
-
-    def fluid_columns(self, n: int) -> "ShapeFunctions":
-        """The same functions restricted to the columns ``j < n`` (the fluid
-        particles; columns ``>= n`` are fixed boundary nodes)."""
-        if self.indices.size == 0 or int(self.indices.max()) < n:
-            return self
-        ip, keep = column_filter(self.indptr, self.indices, n)
-        grad = self.dNx is not None
-        return ShapeFunctions(ip, self.indices[keep], self.N[keep],
-                              self.dNx[keep] if grad else None,
-                              self.dNy[keep] if grad else None, self.fallback)
 
 
 @numba.njit(inline="always", fastmath=True)
@@ -293,8 +257,8 @@ def shape_functions(xq, xs, vol, indptr, indices, h, kernel_id, shape="mls",
     """Evaluate N_j(x_q), grad N_j(x_q) on the CSR neighbour structure.
 
     ``xs`` node positions, ``vol`` node volumes V_j (used by SPH and by the
-    RKPM weights (11)).  ``gradients=False``: the values alone (``dNx`` and
-    ``dNy`` are None; 16 bytes per pair fewer, for interpolation only).
+    RKPM weights (11)).  ``gradients=False``: the values alone (``grads``
+    is None; 16 bytes per pair fewer, for interpolation only).
     Serial, no communication.
     """
     N, dNx, dNy, fb = _shape_functions(
@@ -304,22 +268,4 @@ def shape_functions(xq, xs, vol, indptr, indices, h, kernel_id, shape="mls",
         float(h), int(kernel_id), SHAPES[shape] if isinstance(shape, str)
         else int(shape), WEIGHTS[weight] if isinstance(weight, str)
         else int(weight), float(cond_max), float(grad_max), bool(gradients))
-    if not gradients:
-        dNx = dNy = None
-    return ShapeFunctions(indptr, indices, N, dNx, dNy, fb)
-
-
-@numba.njit(cache=True)
-def column_filter(indptr, indices, n):
-    """CSR row pointers and the kept entries for the columns < n."""
-    nq = indptr.shape[0] - 1
-    out = np.zeros(nq + 1, dtype=indptr.dtype)
-    keep = np.zeros(indices.shape[0], dtype=np.bool_)
-    for k in range(nq):
-        c = 0
-        for p in range(indptr[k], indptr[k + 1]):
-            if indices[p] < n:
-                keep[p] = True
-                c += 1
-        out[k + 1] = out[k] + c
-    return out, keep
+    return ShapeFunctions(indptr, indices, N, (dNx, dNy) if gradients else None, fb)

@@ -34,51 +34,14 @@ positive.  No allocation per point.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
 
 import numba
 import numpy as np
 
 from .generated.kernels3 import kernel_row
-from .shape import MLS, SHAPES, SHEPARD, SPH, WEIGHT_RKPM, WEIGHTS, column_filter
-
-
-@dataclass
-class ShapeFunctions3:
-    """N_j(x_q) and grad N_j(x_q) of 3D points along a CSR structure."""
-    indptr: np.ndarray   # (nq+1,) int32
-    indices: np.ndarray  # (nnz,) int32, node ids
-    N: np.ndarray        # (nnz,)
-    dNx: np.ndarray | None   # (nnz,); None where only the values were kept
-    dNy: np.ndarray | None
-    dNz: np.ndarray | None
-    fallback: np.ndarray  # (nq,) int8: 1 where MLS fell back to Shepard
-    #: (density, velocity) of the fixed boundary nodes that follow the
-    #: particles as columns n.. (None: no fixed nodes)
-    fixed: tuple | None = None
-
-    @property
-    def n_points(self) -> int:
-        return self.indptr.shape[0] - 1
-
-    @property
-    def grads(self) -> tuple:
-        """The gradient components ``(dNx, dNy, dNz)``."""
-        return self.dNx, self.dNy, self.dNz
-
-    def fluid_columns(self, n: int) -> "ShapeFunctions3":
-        """The same functions restricted to the columns ``j < n`` (the fluid
-        particles; columns ``>= n`` are fixed boundary nodes)."""
-        if self.indices.size == 0 or int(self.indices.max()) < n:
-            return self
-        ip, keep = column_filter(self.indptr, self.indices, n)
-        grad = self.dNx is not None
-        return ShapeFunctions3(ip, self.indices[keep], self.N[keep],
-                               self.dNx[keep] if grad else None,
-                               self.dNy[keep] if grad else None,
-                               self.dNz[keep] if grad else None, self.fallback)
+from .shape import MLS, SHAPES, SHEPARD, SPH, WEIGHT_RKPM, WEIGHTS
+from .shape_functions import ShapeFunctions
 
 
 @numba.njit(inline="always", fastmath=True)
@@ -377,7 +340,7 @@ def _shape_functions3(xq, xs, vol, indptr, indices, h, kid, shape, weight,
 
 def shape_functions3(xq, xs, vol, indptr, indices, h, kernel_id, shape="mls",
                      weight="rkpm", cond_max=1e6, gradients=True,
-                     grad_max=math.inf) -> ShapeFunctions3:
+                     grad_max=math.inf) -> ShapeFunctions:
     """Evaluate N_j(x_q), grad N_j(x_q) of 3D nodes ``xs`` (n, 3) with
     volumes ``vol`` at the points ``xq`` (m, 3) on the CSR neighbour
     structure (:func:`gsph.neighbors3d.neighbor_lists3`); the arguments
@@ -389,6 +352,4 @@ def shape_functions3(xq, xs, vol, indptr, indices, h, kernel_id, shape="mls",
         float(h), int(kernel_id), SHAPES[shape] if isinstance(shape, str)
         else int(shape), WEIGHTS[weight] if isinstance(weight, str)
         else int(weight), float(cond_max), float(grad_max), bool(gradients))
-    if not gradients:
-        dNx = dNy = dNz = None
-    return ShapeFunctions3(indptr, indices, N, dNx, dNy, dNz, fb)
+    return ShapeFunctions(indptr, indices, N, (dNx, dNy, dNz) if gradients else None, fb)

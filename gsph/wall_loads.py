@@ -186,7 +186,7 @@ def point_shares(sf, vn, p, mu, zeta_per_rho, rho, w, g, extra_g=None):
     :func:`cauchy_stress` from the velocity gradient ``L_k = sum_j v_j (x)
     grad N_j(x_k)`` (31)/(62).  Returns (rows, shares (nnz, dim))."""
     dim = vn.shape[1]
-    dN = np.stack([sf.dNx, sf.dNy] + ([sf.dNz] if dim == 3 else []), axis=1)
+    dN = np.stack(sf.grads, axis=1)
     nq = len(sf.indptr) - 1
     rows = np.repeat(np.arange(nq), np.diff(sf.indptr))
     L = np.zeros((nq, dim, dim))

@@ -31,7 +31,8 @@ import numba
 import numpy as np
 
 from ..shape import SHAPES, WEIGHTS
-from ..shape import ShapeFunctions, row, row_buffers
+from ..shape import row, row_buffers
+from ..shape_functions import ShapeFunctions
 from .pointwise2 import (add_forces_and_mass, density_gradient, density_rate,
                          newtonian_stress, tait_pressure, velocity_terms)
 
@@ -123,5 +124,5 @@ def nodal_pass(xs, vol, indptr, indices, h, kernel_id, shape, weight, cond_max,
         len(xs), float(zeta_per_rho), float(p_back), slope is not None,
         np.zeros(0) if slope is None else np.ascontiguousarray(slope, dtype=np.float64),
         bool(grad_v))
-    sf = ShapeFunctions(indptr, indices, N, dNx if gradients else None, dNy if gradients else None, fb)
+    sf = ShapeFunctions(indptr, indices, N, (dNx, dNy) if gradients else None, fb)
     return sf, f, lumped, pq, vhat, drho, G, L

@@ -1,0 +1,86 @@
+"""The shape functions of a set of points, in any dimension.
+
+:class:`ShapeFunctions` holds ``N_j(x_q)`` and ``grad N_j(x_q)`` along a
+CSR structure (rows: points ``q``, columns: nodes ``j``); the gradient is
+a tuple of its ``dim`` components, each an (nnz,) array, which the
+compiled kernels take as ``*sf.grads``.  :mod:`gsph.shape` (2D) and
+:mod:`gsph.shape3d` (3D) evaluate them.
+
+Why components in arrays of their own rather than one (dim, nnz) block:
+the MLS rows write them side by side, and with the block the compiler
+treats the rows as one array and schedules the 2D row's arithmetic
+otherwise (slower, and different in the last bits; docs/benchmarks.md).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+
+@dataclass
+class ShapeFunctions:
+    """N_j(x_q) and grad N_j(x_q) stored along a CSR structure."""
+    indptr: np.ndarray   # (nq+1,) int32
+    indices: np.ndarray  # (nnz,) int32, node ids
+    N: np.ndarray        # (nnz,)
+    grads: tuple | None  # dim arrays (nnz,); None where only the values were kept
+    fallback: np.ndarray  # (nq,) int8: 1 where MLS fell back to Shepard
+    #: (density, velocity) of the fixed boundary nodes that follow the
+    #: particles as columns n.. (None: no fixed nodes)
+    fixed: tuple | None = None
+
+    @property
+    def n_points(self) -> int:
+        return self.indptr.shape[0] - 1
+
+    def _component(self, c: int):
+        return None if self.grads is None or len(self.grads) <= c else self.grads[c]
+
+    @property
+    def dNx(self) -> np.ndarray | None:
+        return self._component(0)
+
+    @property
+    def dNy(self) -> np.ndarray | None:
+        return self._component(1)
+
+    @property
+    def dNz(self) -> np.ndarray | None:
+        return self._component(2)
+
+    def fluid_columns(self, n: int) -> "ShapeFunctions":
+        """The same functions restricted to the columns ``j < n`` (the fluid
+        particles; columns ``>= n`` are fixed boundary nodes)."""
+        if self.indices.size == 0 or int(self.indices.max()) < n:
+            return self
+        ip, keep = column_filter(self.indptr, self.indices, n)
+        grads = None if self.grads is None else tuple(g[keep] for g in self.grads)
+        return ShapeFunctions(ip, self.indices[keep], self.N[keep], grads, self.fallback)
+
+
+def concat_shape(a: ShapeFunctions, b: ShapeFunctions) -> ShapeFunctions:
+    """Rows of ``a`` followed by the rows of ``b`` (same columns)."""
+    ip = np.concatenate([a.indptr, b.indptr[1:] + a.indptr[-1]]).astype(np.int32)
+    return ShapeFunctions(ip, np.concatenate([a.indices, b.indices]),
+                          np.concatenate([a.N, b.N]),
+                          tuple(np.concatenate([u, w]) for u, w in zip(a.grads, b.grads)),
+                          np.concatenate([a.fallback, b.fallback]),
+                          a.fixed if a.fixed is not None else b.fixed)
+
+
+@numba.njit(cache=True)
+def column_filter(indptr, indices, n):
+    """CSR row pointers and the kept entries for the columns < n."""
+    nq = indptr.shape[0] - 1
+    out = np.zeros(nq + 1, dtype=indptr.dtype)
+    keep = np.zeros(indices.shape[0], dtype=np.bool_)
+    for k in range(nq):
+        c = 0
+        for p in range(indptr[k], indptr[k + 1]):
+            if indices[p] < n:
+                keep[p] = True
+                c += 1
+        out[k + 1] = out[k] + c
+    return out, keep
