@@ -17,7 +17,7 @@ import sys
 
 CASES = ("dam_break", "hydrostatic", "elliptical_drop", "taylor_green", "poiseuille",
          "two_fluid_dam_break", "gate", "drop_impact", "mould_filling", "standing_wave",
-         "cavity", "dam_break_3d", "hydrostatic_3d", "drop_3d", "lobovsky", "jet_impact")
+         "cavity", "dam_break_3d", "hydrostatic_3d", "drop_3d", "lobovsky", "jet_impact", "poiseuille_3d")
 
 
 def load(name: str):

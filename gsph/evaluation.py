@@ -17,7 +17,7 @@ order of method.md sections 1-8:
    particle shifting), if any.
 
 Steps 1-2 and the rates of 5 run in one compiled pass with nodal quadrature
-(:mod:`gsph.nodal`, ``-gsph_fused``).  Only the owned rows leave.
+(:mod:`gsph.generated.nodal2`, ``-gsph_fused``).  Only the owned rows leave.
 """
 from __future__ import annotations
 

@@ -70,7 +70,7 @@ declare("gsph_case", str, "dam_break", "case to run: a module of cases/, or a "
         choices=("dam_break", "hydrostatic", "elliptical_drop", "taylor_green",
                  "poiseuille", "two_fluid_dam_break", "gate", "drop_impact",
                  "mould_filling", "standing_wave", "cavity", "dam_break_3d",
-                 "hydrostatic_3d", "drop_3d", "lobovsky", "jet_impact"),
+                 "hydrostatic_3d", "drop_3d", "lobovsky", "jet_impact", "poiseuille_3d"),
         group="run")
 declare("gsph_output_dir", str, "", "directory for HDF5/XDMF/CSV/PNG output "
         "(default out/<case>)", group="run")
@@ -233,8 +233,8 @@ declare("gsph_wall_nodes", str, "case", "boundary nodes behind the walls in "
         "extra quadrature points (the wall traction of (44) in volume form): "
         "noslip (parameters 2 v_wall - v^(mirror)), freeslip (normal component "
         "reflected), none (walls by (111)-(113) alone); case: the case's choice "
-        "(poiseuille and cavity noslip; hydrostatic, hydrostatic_3d, drop_impact and "
-        "standing_wave freeslip; the others none)",
+        "(poiseuille, poiseuille_3d and cavity noslip; hydrostatic, hydrostatic_3d, "
+        "drop_impact and standing_wave freeslip; the others none)",
         choices=("case", "none", "noslip", "freeslip"), group=G)
 declare("gsph_wall_nodes_layout", str, "ghosts", "mirror boundary nodes (noslip, "
         "freeslip): ghosts, the reflections of the particles within twice the support "

@@ -18,18 +18,19 @@ import numpy as np
 
 
 class Periodic:
-    """Periodic directions of a 2D domain: ``box[d] = (lo, hi)`` or None."""
+    """Periodic directions of a domain: ``box[d] = (lo, hi)`` or None, one
+    entry per dimension."""
 
     def __init__(self, box, reach: float):
-        self.lo = np.zeros(2)
-        self.L = np.zeros(2)
+        self.lo = np.zeros(len(box))
+        self.L = np.zeros(len(box))
         for d, b in enumerate(box):
             if b is None:
                 continue
             lo, hi = float(b[0]), float(b[1])
             if not hi - lo > 2.0 * reach:
                 raise ValueError(
-                    f"periodic length {hi - lo:.4g} along {'xy'[d]} must exceed twice "
+                    f"periodic length {hi - lo:.4g} along {'xyz'[d]} must exceed twice "
                     f"the kernel support ({2.0 * reach:.4g}): use a longer domain or a "
                     f"finer resolution")
             self.lo[d], self.L[d] = lo, hi - lo
@@ -42,7 +43,7 @@ class Periodic:
     def wrap(self, x: np.ndarray) -> np.ndarray:
         """Positions mapped into the periodic box (copy)."""
         x = np.array(x, dtype=float)
-        for d in range(2):
+        for d in range(len(self.L)):
             if self.L[d] > 0:
                 x[:, d] = self.lo[d] + np.mod(x[:, d] - self.lo[d], self.L[d])
         return x
@@ -56,7 +57,7 @@ class Periodic:
         src = [np.arange(len(x))]
         img_x: list[np.ndarray] = []
         img_s: list[np.ndarray] = []
-        for d in range(2):
+        for d in range(len(self.L)):
             if self.L[d] <= 0:
                 continue
             # images of the nodes and of the images made so far (corners)
@@ -71,7 +72,7 @@ class Periodic:
                 img_x.append(xi)
                 img_s.append(cur_s[mask])
         if not img_x:
-            return np.zeros((0, 2)), np.zeros(0, dtype=np.int64)
+            return np.zeros((0, len(self.L))), np.zeros(0, dtype=np.int64)
         return np.concatenate(img_x), np.concatenate(img_s).astype(np.int64)
 
     def extend(self, x: np.ndarray, reach: float | None = None

@@ -57,7 +57,7 @@ class Regularisation:
 
     def periods(self):
         per = self.approx.periodic
-        return per.L if per is not None else (0.0, 0.0)
+        return tuple(per.L) if per is not None else (0.0,) * self.cfg.dim
 
     def slopes(self, nodes) -> np.ndarray | None:
         """The hydrostatic slopes of the density gradient ``G`` (zeros: the
@@ -74,7 +74,7 @@ class Regularisation:
         if self.three:
             if self.active:
                 G = r3.density_gradients3(sfp, x, nodes.rho, nodes.rho0, slope,
-                                          self.gravity)
+                                          self.gravity, self.periods())
             if self.shift > 0:
                 L = r3.velocity_gradients3(sfp, vn, nodes.n_own)
             return G, L
@@ -114,7 +114,7 @@ class Regularisation:
         return out
 
     def _terms3(self, out, sfp, x, nodes, boundary, slope, G, L) -> Terms:
-        """:meth:`terms` in 3D (no periodic images): both terms' kernel sums
+        """:meth:`terms` in 3D: both terms' kernel sums
         in one pass over the pairs (:func:`gsph.regularisation3d.stabiliser_sums3`)."""
         cfg, nr, g = self.cfg, nodes.n_own, self.gravity
         # the rows' columns beyond the particles are boundary nodes
@@ -123,7 +123,7 @@ class Regularisation:
         n_c = nodes.n if self.shift > 0 else 0
         D, grad_c, grad_close, lam = r3.stabiliser_sums3(
             sfp, xs, vs, nodes.rho, nodes.rho0, slope, g, G, n_d, n_c, cfg.h,
-            cfg.kernel_id, self.delta, cfg.c0, self.dx, self.close)
+            cfg.kernel_id, self.delta, cfg.c0, self.dx, self.close, self.periods())
         if n_d:
             out.drho = D
         if n_c:

@@ -6,8 +6,8 @@ renormalised term of Antuono et al. with the hydrostatic part subtracted)
 and :mod:`gsph.shifting` (Sun et al.'s shift, its surface and wall rules);
 this module holds their compiled kernels with a third coordinate, on the
 CSR structure of :class:`gsph.shape_functions.ShapeFunctions` and the kernels of
-:func:`gsph.generated.kernels3.kernel`.  There are no periodic images in 3D, so
-``x_j - x_i`` is the plain difference.  In 3D the bulk value of
+:func:`gsph.generated.kernels3.kernel`.  Across a periodic side ``x_j - x_i``
+is taken to the nearest image, as in 2D.  In 3D the bulk value of
 ``div r = tr(B)`` is 3, so the surface measure is ``tr(B)/3``.
 
 Kernels of their own rather than a dimension argument of the 2D ones: the
@@ -29,30 +29,32 @@ from .shifting import CLOSE, close_weight, tensile_weight
 
 
 @numba.njit(cache=True, fastmath=True)
-def _gradients3(indptr, indices, dNx, dNy, dNz, x, rho, rho0, slope, gx, gy, gz, n_fluid):
+def _gradients3(indptr, indices, dNx, dNy, dNz, x, rho, rho0, slope, gx, gy, gz, n_fluid,
+                L0, L1, L2):
     n = indptr.shape[0] - 1
     G = np.zeros((n, 3))
     for k in range(n):
         G[k, 0], G[k, 1], G[k, 2] = density_gradient(
             indices, indptr[k], indptr[k + 1], dNx, dNy, dNz, 0, x, rho, rho0, slope,
-            gx, gy, gz, k, n_fluid, 0.0, 0.0, 0.0)
+            gx, gy, gz, k, n_fluid, L0, L1, L2)
     return G
 
 
-def density_gradients3(sf, x, rho, rho0, slope, gravity):
+def density_gradients3(sf, x, rho, rho0, slope, gravity, periods=(0.0, 0.0, 0.0)):
     """``G_k = sum_j (rho_j - rho_k - rho^H_jk) grad N_j(x_k)`` at every row
     of the particle shape functions ``sf`` (stored gradients), over the
     fluid columns ``j < len(rho)`` of ``k``'s own fluid: the 3D
     :func:`gsph.generated.pointwise3.density_gradient`, exact for a linear field where
-    MLS did not fall back."""
+    MLS did not fall back; ``periods``: the periodic lengths (0: none)."""
     return _gradients3(sf.indptr, sf.indices, sf.dNx, sf.dNy, sf.dNz,
                        np.ascontiguousarray(x), rho, rho0, slope, float(gravity[0]),
-                       float(gravity[1]), float(gravity[2]), len(rho))
+                       float(gravity[1]), float(gravity[2]), len(rho),
+                       *(float(p) for p in periods))
 
 
 @numba.njit(cache=True, fastmath=True)
 def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, n_c,
-                n_fluid, h, kid, coef, w_dx, w_close, R):
+                n_fluid, h, kid, coef, w_dx, w_close, R, L0, L1, L2):
     """One pass over the pairs for both terms, the kernel evaluated once a
     pair: D of the first ``n_d`` rows (fluid columns of the row's own fluid)
     and grad C, its anti-clustering part and tr(B)/3 of the first ``n_c``
@@ -99,6 +101,12 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
             d0 = Q[j, 0] - Q[i, 0]
             d1 = Q[j, 1] - Q[i, 1]
             d2 = Q[j, 2] - Q[i, 2]
+            if L0 > 0.0:        # the nearest periodic image
+                d0 -= L0 * round(d0 / L0)
+            if L1 > 0.0:
+                d1 -= L1 * round(d1 / L1)
+            if L2 > 0.0:
+                d2 -= L2 * round(d2 / L2)
             S[4, p] = d0 * ih
             S[5, p] = d1 * ih
             S[6, p] = d2 * ih
@@ -159,13 +167,14 @@ def _pair_sums3(indptr, indices, xs, vol, rho, rho0, slope, gx, gy, gz, G, n_d, 
 
 
 def stabiliser_sums3(sf, xs, vol, rho, rho0, slope, gravity, G, n_d, n_c, h, kernel_id,
-                     delta, c0, dx, R=0.2):
+                     delta, c0, dx, R=0.2, periods=(0.0, 0.0, 0.0)):
     """``D`` of :mod:`gsph.diffusion` for the first ``n_d`` rows and
     ``(grad C, its anti-clustering part, div r / 3)`` of :mod:`gsph.shifting`
     for the first ``n_c`` rows of the particle shape functions ``sf``, in one
     pass over its pairs: ``xs``, ``vol`` the nodes (particles, then boundary
     nodes, which D skips: columns at or beyond ``len(rho)``); ``G`` and
-    ``slope`` of the particles (unused with ``n_d`` 0)."""
+    ``slope`` of the particles (unused with ``n_d`` 0); ``periods``: the
+    periodic lengths (0: none), pairs across them by the nearest image."""
     kid = int(kernel_id)
     g = np.zeros((0, 3)) if G is None else np.ascontiguousarray(G)
     return _pair_sums3(sf.indptr, sf.indices, np.ascontiguousarray(xs),
@@ -176,7 +185,7 @@ def stabiliser_sums3(sf, xs, vol, rho, rho0, slope, gravity, G, n_d, n_c, h, ker
                        float(delta * h * c0),
                        float(kernel(kid, float(dx), 0.0, 0.0, float(h))[0]),
                        float(kernel(kid, float(CLOSE * dx), 0.0, 0.0, float(h))[0]),
-                       float(R))
+                       float(R), *(float(p) for p in periods))
 
 
 def density_diffusion3(sf, x, rho, vol, rho0, slope, gravity, G, n_rows, h, kernel_id,

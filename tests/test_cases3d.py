@@ -148,3 +148,21 @@ def test_the_memory_check_counts_3d_particles_twice(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert "4 KiB per particle" in proc.stderr and "-gsph_dam_break_3d_nx 400" in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_poiseuille_3d_is_the_2d_channel_and_its_series(tmp_path):
+    """The 3D channel, periodic in x and z, at half resolution (10 across)
+    to its end: u against the start-up series within 0.65 % of the steady
+    u_max (L2 over the particles), the centre-line speed within 1 %, no
+    flow along z, and the error within a fifth of the 2D channel's at the
+    same resolution (the flow does not depend on z)."""
+    run_gsph("-gsph_case", "poiseuille_3d", "-gsph_resolution", "0.5", "-gsph_png", "0",
+             "-gsph_output_dir", tmp_path / "3d", *QUIET)
+    run_gsph("-gsph_case", "poiseuille", "-gsph_resolution", "0.5", "-gsph_png", "0",
+             "-gsph_output_dir", tmp_path / "2d", *QUIET)
+    s3, s2 = summary(tmp_path / "3d"), summary(tmp_path / "2d")
+    assert s3["dim"] == 3 and s3["final_time"] == pytest.approx(1.0)
+    assert s3["error"] < 0.0065, s3["error"]
+    assert abs(s3["u_max"] / s3["u_max_exact"] - 1.0) < 0.01
+    assert s3["w_max"] < 1e-3 * s3["u_max"], s3["w_max"]
+    assert abs(s3["error"] - s2["error"]) < 0.2 * s2["error"], (s3["error"], s2["error"])

@@ -160,6 +160,17 @@ def test_poiseuille(tmp_path):
     assert abs(s["u_max"] / s["u_max_exact"] - 1.0) < 0.004
 
 
+def test_poiseuille_3d(tmp_path):
+    """The 3D channel (periodic in x and z) with its defaults to its end:
+    the 2D channel's accuracy (error 1.93e-3 and u_max 0.16 % low measured,
+    against 1.91e-3 and 0.14 % in 2D)."""
+    s = run_case("poiseuille_3d", tmp_path)
+    ends(s, 1.0)
+    assert s["error"] < 0.003, s["error"]
+    assert abs(s["u_max"] / s["u_max_exact"] - 1.0) < 0.004
+    assert s["w_max"] < 1e-3 * s["u_max"]
+
+
 def test_gate(tmp_path):
     s = run_case("gate", tmp_path)
     ends(s, 0.2)
