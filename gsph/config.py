@@ -120,8 +120,6 @@ CAPABILITIES = [
     (lambda c, o, r: c.dim == 3 and o["quadrature"] != "nodal",
      lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: case {c.name} is 3D, and "
                      f"3D runs use nodal quadrature (41)-(44) only; valid: nodal"),
-    (lambda c, o, r: c.dim == 3 and bool(o.get("probes", "").strip()),
-     lambda c, o, r: f"-gsph_probes: case {c.name} is 3D, and probes are 2D only"),
 ]
 
 

@@ -87,8 +87,9 @@ declare("gsph_restart", str, "", "continue from an output file of an earlier "
 declare("gsph_checkpoint_every", float, 0.0, "wall-clock minutes between "
         "writes of checkpoint.h5 (0: only on SIGINT/SIGTERM)", group="run",
         nonnegative=True)
-declare("gsph_probes", str, "", "points x,y;x,y;... [m] where pressure and "
-        "velocity are sampled over time into probes.csv (empty: none)", group="run")
+declare("gsph_probes", str, "", "points x,y;x,y;... (3D x,y,z;...) [m] where "
+        "pressure and velocity are sampled over time into probes.csv (empty: none)",
+        group="run")
 declare("gsph_probe_every", float, 0.0, "simulated seconds between probe "
         "samples, the steps landing on them (0: every step)", group="run",
         nonnegative=True)

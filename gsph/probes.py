@@ -1,9 +1,10 @@
 """Probes: pressure and velocity at fixed points over time (``probes.csv``).
 
-``-gsph_probes "x,y;x,y;..."`` names the points, ``-gsph_probe_every`` the
-simulated seconds between samples (0: every step; else the stepper lands on
-the multiples of it, as on output times).  Each sample is one row ``t,
-p_0, u_0, v_0, p_1, ...`` in SI units, t = 0 (or the restart time) included.
+``-gsph_probes "x,y;x,y;..."`` (3D: ``x,y,z``) names the points,
+``-gsph_probe_every`` the simulated seconds between samples (0: every step;
+else the stepper lands on the multiples of it, as on output times).  Each
+sample is one row ``t, p_0, u_0, v_0[, w_0], p_1, ...`` in SI units, t = 0
+(or the restart time) included.
 
 The values are the run's own approximation at the points: the shape
 functions of the fluid particles and boundary nodes at the current state
@@ -33,15 +34,17 @@ from .series import Series, parse_rows
 FILE = "probes.csv"
 
 
-def parse_points(raw: str) -> np.ndarray:
-    """``"x,y;x,y"`` -> an (n, 2) array; an :class:`OptionError` naming
-    ``-gsph_probes`` otherwise (empty: no probes)."""
-    return np.array(parse_rows(raw, "gsph_probes", 2, "points x,y"),
-                    dtype=float).reshape(-1, 2)
+def parse_points(raw: str, dim: int = 2) -> np.ndarray:
+    """``"x,y;x,y"`` (3D ``"x,y,z;..."``) -> an (n, dim) array; an
+    :class:`OptionError` naming ``-gsph_probes`` otherwise (empty: no probes)."""
+    what = "points " + ",".join("xyz"[:dim])
+    return np.array(parse_rows(raw, "gsph_probes", dim, what),
+                    dtype=float).reshape(-1, dim)
 
 
-def header(n: int) -> str:
-    return ",".join(["t"] + [f"{q}_{k}" for k in range(n) for q in ("p", "u", "v")])
+def header(n: int, dim: int = 2) -> str:
+    quantities = ("p",) + tuple("uvw"[:dim])
+    return ",".join(["t"] + [f"{q}_{k}" for k in range(n) for q in quantities])
 
 
 class Probes:
@@ -49,11 +52,11 @@ class Probes:
 
     def __init__(self, run):
         self.run = run
-        self.points = parse_points(run.opts.get("probes", ""))
-        self.last: np.ndarray | None = None   # the last sample's (n, 3) values
+        self.points = parse_points(run.opts.get("probes", ""), run.cfg.dim)
+        self.last: np.ndarray | None = None   # the last sample's (n, 1 + dim) values
         path = (os.path.join(run.output_dir, FILE)
                 if run.output_dir is not None and self.on else None)
-        self.series = Series(path, header(len(self.points)).split(","),
+        self.series = Series(path, header(len(self.points), run.cfg.dim).split(","),
                              run.opts.get("probe_every", 0.0), run.restarted is not None,
                              run.layout.rank, f"gsph_probes {run.opts.get('probes')!r}")
 
@@ -86,7 +89,7 @@ class Probes:
         self.series.append(t, self.last.ravel())
 
     def values(self) -> np.ndarray:
-        """(p, u, v) at each point from the current state (NaN where no
+        """(p, u, v[, w]) at each point from the current state (NaN where no
         fluid particle is in reach).  The boundary nodes' parameters are
         set from this state as the output does (:meth:`gsph.frames.Frames.
         sync_swarm`), then put back: the next step's drift must see the

@@ -103,7 +103,6 @@ def test_two_ranks_equal_one_rank_in_3d(tmp_path):
 
 @pytest.mark.parametrize("option, value, why", [
     ("-gsph_quadrature", "background", "3D runs use nodal quadrature"),
-    ("-gsph_probes", "0.1,0.01", "probes are 2D only"),
 ])
 def test_what_3d_does_not_have_is_refused(tmp_path, option, value, why):
     proc = run_gsph("-gsph_case", "hydrostatic_3d", option, value,
@@ -166,3 +165,25 @@ def test_poiseuille_3d_is_the_2d_channel_and_its_series(tmp_path):
     assert abs(s3["u_max"] / s3["u_max_exact"] - 1.0) < 0.01
     assert s3["w_max"] < 1e-3 * s3["u_max"], s3["w_max"]
     assert abs(s3["error"] - s2["error"]) < 0.2 * s2["error"], (s3["error"], s2["error"])
+
+
+def test_probes_in_3d_read_the_hydrostatic_pressure(tmp_path):
+    """``-gsph_probes "x,y,z"`` in the 3D tank: rows ``t, p, u, v, w`` per
+    point; between a point at mid-depth and one near the bottom the
+    pressure grows by rho0 g dz within 3 %, the velocity far below
+    sqrt(g H)."""
+    run_gsph("-gsph_case", "hydrostatic_3d", "-gsph_resolution", "0.5", "-ts_max_time",
+             "0.05", "-gsph_probes", "0.1,0.1,0.1;0.1,0.1,0.04", "-gsph_probe_every", "0.01",
+             "-gsph_png", "0", "-gsph_output_dir", tmp_path, *QUIET)
+    with open(tmp_path / "probes.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert list(rows[0]) == ["t", "p_0", "u_0", "v_0", "w_0", "p_1", "u_1", "v_1", "w_1"]
+    H = summary(tmp_path)["depth"]
+    last = rows[-1]
+    assert float(last["t"]) == pytest.approx(0.05)
+    p0, p1 = float(last["p_0"]), float(last["p_1"])
+    assert 0 < p0 < p1
+    assert p1 - p0 == pytest.approx(1000.0 * 9.81 * (0.1 - 0.04), rel=0.03), (p0, p1)
+    for k in (0, 1):
+        speed = max(abs(float(last[f"{c}_{k}"])) for c in "uvw")
+        assert speed < 0.01 * (9.81 * H) ** 0.5
