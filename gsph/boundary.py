@@ -27,7 +27,7 @@ domain by the reflections of the particles near a wall
 walls are planes and the reflections across two or three of them fill the
 edges and corners of a box.
 
-Without boundary nodes the run has :data:`NO_BOUNDARY_NODES`, whose every
+Without boundary nodes the run has a :class:`NoBoundaryNodes`, whose every
 method leaves the fluid's arrays as they are.
 """
 from __future__ import annotations
@@ -85,10 +85,6 @@ class NoBoundaryNodes:
         finally:
             (self.rho, self.v, self._mirror_sf, self._mine, self.x, self.n, self.vol,
              self._groups) = saved
-
-
-NO_BOUNDARY_NODES = NoBoundaryNodes()
-NO_BOUNDARY_NODES_3 = NoBoundaryNodes(3)
 
 
 class BoundaryNodes(NoBoundaryNodes):
@@ -369,7 +365,7 @@ def make_boundary_nodes(case, cfg, gravity, periodic, layout=None):
     """The case's boundary nodes under ``cfg.wall_nodes``, or the null object."""
     n = len(case.fixed_position) if cfg.wall_nodes != "none" else 0
     if not n:
-        return NO_BOUNDARY_NODES_3 if cfg.dim == 3 else NO_BOUNDARY_NODES
+        return NoBoundaryNodes(cfg.dim)
     b = BoundaryNodes(case, cfg.wall_nodes, n, cfg.rho0, cfg.kappa, cfg.gamma, gravity,
                       cfg.dim, follow=cfg.wall_nodes_ghosts, node_reach=2.0 * cfg.cutoff)
     b.wrap(periodic)

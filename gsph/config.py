@@ -16,6 +16,7 @@ import numpy as np
 from . import fluid
 from .case import CaseSetup
 from .kernels import BOX_SUPPORT, KERNELS, SUPPORT
+from .ops import for_dim
 
 
 @dataclass(frozen=True)
@@ -116,10 +117,12 @@ CAPABILITIES = [
     (lambda c, o, r: r > 1 and bool(o.get("probes", "").strip()),
      lambda c, o, r: f"mpiexec -n {r}: -gsph_probes are not distributed yet (a "
                      f"point's support may cross ranks), or run on one rank"),
-    # three dimensions (docs/three-dimensions.md): the one-pass nodal path only
-    (lambda c, o, r: c.dim == 3 and o["quadrature"] != "nodal",
-     lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: case {c.name} is 3D, and "
-                     f"3D runs use nodal quadrature (41)-(44) only; valid: nodal"),
+    # what a dimension has (gsph.ops; docs/three-dimensions.md)
+    (lambda c, o, r: o["quadrature"] not in for_dim(c.dim).quadratures,
+     lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: case {c.name} is {c.dim}D, "
+                     f"and {c.dim}D runs use "
+                     f"{' or '.join(for_dim(c.dim).quadratures)} quadrature only; "
+                     f"valid: {', '.join(for_dim(c.dim).quadratures)}"),
 ]
 
 

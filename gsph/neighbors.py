@@ -122,14 +122,18 @@ def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
                    box: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """CSR lists of the nodes ``xs`` within ``cutoff`` of each point ``xq``.
 
-    Serial (no communication).  Cost O(len(xq) + len(xs)).  Points of three
-    columns are searched by :func:`gsph.neighbors3d.neighbor_lists3`, so
-    every caller serves both dimensions.
+    Serial (no communication).  Cost O(len(xq) + len(xs)).  The search of
+    the points' dimension (their columns) runs: :func:`neighbor_lists2`, or
+    :func:`gsph.neighbors3d.neighbor_lists3`, so every caller serves both.
     """
     xq = np.ascontiguousarray(xq, dtype=np.float64)
     xs = np.ascontiguousarray(xs, dtype=np.float64)
-    if xq.ndim == 2 and xq.shape[1] == 3:
-        return neighbor_lists3(xq, xs, cutoff, box)
+    return _SEARCHES[xq.shape[1] if xq.ndim == 2 else 2](xq, xs, cutoff, box)
+
+
+def neighbor_lists2(xq: np.ndarray, xs: np.ndarray, cutoff: float,
+                    box: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`neighbor_lists` of 2D points (contiguous float64 arrays)."""
     if xs.shape[0] == 0 or xq.shape[0] == 0:
         return np.zeros(xq.shape[0] + 1, dtype=np.int32), np.zeros(0, np.int32)
     # only the nodes within the cutoff of the query points' box can be
@@ -160,3 +164,6 @@ def neighbor_lists(xq: np.ndarray, xs: np.ndarray, cutoff: float,
     start, order = _bin(xs, lo[0], lo[1], cell, ncx, ncy)
     return _query(xq, xs, lo[0], lo[1], cell, ncx, ncy, start, order,
                   cutoff, box, R)
+
+
+_SEARCHES = {2: neighbor_lists2, 3: neighbor_lists3}

@@ -16,9 +16,10 @@ from . import shape, shape3d
 from .generated import forces2, forces3, kernels2, kernels3, nodal2, nodal3
 
 
-def _ops(dim, kernels, forces, nodal, shape_functions):
+def _ops(dim, kernels, forces, nodal, shape_functions, quadratures):
     return SimpleNamespace(
         dim=dim,
+        quadratures=quadratures,                    # the -gsph_quadrature variants
         kernel=kernels.kernel,                      # (18), (19), Wendland C2
         kernel_values=kernels.kernel_values,
         galerkin_forces=forces.galerkin_forces,     # (67), (68), (56) at points
@@ -29,8 +30,10 @@ def _ops(dim, kernels, forces, nodal, shape_functions):
         shape_functions=shape_functions)            # (1), Shepard, (8)-(15)
 
 
-OPS = {2: _ops(2, kernels2, forces2, nodal2, shape.shape_functions),
-       3: _ops(3, kernels3, forces3, nodal3, shape3d.shape_functions3)}
+OPS = {2: _ops(2, kernels2, forces2, nodal2, shape.shape_functions,
+               ("nodal", "background", "attached", "stress_points", "nodal_stress")),
+       # the background cells and stress points are built in 2D only
+       3: _ops(3, kernels3, forces3, nodal3, shape3d.shape_functions3, ("nodal",))}
 
 
 def for_dim(dim: int) -> SimpleNamespace:

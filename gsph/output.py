@@ -123,7 +123,7 @@ def read_group(path: str, name: str) -> tuple[dict[str, np.ndarray], dict[str, A
 
 def write_xdmf(path: str, frames: list[tuple[float, str, int]], dim: int) -> None:
     """XDMF 3 temporal collection; ``frames`` are (time, h5 basename, n)."""
-    geo = "XY" if dim == 2 else "XYZ"
+    geo = "XYZ"[:dim]
     out = ['<?xml version="1.0" ?>',
            '<Xdmf Version="3.0">', ' <Domain>',
            '  <Grid Name="particles" GridType="Collection" CollectionType="Temporal">']
@@ -186,6 +186,24 @@ def write_csv(path: str, header: list[str], rows) -> None:
     os.replace(tmp, path)
 
 
+def _plane(x, fl, kind, title):
+    """A 2D run's positions as they are (x right, y up)."""
+    return x, fl, kind, "y", title
+
+
+def _middle_slice(x, fl, kind, title):
+    """A 3D run's slice through the middle of the fluid in y, a tenth of
+    its width thick, seen along y (x right, z up)."""
+    xf = x[fl]
+    lo, hi = (xf[:, 1].min(), xf[:, 1].max()) if len(xf) else (0.0, 0.0)
+    near = np.abs(x[:, 1] - 0.5 * (lo + hi)) <= 0.05 * (hi - lo) + 1e-12 * (1 + abs(hi))
+    return (x[:, [0, 2]], fl & near, np.where(near, kind, -1), "z",
+            f"{title}  slice y = {0.5 * (lo + hi):.4g} m")
+
+
+_VIEWS = {2: _plane, 3: _middle_slice}
+
+
 def write_png(path: str, fields: dict[str, np.ndarray], time: float,
               title: str = "", color_by: str = "pressure") -> None:
     """Scatter plot of the fluid coloured by pressure (or by fluid id),
@@ -198,15 +216,7 @@ def write_png(path: str, fields: dict[str, np.ndarray], time: float,
     x = fields["position"]
     kind = fields["kind"]
     fl = kind == 0
-    vertical = "y"
-    if x.shape[1] == 3:
-        xf = x[fl]
-        lo, hi = (xf[:, 1].min(), xf[:, 1].max()) if len(xf) else (0.0, 0.0)
-        near = np.abs(x[:, 1] - 0.5 * (lo + hi)) <= 0.05 * (hi - lo) + 1e-12 * (1 + abs(hi))
-        fl, kind = fl & near, np.where(near, kind, -1)
-        x = x[:, [0, 2]]
-        vertical = "z"
-        title = f"{title}  slice y = {0.5 * (lo + hi):.4g} m"
+    x, fl, kind, vertical, title = _VIEWS[x.shape[1]](x, fl, kind, title)
     fig, ax = plt.subplots(figsize=(8, 5), dpi=100)
     n = max(1, int(fl.sum()))
     size = max(0.5, min(20.0, 2.0e4 / n))

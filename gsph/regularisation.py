@@ -49,7 +49,13 @@ class Regularisation:
         self.allreduce = allreduce
         self.dx = cfg.h / opts["hdx"]
         self.close = opts["shift_close"]
-        self.three = cfg.dim == 3
+        # the pair sums of the run's dimension, chosen once
+        self._terms_of_dim = {2: self._terms2, 3: self._terms3}[cfg.dim]
+        self._density_gradients, self._velocity_gradients, self._transport = {
+            2: (diffusion.density_gradients, shifting.velocity_gradients,
+                shifting.transport_acceleration),
+            3: (r3.density_gradients3, r3.velocity_gradients3,
+                r3.transport_acceleration)}[cfg.dim]
 
     @property
     def active(self) -> bool:
@@ -71,46 +77,41 @@ class Regularisation:
         """``G`` and ``L`` for the three-pass path, from ``sfp``'s stored
         gradients (None where not needed)."""
         G = L = None
-        if self.three:
-            if self.active:
-                G = r3.density_gradients3(sfp, x, nodes.rho, nodes.rho0, slope,
-                                          self.gravity, self.periods())
-            if self.shift > 0:
-                L = r3.velocity_gradients3(sfp, vn, nodes.n_own)
-            return G, L
         if self.active:
-            G = diffusion.density_gradients(sfp, x, nodes.rho, nodes.rho0, slope,
-                                            self.gravity, self.periods())
+            G = self._density_gradients(sfp, x, nodes.rho, nodes.rho0, slope,
+                                        self.gravity, self.periods())
         if self.shift > 0:
-            L = shifting.velocity_gradients(sfp, vn, nodes.n_own)
+            L = self._velocity_gradients(sfp, vn, nodes.n_own)
         return G, L
 
     def terms(self, sfp, x, nodes, boundary, slope, G, L) -> Terms | None:
         """The owned rows' position-and-density parts at this state."""
         if not self.active:
             return None
-        out = Terms()
-        cfg, nr, g = self.cfg, nodes.n_own, self.gravity
         with timed("gsph.regularisation"):
-            if self.three:
-                return self._terms3(out, sfp, x, nodes, boundary, slope, G, L)
-            if self.delta > 0:
-                out.drho = diffusion.density_diffusion(
-                    sfp, x, nodes.rho, nodes.mass / nodes.rho, nodes.rho0, slope, g, G,
-                    nr, cfg.h, cfg.kernel_id, self.delta, cfg.c0, self.periods())
-            if self.shift > 0:
-                xs, vs = self.approx.with_boundary_nodes(x, nodes.mass / nodes.rho,
-                                                         boundary)
-                grad_c, grad_close, lam = shifting.concentration_gradient(
-                    sfp, xs, vs, nodes.n, cfg.h, cfg.kernel_id, self.periods(), self.dx,
-                    self.close)
-                near = shifting.near_surface(sfp, lam, nr, self.surface)
-                unit = shifting.shifting_velocity(grad_c[:nr], grad_close[:nr], near, 1.0,
-                                                  cfg.h, self.shift)
-                out.direction = shifting.off_walls(unit, x, self.walls, cfg.cutoff)
-                # grad rho: G is of the deviation from rest (gsph.diffusion)
-                out.grad_rho = G[:nr] + slope[:nr, None] * g[None, :]
-                out.grad_v = L[:nr]
+            return self._terms_of_dim(Terms(), sfp, x, nodes, boundary, slope, G, L)
+
+    def _terms2(self, out, sfp, x, nodes, boundary, slope, G, L) -> Terms:
+        """:meth:`terms` in 2D: the diffusion's and the shift's kernel sums
+        (:mod:`gsph.diffusion`, :mod:`gsph.shifting`)."""
+        cfg, nr, g = self.cfg, nodes.n_own, self.gravity
+        if self.delta > 0:
+            out.drho = diffusion.density_diffusion(
+                sfp, x, nodes.rho, nodes.mass / nodes.rho, nodes.rho0, slope, g, G,
+                nr, cfg.h, cfg.kernel_id, self.delta, cfg.c0, self.periods())
+        if self.shift > 0:
+            xs, vs = self.approx.with_boundary_nodes(x, nodes.mass / nodes.rho,
+                                                     boundary)
+            grad_c, grad_close, lam = shifting.concentration_gradient(
+                sfp, xs, vs, nodes.n, cfg.h, cfg.kernel_id, self.periods(), self.dx,
+                self.close)
+            near = shifting.near_surface(sfp, lam, nr, self.surface)
+            unit = shifting.shifting_velocity(grad_c[:nr], grad_close[:nr], near, 1.0,
+                                              cfg.h, self.shift)
+            out.direction = shifting.off_walls(unit, x, self.walls, cfg.cutoff)
+            # grad rho: G is of the deviation from rest (gsph.diffusion)
+            out.grad_rho = G[:nr] + slope[:nr, None] * g[None, :]
+            out.grad_v = L[:nr]
         return out
 
     def _terms3(self, out, sfp, x, nodes, boundary, slope, G, L) -> Terms:
@@ -150,10 +151,5 @@ class Regularisation:
             us = self.allreduce(speed, "max") * terms.direction
             transport = (terms.grad_rho * us).sum(1)
             drho = transport if drho is None else drho + transport
-            L = terms.grad_v
-            if us.shape[1] == 3:
-                acc = r3.transport_acceleration(L, us)
-            else:
-                acc = np.column_stack([L[:, 0] * us[:, 0] + L[:, 1] * us[:, 1],
-                                       L[:, 2] * us[:, 0] + L[:, 3] * us[:, 1]])
+            acc = self._transport(terms.grad_v, us)
         return us, drho, acc

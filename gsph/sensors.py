@@ -28,7 +28,7 @@ from .series import Series, parse_rows
 def parse_sensors(raw: str, dim: int) -> list[tuple[np.ndarray, float]]:
     """``"x,y,size;..."`` -> [(point, size)]; an :class:`OptionError`
     naming ``-gsph_sensors`` otherwise."""
-    what = ("x,y,z" if dim == 3 else "x,y") + ",size"
+    what = ",".join("xyz"[:dim]) + ",size"
     out = []
     for vals in parse_rows(raw, "gsph_sensors", dim + 1, what):
         if vals[-1] <= 0:

@@ -134,6 +134,13 @@ def _velocity_gradients(indptr, indices, N, dNx, dNy, v, n_rows):
     return L
 
 
+def transport_acceleration(L, us):
+    """The ALE transport of the velocity, ``(grad v) u_s`` per row, from
+    ``L`` rows ``(L_00, L_01, L_10, L_11)``."""
+    return np.column_stack([L[:, 0] * us[:, 0] + L[:, 1] * us[:, 1],
+                            L[:, 2] * us[:, 0] + L[:, 3] * us[:, 1]])
+
+
 def velocity_gradients(sf, v, n_rows):
     """``L = grad v`` (31)/(62) at the first ``n_rows`` rows of ``sf``
     (stored gradients), rows ``(L_00, L_01, L_10, L_11)``."""
