@@ -116,6 +116,7 @@ class BoundaryNodes(NoBoundaryNodes):
         walls = np.maximum((np.abs(self.normals).sum(2) > 0).sum(1), 1)
         self.corner = walls % 2 == 0
         self.planes, self.corners = case.mirror_planes, case.mirror_corners
+        self.keep = case.mirror_keep
         self.rho = np.full(n, rho0)
         self.vol = np.full(n, case.dx * case.dx if d == 2 else case.dx ** 3)
         self.rho0, self.kappa, self.gamma = rho0, kappa, gamma
@@ -187,7 +188,7 @@ class BoundaryNodes(NoBoundaryNodes):
         src = np.concatenate([idx for idx, _ in groups])
         self.x = self.reflected(groups, x)
         self.n = len(src)
-        self.vol = np.ascontiguousarray(vol[src], dtype=float)
+        self.vol = np.ascontiguousarray(vol[src] * self.weights(groups, self.x), dtype=float)
         self.rho = self._reflected_density(self.x, x, rho, src, rho0_p, kappa_p)
         if v is not None:
             self.v = self.reflected(groups, np.asarray(v, dtype=float), vectors=True)
@@ -247,7 +248,7 @@ class BoundaryNodes(NoBoundaryNodes):
 
     def mirror_groups(self, x, reach: float) -> list:
         """:func:`gsph.mirror.groups` of this case's planes and corners."""
-        return mirror.groups(self.planes, self.corners, x, reach)
+        return mirror.groups(self.planes, self.corners, x, reach, self.keep)
 
     def reflected(self, groups, a, vectors: bool = False) -> np.ndarray:
         """Positions (``vectors=False``) or velocity parameters at the rows
@@ -284,7 +285,18 @@ class BoundaryNodes(NoBoundaryNodes):
         xg = self.reflected(groups, x)
         src = np.concatenate([idx for idx, _ in groups])
         rg = self._reflected_density(xg, x, rho, src, rho0_p, kappa_p)
-        return xg, mass[src] / rho[src], rg, src
+        return xg, mass[src] / rho[src] * self.weights(groups, xg), rg, src
+
+    def weights(self, groups, xg) -> np.ndarray | float:
+        """The case's weights of the reflections ``xg`` of ``groups``
+        (``mirror_keep``: walls of any angle, blended at ties), else 1."""
+        if self.keep is None:
+            return 1.0
+        out, at = [], 0
+        for idx, chain in groups:
+            out.append(np.asarray(self.keep(xg[at:at + len(idx)], chain), dtype=float))
+            at += len(idx)
+        return np.concatenate(out) if out else np.zeros(0)
 
     def _reflected_density(self, xg, x, rho, src, rho0_p, kappa_p) -> np.ndarray:
         """The density at ``xg`` of the pressure of particle ``src`` plus

@@ -48,6 +48,10 @@ class CaseSetup:
     #: corners) of them that meet (gsph.boundary.BoundaryNodes.mirror_points)
     mirror_planes: list = field(default_factory=list)
     mirror_corners: list = field(default_factory=list)
+    #: walls of any angle: ``keep(g, chain) -> weights`` in [0, 1] of the
+    #: reflections ``g`` across the planes ``chain`` (each point behind the
+    #: walls mirrored across its nearest facet; gsph.facets); None: all 1
+    mirror_keep: Callable | None = None
     #: the case's treatment of its boundary nodes: none, noslip, freeslip
     wall_nodes: str = "none"
     height_scale: float = 1.0      # a fluid height for defaults (wall constant)

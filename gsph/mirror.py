@@ -11,12 +11,15 @@ from __future__ import annotations
 import numpy as np
 
 
-def groups(planes, corners, x, reach: float) -> list:
+def groups(planes, corners, x, reach: float, keep=None) -> list:
     """The particles within ``reach`` of each plane, and of every edge or
     corner, as (rows, planes) pairs: each group is reflected across its
     planes in turn.  A plane's extent bounds it along the tangent
     ``(-n_y, n_x)`` in 2D, along the two coordinates other than its
-    normal's largest component in 3D (:func:`along`)."""
+    normal's largest component in 3D (:func:`along`).  ``keep(g, chain)``,
+    given, weighs the reflections ``g`` of a group (walls of any angle:
+    each point behind them mirrored across its nearest facet,
+    :meth:`gsph.facets.Facets.keep`); those of weight 0 are left out."""
     near = []
     for plane in planes:
         p0, nrm, ext = plane[:3]
@@ -33,6 +36,9 @@ def groups(planes, corners, x, reach: float) -> list:
         for k in corner[1:]:
             m = m & near[k]
         out.append((np.where(m)[0], tuple(corner)))
+    if keep is not None:
+        out = [(idx[keep(reflect_points(planes, [(idx, chain)], x), chain) > 0.0], chain)
+               for idx, chain in out]
     return out
 
 
