@@ -98,6 +98,12 @@ class CaseSetup:
         return self.dimension
 
 
+class GeometryError(ValueError):
+    """A case's geometry that cannot serve (gsph.geometry, gsph.case_api):
+    one line naming the part, the value and why; the driver prefixes a
+    case file's path."""
+
+
 def lattice(x0, x1, y0, y1, dx):
     """Square lattice of spacing dx filling [x0,x1] x [y0,y1], points at
     half a spacing from the edges."""

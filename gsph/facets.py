@@ -89,6 +89,7 @@ class Facets:
         #: the width of the blend between two facets' reflections at a tie
         self.blend = 0.25 * dx
         a_list, b_list, pairs, self.unsupported = [], [], [], []
+        reflex = set()
         for run, closed in _wall_edges(geo, scale):
             lines = []
             for a, b in run:
@@ -111,6 +112,9 @@ class Facets:
                     s = np.cross(qj - qi, tj) / den
                     v = qi + s * ti
                     ends[i][1], ends[j][0] = v, v
+                if angle > np.pi + 1e-9:
+                    reflex.add((first + i, first + j))
+                    reflex.add((first + j, first + i))
                 if abs(angle - 0.5 * np.pi) < 1e-6:
                     pairs.append((first + i, first + j))
                 elif angle < MIN_CORNER - 1e-9:
@@ -125,6 +129,8 @@ class Facets:
         self.t = d / self.length[:, None]
         self.n = np.column_stack([-self.t[:, 1], self.t[:, 0]])
         self.corners = pairs
+        #: the facets that meet at a reflex corner (the fluid's angle over 180 degrees)
+        self.reflex = reflex
 
     @staticmethod
     def _inset(x, a, b, n, dx: float, gap: float) -> float:
@@ -140,6 +146,20 @@ class Facets:
         d0 = float(dist[near].min()) if near.any() else gap
         return d0 - 0.5 * lattice_line_spacing(n, dx)
 
+    def pushed_out(self, x, least: float) -> np.ndarray:
+        """The particles ``x`` with those nearer than ``least`` to a facet
+        (on its fluid side, their foot on it) moved out along its normal to
+        ``least``: next to a facet aslant the lattice a particle can sit
+        arbitrarily near it, and its reflection with it, whose normal
+        velocity then has a gradient v_n / d without bound."""
+        x = np.array(x, dtype=float)
+        for a, t, n, L in zip(self.a, self.t, self.n, self.length):
+            r = x - a
+            along, d = r @ t, r @ n
+            near = (along >= 0.0) & (along <= L) & (d > -least) & (d < least)
+            x[near] += (least - d[near])[:, None] * n
+        return x
+
     @property
     def planes(self) -> list:
         """As :class:`gsph.case.CaseSetup` ``mirror_planes``: (point, normal
@@ -152,10 +172,12 @@ class Facets:
         ``chain`` (0: not kept; :func:`gsph.mirror.groups`): a pair corner
         keeps the points whose nearest wall point is its vertex, behind
         both its facets; a facet the points behind it nearer to it than to
-        any other facet, blended across the ties with the next facet over
-        :attr:`blend` (a corner's bisector, where the lattice puts points:
-        the two facets' reflections there sum to one, so no point flickers
-        in and out as the particles move)."""
+        any other facet (at a tie, the vertex region of a convex corner,
+        the facet on the point's side of the corner's bisector); next to a
+        reflex corner blended with the other facet over :attr:`blend` (the
+        lattice puts points on its bisector: the two facets' reflections
+        there sum to one, so no point flickers in and out as the particles
+        move)."""
         g = np.asarray(g, dtype=float)
         if not len(g):
             return np.zeros(0)
@@ -174,7 +196,15 @@ class Facets:
                 other[:, pair[0] if pair[1] == k else pair[1]] = np.inf
         j = np.argmin(other, axis=1) if e.shape[1] > 1 else np.zeros(len(g), dtype=int)
         e_o = other[rows, j]
-        w = np.clip(0.5 + (e_o - e[:, k]) / (2.0 * self.blend), 0.0, 1.0)
+        sk, sj = np.abs(side[:, k]), np.abs(side[rows, j])
+        # sharp: the nearer facet; at a tie (a convex corner's vertex region)
+        # the one farther from the point's line (the corner's bisector)
+        w = np.where(e[:, k] < e_o - self.tol, 1.0, 0.0)
+        tie = np.abs(e[:, k] - e_o) <= self.tol
+        w[tie & ((sk > sj + self.tol) | ((np.abs(sk - sj) <= self.tol) & (k < j)))] = 1.0
+        # blended next to a reflex corner, whose bisector the lattice's points lie on
+        blend = np.array([(k, jj) in self.reflex for jj in j], dtype=bool)
+        w[blend] = np.clip(0.5 + (e_o[blend] - e[blend, k]) / (2.0 * self.blend), 0.0, 1.0)
         w[side[:, k] >= 0.0] = 0.0
         w[(side[rows, j] > 0.0) & (e_o < e[:, k] + self.blend)] = 0.0
         for i, jj in self.corners:            # behind a pair corner's vertex: the pair's

@@ -23,15 +23,18 @@ import numpy as np
 import shapely
 from shapely.geometry import LinearRing, LineString, Polygon
 from shapely.ops import unary_union
+from shapely.validation import explain_validity
 
+from .case import GeometryError
 from .walls import wall_polyline
+
+__all__ = ["GeometryError", "Geometry2D", "build", "fill", "fill_count", "wall_particles",
+           "wall_count", "cell_areas", "large_domain_warning", "polygon", "polyline"]
 
 #: a domain larger than this (m) is likely in the wrong unit (mm for m)
 LARGE_DOMAIN = 100.0
 
 
-class GeometryError(ValueError):
-    """A geometry that cannot serve, in one line naming the part and why."""
 
 
 @dataclass
@@ -42,8 +45,9 @@ class Geometry2D:
 
     @property
     def containers(self) -> list:
-        """The polygons the walls close between their ends."""
-        return [Polygon(w.coords) for w in self.walls]
+        """The polygons the walls close between their ends (a wall of one
+        segment, a baffle, closes none)."""
+        return [Polygon(w.coords) for w in self.walls if len(w.coords) >= 3]
 
     @property
     def region(self):
@@ -78,7 +82,7 @@ def polygon(points, what: str) -> Polygon:
     poly = points if isinstance(points, Polygon) else Polygon(_coords(points, what, 3))
     if not poly.is_valid:
         raise GeometryError(f"{what}: not a simple polygon "
-                            f"({shapely.validation.explain_validity(poly)})")
+                            f"({explain_validity(poly)})")
     if poly.area <= 0.0:
         raise GeometryError(f"{what}: has no area")
     return poly
@@ -113,7 +117,7 @@ def build(fluid, walls=(), obstacles=()) -> Geometry2D:
             if both > tol:
                 raise GeometryError(f"fluid regions {i} and {j} overlap ({both:.3g} m^2 in "
                                     f"both): give each part of the fluid once")
-    if geo.walls:
+    if geo.containers:
         inside = unary_union(geo.containers).buffer(1e-9 * scale)
         for k, region in enumerate(geo.fluid):
             out = region.difference(inside).area
@@ -196,17 +200,16 @@ def _ring_particles(coords, spacing: float, side: float):
 def wall_particles(geo: Geometry2D, spacing: float):
     """The Lennard-Jones wall particles (113) on every wall and obstacle
     outline, about ``spacing`` apart, with unit normals into the fluid:
-    into the polygon a wall closes, out of an obstacle.  Returns
-    (positions, normals)."""
+    into the polygon a wall closes, out of an obstacle (but for the part of
+    its outline on a wall).  Returns (positions, normals)."""
     xs, ns = [], []
     for wall in geo.walls:
         pts = np.asarray(wall.coords)
         closed = len(pts) > 3 and np.allclose(pts[0], pts[-1])
-        side = 1.0 if LinearRing(pts).is_ccw else -1.0      # the fluid on the left
-        if closed:
-            wx, wn = _ring_particles(pts, spacing, side)
-        else:
-            wx, wn = wall_polyline(pts, spacing, side)
+        # the fluid on the left of a wall walked counter-clockwise round its polygon
+        side = 1.0 if len(pts) < 3 or LinearRing(pts).is_ccw else -1.0
+        wx, wn = (_ring_particles(pts, spacing, side) if closed
+                  else wall_polyline(pts, spacing, side))
         xs.append(wx)
         ns.append(wn)
     for obs in geo.obstacles:
@@ -216,7 +219,15 @@ def wall_particles(geo: Geometry2D, spacing: float):
         ns.append(wn)
     if not xs:
         return np.zeros((0, 2)), np.zeros((0, 2))
-    return np.concatenate(xs), np.concatenate(ns)
+    wx, wn = np.concatenate(xs), np.concatenate(ns)
+    # none where a wall and an obstacle meet (a block's foot, the floor under
+    # it): the outline there faces solid, not fluid
+    free = (unary_union(geo.containers) if geo.containers
+            else unary_union(geo.fluid).buffer(spacing))
+    free = free.difference(unary_union(geo.obstacles)).buffer(1e-6 * spacing)
+    probe = wx + 0.5 * spacing * wn
+    faces = shapely.contains_xy(free, probe[:, 0], probe[:, 1])
+    return wx[faces], wn[faces]
 
 
 def wall_count(geo: Geometry2D, spacing: float) -> int:

@@ -165,7 +165,7 @@ def _case(db, opts):
     import cases
     import numpy as np
 
-    from gsph.case import CaseSetup
+    from gsph.case import CaseSetup, GeometryError
     from gsph.options import OptionError
     from solvers import limits
 
@@ -177,6 +177,10 @@ def _case(db, opts):
     with np.errstate(all="ignore"):    # a meaningless c0: refused by the caller
         try:
             case = module.setup(opts)
+        except GeometryError as exc:
+            if not opts["case"].endswith(".py"):
+                raise
+            raise OptionError(f"-gsph_case {opts['case']!r}: {exc}") from None
         except (OptionError, ValueError):
             raise
         except Exception as exc:     # noqa: BLE001 - a case file's own error, one line

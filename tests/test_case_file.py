@@ -1,6 +1,7 @@
 """``-gsph_case path/to/my_case.py``: a case file of the user's, outside the
 repository, runs, restarts and is refused clearly where it cannot serve;
-the examples/ files run to their ends from a copy elsewhere."""
+the examples/ files run to their ends (or, for the long lane's, a first
+part) from a copy elsewhere."""
 import json
 import os
 import shutil
@@ -13,10 +14,16 @@ QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
 EXAMPLES = os.path.join(ROOT, "examples")
 
 
+#: examples whose end is for the long lane (tests/test_long.py): here to a
+#: first part of their run
+SHORTER = {"sloped_tank.py": ("-ts_max_time", "0.1")}
+
+
 @pytest.mark.parametrize("name", sorted(n for n in os.listdir(EXAMPLES) if n.endswith(".py")))
 def test_example_runs_to_its_end_from_a_copy(tmp_path, name):
     path = shutil.copy(os.path.join(EXAMPLES, name), tmp_path / name)
-    run_gsph("-gsph_case", path, "-gsph_output_dir", tmp_path / "out", *QUIET)
+    run_gsph("-gsph_case", path, "-gsph_output_dir", tmp_path / "out", *QUIET,
+             *SHORTER.get(name, ()))
     s = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert s["steps"] > 100 and (tmp_path / "out" / "forces.csv").exists()
 
