@@ -13,6 +13,7 @@ How long the lane takes is in docs/validation.md.
 """
 import json
 import math
+import os
 
 import h5py
 import numpy as np
@@ -149,6 +150,27 @@ def test_hydrostatic(tmp_path):
     assert rms < 0.006, rms
     assert s["max_speed"] < 0.001 * s["sqrt_gH"], s["max_speed"] / s["sqrt_gH"]
     assert abs(s["bottom_pressure"] / s["bottom_pressure_exact"] - 1.0) < 0.01
+
+
+@pytest.mark.xfail(strict=True, raises=KnownFailure,
+                   reason="docs/known-problems.md 8: a wall aslant the lattice is not at rest")
+def test_sloped_tank_example(tmp_path):
+    """examples/sloped_tank.py with its defaults runs to 1 s, but misses
+    the at-rest targets (raw pressures 1 % RMS of rho0 g H off
+    rho0 g (H - y), max speed 0.1 % of sqrt(gH)): measured 5.5 % and 11 %,
+    the disturbance from the sloped wall (docs/cases.md)."""
+    s = run_case(os.path.join(ROOT, "examples", "sloped_tank.py"), tmp_path)
+    ends(s, 1.0)
+    with h5py.File(tmp_path / "particles_0010.h5") as f:
+        fl = f["kind"][:] == 0
+        y, p = f["position"][:][fl, 1], f["pressure"][:][fl]
+    rms = float(np.sqrt(np.mean((p - 1000.0 * G * (s["surface"] - y)) ** 2))
+                / (1000.0 * G * s["depth"]))
+    assert rms == pytest.approx(s["error"], rel=1e-9)
+    speed = s["max_speed_over_sqrt_gH"]
+    if rms > 0.01 or speed > 0.001:
+        assert rms < 0.1 and speed < 0.2, (rms, speed)      # as measured, not worse
+        raise KnownFailure(f"raw pressures {rms:.2%} RMS, max speed {speed:.2%} of sqrt(gH)")
 
 
 def test_poiseuille(tmp_path):
