@@ -116,7 +116,7 @@ class BoundaryNodes(NoBoundaryNodes):
         walls = np.maximum((np.abs(self.normals).sum(2) > 0).sum(1), 1)
         self.corner = walls % 2 == 0
         self.planes, self.corners = case.mirror_planes, case.mirror_corners
-        self.keep = case.mirror_keep
+        self.keep = getattr(case, "mirror_keep", None)
         self.rho = np.full(n, rho0)
         self.vol = np.full(n, case.dx * case.dx if d == 2 else case.dx ** 3)
         self.rho0, self.kappa, self.gamma = rho0, kappa, gamma
