@@ -20,7 +20,7 @@ $(STAMP): setup.py constraints.txt Makefile
 	@if ! $(PY) -c "import petsc4py.PETSc, mpi4py, h5py, scipy, matplotlib, pytest, ensurepip" 2>/dev/null || ! command -v mpiexec >/dev/null || ! test -x /usr/bin/time; then \
 	  apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends $(APT_PKGS); fi
 	@test -x $(VENV)/bin/python || $(PY) -m venv --system-site-packages $(VENV)
-	$(VENV)/bin/pip install -q -c constraints.txt numba pytest-xdist shapely
+	$(VENV)/bin/pip install -q -c constraints.txt numba pytest-xdist shapely trimesh
 	$(VENV)/bin/pip install -q -c constraints.txt --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 

@@ -143,11 +143,12 @@ def ghost_nodes(geo, x, dx: float, gap: float, opts: dict, mode: str) -> dict:
 
 def _at_rest_summary(rho0: float, g: float, surface: float, depth: float):
     """The figures of water at rest: the particle pressures' RMS deviation
-    from rho0 g (H - y) over rho0 g H, and the largest speed over sqrt(g H)."""
+    from rho0 g (H - y) (z in 3D) over rho0 g H, and the largest speed over
+    sqrt(g H)."""
     def summary(sim):
         gat = sim.gather_fluid()
         p = fluid_mod.tait_pressure(gat["rho"], rho0, sim.cfg.kappa, sim.cfg.gamma)
-        exact = rho0 * g * (surface - gat["x"][:, 1])
+        exact = rho0 * g * (surface - gat["x"][:, -1])
         rms = float(np.sqrt(np.mean((p - exact) ** 2)))
         vel = sim.fields["velocity"][sim.fields["kind"] == 0]
         vmax = float(sim.allreduce(float(np.sqrt((vel ** 2).sum(1)).max(initial=0.0)), "max"))
@@ -193,5 +194,65 @@ def tank_case(opts: dict, *, name: str, spacing: float, fluid, walls=(), obstacl
                   fluid_mass=rho * vol, wall_position=wx, wall_normal=wn,
                   height_scale=depth, summary=_at_rest_summary(rho0, g, surface, depth))
     fields.update(nodes)
+    fields.update(more)
+    return CaseSetup(**fields)
+
+
+def _mesh_count(opts: dict, mesh, spacing: float, level: float) -> tuple:
+    dx = _dx(opts, spacing)
+    lo, hi = mesh.bounds
+    share = min(1.0, max(0.0, (level - lo[2]) / (hi[2] - lo[2])))
+    return dx, int(np.ceil(mesh.volume * share / dx ** 3))
+
+
+def tank_particle_count_3d(opts: dict, *, spacing, tank, level, **_ignored) -> int:
+    """About the fluid and wall particles of :func:`tank_case_3d` (nothing allocated)."""
+    from . import geometry3d
+    mesh = geometry3d.load(tank, "tank")
+    dx, n = _mesh_count(opts, mesh, spacing, level)
+    return n + int(np.ceil(mesh.area / (dx * opts["wall_spacing_ratio"]) ** 2))
+
+
+def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
+                 rho0: float = 1000.0, mu: float = 1e-3, g: float = G, speed: float = 0.0,
+                 end_time: float = 1.0, output_every: float = 0.1,
+                 wall_nodes: str = "none", **more) -> CaseSetup:
+    """A 3D case of water at rest in the closed triangle mesh ``tank`` (an
+    STL file's name or a trimesh mesh: :mod:`gsph.geometry3d`) up to the
+    height ``level`` (z, m), its walls the mesh's Lennard-Jones particles;
+    the rest as :func:`tank_case`.  Ghost nodes mirror across the planes of
+    box tanks only (:mod:`gsph.walls3d`): refused here."""
+    from solvers import limits
+    from . import geometry3d
+    mesh = geometry3d.load(tank, "tank")
+    dx, n = _mesh_count(opts, mesh, spacing, level)
+    need, avail = limits.memory_estimate(n, opts, dim=3), limits.mem_available()
+    if avail is not None and need > avail:
+        raise geometry.GeometryError(
+            f"the tank below z = {level:.4g} m at dx = {dx:.4g} m holds about {n:.3g} "
+            f"particles, an estimated {need / 2**30:.3g} GiB, more than the "
+            f"{avail / 2**30:.3g} GiB of memory available: are the coordinates in metres "
+            f"and the spacing what you meant?")
+    _warn(geometry3d.large_domain_warning(mesh))
+    mode = _wall_mode(opts, wall_nodes)
+    if mode != "none":
+        raise geometry.GeometryError(
+            f"-gsph_wall_nodes {mode}: ghost nodes in 3D mirror across the planes of "
+            f"box tanks only (gsph.walls3d); a mesh's walls take -gsph_wall_nodes none "
+            f"(the Lennard-Jones walls serve any mesh)")
+    gap = wall_gap(opts, dx)
+    wx, wn = geometry3d.wall_particles(mesh, dx * opts["wall_spacing_ratio"])
+    x = geometry3d.fill(mesh, dx, gap, level, wx)
+    surface = float(x[:, 2].max()) + 0.5 * dx
+    depth = surface - float(mesh.bounds[0][2])
+    c0 = sound_speed(opts, speed, depth, g)
+    kappa = fluid_mod.tait_kappa(rho0, c0, opts["gamma"])
+    rho = fluid_mod.hydrostatic_density(x[:, 2], surface, rho0, kappa, opts["gamma"], g)
+    fields = dict(name=name, dx=dx, rho0=rho0, c0=c0, mu=mu, gravity=(0.0, 0.0, -g),
+                  end_time=end_time, output_every=output_every, fluid_position=x,
+                  fluid_velocity=np.zeros_like(x), fluid_density=rho,
+                  fluid_mass=rho * dx ** 3, wall_position=wx, wall_normal=wn,
+                  height_scale=depth, summary=_at_rest_summary(rho0, g, surface, depth),
+                  dimension=3, wall_nodes="none")
     fields.update(more)
     return CaseSetup(**fields)

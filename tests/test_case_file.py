@@ -16,12 +16,14 @@ EXAMPLES = os.path.join(ROOT, "examples")
 
 #: examples whose end is for the long lane (tests/test_long.py): here to a
 #: first part of their run
-SHORTER = {"sloped_tank.py": ("-ts_max_time", "0.1")}
+SHORTER = {"sloped_tank.py": ("-ts_max_time", "0.1"),
+           "cylinder_tank.py": ("-ts_max_time", "0.1")}
 
 
 @pytest.mark.parametrize("name", sorted(n for n in os.listdir(EXAMPLES) if n.endswith(".py")))
 def test_example_runs_to_its_end_from_a_copy(tmp_path, name):
-    path = shutil.copy(os.path.join(EXAMPLES, name), tmp_path / name)
+    # with the files beside it (cylinder_tank.stl)
+    path = shutil.copytree(EXAMPLES, tmp_path / "mine") / name
     run_gsph("-gsph_case", path, "-gsph_output_dir", tmp_path / "out", *QUIET,
              *SHORTER.get(name, ()))
     s = json.loads((tmp_path / "out" / "summary.json").read_text())

@@ -234,3 +234,53 @@ def test_tank_with_a_block_stays_at_rest(tmp_path):
     rms = np.sqrt(np.mean(dev ** 2)) / (1000.0 * 9.81 * s["depth"])
     assert rms == pytest.approx(s["error"], rel=1e-9) and rms < 0.005, rms
     assert s["max_speed_over_sqrt_gH"] < 0.001, s["max_speed_over_sqrt_gH"]
+
+
+# ------------------------------------------------------------------ 3D meshes
+def _cylinder_stl(path, open_side=False):
+    import trimesh
+    m = trimesh.creation.cylinder(radius=0.1, height=0.3, sections=16)
+    m.apply_translation([0.0, 0.0, 0.15])
+    if open_side:
+        m = trimesh.Trimesh(m.vertices, m.faces[1:], process=False)
+    m.export(path)
+    return path
+
+
+def test_mesh_fill_and_walls(tmp_path, opts):
+    from gsph import geometry3d
+    mesh = geometry3d.load(_cylinder_stl(tmp_path / "c.stl"), "tank")
+    inside = geometry3d.winding_number(mesh, [[0, 0, 0.1], [0.09, 0, 0.2], [0.2, 0, 0.1],
+                                              [0, 0, 0.31]])
+    assert np.allclose(inside, [1, 1, 0, 0], atol=1e-9)
+    wx, wn = geometry3d.wall_particles(mesh, 0.01)
+    assert len(wx) == pytest.approx(mesh.area / 0.01 ** 2, rel=0.3)
+    probe = wx + 0.005 * wn                     # the normals point into the tank
+    assert (geometry3d.winding_number(mesh, probe) > 0.5).all()
+    case = case_api.tank_case_3d(opts, name="c", spacing=0.02, tank=tmp_path / "c.stl",
+                                 level=0.2)
+    x = case.fluid_position
+    assert case.dim == 3 and x[:, 2].max() < 0.2 and np.hypot(x[:, 0], x[:, 1]).max() < 0.1
+    assert case.c0 == pytest.approx(10 * np.sqrt(9.81 * case.height_scale))
+    n = case_api.tank_particle_count_3d(opts, spacing=0.02, tank=tmp_path / "c.stl", level=0.2)
+    assert 0.7 < n / (len(x) + len(case.wall_position)) < 1.5
+
+
+@pytest.mark.parametrize("make, extra, words", [
+    (lambda p: _cylinder_stl(p, open_side=True), (),
+     "an open mesh (3 edges on one triangle only): a fluid region or tank must be closed"),
+    (lambda p: p.write_text("solid nothing\nendsolid nothing\n") and p, (), "has no triangles"),
+    (lambda p: _cylinder_stl(p), ("-gsph_wall_nodes", "freeslip"),
+     "-gsph_wall_nodes freeslip: ghost nodes in 3D mirror across the planes of box tanks"),
+])
+def test_bad_mesh_is_refused(tmp_path, make, extra, words):
+    stl = make(tmp_path / "tank.stl")
+    path = tmp_path / "mesh_case.py"
+    path.write_text("from gsph import case_api\n"
+                    f"def setup(opts):\n    return case_api.tank_case_3d(opts, name='m', "
+                    f"spacing=0.02, tank={str(stl)!r}, level=0.2, end_time=0.01)\n")
+    proc = run_gsph("-gsph_case", path, "-gsph_output_dir", tmp_path / "out", *extra, *QUIET,
+                    check=False)
+    assert proc.returncode == 2 and words in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert f"-gsph_case {str(path)!r}: " in proc.stderr
