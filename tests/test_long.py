@@ -173,6 +173,20 @@ def test_sloped_tank_example(tmp_path):
         raise KnownFailure(f"raw pressures {rms:.2%} RMS, max speed {speed:.2%} of sqrt(gH)")
 
 
+@pytest.mark.xfail(strict=True, raises=KnownFailure,
+                   reason="docs/known-problems.md 9: 3D mesh walls hold no water at rest")
+def test_cylinder_tank_example(tmp_path):
+    """examples/cylinder_tank.py (the tank from the STL file beside it) with
+    its defaults runs to 1 s, but its Lennard-Jones walls alone miss the
+    at-rest targets: measured 67 % RMS raw pressures, max speed 32 %."""
+    s = run_case(os.path.join(ROOT, "examples", "cylinder_tank.py"), tmp_path)
+    ends(s, 1.0)
+    rms, speed = s["error"], s["max_speed_over_sqrt_gH"]
+    if rms > 0.01 or speed > 0.001:
+        assert rms < 1.0 and speed < 0.6, (rms, speed)      # as measured, not worse
+        raise KnownFailure(f"raw pressures {rms:.2%} RMS, max speed {speed:.2%} of sqrt(gH)")
+
+
 def test_poiseuille(tmp_path):
     s = run_case("poiseuille", tmp_path)
     ends(s, 1.0)
