@@ -117,6 +117,7 @@ class BoundaryNodes(NoBoundaryNodes):
         self.corner = walls % 2 == 0
         self.planes, self.corners = case.mirror_planes, case.mirror_corners
         self.keep = getattr(case, "mirror_keep", None)
+        self._weighed = None
         self.rho = np.full(n, rho0)
         self.vol = np.full(n, case.dx * case.dx if d == 2 else case.dx ** 3)
         self.rho0, self.kappa, self.gamma = rho0, kappa, gamma
@@ -248,7 +249,13 @@ class BoundaryNodes(NoBoundaryNodes):
 
     def mirror_groups(self, x, reach: float) -> list:
         """:func:`gsph.mirror.groups` of this case's planes and corners."""
-        return mirror.groups(self.planes, self.corners, x, reach, self.keep)
+        if self.keep is None:
+            return mirror.groups(self.planes, self.corners, x, reach)
+        w = []
+        groups = mirror.groups(self.planes, self.corners, x, reach, self.keep, w)
+        # the weights of these groups, for :meth:`weights` (one evaluation of the rule)
+        self._weighed = (groups, np.concatenate(w) if w else np.zeros(0))
+        return groups
 
     def reflected(self, groups, a, vectors: bool = False) -> np.ndarray:
         """Positions (``vectors=False``) or velocity parameters at the rows
@@ -292,6 +299,8 @@ class BoundaryNodes(NoBoundaryNodes):
         (``mirror_keep``: walls of any angle, blended at ties), else 1."""
         if self.keep is None:
             return 1.0
+        if self._weighed is not None and self._weighed[0] is groups:
+            return self._weighed[1]
         out, at = [], 0
         for idx, chain in groups:
             out.append(np.asarray(self.keep(xg[at:at + len(idx)], chain), dtype=float))

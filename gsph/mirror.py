@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def groups(planes, corners, x, reach: float, keep=None) -> list:
+def groups(planes, corners, x, reach: float, keep=None, weights=None) -> list:
     """The particles within ``reach`` of each plane, and of every edge or
     corner, as (rows, planes) pairs: each group is reflected across its
     planes in turn.  A plane's extent bounds it along the tangent
@@ -19,7 +19,8 @@ def groups(planes, corners, x, reach: float, keep=None) -> list:
     normal's largest component in 3D (:func:`along`).  ``keep(g, chain)``,
     given, weighs the reflections ``g`` of a group (walls of any angle:
     each point behind them mirrored across its nearest facet,
-    :meth:`gsph.facets.Facets.keep`); those of weight 0 are left out."""
+    :meth:`gsph.facets.Facets.keep`); those of weight 0 are left out, the
+    others' weights appended to the list ``weights`` (one array a group)."""
     near = []
     for plane in planes:
         p0, nrm, ext = plane[:3]
@@ -37,8 +38,13 @@ def groups(planes, corners, x, reach: float, keep=None) -> list:
             m = m & near[k]
         out.append((np.where(m)[0], tuple(corner)))
     if keep is not None:
-        out = [(idx[keep(reflect_points(planes, [(idx, chain)], x), chain) > 0.0], chain)
-               for idx, chain in out]
+        kept = []
+        for idx, chain in out:
+            w = np.asarray(keep(reflect_points(planes, [(idx, chain)], x), chain), dtype=float)
+            kept.append((idx[w > 0.0], chain))
+            if weights is not None:
+                weights.append(w[w > 0.0])
+        out = kept
     return out
 
 
