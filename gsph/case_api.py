@@ -67,8 +67,8 @@ def particle_count(opts: dict, *, spacing, fluid, walls=(), obstacles=(),
     dx = _dx(opts, spacing)
     reach = 2.0 * SUPPORT * opts["hdx"] * dx
     length = sum(w.length for w in geo.walls) + sum(o.length for o in geo.obstacles)
-    return (geometry.fill_count(geo, dx) + geometry.wall_count(geo, dx * opts["wall_spacing_ratio"])
-            + int(length * reach / (dx * dx)))
+    walls = geometry.wall_count(geo, dx * opts["wall_spacing_ratio"])
+    return geometry.fill_count(geo, dx) + walls + int(length * reach / (dx * dx))
 
 
 def _check_memory(opts: dict, geo, dx: float) -> None:
@@ -136,9 +136,9 @@ def ghost_nodes(geo, x, dx: float, gap: float, opts: dict, mode: str) -> dict:
         at += len(idx)
     # the ghosts that bound the particles' cells (of a blend's two, the nearer facet's)
     bounding = nodes[np.concatenate(w) >= 0.5]
-    return x, {"fixed_position": nodes, "bounding": bounding, "fixed_mirror": x[src], "fixed_normals": normals,
-            "mirror_planes": planes, "mirror_corners": list(fc.corners),
-            "mirror_keep": fc.keep, "wall_nodes": mode}
+    return x, {"fixed_position": nodes, "bounding": bounding, "fixed_mirror": x[src],
+               "fixed_normals": normals, "mirror_planes": planes,
+               "mirror_corners": list(fc.corners), "mirror_keep": fc.keep, "wall_nodes": mode}
 
 
 def _at_rest_summary(rho0: float, g: float, surface: float, depth: float):
