@@ -93,7 +93,7 @@ def _warn(text: str | None) -> None:
         print(f"gsph: warning: {text}", file=sys.stderr)
 
 
-def ghost_nodes(geo, x, dx: float, gap: float, opts: dict, mode: str) -> dict:
+def ghost_nodes(geo, x, dx: float, gap: float, opts: dict, mode: str) -> tuple:
     """The boundary nodes of ``-gsph_wall_nodes`` for the fluid ``x``: the
     mirror facets and corners (:class:`gsph.facets.Facets`), the owner rule
     that keeps each point behind the walls mirrored once, and the first
@@ -121,7 +121,8 @@ def ghost_nodes(geo, x, dx: float, gap: float, opts: dict, mode: str) -> dict:
             f"-gsph_wall_nodes none there (the Lennard-Jones walls serve any angle)")
     planes = fc.planes
     reach = 2.0 * SUPPORT * opts["hdx"] * dx
-    groups = mirror.groups(planes, fc.corners, x, reach, fc.keep)
+    w = []
+    groups = mirror.groups(planes, fc.corners, x, reach, fc.keep, w)
     nodes = mirror.reflect_points(planes, groups, x)
     normals = np.zeros((len(nodes), 2, 2))
     at = 0
@@ -130,10 +131,6 @@ def ghost_nodes(geo, x, dx: float, gap: float, opts: dict, mode: str) -> dict:
             normals[at:at + len(idx), c] = fc.n[k]
         at += len(idx)
     src = np.concatenate([idx for idx, _ in groups])
-    at, w = 0, []
-    for idx, chain in groups:
-        w.append(fc.keep(nodes[at:at + len(idx)], chain))
-        at += len(idx)
     # the ghosts that bound the particles' cells (of a blend's two, the nearer facet's)
     bounding = nodes[np.concatenate(w) >= 0.5]
     return x, {"fixed_position": nodes, "bounding": bounding, "fixed_mirror": x[src],
