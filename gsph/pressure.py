@@ -22,10 +22,11 @@ gradients (:func:`poisson_csr`, the CSR routine of the consistent mass
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 from petsc4py import PETSc
 
-from .mass import consistent_mass_csr, global_rows, mass_rows, reason_name
+from .mass import _transpose, consistent_mass_csr, global_rows, mass_rows, reason_name
 
 
 class PressureSolveError(RuntimeError):
@@ -53,33 +54,90 @@ def poisson_csr(sf, coef, n: int, n_rows: int | None = None):
     return ptr, ind, kx + ky
 
 
-def with_dirichlet(ptr, ind, val, fixed: np.ndarray, n_rows: int):
-    """The rows and columns of the ``fixed`` nodes (a mask over the
-    columns) zeroed, a row's diagonal kept: ``p_i`` is then its right-hand
-    side over ``K_ii``, and the rest of K stays symmetric (the known
-    values move to the right-hand side, :func:`dirichlet_rhs`)."""
+@numba.njit(cache=True, fastmath=True)
+def cross_rows(indptr, indices, A, B, coef, n, n_rows):
+    """Rows 0..n_rows-1 of ``A^T diag(coef) B`` for two value arrays on the
+    same CSR (points x nodes), columns unsorted; the pattern is
+    :func:`gsph.mass.mass_rows`'s, entry for entry."""
+    tptr, trow, tpos = _transpose(indptr, indices, n)
+    marker = np.full(n, -1, dtype=np.int64)
+    mptr = np.zeros(n_rows + 1, dtype=np.int32)
+    for i in range(n_rows):
+        cnt = 0
+        for t in range(tptr[i], tptr[i + 1]):
+            k = trow[t]
+            for p in range(indptr[k], indptr[k + 1]):
+                if marker[indices[p]] != i:
+                    marker[indices[p]] = i
+                    cnt += 1
+        mptr[i + 1] = mptr[i] + cnt
+    mind = np.empty(mptr[n_rows], dtype=np.int32)
+    mval = np.zeros(mptr[n_rows])
+    slot = np.full(n, -1, dtype=np.int64)
+    for i in range(n_rows):
+        pos = mptr[i]
+        for t in range(tptr[i], tptr[i + 1]):
+            k = trow[t]
+            cik = coef[k] * A[tpos[t]]
+            for p in range(indptr[k], indptr[k + 1]):
+                j = indices[p]
+                s = slot[j]
+                if s < mptr[i]:
+                    s = pos
+                    slot[j] = s
+                    mind[s] = j
+                    pos += 1
+                mval[s] += cik * B[p]
+    return mptr, mind, mval
+
+
+def corrected_csr(sf, coef, xi, n: int, n_rows: int):
+    """CSR (columns unsorted) of the Petrov-Galerkin operator
+    ``A = D~ rho^-1 G``, ``D~ = D + diag(xi) N^T W``: K plus
+    ``xi_i . sum_k coef_k N_i(x_k) grad N_j(x_k)`` (test functions with the
+    corrected gradients ``grad N_i + xi_i N_i``, :mod:`gsph.free_surface`)."""
+    coef = np.ascontiguousarray(coef, dtype=float)
+    ip, ind = sf.indptr, sf.indices
+    ptr, cols, kx = cross_rows(ip, ind, sf.dNx, sf.dNx, coef, n, n_rows)
+    ky = cross_rows(ip, ind, sf.dNy, sf.dNy, coef, n, n_rows)[2]
+    cx = cross_rows(ip, ind, sf.N, sf.dNx, coef, n, n_rows)[2]
+    cy = cross_rows(ip, ind, sf.N, sf.dNy, coef, n, n_rows)[2]
+    rows = np.repeat(np.arange(n_rows), np.diff(ptr))
+    return ptr, cols, kx + ky + xi[rows, 0] * cx + xi[rows, 1] * cy
+
+
+def dirichlet_scale(ptr, ind, val, n_rows: int) -> float:
+    """The diagonal of the Dirichlet rows: the mean of the operator's
+    diagonal (of the scale of its other rows, for the preconditioner)."""
+    rows = np.repeat(np.arange(n_rows), np.diff(ptr))
+    d = val[rows == ind]
+    return float(np.abs(d).mean()) if len(d) else 1.0
+
+
+def with_dirichlet(ptr, ind, val, fixed: np.ndarray, n_rows: int, scale: float):
+    """The rows of the ``fixed`` nodes (a mask over the columns) set to
+    ``scale`` on the diagonal and zero elsewhere, and their columns zeroed
+    in the other rows (the known values move to the right-hand side,
+    :func:`dirichlet_rhs`): a symmetric operator stays symmetric."""
     rows = np.repeat(np.arange(n_rows), np.diff(ptr))
     out = np.array(val)
-    off = (fixed[:n_rows][rows] | fixed[ind]) & (rows != ind)
-    out[off] = 0.0
+    out[fixed[:n_rows][rows] | fixed[ind]] = 0.0
+    out[fixed[:n_rows][rows] & (rows == ind)] = scale
     return out
 
 
-def dirichlet_rhs(ptr, ind, val, b, fixed, p_fixed, n_rows: int):
+def dirichlet_rhs(ptr, ind, val, b, fixed, p_fixed, n_rows: int, scale: float):
     """The right-hand side with the Dirichlet values ``p_fixed`` (over the
-    columns, read where ``fixed``): ``b_i -= K_ij p_j`` for the free rows,
-    ``b_i = K_ii p_i`` for the fixed ones (``val``: K before
+    columns, read where ``fixed``): ``b_i -= A_ij p_j`` for the free rows,
+    ``b_i = scale p_i`` for the fixed ones (``val``: the operator before
     :func:`with_dirichlet`)."""
     rows = np.repeat(np.arange(n_rows), np.diff(ptr))
     pf = np.where(fixed, p_fixed, 0.0)
     known = fixed[ind] & ~fixed[:n_rows][rows]
     out = np.array(b, dtype=float)
     out -= np.bincount(rows[known], weights=val[known] * pf[ind[known]], minlength=n_rows)
-    diag = rows == ind
     fr = fixed[:n_rows]
-    kii = np.zeros(n_rows)
-    kii[rows[diag]] = val[diag]
-    out[fr] = kii[fr] * pf[:n_rows][fr]
+    out[fr] = scale * pf[:n_rows][fr]
     return out
 
 
@@ -89,6 +147,15 @@ def weak_divergence(sf, W, u, n: int) -> np.ndarray:
     rows = point_rows(sf)
     flux = W[rows] * (sf.dNx * u[rows, 0] + sf.dNy * u[rows, 1])
     return np.bincount(sf.indices, weights=flux, minlength=n)[:n]
+
+
+def corrected_divergence(sf, W, u, n: int, xi) -> np.ndarray:
+    """``(D~ u)_i = (D u)_i + xi_i . sum_k W_k N_i(x_k) u_k``: the weak
+    divergence with the corrected test gradients (:func:`corrected_csr`)."""
+    rows = point_rows(sf)
+    wn = W[rows] * sf.N
+    m = [np.bincount(sf.indices, weights=wn * u[rows, c], minlength=n)[:n] for c in (0, 1)]
+    return weak_divergence(sf, W, u, n) + xi[:n, 0] * m[0] + xi[:n, 1] * m[1]
 
 
 def gradient(sf, p) -> np.ndarray:
@@ -101,15 +168,18 @@ def gradient(sf, p) -> np.ndarray:
 
 
 class PressureSolver:
-    """Assembles K with its Dirichlet rows and solves ``K p = b`` with KSP
-    (prefix ``pressure_``; default CG + GAMG, rtol 1e-10, the previous
-    pressure as the initial guess).  Collective on ``comm``."""
+    """Assembles the pressure operator with its Dirichlet rows and solves
+    ``A p = b`` with KSP (prefix ``pressure_``; rtol 1e-10, the previous
+    pressure as the initial guess): the symmetric K with CG + GAMG, the
+    corrected (Petrov-Galerkin) operator with GMRES + GAMG.  Collective on
+    ``comm``."""
 
-    def __init__(self, comm=PETSc.COMM_SELF, rtol: float = 1e-10):
+    def __init__(self, comm=PETSc.COMM_SELF, rtol: float = 1e-10, symmetric: bool = True):
         self.comm = comm
+        self.symmetric = symmetric
         self.ksp = PETSc.KSP().create(comm=comm)
         self.ksp.setOptionsPrefix("pressure_")
-        self.ksp.setType(PETSc.KSP.Type.CG)
+        self.ksp.setType(PETSc.KSP.Type.CG if symmetric else PETSc.KSP.Type.GMRES)
         self.ksp.getPC().setType(PETSc.PC.Type.GAMG)
         self.ksp.setTolerances(rtol=rtol, atol=1e-300, divtol=1e300, max_it=5000)
         self.ksp.setInitialGuessNonzero(True)
@@ -120,11 +190,12 @@ class PressureSolver:
         self.residuals: list[float] = []
 
     def assemble(self, sf, coef, fixed, n: int, rows: int | None = None,
-                 columns=None, n_global: int | None = None):
-        """K over ``n`` nodes with the ``fixed`` rows Dirichlet; on several
-        ranks the first ``rows`` nodes are this rank's (complete rows),
-        ``columns`` their global numbers.  Returns the CSR before the
-        Dirichlet rows (for :func:`dirichlet_rhs`)."""
+                 columns=None, n_global: int | None = None, xi=None):
+        """The operator over ``n`` nodes (K; with ``xi`` the corrected one)
+        with the ``fixed`` rows Dirichlet; on several ranks the first
+        ``rows`` nodes are this rank's (complete rows), ``columns`` their
+        global numbers.  Returns the CSR before the Dirichlet rows and the
+        Dirichlet diagonal (for :func:`dirichlet_rhs`)."""
         if self.mat is not None:
             self.mat.destroy()
         local = n if columns is None else rows
@@ -133,27 +204,36 @@ class PressureSolver:
             self.ksp.setFromOptions()
         self._size = local
         fixed = np.asarray(fixed, dtype=bool)
-        if columns is None:
+        if xi is None and columns is None:
             ptr, ind, val = poisson_csr(sf, coef, n)
-            self._csr = (ptr, ind, with_dirichlet(ptr, ind, val, fixed, n))
+        elif xi is None:
+            ptr, ind, val = poisson_csr(sf, coef, n, rows)
+        else:
+            ptr, ind, val = corrected_csr(sf, coef, xi, n, local)
+        scale = dirichlet_scale(ptr, ind, val, local)
+        kd = with_dirichlet(ptr, ind, val, fixed, local, scale)
+        if columns is None and xi is None:      # sorted already: used in place
+            self._csr = (ptr, ind, kd)
             self.mat = PETSc.Mat().createAIJWithArrays(size=(n, n), csr=self._csr,
                                                        comm=self.comm)
         else:
-            ptr, ind, val = poisson_csr(sf, coef, n, rows)
-            kd = with_dirichlet(ptr, ind, val, fixed, rows)
-            gind, gval = global_rows(ptr, ind, kd, np.ascontiguousarray(columns, np.int64))
-            self.mat = PETSc.Mat().createAIJ(size=((rows, n_global), (rows, n_global)),
-                                             csr=(ptr, gind, gval), comm=self.comm)
+            cols = np.arange(n, dtype=np.int64) if columns is None else columns
+            gind, gval = global_rows(ptr, ind, kd, np.ascontiguousarray(cols, np.int64))
+            size = n if columns is None else n_global
+            self._csr = (ptr, gind, gval)
+            self.mat = PETSc.Mat().createAIJ(size=((local, size), (local, size)),
+                                             csr=self._csr, comm=self.comm)
         self.mat.assemble()
-        self.mat.setOption(PETSc.Mat.Option.SPD, True)
-        if not self.comm.tompi4py().allreduce(bool(fixed.any()), op=_lor()):
+        if self.symmetric and xi is None:
+            self.mat.setOption(PETSc.Mat.Option.SPD, True)
+        if not self.comm.tompi4py().allreduce(bool(fixed[:local].any()), op=_lor()):
             # a closed domain: K's null space is the constants, and D's
             # right-hand sides are consistent with it (sum_i grad N_i = 0)
             ns = PETSc.NullSpace().create(constant=True, comm=self.comm)
             self.mat.setNullSpace(ns)
             ns.destroy()
         self.ksp.setOperators(self.mat)
-        return ptr, ind, val
+        return ptr, ind, val, scale
 
     def solve(self, b: np.ndarray, guess: np.ndarray) -> np.ndarray:
         """``K p = b`` from ``guess``; raises :class:`PressureSolveError`

@@ -28,7 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .pressure import PressureSolver, dirichlet_rhs, gradient, weak_divergence
+from .pressure import (PressureSolver, corrected_divergence, dirichlet_rhs, gradient,
+                       weak_divergence)
 
 
 @dataclass
@@ -38,24 +39,34 @@ class Projected:
     pressure: np.ndarray       # the parameters p_j
     iterations: int
     residual: float            # the KSP's final residual over |b|
-    divergence: float          # max |D u| over the free rows, over max |D u*|
+    divergence: float          # max over the free rows of dt |D u|_i / m_i
 
 
 def project(sf, W, rho, u_star, dt: float, fixed, p_fixed, solver: PressureSolver,
-            guess=None) -> Projected:
+            guess=None, xi=None) -> Projected:
     """The projection of ``u_star`` (points x dim) with the shape functions
     ``sf`` at the points (stored gradients), weights ``W`` and densities
     ``rho`` there, over as many nodes as points (nodal quadrature); the
-    ``fixed`` nodes (a mask) take the pressures ``p_fixed``."""
+    ``fixed`` nodes (a mask) take the pressures ``p_fixed``; ``xi``: the
+    test functions' gradient correction (None: the symmetric K)."""
     n = sf.n_points
     fixed = np.asarray(fixed, dtype=bool)
-    ptr, ind, val = solver.assemble(sf, W / rho, fixed, n)
-    du = weak_divergence(sf, W, u_star, n)
-    b = dirichlet_rhs(ptr, ind, val, du / dt, fixed, np.asarray(p_fixed, float), n)
+    ptr, ind, val, scale = solver.assemble(sf, W / rho, fixed, n, xi=xi)
+    div = ((lambda u: weak_divergence(sf, W, u, n)) if xi is None else
+           (lambda u: corrected_divergence(sf, W, u, n, xi)))
+    du = div(u_star)
+    b = dirichlet_rhs(ptr, ind, val, du / dt, fixed, np.asarray(p_fixed, float), n, scale)
     p = solver.solve(b, np.zeros(n) if guess is None else guess)
     u = u_star - dt * gradient(sf, p) / rho[:, None]
-    free = ~fixed
-    scale = float(np.abs(du[free]).max(initial=0.0))
-    after = float(np.abs(weak_divergence(sf, W, u, n)[free]).max(initial=0.0))
     return Projected(u, p, solver.iterations[-1], solver.residuals[-1],
-                     after / scale if scale > 0 else after)
+                     divergence_error(sf, W, div(u), fixed, dt))
+
+
+def divergence_error(sf, W, du, fixed, dt: float) -> float:
+    """``max_i dt |D u|_i / m_i`` over the free rows, ``m_i = sum_k W_k
+    N_i(x_k)``: the relative volume change of a particle's support that
+    the remaining weak divergence makes in one step."""
+    rows = np.repeat(np.arange(sf.n_points), np.diff(sf.indptr))
+    m = np.bincount(sf.indices, weights=W[rows] * sf.N, minlength=len(du))[:len(du)]
+    free = ~np.asarray(fixed, dtype=bool) & (m > 0)
+    return float((dt * np.abs(du[free]) / m[free]).max(initial=0.0))

@@ -122,7 +122,7 @@ def test_projected_field_is_unchanged_by_a_second_projection():
     solver = P.PressureSolver(rtol=1e-12)
     dt = 1e-3
     first = project(sf, vol, rho, u0, dt, top, np.zeros(n), solver)
-    assert first.divergence < 1e-9
+    assert first.divergence < 1e-9 * dt * np.abs(u0).max() / 0.05
     energy = lambda u: float((vol * (u ** 2).sum(1)).sum())   # noqa: E731
     assert energy(first.velocity) < energy(u0)
     second = project(sf, vol, rho, first.velocity, dt, top, np.zeros(n), solver,
