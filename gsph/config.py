@@ -88,6 +88,49 @@ def mass_solver(opts) -> str | None:
     return opts["mass_solver"]
 
 
+def _wall_nodes(c, o) -> str:
+    return c.wall_nodes if o["wall_nodes"] == "case" else o["wall_nodes"]
+
+
+def _projection(o) -> bool:
+    return o["scheme"] == "projection"
+
+
+_P = "-gsph_scheme projection: "
+# what -gsph_scheme projection (gsph/projection_scheme.py) does not run
+PROJECTION_REFUSALS = [
+    (lambda c, o, r: _projection(o) and c.dim == 3,
+     lambda c, o, r: f"{_P}case {c.name} is 3D; the projection is 2D only"),
+    (lambda c, o, r: _projection(o) and len(c.materials or [1]) > 1,
+     lambda c, o, r: f"{_P}case {c.name} has several fluids; the pressure equation "
+                     f"has one density"),
+    (lambda c, o, r: _projection(o) and bool(c.open),
+     lambda c, o, r: f"{_P}case {c.name} has inflow or outflow; the projection has no "
+                     f"inlet condition"),
+    (lambda c, o, r: _projection(o) and r > 1,
+     lambda c, o, r: f"{_P}mpiexec -n {r}: the projection runs on one rank"),
+    (lambda c, o, r: _projection(o) and o["quadrature"] != "nodal",
+     lambda c, o, r: f"{_P}-gsph_quadrature {o['quadrature']}: the projection corrects "
+                     f"the particles' own velocities; valid: nodal"),
+    (lambda c, o, r: _projection(o) and o["mass"] == "consistent",
+     lambda c, o, r: f"{_P}-gsph_mass consistent: valid: lumped, physical"),
+    (lambda c, o, r: _projection(o) and _wall_nodes(c, o) != "none",
+     lambda c, o, r: f"{_P}case {c.name} uses boundary nodes ({_wall_nodes(c, o)}); the "
+                     f"projection takes the Lennard-Jones walls: add -gsph_wall_nodes none"),
+    (lambda c, o, r: _projection(o) and any(b is not None for b in c.periodic),
+     lambda c, o, r: f"{_P}case {c.name} is periodic; the pressure equation has no "
+                     f"periodic images"),
+    (lambda c, o, r: _projection(o) and c.wall_velocity is not None,
+     lambda c, o, r: f"{_P}case {c.name} has moving walls; the wall flux of the pressure "
+                     f"equation is for walls at rest"),
+    (lambda c, o, r: _projection(o) and len(c.wall_position) > 0 and not c.mirror_planes,
+     lambda c, o, r: f"{_P}case {c.name} gives no mirror planes for its walls, which the "
+                     f"free-surface detection needs next to a wall"),
+    (lambda c, o, r: _projection(o) and o["move"] == "xsph",
+     lambda c, o, r: f"{_P}-gsph_move xsph: the particles move with their projected "
+                     f"velocities; valid: nodal"),
+]
+
 # (applies(case, opts, ranks), message(case, opts, ranks)): what does not run.
 CAPABILITIES = [
     (lambda c, o, r: len(c.materials or [1]) > 1 and o["quadrature"] != "nodal",
@@ -128,7 +171,7 @@ CAPABILITIES = [
                      f"only; valid: interpolated, nodal"),
     (lambda c, o, r: c.dim == 3 and bool(o.get("probes", "").strip()),
      lambda c, o, r: f"-gsph_probes: case {c.name} is 3D, and probes are 2D only"),
-]
+] + PROJECTION_REFUSALS
 
 
 def refusal(case: CaseSetup, opts: dict, ranks: int) -> str | None:

@@ -104,6 +104,8 @@ def summary(run) -> dict:
         s.update(run.quadrature.summary())
     if run.case.summary is not None:
         s.update(run.case.summary(run.view))
+    if o["scheme"] == "projection" and hasattr(run.stepper.ctx, "summary"):
+        s.update(run.stepper.ctx.summary())
     return s
 
 

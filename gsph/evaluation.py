@@ -110,7 +110,7 @@ class Evaluator:
         if self.fused():                  # 1, 2 and the rates of 5 in one pass
             sfp, f, lumped, pq, vhat, drho, G, L = self.approx.nodal_pass(
                 x, nodes.mass / rho, b, vn, rho, self.materials(nodes, n), g,
-                gradients=self.opts["scheme"] == "leapfrog", slope=slope,
+                gradients=self.opts["scheme"] in ("leapfrog", "projection"), slope=slope,
                 grad_v=reg.shift > 0)
             q = self.quadrature.points(self.qctx, x, rho, nodes.mass, sfp)
             _, vmove, _ = self.motion(sfp, x, v, rho, nodes, vn, rates=(vhat, drho))

@@ -83,6 +83,10 @@ class Frames:
         r.layout.invalidate()   # the leapfrog's shape functions are not these
         t = r.time
         p = fluid.tait_pressure(rho, r.table.rho0_p, r.table.kappa_p, r.cfg.gamma)
+        if r.opts["scheme"] == "projection":     # the last solve's p(x_i); 0 before it
+            projected = getattr(r.stepper.ctx, "values", None)
+            ok = projected is not None and len(projected) == nf
+            p = np.array(projected) if ok else np.zeros(nf)
         fl = slice(0, nf)
         nws = r.n_wall_swarm
         with r.particles.fields("position", "nodal_velocity", "velocity", "density",

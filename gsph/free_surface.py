@@ -47,14 +47,21 @@ class Boundary:
 
 def ghosts(case, x, vol, reach: float):
     """The particles within ``reach`` of the case's mirror planes (and
-    corners) reflected across them: positions and volumes."""
+    corners) reflected across them: positions, volumes and the unit normal
+    of the one plane a ghost is reflected across (zero for the corners')."""
     planes = case.mirror_planes
+    d = x.shape[1]
     if not planes or not len(x):
-        return np.zeros((0, x.shape[1])), np.zeros(0)
+        return np.zeros((0, d)), np.zeros(0), np.zeros((0, d))
     groups = mirror.groups(planes, case.mirror_corners, x, reach)
     xg = mirror.reflect_points(planes, groups, x)
-    vg = np.concatenate([vol[idx] for idx, _ in groups]) if groups else np.zeros(0)
-    return xg, vg
+    vg = np.concatenate([vol[idx] for idx, _ in groups])
+    normals = []
+    for idx, chain in groups:
+        nrm = np.asarray(planes[chain[0]][1], dtype=float)
+        nrm = nrm / np.linalg.norm(nrm) if len(chain) == 1 else np.zeros(d)
+        normals.append(np.tile(nrm, (len(idx), 1)))
+    return xg, vg, np.concatenate(normals)
 
 
 class _Pairs:
@@ -89,21 +96,37 @@ def truncation(sf, W, n: int):
     return t, m
 
 
-def correction(sf, W, n: int, sf_ghosts, vg):
+def wall_flux(sf_ghosts, vg, ng, n: int) -> np.ndarray:
+    """``T_i = -sum_g W_g grad N_i(x_g)`` over the ghosts, each ghost's
+    part along its plane's normal ``ng`` (the corners' whole): in a
+    disordered cloud the sum has a part along the wall, which would count
+    a flow along it as a flux into it."""
+    rows = point_rows(sf_ghosts)
+    nx, ny = ng[rows, 0], ng[rows, 1]
+    plane = (nx != 0) | (ny != 0)
+    along = sf_ghosts.dNx * nx + sf_ghosts.dNy * ny
+    gx = np.where(plane, along * nx, sf_ghosts.dNx)
+    gy = np.where(plane, along * ny, sf_ghosts.dNy)
+    w = vg[rows]
+    return -np.column_stack([np.bincount(sf_ghosts.indices, weights=w * gx, minlength=n)[:n],
+                             np.bincount(sf_ghosts.indices, weights=w * gy, minlength=n)[:n]])
+
+
+def correction(sf, W, n: int, sf_ghosts=None, vg=None, ng=None):
     """``xi_i = (T_i - t_i)/m_i`` (module doc); ``sf_ghosts``: the
-    particles' shape functions at the ghosts (None: no walls, T = 0)."""
+    particles' shape functions at the ghosts of volumes ``vg`` and plane
+    normals ``ng`` (None: no walls, T = 0)."""
     t, m = truncation(sf, W, n)
     T = np.zeros_like(t)
     if sf_ghosts is not None and sf_ghosts.n_points:
-        tg, _ = truncation(sf_ghosts, vg, n)
-        T = -tg
+        T = wall_flux(sf_ghosts, vg, ng, n)
     return (T - t) / np.where(m > 0, m, 1.0)[:, None]
 
 
 def boundary(approx, case, cfg, x, vol, sf, dx: float, threshold: float) -> Boundary:
     """The boundary of the pressure equation at the particles ``x``
     (volumes ``vol``, nodal quadrature: ``sf`` at the particles)."""
-    xg, vg = ghosts(case, x, vol, cfg.cutoff)
+    xg, vg, ng = ghosts(case, x, vol, cfg.cutoff)
     surface, normal, lam = surface_and_normal(x, vol, xg, vg, cfg, dx, threshold)
     sfg = approx.shape_at(xg, x, vol, None, gradients=True) if len(xg) else None
-    return Boundary(surface, normal, lam, correction(sf, vol, len(x), sfg, vg))
+    return Boundary(surface, normal, lam, correction(sf, vol, len(x), sfg, vg, ng))

@@ -180,16 +180,20 @@ def restore_history(ctx, Y: PETSc.Vec, rates) -> None:
 
 def create_ts(comm, rhs, Y: PETSc.Vec, t_end: float, dt0: float,
               prestep, poststep, scheme: str = "pc", leapfrog=None,
-              t0: float = 0.0, step0: int = 0):
+              t0: float = 0.0, step0: int = 0, context=None):
     """Create and configure the TS (``setFromOptions`` called once here);
     ``t0``/``step0`` continue a restarted run (``-ts_max_steps`` counts the
     steps of the whole run); ``leapfrog``: the (evaluate, drift,
-    last_acceleration) callables of :class:`Leapfrog`."""
+    last_acceleration) callables of :class:`Leapfrog`; ``context``: a step
+    context of its own (the projection's) instead of either."""
     ts = PETSc.TS().create(comm=comm)
     ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)
     F = Y.duplicate()
     ts.setRHSFunction(rhs, F)
-    ctx = PredictorCorrector() if scheme == "pc" else Leapfrog(*leapfrog)
+    if context is not None:
+        ctx = context
+    else:
+        ctx = PredictorCorrector() if scheme == "pc" else Leapfrog(*leapfrog)
     ts.setType(PETSc.TS.Type.PYTHON)
     ts.setPythonContext(ctx)
     ts.setTime(t0)

@@ -248,10 +248,18 @@ declare("gsph_wall_switch", bool, True, "apply the boundary force only while "
 G = "time"
 declare("gsph_scheme", str, "pc", "time scheme of the default python TS: "
         "pc = predictor-corrector (108)-(110) with a^k ~ a^(k-1/2); leapfrog "
-        "= kick-drift-kick of the implementation listing (I-X)",
-        choices=("pc", "leapfrog"), group=G)
-declare("gsph_cfl", float, 0.125, "CFL constant: dt <= C h/(c0 + max|v|)",
-        group=G, positive=True)
+        "= kick-drift-kick of the implementation listing (I-X); projection = "
+        "incompressible, the pressure from a Poisson solve (KSP prefix pressure_), "
+        "dt free of c0 (gsph/projection_scheme.py)",
+        choices=("pc", "leapfrog", "projection"), group=G)
+declare("gsph_cfl", float, 0.125, "CFL constant: dt <= C h/(c0 + max|v|) "
+        "(projection: C h/max|v|)", group=G, positive=True)
+declare("gsph_pressure_penalty", float, 1.0, "projection: beta of the penalty "
+        "on pressure parameters that differ from the values they interpolate "
+        "(gsph/pressure.py, value_weights); 0: none", group=G, nonnegative=True)
+declare("gsph_pressure_rtol", float, 1e-8, "projection: relative tolerance of "
+        "the pressure KSP (-pressure_ksp_rtol overrides it)", group=G, positive=True,
+        high=0.1, why="a looser solve leaves the velocity far from divergence-free")
 declare("gsph_cfl_viscous", float, 0.125, "viscous limit: dt <= C rho h^2/mu",
         group=G, positive=True)
 declare("gsph_cfl_force", float, 0.25, "force limit: dt <= C sqrt(h/max|a|)",
@@ -421,6 +429,7 @@ def print_help(file=None) -> None:
             print(line, file=f)
             print(f"        {o.help}", file=f)
     print("\n  solvers: -mass_ksp_* / -mass_pc_* (consistent mass solve), "
+          "-pressure_ksp_* / -pressure_pc_* (the projection's pressure solve), "
           "-init_ksp_* / -init_pc_* (initial velocity parameters (99)), "
           "-ts_* (time stepping; default a TS python type running the "
           "predictor-corrector (108)-(110))", file=f)

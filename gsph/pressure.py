@@ -16,8 +16,8 @@ is symmetric and positive semi-definite (``v^T K v = sum_k W_k |G v|_k^2
 / rho_k``), with the constants in its null space (``sum_j grad N_j = 0``,
 (16)); rows of free-surface particles become Dirichlet rows ``p_i = p_s``
 and make it definite.  It is assembled as a PETSc AIJ Mat from the stored
-gradients (:func:`poisson_csr`, the CSR routine of the consistent mass
-(42) with ``grad N`` in place of ``N``) and solved by :class:`PressureSolver`
+gradients (:func:`operator_csr`, the pattern of the consistent mass (42)
+with ``grad N`` in place of ``N``) and solved by :class:`PressureSolver`
 (KSP prefix ``pressure_``, default CG + GAMG).
 """
 from __future__ import annotations
@@ -26,7 +26,7 @@ import numba
 import numpy as np
 from petsc4py import PETSc
 
-from .mass import _transpose, consistent_mass_csr, global_rows, mass_rows, reason_name
+from .mass import _transpose, global_rows, reason_name
 
 
 class PressureSolveError(RuntimeError):
@@ -38,27 +38,13 @@ def point_rows(sf) -> np.ndarray:
     return np.repeat(np.arange(sf.n_points), np.diff(sf.indptr))
 
 
-def poisson_csr(sf, coef, n: int, n_rows: int | None = None):
-    """CSR ``(ptr, ind, val)`` of ``K = G^T diag(coef) G`` over ``n`` nodes,
-    ``coef_k = W_k / rho_k``: rows ``0..n_rows-1`` with unsorted columns
-    when ``n_rows`` is given (several ranks), else all rows, sorted.  The
-    x and y parts share the pattern of :func:`gsph.mass.mass_rows`, so
-    their values add entry by entry."""
-    coef = np.ascontiguousarray(coef, dtype=float)
-    if n_rows is None:
-        ptr, ind, kx = consistent_mass_csr(sf.indptr, sf.indices, sf.dNx, coef, n)
-        _, _, ky = consistent_mass_csr(sf.indptr, sf.indices, sf.dNy, coef, n)
-    else:
-        ptr, ind, kx = mass_rows(sf.indptr, sf.indices, sf.dNx, coef, n, n_rows)
-        _, _, ky = mass_rows(sf.indptr, sf.indices, sf.dNy, coef, n, n_rows)
-    return ptr, ind, kx + ky
-
-
 @numba.njit(cache=True, fastmath=True)
-def cross_rows(indptr, indices, A, B, coef, n, n_rows):
-    """Rows 0..n_rows-1 of ``A^T diag(coef) B`` for two value arrays on the
-    same CSR (points x nodes), columns unsorted; the pattern is
-    :func:`gsph.mass.mass_rows`'s, entry for entry."""
+def operator_rows(indptr, indices, N, dNx, dNy, Nd, coef, c_r, n, n_rows):
+    """Rows 0..n_rows-1 of the parts of the pressure operator, in one pass
+    over the pairs of quadrature points (columns unsorted; the pattern of
+    :func:`gsph.mass.mass_rows`): ``K = sum_k coef_k grad N_i . grad N_j``,
+    ``C^x, C^y = sum_k coef_k N_i dN_j/dx, dN_j/dy`` and ``R = sum_k c_r,k
+    Nd_i Nd_j`` (``Nd = N - I``)."""
     tptr, trow, tpos = _transpose(indptr, indices, n)
     marker = np.full(n, -1, dtype=np.int64)
     mptr = np.zeros(n_rows + 1, dtype=np.int32)
@@ -71,14 +57,22 @@ def cross_rows(indptr, indices, A, B, coef, n, n_rows):
                     marker[indices[p]] = i
                     cnt += 1
         mptr[i + 1] = mptr[i] + cnt
-    mind = np.empty(mptr[n_rows], dtype=np.int32)
-    mval = np.zeros(mptr[n_rows])
+    nnz = mptr[n_rows]
+    mind = np.empty(nnz, dtype=np.int32)
+    K = np.zeros(nnz)
+    Cx = np.zeros(nnz)
+    Cy = np.zeros(nnz)
+    R = np.zeros(nnz)
     slot = np.full(n, -1, dtype=np.int64)
     for i in range(n_rows):
         pos = mptr[i]
         for t in range(tptr[i], tptr[i + 1]):
             k = trow[t]
-            cik = coef[k] * A[tpos[t]]
+            q = tpos[t]
+            gx = coef[k] * dNx[q]
+            gy = coef[k] * dNy[q]
+            ni = coef[k] * N[q]
+            ri = c_r[k] * Nd[q]
             for p in range(indptr[k], indptr[k + 1]):
                 j = indices[p]
                 s = slot[j]
@@ -87,23 +81,46 @@ def cross_rows(indptr, indices, A, B, coef, n, n_rows):
                     slot[j] = s
                     mind[s] = j
                     pos += 1
-                mval[s] += cik * B[p]
-    return mptr, mind, mval
+                K[s] += gx * dNx[p] + gy * dNy[p]
+                Cx[s] += ni * dNx[p]
+                Cy[s] += ni * dNy[p]
+                R[s] += ri * Nd[p]
+    return mptr, mind, K, Cx, Cy, R
 
 
-def corrected_csr(sf, coef, xi, n: int, n_rows: int):
-    """CSR (columns unsorted) of the Petrov-Galerkin operator
-    ``A = D~ rho^-1 G``, ``D~ = D + diag(xi) N^T W``: K plus
-    ``xi_i . sum_k coef_k N_i(x_k) grad N_j(x_k)`` (test functions with the
-    corrected gradients ``grad N_i + xi_i N_i``, :mod:`gsph.free_surface`)."""
+def operator_csr(sf, coef, n: int, n_rows: int, xi=None, penalty: float = 0.0):
+    """CSR (columns unsorted) of rows ``0..n_rows-1`` of the pressure
+    operator over ``n`` nodes, and of its symmetric part on the same
+    pattern: ``(ptr, cols, A, S)``.  ``S = K + beta R`` (``penalty`` beta,
+    :func:`value_weights`); with ``xi`` the Petrov-Galerkin ``A = S +
+    diag(xi) N^T W rho^-1 G`` (the test functions with the corrected
+    gradients ``grad N_i + xi_i N_i``, :mod:`gsph.free_surface`: ``D~ =
+    D + diag(xi) N^T W``), else ``A = S``."""
     coef = np.ascontiguousarray(coef, dtype=float)
-    ip, ind = sf.indptr, sf.indices
-    ptr, cols, kx = cross_rows(ip, ind, sf.dNx, sf.dNx, coef, n, n_rows)
-    ky = cross_rows(ip, ind, sf.dNy, sf.dNy, coef, n, n_rows)[2]
-    cx = cross_rows(ip, ind, sf.N, sf.dNx, coef, n, n_rows)[2]
-    cy = cross_rows(ip, ind, sf.N, sf.dNy, coef, n, n_rows)[2]
+    Nd, c_r = value_weights(sf, coef)
+    ptr, cols, K, Cx, Cy, R = operator_rows(sf.indptr, sf.indices, sf.N, sf.dNx, sf.dNy,
+                                            Nd, coef, c_r, n, n_rows)
+    sym = K + penalty * R if penalty > 0.0 else K
+    if xi is None:
+        return ptr, cols, sym, sym
     rows = np.repeat(np.arange(n_rows), np.diff(ptr))
-    return ptr, cols, kx + ky + xi[rows, 0] * cx + xi[rows, 1] * cy
+    return ptr, cols, sym + xi[rows, 0] * Cx + xi[rows, 1] * Cy, sym
+
+
+def value_weights(sf, coef):
+    """``R = (I - N)^T diag(c) (I - N)``, ``c_k = coef_k sum_j |grad N_j(x_k)|^2``
+    (of the scale of K's diagonal), as ``N - I`` along the CSR (the points
+    are the nodes: nodal quadrature) and ``c``.  R penalises parameters
+    that differ from the values they interpolate: the MLS functions map
+    the parameters' rough modes to almost no field (N and K have
+    eigenvalues 1e-3 of the smooth modes' on a lattice), which the solve
+    would leave undetermined; R is zero on linear fields, which linear MLS
+    reproduces with parameters equal to values, so the hydrostatic
+    pressure stays exact."""
+    rows = point_rows(sf)
+    Nd = sf.N - (sf.indices == rows)
+    g2 = np.bincount(rows, weights=sf.dNx ** 2 + sf.dNy ** 2, minlength=sf.n_points)
+    return Nd, np.asarray(coef, dtype=float) * g2
 
 
 def dirichlet_scale(ptr, ind, val, n_rows: int) -> float:
@@ -174,9 +191,11 @@ class PressureSolver:
     corrected (Petrov-Galerkin) operator with GMRES + GAMG.  Collective on
     ``comm``."""
 
-    def __init__(self, comm=PETSc.COMM_SELF, rtol: float = 1e-10, symmetric: bool = True):
+    def __init__(self, comm=PETSc.COMM_SELF, rtol: float = 1e-10, symmetric: bool = True,
+                 symmetric_pc: bool = True):
         self.comm = comm
         self.symmetric = symmetric
+        self.symmetric_pc = symmetric_pc
         self.ksp = PETSc.KSP().create(comm=comm)
         self.ksp.setOptionsPrefix("pressure_")
         self.ksp.setType(PETSc.KSP.Type.CG if symmetric else PETSc.KSP.Type.GMRES)
@@ -184,14 +203,15 @@ class PressureSolver:
         self.ksp.setTolerances(rtol=rtol, atol=1e-300, divtol=1e300, max_it=5000)
         self.ksp.setInitialGuessNonzero(True)
         self.ksp.setFromOptions()
-        self.mat = None
+        self.mat = self.pmat = None
         self._size = None
         self.iterations: list[int] = []
         self.residuals: list[float] = []
 
     def assemble(self, sf, coef, fixed, n: int, rows: int | None = None,
-                 columns=None, n_global: int | None = None, xi=None):
-        """The operator over ``n`` nodes (K; with ``xi`` the corrected one)
+                 columns=None, n_global: int | None = None, xi=None,
+                 penalty: float = 0.0):
+        """The operator A of :func:`operator_csr` over ``n`` nodes
         with the ``fixed`` rows Dirichlet; on several ranks the first
         ``rows`` nodes are this rank's (complete rows), ``columns`` their
         global numbers.  Returns the CSR before the Dirichlet rows and the
@@ -204,35 +224,41 @@ class PressureSolver:
             self.ksp.setFromOptions()
         self._size = local
         fixed = np.asarray(fixed, dtype=bool)
-        if xi is None and columns is None:
-            ptr, ind, val = poisson_csr(sf, coef, n)
-        elif xi is None:
-            ptr, ind, val = poisson_csr(sf, coef, n, rows)
-        else:
-            ptr, ind, val = corrected_csr(sf, coef, xi, n, local)
+        ptr, ind, val, sym = operator_csr(sf, coef, n, local, xi, penalty)
         scale = dirichlet_scale(ptr, ind, val, local)
         kd = with_dirichlet(ptr, ind, val, fixed, local, scale)
-        if columns is None and xi is None:      # sorted already: used in place
-            self._csr = (ptr, ind, kd)
+        cols = np.arange(n, dtype=np.int64) if columns is None else columns
+        gind, gval = global_rows(ptr, ind, kd, np.ascontiguousarray(cols, np.int64))
+        self._csr = (ptr, gind, gval)
+        if columns is None:       # the Mat uses the arrays in place: kept alive
             self.mat = PETSc.Mat().createAIJWithArrays(size=(n, n), csr=self._csr,
                                                        comm=self.comm)
         else:
-            cols = np.arange(n, dtype=np.int64) if columns is None else columns
-            gind, gval = global_rows(ptr, ind, kd, np.ascontiguousarray(cols, np.int64))
-            size = n if columns is None else n_global
-            self._csr = (ptr, gind, gval)
-            self.mat = PETSc.Mat().createAIJ(size=((local, size), (local, size)),
+            self.mat = PETSc.Mat().createAIJ(size=((local, n_global), (local, n_global)),
                                              csr=self._csr, comm=self.comm)
         self.mat.assemble()
-        if self.symmetric and xi is None:
+        pmat = self.mat
+        if xi is None:
             self.mat.setOption(PETSc.Mat.Option.SPD, True)
+        elif self.symmetric_pc:     # the preconditioner built on K + beta R
+            sd = with_dirichlet(ptr, ind, sym, fixed, local, scale)
+            gi, gv = global_rows(ptr, ind, sd, np.ascontiguousarray(cols, np.int64))
+            self._pcsr = (ptr, gi, gv)
+            size = n if columns is None else n_global
+            pmat = PETSc.Mat().createAIJ(size=((local, size), (local, size)),
+                                         csr=self._pcsr, comm=self.comm)
+            pmat.assemble()
+            pmat.setOption(PETSc.Mat.Option.SPD, True)
         if not self.comm.tompi4py().allreduce(bool(fixed[:local].any()), op=_lor()):
             # a closed domain: K's null space is the constants, and D's
             # right-hand sides are consistent with it (sum_i grad N_i = 0)
             ns = PETSc.NullSpace().create(constant=True, comm=self.comm)
             self.mat.setNullSpace(ns)
             ns.destroy()
-        self.ksp.setOperators(self.mat)
+        self.ksp.setOperators(self.mat, pmat)
+        if self.pmat is not None:
+            self.pmat.destroy()
+        self.pmat = pmat if pmat is not self.mat else None
         return ptr, ind, val, scale
 
     def solve(self, b: np.ndarray, guess: np.ndarray) -> np.ndarray:
@@ -245,8 +271,12 @@ class PressureSolver:
             self.ksp.solve(bv, xv)
             reason = self.ksp.getConvergedReason()
             its = self.ksp.getIterationNumber()
-            rnorm = self.ksp.getResidualNorm()
             bnorm = bv.norm()
+            rv = bv.duplicate()                  # the true residual b - A p
+            self.mat.mult(xv, rv)
+            rv.aypx(-1.0, bv)
+            rnorm = rv.norm()
+            rv.destroy()
             if reason < 0:
                 raise PressureSolveError(
                     f"pressure KSP did not converge: reason {reason_name(reason)} after "
@@ -260,8 +290,9 @@ class PressureSolver:
             xv.destroy()
 
     def destroy(self) -> None:
-        if self.mat is not None:
-            self.mat.destroy()
+        for m in (self.mat, self.pmat):
+            if m is not None:
+                m.destroy()
         self.ksp.destroy()
 
 

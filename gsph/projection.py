@@ -43,15 +43,17 @@ class Projected:
 
 
 def project(sf, W, rho, u_star, dt: float, fixed, p_fixed, solver: PressureSolver,
-            guess=None, xi=None) -> Projected:
+            guess=None, xi=None, penalty: float = 0.0) -> Projected:
     """The projection of ``u_star`` (points x dim) with the shape functions
     ``sf`` at the points (stored gradients), weights ``W`` and densities
     ``rho`` there, over as many nodes as points (nodal quadrature); the
     ``fixed`` nodes (a mask) take the pressures ``p_fixed``; ``xi``: the
-    test functions' gradient correction (None: the symmetric K)."""
+    test functions' gradient correction (None: the symmetric K);
+    ``penalty``: beta of the parameters' value penalty
+    (:func:`gsph.pressure.value_weights`)."""
     n = sf.n_points
     fixed = np.asarray(fixed, dtype=bool)
-    ptr, ind, val, scale = solver.assemble(sf, W / rho, fixed, n, xi=xi)
+    ptr, ind, val, scale = solver.assemble(sf, W / rho, fixed, n, xi=xi, penalty=penalty)
     div = ((lambda u: weak_divergence(sf, W, u, n)) if xi is None else
            (lambda u: corrected_divergence(sf, W, u, n, xi)))
     du = div(u_star)

@@ -20,6 +20,8 @@ Cases and quadratures see the run through :class:`gsph.view.RunView`.
 from __future__ import annotations
 
 import atexit
+import dataclasses
+import os
 import weakref
 
 import numpy as np
@@ -38,6 +40,7 @@ from .initial import initial_velocity_parameters
 from .layout import Layout
 from .mass import consistent_mass
 from .monitor import timed
+from .options import case_default
 from .particles import run_swarm
 from .periodic import Periodic
 from .quadrature import make_quadrature
@@ -87,6 +90,8 @@ class Simulation:
                 part.destroy()
 
     def _build(self, case, opts, output_dir, comm, restart_from, options_used) -> None:
+        if opts["scheme"] == "projection":
+            projection_defaults(opts)
         why = refusal(case, opts, comm.getSize())
         if why is not None:
             raise ValueError(why)
@@ -234,6 +239,8 @@ class Simulation:
         """One evaluation at state (x, v, rho) and time ``t`` (moving walls;
         default: the TS time), of this rank's particles with their ghosts."""
         nodes = self.layout.extend(x, v, rho, self.table, self.n_fluid_global)
+        if self.opts["scheme"] == "projection":      # a* without the Tait pressure
+            nodes = dataclasses.replace(nodes, kappa=np.zeros_like(nodes.kappa))
         return self.evaluator.evaluate(nodes, self.time if t is None else t)
 
     def drift_rates(self, x, v, rho):
@@ -292,6 +299,8 @@ class Simulation:
             # a fresh run, or a restart into another directory: the first frame
             self.frames.write_output(self.time)
         self.stepper.run_loop()
+        if self.opts["scheme"] == "projection" and self.output_dir and self.layout.rank == 0:
+            self.stepper.ctx.write_log(os.path.join(self.output_dir, "pressure.csv"))
         self.check_particles()
         ts = self.stepper.ts
         t = ts.getTime()
@@ -317,8 +326,19 @@ class Simulation:
         if self.consistent is not None:
             self.consistent.destroy()
             self.consistent = None
+        if hasattr(self.stepper.ctx, "free"):     # the projection's KSP
+            self.stepper.ctx.free()
         if self.stepper.ts is not None:
             self.stepper.ts.destroy()
             self.stepper.ts = None
         self.Y.destroy()
         self.particles.destroy()
+
+
+def projection_defaults(opts: dict) -> None:
+    """What ``-gsph_scheme projection`` takes unless given: the particles
+    carry and move with their velocity values (no solve (99)), and no
+    density diffusion (the density is no pressure's source there)."""
+    case_default(opts, "move", "nodal")
+    case_default(opts, "init_solve", False)
+    case_default(opts, "delta", 0.0)

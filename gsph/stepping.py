@@ -23,6 +23,7 @@ from petsc4py import PETSc
 
 from . import checkpoint, integrator
 from .probes import Probes
+from .projection_scheme import ProjectionScheme, stable_dt as projection_dt
 from .sensors import WallSensors
 from .checks import SimulationDiverged, worst
 from .monitor import Progress, stage, timed
@@ -72,10 +73,13 @@ class Stepper:
         leapfrog = (r.evaluate, r.drift_rates,
                     lambda: None if r.evaluator.last is None else r.evaluator.last.acceleration,
                     r.dim)
+        context = (ProjectionScheme(r, self._guarded) if r.opts["scheme"] == "projection"
+                   else None)
         self.ts, self.ctx = integrator.create_ts(
             r.layout.solver_comm, self._guarded(r.rhs), r.Y, r.case.end_time, dt0,
             self._guarded(self._before_step), self._guarded(self._after_step),
-            scheme=r.opts["scheme"], leapfrog=leapfrog, t0=t0, step0=step0)
+            scheme=r.opts["scheme"], leapfrog=leapfrog, t0=t0, step0=step0,
+            context=context)
         # the leapfrog's drift takes the last evaluation's shape functions
         r.evaluator.keep_shape_state = (self.ts.getType() == PETSc.TS.Type.PYTHON
                                         and isinstance(self.ctx, integrator.Leapfrog))
@@ -149,6 +153,9 @@ class Stepper:
         rho_min = r.layout.allreduce(rho_min, "min")
         # the bulk viscosity zeta = alpha rho c0 h adds to the viscous limit
         mu_eff = float(r.table.mu_p.max(initial=cfg.mu)) + cfg.zeta_per_rho * rho_min
+        if o["scheme"] == "projection":
+            return projection_dt(cfg.h, float(vmax), float(amax), mu_eff, float(rho_min),
+                                 o["cfl"], o["cfl_viscous"], o["cfl_force"])
         # an iterated consistent mass raises the highest frequency (by up to
         # sqrt(k) in theory; gsph.mass_iterated): the acoustic and viscous
         # limits scale by its measured factor 1/k

@@ -49,12 +49,13 @@ SHARED = 0.55
 #     2b at 0.25; euler stops at 0.125 already (the default: not refused).
 # Refused: a third above the largest C that ran stably (what suits a case
 # can be lower: the default is 0.125).
-CFL_LIMITS = {"pc": 0.4, "leapfrog": 2.0}
+# projection: C h/max|v|, the particles' displacement per step over h
+CFL_LIMITS = {"pc": 0.4, "leapfrog": 2.0, "projection": 1.0}
 CFL_GENERIC = 2.0               # any other -ts_type
 # Warned at the start, not refused: above the largest C that ran stably on
 # every case measured (pc: the MLS dam break's 0.15, the drop's 0.175;
 # leapfrog: the drop's 0.8).
-CFL_SAFE = {"pc": 0.15, "leapfrog": 0.8}
+CFL_SAFE = {"pc": 0.15, "leapfrog": 0.8, "projection": 0.25}
 
 
 def _size(b: float) -> str:

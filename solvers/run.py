@@ -55,6 +55,7 @@ def _run(argv, db, unknown: list[str]) -> int:
     from gsph import config, options, output, petsc_checks, restart
     from gsph.checks import NonFiniteState
     from gsph.mass import MassSolveError
+    from gsph.pressure import PressureSolveError
     from gsph.simulation import RunInterrupted, Simulation, SimulationDiverged
     from solvers import limits
     from solvers.ending import report
@@ -108,7 +109,7 @@ def _run(argv, db, unknown: list[str]) -> int:
     try:
         sim = Simulation(case, opts, output_dir=out_dir, restart_from=rdata,
                          options_used=used)
-    except (MassSolveError, PETSc.Error, NonFiniteState) as exc:
+    except (MassSolveError, PressureSolveError, PETSc.Error, NonFiniteState) as exc:
         bad = isinstance(exc, PETSc.Error) and petsc_checks.is_bad_input(exc)
         text = petsc_checks.describe(exc) if isinstance(exc, PETSc.Error) else str(exc)
         if not bad:
@@ -135,7 +136,8 @@ def _run(argv, db, unknown: list[str]) -> int:
         report(f"gsph: {exc} at step {exc.step}, t = {exc.time:.6g} s; checkpoint "
                f"{exc.path}; continue with: gsph -gsph_restart {exc.path}")
         return 128 + exc.signum
-    except (SimulationDiverged, MassSolveError, PETSc.Error, NonFiniteState, OSError) as exc:
+    except (SimulationDiverged, MassSolveError, PressureSolveError, PETSc.Error,
+            NonFiniteState, OSError) as exc:
         return _stopped(exc, sim, out_dir)
     summary["output_dir"] = os.path.abspath(out_dir)
     summary["command"] = " ".join(["gsph"] + argv[1:])

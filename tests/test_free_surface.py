@@ -35,7 +35,7 @@ def tank_block(jitter=0.0, seed=2, height=0.8):
 
 
 def lu_solver(symmetric=False):
-    s = P.PressureSolver(symmetric=symmetric, rtol=1e-12)
+    s = P.PressureSolver(symmetric=symmetric, rtol=1e-12, symmetric_pc=False)
     s.ksp.setType("gmres")
     s.ksp.getPC().setType("lu")
     return s
@@ -103,4 +103,20 @@ def test_tank_at_rest_keeps_the_hydrostatic_pressure(jitter):
                 b.surface, exact, s, xi=b.xi)
     assert np.abs(r.pressure - exact).max() < 1e-9 * RHO0 * G
     assert np.abs(r.velocity).max() < 1e-9 * G * dt
+    s.destroy()
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.15])
+def test_flow_along_the_floor_passes_unchanged(jitter):
+    """A layer sliding uniformly along the floor (one mirror plane; its
+    ends free surfaces) has no flux into the wall: the corrected projection
+    leaves it unchanged, the wall flux taken along the plane's normal."""
+    approx, x, vol, sf = tank_block(jitter, height=0.4)
+    n = len(x)
+    floor = NS(mirror_planes=TANK.mirror_planes[2:], mirror_corners=[])
+    b = FS.boundary(approx, floor, CFG, x, vol, sf, DX, 0.75)
+    u = np.tile([0.5, 0.0], (n, 1))
+    s = lu_solver()
+    r = project(sf, vol, np.full(n, RHO0), u, 1e-3, b.surface, np.zeros(n), s, xi=b.xi)
+    assert np.abs(r.velocity - u).max() < 1e-10
     s.destroy()

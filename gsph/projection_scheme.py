@@ -1,0 +1,161 @@
+"""``-gsph_scheme projection``: an incompressible step free of the sound
+speed, as a PETSc TS of type python.
+
+One step from ``(x^n, u^n, rho^n)`` (the particles carry their velocity
+values; nodal quadrature, the points are the particles):
+
+1. the intermediate velocity ``u* = u^n + dt a*``, ``a*`` the method's
+   evaluation without pressure (the Tait constant set to 0): viscous
+   stress (60)-(62), body force (68), the Lennard-Jones walls
+   (111)-(113), the shift's transport term, over the row-sum masses (56);
+2. the pressure equation's boundary at ``x^n`` (:mod:`gsph.free_surface`):
+   the free-surface particles (Dirichlet, :func:`surface_pressure`) and
+   the test functions' gradient correction;
+3. the projection (:mod:`gsph.projection`): ``A p = D~ u*/dt`` with the
+   Petrov-Galerkin operator plus the value penalty (``-gsph_pressure_penalty``),
+   KSP prefix ``pressure_`` (GMRES, GAMG built on the symmetric
+   ``K + beta R``), then ``u^(n+1) = u* - dt G p / rho0``;
+4. ``x^(n+1) = x^n + dt (u^(n+1) + u_s)`` (``u_s`` the shift), and the
+   density by continuity (70) with ``u^(n+1)``: the particle volumes
+   ``M/rho`` that the approximation uses; their drift is the scheme's
+   volume error (the summary's ``volume_drift``).
+
+The time step (:func:`stable_dt`): ``C h / max|u|``, ``C_nu rho h^2/mu``
+and ``C_f sqrt(h / max|a*|)`` (``-gsph_cfl``, ``-gsph_cfl_viscous``,
+``-gsph_cfl_force``), no sound speed.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from . import free_surface
+from .monitor import timed
+from .pressure import PressureSolver
+from .projection import project
+
+
+def stable_dt(h: float, vmax: float, amax: float, mu: float, rho_min: float,
+              c_cfl: float, c_visc: float, c_force: float) -> float:
+    """The projection's limits: flow CFL, viscous, force (no c0)."""
+    dt = math.inf
+    if vmax > 0.0:
+        dt = c_cfl * h / vmax
+    if mu > 0.0:
+        dt = min(dt, c_visc * rho_min * h * h / mu)
+    if amax > 0.0 and math.isfinite(amax):
+        dt = min(dt, c_force * math.sqrt(h / amax))
+    return dt
+
+
+class ProjectionScheme:
+    """The TS python context of one run (``run``: the Simulation);
+    ``guard`` wraps the step so that its exception reaches the driver."""
+
+    def __init__(self, run, guard):
+        self.run, self.guard = run, guard
+        o = run.opts
+        self.penalty, self.threshold = o["pressure_penalty"], o["shift_surface"]
+        self.solver = PressureSolver(run.layout.solver_comm, rtol=o["pressure_rtol"],
+                                     symmetric=False)
+        self.evaluations = 0
+        self.p = None                  # the last pressure parameters (the guess)
+        self.values = None             # p at the particles, for the output
+        self.log: list[tuple] = []     # (t, dt, iterations, residual, divergence, surface)
+        self.volume0 = None
+        self.acc = None                # the last step's particle accelerations
+
+    def step(self, ts) -> None:
+        self.guard(self._step)(ts)
+
+    def _step(self, ts) -> None:
+        r = self.run
+        t, dt = ts.getTime(), ts.getTimeStep()
+        Y = ts.getSolution()
+        x, v, rho = r.unpack(Y.getArray())
+        if self.volume0 is None:
+            self.volume0 = r.layout.allreduce(float((r.table.mass / rho).sum()))
+        ev = r.evaluate(np.array(x), np.array(v), np.array(rho), t)
+        self.evaluations += 1
+        sf = ev.shape_particles
+        vol = r.table.mass / rho
+        u_star = v + dt * ev.acceleration
+        with timed("gsph.pressure.boundary"):
+            bnd = free_surface.boundary(r.evaluator.approx, r.case, r.cfg, np.array(x), vol,
+                                        sf, r.case.dx, self.threshold)
+        n = len(rho)
+        guess = self.p if self.p is not None and len(self.p) == n else np.zeros(n)
+        a = self.acc if self.acc is not None and len(self.acc) == n else np.zeros_like(v)
+        p_s = surface_pressure(r.table.rho0_p, a, r.evaluator.gravity, bnd.normal, r.case.dx)
+        with timed("gsph.pressure.solve"):
+            res = project(sf, vol, r.table.rho0_p, u_star, dt, bnd.surface, p_s,
+                          self.solver, guess=guess, xi=bnd.xi, penalty=self.penalty)
+        self.acc = (res.velocity - v) / dt
+        self.p = res.pressure
+        self.values = _values(sf, res.pressure)
+        shift = ev.move_velocity - v          # -gsph_move nodal: the shift alone
+        div = _divergence(sf, res.velocity)
+        y = Y.getArray()
+        d = r.dim
+        y[d * n:2 * d * n] = res.velocity.ravel()
+        y[:d * n] += dt * (res.velocity + shift).ravel()
+        y[2 * d * n:] -= dt * rho * div
+        self.log.append((t + dt, dt, res.iterations, res.residual, res.divergence,
+                         int(bnd.surface.sum())))
+        ts.setTime(t + dt)
+
+    def summary(self) -> dict:
+        """The solver's and the volume's figures for ``summary.json``."""
+        r = self.run
+        _, _, rho = r.unpack(r.Y)
+        volume = r.layout.allreduce(float((r.table.mass / rho).sum()))
+        rho_rel = rho / np.asarray(r.table.rho0_p)
+        its = [e[2] for e in self.log]
+        return {
+            "pressure_ksp_iterations_mean": float(np.mean(its)) if its else 0.0,
+            "pressure_ksp_iterations_max": int(max(its, default=0)),
+            "pressure_ksp_residual_max": float(max((e[3] for e in self.log), default=0.0)),
+            "divergence_error_max": float(max((e[4] for e in self.log), default=0.0)),
+            "divergence_error_mean": float(np.mean([e[4] for e in self.log])) if its else 0.0,
+            "volume_drift": (volume - self.volume0) / self.volume0 if self.volume0 else 0.0,
+            "density_deviation_max": float(r.layout.allreduce(
+                float(np.abs(rho_rel - 1.0).max(initial=0.0)), "max")),
+            "pressure_penalty": self.penalty,
+        }
+
+    def write_log(self, path: str) -> None:
+        """The per-step solver figures as CSV (t, dt, iterations, residual,
+        divergence error, free-surface particles)."""
+        from .output import write_csv
+        write_csv(path, ["t", "dt", "iterations", "residual", "divergence", "surface"],
+                  self.log)
+
+    def free(self) -> None:
+        """The pressure KSP and Mats (the TS calls a context's ``destroy``
+        with itself; this is the run's)."""
+        self.solver.destroy()
+
+
+def surface_pressure(rho0, a, g, normal, dx: float) -> np.ndarray:
+    """The Dirichlet pressure of a free-surface particle: the surface lies
+    half a spacing outside it along the outward ``normal``, and across that
+    half spacing ``grad p = rho (g - a)`` (the fluid's own acceleration
+    ``a``, the last step's), so ``p_s = rho0 (a - g) . n dx/2``, not below 0:
+    ``rho0 g dx/2`` at rest, 0 in free fall."""
+    return np.maximum(0.0, rho0 * ((a - g[None, :]) * normal).sum(1) * 0.5 * dx)
+
+
+def _values(sf, p) -> np.ndarray:
+    """``p(x_k) = sum_j N_j(x_k) p_j`` at the points of ``sf``."""
+    rows = np.repeat(np.arange(sf.n_points), np.diff(sf.indptr))
+    return np.bincount(rows, weights=sf.N * p[sf.indices], minlength=sf.n_points)
+
+
+def _divergence(sf, u) -> np.ndarray:
+    """``div u (x_k) = sum_j u_j . grad N_j(x_k)`` (the collocated form of (70))."""
+    g = np.zeros(sf.n_points)
+    rows = np.repeat(np.arange(sf.n_points), np.diff(sf.indptr))
+    g += np.bincount(rows, weights=sf.dNx * u[sf.indices, 0], minlength=sf.n_points)
+    g += np.bincount(rows, weights=sf.dNy * u[sf.indices, 1], minlength=sf.n_points)
+    return g
+
