@@ -54,9 +54,17 @@ class Config:
                    kappa=fluid.tait_kappa(case.rho0, case.c0, opts["gamma"]),
                    zeta_per_rho=opts["bulk_viscosity"] * case.c0 * h,
                    p_back=case.background_pressure if pb < 0 else pb,
-                   r0=opts["wall_r0"] * h, wall_A=A if A > 0 else 0.1 * case.c0 ** 2,
+                   r0=opts["wall_r0"] * h, wall_A=A if A > 0 else default_wall_strength(
+                       case, opts),
                    mass_solver=mass_solver(opts), wall_nodes=mode,
                    wall_nodes_ghosts=opts["wall_nodes_layout"] == "ghosts")
+
+
+def default_wall_strength(case: CaseSetup, opts: dict) -> float:
+    """A of (113) when not given: 0.1 c0^2; none with -gsph_scheme projection,
+    whose pressure keeps the fluid out of the walls (a stiff penalty would
+    bring back a time step of the sound speed's order)."""
+    return 0.0 if opts["scheme"] == "projection" else 0.1 * case.c0 ** 2
 
 
 def check_scales(case: CaseSetup, opts: dict) -> None:

@@ -96,37 +96,78 @@ def truncation(sf, W, n: int):
     return t, m
 
 
-def wall_flux(sf_ghosts, vg, ng, n: int) -> np.ndarray:
-    """``T_i = -sum_g W_g grad N_i(x_g)`` over the ghosts, each ghost's
-    part along its plane's normal ``ng`` (the corners' whole): in a
-    disordered cloud the sum has a part along the wall, which would count
-    a flow along it as a flux into it."""
-    rows = point_rows(sf_ghosts)
-    nx, ny = ng[rows, 0], ng[rows, 1]
-    plane = (nx != 0) | (ny != 0)
-    along = sf_ghosts.dNx * nx + sf_ghosts.dNy * ny
-    gx = np.where(plane, along * nx, sf_ghosts.dNx)
-    gy = np.where(plane, along * ny, sf_ghosts.dNy)
-    w = vg[rows]
-    return -np.column_stack([np.bincount(sf_ghosts.indices, weights=w * gx, minlength=n)[:n],
-                             np.bincount(sf_ghosts.indices, weights=w * gy, minlength=n)[:n]])
+def wall_points(case, x, reach: float, ds: float):
+    """Points along the case's mirror planes every ``ds`` within ``reach``
+    of a particle, with the planes' unit normals into the fluid: the
+    quadrature of the wall flux (2D)."""
+    pts, nrms = [], []
+    for plane in case.mirror_planes:
+        p0, nrm, ext = np.asarray(plane[0], float), np.asarray(plane[1], float), plane[2]
+        nrm = nrm / np.linalg.norm(nrm)
+        tau = np.array([-nrm[1], nrm[0]])
+        r = x - p0
+        near = np.abs(r @ nrm) < reach
+        if not near.any():
+            continue
+        t = r[near] @ tau
+        t0, t1 = t.min() - reach, t.max() + reach
+        if ext is not None:
+            t0, t1 = max(t0, ext[0]), min(t1, ext[1])
+        s = np.arange(t0 + 0.5 * ds, t1, ds)
+        pts.append(p0 + s[:, None] * tau)
+        nrms.append(np.tile(nrm, (len(s), 1)))
+    if not pts:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    return np.concatenate(pts), np.concatenate(nrms)
 
 
-def correction(sf, W, n: int, sf_ghosts=None, vg=None, ng=None):
-    """``xi_i = (T_i - t_i)/m_i`` (module doc); ``sf_ghosts``: the
-    particles' shape functions at the ghosts of volumes ``vg`` and plane
-    normals ``ng`` (None: no walls, T = 0)."""
+def wall_flux(sf_wall, nw, ds: float, n: int) -> np.ndarray:
+    """``T_i = int_wall N_i n_out = -sum_s N_i(x_s) n_s ds`` over the wall
+    points (``sf_wall``: the particles' functions there, ``nw`` the normals
+    into the fluid): along the walls' normals only, so that a flow along a
+    wall has no flux into it."""
+    rows = point_rows(sf_wall)
+    w = -ds * sf_wall.N
+    return np.column_stack([np.bincount(sf_wall.indices, weights=w * nw[rows, 0],
+                                        minlength=n)[:n],
+                            np.bincount(sf_wall.indices, weights=w * nw[rows, 1],
+                                        minlength=n)[:n]])
+
+
+def correction(sf, W, n: int, sf_wall=None, nw=None, ds: float = 0.0):
+    """``xi_i = (T_i - t_i)/m_i`` (module doc); ``sf_wall``: the particles'
+    shape functions at the wall points of normals ``nw``, spaced ``ds``
+    (None: no walls, T = 0)."""
     t, m = truncation(sf, W, n)
     T = np.zeros_like(t)
-    if sf_ghosts is not None and sf_ghosts.n_points:
-        T = wall_flux(sf_ghosts, vg, ng, n)
+    if sf_wall is not None and sf_wall.n_points:
+        T = wall_flux(sf_wall, nw, ds, n)
     return (T - t) / np.where(m > 0, m, 1.0)[:, None]
+
+
+def off_planes(u, x, case, reach: float) -> np.ndarray:
+    """``u`` without its component into a mirror plane for the particles
+    within ``reach`` of it: the pressure equation holds the walls' flux
+    weakly, and not at all on its Dirichlet rows."""
+    out = np.array(u)
+    for plane in case.mirror_planes:
+        p0, nrm = np.asarray(plane[0], float), np.asarray(plane[1], float)
+        nrm = nrm / np.linalg.norm(nrm)
+        un = out @ nrm
+        into = ((x - p0) @ nrm < reach) & (un < 0.0)
+        if plane[2] is not None:
+            t = (x - p0) @ np.array([-nrm[1], nrm[0]])
+            into &= (t > plane[2][0] - reach) & (t < plane[2][1] + reach)
+        out[into] -= un[into, None] * nrm
+    return out
 
 
 def boundary(approx, case, cfg, x, vol, sf, dx: float, threshold: float) -> Boundary:
     """The boundary of the pressure equation at the particles ``x``
     (volumes ``vol``, nodal quadrature: ``sf`` at the particles)."""
-    xg, vg, ng = ghosts(case, x, vol, cfg.cutoff)
+    xg, vg, _ = ghosts(case, x, vol, cfg.cutoff)
     surface, normal, lam = surface_and_normal(x, vol, xg, vg, cfg, dx, threshold)
-    sfg = approx.shape_at(xg, x, vol, None, gradients=True) if len(xg) else None
-    return Boundary(surface, normal, lam, correction(sf, vol, len(x), sfg, vg, ng))
+    ds = 0.25 * dx
+    xw, nw = wall_points(case, x, cfg.cutoff, ds)
+    sfw = approx.shape_at(xw, x, vol, None, gradients=False) if len(xw) else None
+    return Boundary(surface, normal, lam, correction(sf, vol, len(x), sfw, nw, ds))

@@ -257,6 +257,15 @@ declare("gsph_cfl", float, 0.125, "CFL constant: dt <= C h/(c0 + max|v|) "
 declare("gsph_pressure_penalty", float, 1.0, "projection: beta of the penalty "
         "on pressure parameters that differ from the values they interpolate "
         "(gsph/pressure.py, value_weights); 0: none", group=G, nonnegative=True)
+declare("gsph_pressure_test", str, "corrected", "projection: the test functions "
+        "of the pressure equation: corrected (gradients corrected so that a uniform "
+        "translation has no weak divergence; not symmetric, GMRES), plain (the MLS "
+        "functions: the symmetric K, CG; the free surface's truncation counts as a "
+        "flux and slows the flow there)", choices=("corrected", "plain"), group=G)
+declare("gsph_pressure_surface", float, 0.75, "projection: a particle with "
+        "div r / dim below this (the walls filled by their mirror images) is at the "
+        "free surface, a Dirichlet row of the pressure equation", group=G,
+        positive=True, high=1.0, why="div r / dim is 1 in the bulk")
 declare("gsph_pressure_rtol", float, 1e-8, "projection: relative tolerance of "
         "the pressure KSP (-pressure_ksp_rtol overrides it)", group=G, positive=True,
         high=0.1, why="a looser solve leaves the velocity far from divergence-free")

@@ -34,8 +34,40 @@ class PressureSolveError(RuntimeError):
 
 
 def point_rows(sf) -> np.ndarray:
-    """The quadrature point of each stored pair of ``sf`` (CSR rows)."""
-    return np.repeat(np.arange(sf.n_points), np.diff(sf.indptr))
+    """The quadrature point of each stored pair of ``sf`` (CSR rows), kept
+    on ``sf`` for its other callers."""
+    rows = getattr(sf, "_point_rows", None)
+    if rows is None or len(rows) != len(sf.indices):
+        rows = np.repeat(np.arange(sf.n_points), np.diff(sf.indptr))
+        sf._point_rows = rows
+    return rows
+
+
+@numba.njit(cache=True)
+def sorted_order(ptr, cols):
+    """Sorted columns and the order of the entries that sorts each row of
+    a square CSR whose pattern is symmetric: two transpositions, O(nnz)."""
+    n = ptr.shape[0] - 1
+    nnz = cols.shape[0]
+    fill = ptr[:-1].astype(np.int64)
+    tcol = np.empty(nnz, dtype=np.int32)
+    tsrc = np.empty(nnz, dtype=np.int64)
+    for i in range(n):
+        for p in range(ptr[i], ptr[i + 1]):
+            q = fill[cols[p]]
+            tcol[q] = i
+            tsrc[q] = p
+            fill[cols[p]] += 1
+    fill = ptr[:-1].astype(np.int64)
+    out = np.empty(nnz, dtype=np.int32)
+    order = np.empty(nnz, dtype=np.int64)
+    for j in range(n):
+        for q in range(ptr[j], ptr[j + 1]):
+            r = fill[tcol[q]]
+            out[r] = j
+            order[r] = tsrc[q]
+            fill[tcol[q]] += 1
+    return out, order
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -103,7 +135,7 @@ def operator_csr(sf, coef, n: int, n_rows: int, xi=None, penalty: float = 0.0):
     sym = K + penalty * R if penalty > 0.0 else K
     if xi is None:
         return ptr, cols, sym, sym
-    rows = np.repeat(np.arange(n_rows), np.diff(ptr))
+    rows = csr_rows(ptr)
     return ptr, cols, sym + xi[rows, 0] * Cx + xi[rows, 1] * Cy, sym
 
 
@@ -123,20 +155,26 @@ def value_weights(sf, coef):
     return Nd, np.asarray(coef, dtype=float) * g2
 
 
-def dirichlet_scale(ptr, ind, val, n_rows: int) -> float:
+def csr_rows(ptr) -> np.ndarray:
+    """The row of each entry of a CSR."""
+    return np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
+
+
+def dirichlet_scale(ptr, ind, val, n_rows: int, rows=None) -> float:
     """The diagonal of the Dirichlet rows: the mean of the operator's
     diagonal (of the scale of its other rows, for the preconditioner)."""
-    rows = np.repeat(np.arange(n_rows), np.diff(ptr))
+    rows = csr_rows(ptr) if rows is None else rows
     d = val[rows == ind]
     return float(np.abs(d).mean()) if len(d) else 1.0
 
 
-def with_dirichlet(ptr, ind, val, fixed: np.ndarray, n_rows: int, scale: float):
+def with_dirichlet(ptr, ind, val, fixed: np.ndarray, n_rows: int, scale: float,
+                   rows=None):
     """The rows of the ``fixed`` nodes (a mask over the columns) set to
     ``scale`` on the diagonal and zero elsewhere, and their columns zeroed
     in the other rows (the known values move to the right-hand side,
     :func:`dirichlet_rhs`): a symmetric operator stays symmetric."""
-    rows = np.repeat(np.arange(n_rows), np.diff(ptr))
+    rows = csr_rows(ptr) if rows is None else rows
     out = np.array(val)
     out[fixed[:n_rows][rows] | fixed[ind]] = 0.0
     out[fixed[:n_rows][rows] & (rows == ind)] = scale
@@ -148,7 +186,7 @@ def dirichlet_rhs(ptr, ind, val, b, fixed, p_fixed, n_rows: int, scale: float):
     columns, read where ``fixed``): ``b_i -= A_ij p_j`` for the free rows,
     ``b_i = scale p_i`` for the fixed ones (``val``: the operator before
     :func:`with_dirichlet`)."""
-    rows = np.repeat(np.arange(n_rows), np.diff(ptr))
+    rows = csr_rows(ptr)
     pf = np.where(fixed, p_fixed, 0.0)
     known = fixed[ind] & ~fixed[:n_rows][rows]
     out = np.array(b, dtype=float)
@@ -225,10 +263,17 @@ class PressureSolver:
         self._size = local
         fixed = np.asarray(fixed, dtype=bool)
         ptr, ind, val, sym = operator_csr(sf, coef, n, local, xi, penalty)
-        scale = dirichlet_scale(ptr, ind, val, local)
-        kd = with_dirichlet(ptr, ind, val, fixed, local, scale)
-        cols = np.arange(n, dtype=np.int64) if columns is None else columns
-        gind, gval = global_rows(ptr, ind, kd, np.ascontiguousarray(cols, np.int64))
+        rows = csr_rows(ptr)
+        scale = dirichlet_scale(ptr, ind, val, local, rows)
+        kd = with_dirichlet(ptr, ind, val, fixed, local, scale, rows)
+        if columns is None:        # one rank: the pattern is symmetric
+            gind, order = sorted_order(ptr, ind)
+            sort = lambda a: a[order]      # noqa: E731
+        else:
+            cols = np.ascontiguousarray(columns, np.int64)
+            sort = lambda a: global_rows(ptr, ind, a, cols)[1]     # noqa: E731
+            gind = global_rows(ptr, ind, kd, cols)[0]
+        gval = sort(kd)
         self._csr = (ptr, gind, gval)
         if columns is None:       # the Mat uses the arrays in place: kept alive
             self.mat = PETSc.Mat().createAIJWithArrays(size=(n, n), csr=self._csr,
@@ -241,12 +286,13 @@ class PressureSolver:
         if xi is None:
             self.mat.setOption(PETSc.Mat.Option.SPD, True)
         elif self.symmetric_pc:     # the preconditioner built on K + beta R
-            sd = with_dirichlet(ptr, ind, sym, fixed, local, scale)
-            gi, gv = global_rows(ptr, ind, sd, np.ascontiguousarray(cols, np.int64))
-            self._pcsr = (ptr, gi, gv)
+            self._pcsr = (ptr, gind, sort(with_dirichlet(ptr, ind, sym, fixed, local, scale,
+                                                         rows)))
             size = n if columns is None else n_global
-            pmat = PETSc.Mat().createAIJ(size=((local, size), (local, size)),
-                                         csr=self._pcsr, comm=self.comm)
+            pmat = (PETSc.Mat().createAIJWithArrays(size=(n, n), csr=self._pcsr,
+                                                    comm=self.comm) if columns is None else
+                    PETSc.Mat().createAIJ(size=((local, size), (local, size)),
+                                          csr=self._pcsr, comm=self.comm))
             pmat.assemble()
             pmat.setOption(PETSc.Mat.Option.SPD, True)
         if not self.comm.tompi4py().allreduce(bool(fixed[:local].any()), op=_lor()):

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .pressure import (PressureSolver, corrected_divergence, dirichlet_rhs, gradient,
+from .pressure import (PressureSolver, point_rows, corrected_divergence, dirichlet_rhs, gradient,
                        weak_divergence)
 
 
@@ -68,7 +68,7 @@ def divergence_error(sf, W, du, fixed, dt: float) -> float:
     """``max_i dt |D u|_i / m_i`` over the free rows, ``m_i = sum_k W_k
     N_i(x_k)``: the relative volume change of a particle's support that
     the remaining weak divergence makes in one step."""
-    rows = np.repeat(np.arange(sf.n_points), np.diff(sf.indptr))
+    rows = point_rows(sf)
     m = np.bincount(sf.indices, weights=W[rows] * sf.N, minlength=len(du))[:len(du)]
     free = ~np.asarray(fixed, dtype=bool) & (m > 0)
     return float((dt * np.abs(du[free]) / m[free]).max(initial=0.0))

@@ -6,19 +6,25 @@ values; nodal quadrature, the points are the particles):
 
 1. the intermediate velocity ``u* = u^n + dt a*``, ``a*`` the method's
    evaluation without pressure (the Tait constant set to 0): viscous
-   stress (60)-(62), body force (68), the Lennard-Jones walls
-   (111)-(113), the shift's transport term, over the row-sum masses (56);
+   stress (60)-(62), body force (68), the shift's transport term, over the
+   row-sum masses (56); the Lennard-Jones walls (111)-(113) only if
+   ``-gsph_wall_strength`` is given (the pressure keeps the fluid out of
+   the walls);
 2. the pressure equation's boundary at ``x^n`` (:mod:`gsph.free_surface`):
    the free-surface particles (Dirichlet, :func:`surface_pressure`) and
    the test functions' gradient correction;
 3. the projection (:mod:`gsph.projection`): ``A p = D~ u*/dt`` with the
    Petrov-Galerkin operator plus the value penalty (``-gsph_pressure_penalty``),
    KSP prefix ``pressure_`` (GMRES, GAMG built on the symmetric
-   ``K + beta R``), then ``u^(n+1) = u* - dt G p / rho0``;
-4. ``x^(n+1) = x^n + dt (u^(n+1) + u_s)`` (``u_s`` the shift), and the
-   density by continuity (70) with ``u^(n+1)``: the particle volumes
-   ``M/rho`` that the approximation uses; their drift is the scheme's
-   volume error (the summary's ``volume_drift``).
+   ``K + beta R``; ``-gsph_pressure_test plain``: ``K + beta R`` itself with
+   CG), then ``u^(n+1) = u* - dt G p / rho0``, less its
+   component into a wall within dx of it (:func:`gsph.free_surface.off_planes`);
+4. ``x^(n+1) = x^n + dt (u^(n+1) + u_s)`` (``u_s`` the shift).  The
+   particle volumes ``M/rho`` stay as they start (incompressible); the
+   density by continuity (70) with ``u^(n+1)`` is integrated beside them
+   as the scheme's volume error (the summary's ``volume_drift``, the
+   relative change of ``sum M/rho_c``, and ``density_deviation_max``,
+   the largest ``|rho_c/rho - 1|``).
 
 The time step (:func:`stable_dt`): ``C h / max|u|``, ``C_nu rho h^2/mu``
 and ``C_f sqrt(h / max|a*|)`` (``-gsph_cfl``, ``-gsph_cfl_viscous``,
@@ -30,8 +36,9 @@ import math
 
 import numpy as np
 from . import free_surface
+from .integrator import max_norm
 from .monitor import timed
-from .pressure import PressureSolver
+from .pressure import PressureSolver, point_rows
 from .projection import project
 
 
@@ -55,15 +62,17 @@ class ProjectionScheme:
     def __init__(self, run, guard):
         self.run, self.guard = run, guard
         o = run.opts
-        self.penalty, self.threshold = o["pressure_penalty"], o["shift_surface"]
+        self.penalty, self.threshold = o["pressure_penalty"], o["pressure_surface"]
+        self.corrected = o["pressure_test"] == "corrected"
         self.solver = PressureSolver(run.layout.solver_comm, rtol=o["pressure_rtol"],
-                                     symmetric=False)
+                                     symmetric=not self.corrected)
         self.evaluations = 0
         self.p = None                  # the last pressure parameters (the guess)
         self.values = None             # p at the particles, for the output
         self.log: list[tuple] = []     # (t, dt, iterations, residual, divergence, surface)
         self.volume0 = None
         self.acc = None                # the last step's particle accelerations
+        self.rho_c = None              # the density by continuity (70), a diagnostic
 
     def step(self, ts) -> None:
         self.guard(self._step)(ts)
@@ -75,6 +84,7 @@ class ProjectionScheme:
         x, v, rho = r.unpack(Y.getArray())
         if self.volume0 is None:
             self.volume0 = r.layout.allreduce(float((r.table.mass / rho).sum()))
+            self.surface0 = None
         ev = r.evaluate(np.array(x), np.array(v), np.array(rho), t)
         self.evaluations += 1
         sf = ev.shape_particles
@@ -89,27 +99,45 @@ class ProjectionScheme:
         p_s = surface_pressure(r.table.rho0_p, a, r.evaluator.gravity, bnd.normal, r.case.dx)
         with timed("gsph.pressure.solve"):
             res = project(sf, vol, r.table.rho0_p, u_star, dt, bnd.surface, p_s,
-                          self.solver, guess=guess, xi=bnd.xi, penalty=self.penalty)
-        self.acc = (res.velocity - v) / dt
+                          self.solver, guess=guess, xi=bnd.xi if self.corrected else None,
+                          penalty=self.penalty)
+
+        u = free_surface.off_planes(res.velocity, x, r.case, r.case.dx)
         self.p = res.pressure
         self.values = _values(sf, res.pressure)
+        self.acc = (u - v) / dt
         shift = ev.move_velocity - v          # -gsph_move nodal: the shift alone
-        div = _divergence(sf, res.velocity)
+        div = _divergence(sf, u)
         y = Y.getArray()
         d = r.dim
-        y[d * n:2 * d * n] = res.velocity.ravel()
-        y[:d * n] += dt * (res.velocity + shift).ravel()
-        y[2 * d * n:] -= dt * rho * div
+        y[d * n:2 * d * n] = u.ravel()
+        y[:d * n] += dt * (u + shift).ravel()
+        if self.rho_c is None or len(self.rho_c) != n:
+            self.rho_c = np.array(rho)
+        self.rho_c -= dt * self.rho_c * div
         self.log.append((t + dt, dt, res.iterations, res.residual, res.divergence,
                          int(bnd.surface.sum())))
         ts.setTime(t + dt)
+
+    def flow_maxima(self, vmax: float, amax: float) -> list[float]:
+        """The largest speed and acceleration for the time step: the state's
+        projected velocities (``vmax``: the evaluation's motion velocity,
+        before the projection) and the last step's ``(u^(n+1) - u^n)/dt``
+        beside ``amax`` (the evaluation's ``a*``)."""
+        r = self.run
+        _, v, _ = r.unpack(r.Y)
+        out = [max(vmax, float(max_norm(v)) if len(v) else 0.0), amax]
+        if self.acc is not None and len(self.acc):
+            out[1] = max(amax, float(max_norm(self.acc)))
+        return out
 
     def summary(self) -> dict:
         """The solver's and the volume's figures for ``summary.json``."""
         r = self.run
         _, _, rho = r.unpack(r.Y)
-        volume = r.layout.allreduce(float((r.table.mass / rho).sum()))
-        rho_rel = rho / np.asarray(r.table.rho0_p)
+        rc = self.rho_c if self.rho_c is not None and len(self.rho_c) == len(rho) else rho
+        volume = r.layout.allreduce(float((r.table.mass / rc).sum()))
+        rho_rel = rc / np.asarray(rho)
         its = [e[2] for e in self.log]
         return {
             "pressure_ksp_iterations_mean": float(np.mean(its)) if its else 0.0,
@@ -147,14 +175,14 @@ def surface_pressure(rho0, a, g, normal, dx: float) -> np.ndarray:
 
 def _values(sf, p) -> np.ndarray:
     """``p(x_k) = sum_j N_j(x_k) p_j`` at the points of ``sf``."""
-    rows = np.repeat(np.arange(sf.n_points), np.diff(sf.indptr))
+    rows = point_rows(sf)
     return np.bincount(rows, weights=sf.N * p[sf.indices], minlength=sf.n_points)
 
 
 def _divergence(sf, u) -> np.ndarray:
     """``div u (x_k) = sum_j u_j . grad N_j(x_k)`` (the collocated form of (70))."""
     g = np.zeros(sf.n_points)
-    rows = np.repeat(np.arange(sf.n_points), np.diff(sf.indptr))
+    rows = point_rows(sf)
     g += np.bincount(rows, weights=sf.dNx * u[sf.indices, 0], minlength=sf.n_points)
     g += np.bincount(rows, weights=sf.dNy * u[sf.indices, 1], minlength=sf.n_points)
     return g

@@ -153,7 +153,10 @@ class Stepper:
         rho_min = r.layout.allreduce(rho_min, "min")
         # the bulk viscosity zeta = alpha rho c0 h adds to the viscous limit
         mu_eff = float(r.table.mu_p.max(initial=cfg.mu)) + cfg.zeta_per_rho * rho_min
-        if o["scheme"] == "projection":
+        if o["scheme"] == "projection":      # the projected velocities and accelerations
+            vmax, amax = r.layout.allreduce(np.array(self.ctx.flow_maxima(vmax, amax)
+                                                     if self.ctx is not None else
+                                                     [vmax, amax]), "max")
             return projection_dt(cfg.h, float(vmax), float(amax), mu_eff, float(rho_min),
                                  o["cfl"], o["cfl_viscous"], o["cfl_force"])
         # an iterated consistent mass raises the highest frequency (by up to

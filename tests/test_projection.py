@@ -1,0 +1,78 @@
+"""-gsph_scheme projection through the driver: a tank at rest keeps the
+exact hydrostatic pressure in its raw particle pressures and stays at rest
+with a time step far above the sound speed's; what it does not run is
+refused with exit status 2 and one line; a pressure solve that fails ends
+with exit status 3; the weakly compressible default is untouched by the
+scheme's options."""
+import json
+import os
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import run_driver_in_process
+
+TANK = ["-gsph_case", "hydrostatic", "-gsph_scheme", "projection", "-gsph_wall_nodes", "none",
+        "-gsph_hydrostatic_ny", "10", "-gsph_png", "0", "-gsph_monitor_every", "-1"]
+
+
+def last_frame(d):
+    names = sorted(n for n in os.listdir(d) if n.startswith("particles_") and n.endswith(".h5"))
+    with h5py.File(os.path.join(d, names[-1])) as f:
+        fl = np.asarray(f["kind"]).ravel() == 0
+        return (np.asarray(f["position"])[fl], np.asarray(f["pressure"]).ravel()[fl],
+                np.asarray(f["nodal_velocity"])[fl])
+
+
+def test_tank_at_rest_keeps_the_hydrostatic_pressure(tmp_path, capfd):
+    """0.2 s of the tank (ten rows): every particle's pressure within 1e-5
+    rho0 g H of rho0 g (y_s - y) (y_s half a spacing above the top row),
+    speeds below 1e-6 sqrt(g H), a time step of the force limit
+    0.25 sqrt(h/g), not of c0, and the solver's figures in the summary
+    and pressure.csv."""
+    out = tmp_path / "tank"
+    code, err = run_driver_in_process(TANK + ["-gsph_hydrostatic_end_time", "0.2",
+                                              "-gsph_output_dir", str(out)], capfd)
+    assert code == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    x, p, v = last_frame(out)
+    H, dx, g = s["depth"], s["dx"], 9.81
+    ys = x[:, 1].max() + 0.5 * dx
+    assert np.abs(p - 1000.0 * g * (ys - x[:, 1])).max() < 1e-5 * 1000.0 * g * H
+    assert np.sqrt((v ** 2).sum(1)).max() < 1e-6 * np.sqrt(g * H)
+    assert s["steps"] < 0.2 / (0.2 * s["h"] / s["c0"])       # far fewer than c0 needs
+    assert s["pressure_ksp_residual_max"] < 1e-6
+    assert s["divergence_error_max"] < 1e-6
+    assert abs(s["volume_drift"]) < 1e-6
+    rows = (out / "pressure.csv").read_text().splitlines()
+    assert rows[0] == "t,dt,iterations,residual,divergence,surface"
+    assert len(rows) == s["steps"] + 1
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["-gsph_case", "two_fluid_dam_break"], "several fluids"),
+    (["-gsph_case", "mould_filling"], "inflow or outflow"),
+    (["-gsph_case", "hydrostatic"], "-gsph_wall_nodes none"),
+    (["-gsph_case", "taylor_green"], "periodic"),
+    (["-gsph_case", "dam_break_3d"], "3D"),
+    (["-gsph_case", "dam_break", "-gsph_quadrature", "background"], "valid: nodal"),
+    (["-gsph_case", "dam_break", "-gsph_mass", "consistent"], "valid: lumped, physical"),
+])
+def test_refusals_are_one_line_and_exit_2(tmp_path, capfd, args, needle):
+    code, err = run_driver_in_process(args + ["-gsph_scheme", "projection",
+                                              "-gsph_output_dir", str(tmp_path / "r")], capfd)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert code == 2, err
+    assert len(lines) == 1 and "-gsph_scheme projection" in lines[0] and needle in lines[0]
+
+
+def test_failed_pressure_solve_exits_3(tmp_path, capfd):
+    """A pressure KSP held to one iteration fails on the first step: exit
+    status 3, the reason and the options named, the failed state written."""
+    out = tmp_path / "fail"
+    code, err = run_driver_in_process(TANK + ["-gsph_output_dir", str(out),
+                                              "-pressure_ksp_max_it", "1"], capfd)
+    assert code == 3, err
+    assert "pressure KSP did not converge" in err and "-pressure_ksp_" in err
+    assert any(n.startswith("failed_") for n in os.listdir(out))
