@@ -24,7 +24,9 @@ values; nodal quadrature, the points are the particles):
    density by continuity (70) with ``u^(n+1)`` is integrated beside them
    as the scheme's volume error (the summary's ``volume_drift``, the
    relative change of ``sum M/rho_c``, and ``density_deviation_max``,
-   the largest ``|rho_c/rho - 1|``).
+   the largest ``|rho_c/rho - 1|`` off the free surface, where the
+   collocated divergence (70) of the surface particles' truncated
+   supports means little).
 
 The time step (:func:`stable_dt`): ``C h / max|u|``, ``C_nu rho h^2/mu``
 and ``C_f sqrt(h / max|a*|)`` (``-gsph_cfl``, ``-gsph_cfl_viscous``,
@@ -117,6 +119,7 @@ class ProjectionScheme:
         self.rho_c -= dt * self.rho_c * div
         self.log.append((t + dt, dt, res.iterations, res.residual, res.divergence,
                          int(bnd.surface.sum())))
+        self.surface = bnd.surface
         ts.setTime(t + dt)
 
     def flow_maxima(self, vmax: float, amax: float) -> list[float]:
@@ -137,7 +140,9 @@ class ProjectionScheme:
         _, _, rho = r.unpack(r.Y)
         rc = self.rho_c if self.rho_c is not None and len(self.rho_c) == len(rho) else rho
         volume = r.layout.allreduce(float((r.table.mass / rc).sum()))
-        rho_rel = rc / np.asarray(rho)
+        inner = ~self.surface if getattr(self, "surface", None) is not None and len(
+            self.surface) == len(rho) else np.ones(len(rho), dtype=bool)
+        rho_rel = (rc / np.asarray(rho))[inner]
         its = [e[2] for e in self.log]
         return {
             "pressure_ksp_iterations_mean": float(np.mean(its)) if its else 0.0,
