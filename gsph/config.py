@@ -115,8 +115,6 @@ PROJECTION_REFUSALS = [
     (lambda c, o, r: _projection(o) and bool(c.open),
      lambda c, o, r: f"{_P}case {c.name} has inflow or outflow; the projection has no "
                      f"inlet condition"),
-    (lambda c, o, r: _projection(o) and r > 1,
-     lambda c, o, r: f"{_P}mpiexec -n {r}: the projection runs on one rank"),
     (lambda c, o, r: _projection(o) and o["quadrature"] != "nodal",
      lambda c, o, r: f"{_P}-gsph_quadrature {o['quadrature']}: the projection corrects "
                      f"the particles' own velocities; valid: nodal"),

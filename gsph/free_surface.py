@@ -111,9 +111,14 @@ def wall_points(case, x, reach: float, ds: float):
             continue
         t = r[near] @ tau
         t0, t1 = t.min() - reach, t.max() + reach
+        origin = 0.0
         if ext is not None:
-            t0, t1 = max(t0, ext[0]), min(t1, ext[1])
-        s = np.arange(t0 + 0.5 * ds, t1, ds)
+            t0, t1, origin = max(t0, ext[0]), min(t1, ext[1]), ext[0]
+        # on a fixed lattice along the plane: the same points whichever
+        # particles a rank holds
+        k = np.arange(np.floor((t0 - origin) / ds), np.ceil((t1 - origin) / ds))
+        s = origin + (k + 0.5) * ds
+        s = s[(s > t0) & (s < t1)]
         pts.append(p0 + s[:, None] * tau)
         nrms.append(np.tile(nrm, (len(s), 1)))
     if not pts:

@@ -257,17 +257,22 @@ class PressureSolver:
         self.comm = comm
         self.symmetric = symmetric
         self.symmetric_pc = symmetric_pc
-        self.ksp = PETSc.KSP().create(comm=comm)
-        self.ksp.setOptionsPrefix("pressure_")
-        self.ksp.setType(PETSc.KSP.Type.CG if symmetric else PETSc.KSP.Type.GMRES)
-        self.ksp.getPC().setType(PETSc.PC.Type.GAMG)
-        self.ksp.setTolerances(rtol=rtol, atol=1e-300, divtol=1e300, max_it=5000)
-        self.ksp.setInitialGuessNonzero(True)
-        self.ksp.setFromOptions()
+        self.rtol = rtol
+        self.ksp = self._new_ksp()
         self.mat = self.pmat = None
         self._size = None
         self.iterations: list[int] = []
         self.residuals: list[float] = []
+
+    def _new_ksp(self):
+        ksp = PETSc.KSP().create(comm=self.comm)
+        ksp.setOptionsPrefix("pressure_")
+        ksp.setType(PETSc.KSP.Type.CG if self.symmetric else PETSc.KSP.Type.GMRES)
+        ksp.getPC().setType(PETSc.PC.Type.GAMG)
+        ksp.setTolerances(rtol=self.rtol, atol=1e-300, divtol=1e300, max_it=5000)
+        ksp.setInitialGuessNonzero(True)
+        ksp.setFromOptions()
+        return ksp
 
     def assemble(self, sf, coef, fixed, n: int, rows: int | None = None,
                  columns=None, n_global: int | None = None, xi=None,
@@ -280,9 +285,10 @@ class PressureSolver:
         if self.mat is not None:
             self.mat.destroy()
         local = n if columns is None else rows
-        if self._size is not None and self._size != local:
-            self.ksp.reset()
-            self.ksp.setFromOptions()
+        changed = self._size is not None and self._size != local
+        if self.comm.tompi4py().allreduce(changed, op=_lor()):   # on every rank
+            self.ksp.destroy()      # new local sizes (migration): a new KSP
+            self.ksp = self._new_ksp()
         self._size = local
         fixed = np.asarray(fixed, dtype=bool)
         ptr, ind, val, sym = operator_csr(sf, coef, n, local, xi, penalty)

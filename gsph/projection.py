@@ -42,26 +42,50 @@ class Projected:
     divergence: float          # max over the free rows of dt |D u|_i / m_i
 
 
+@dataclass
+class Ranks:
+    """The rows of one rank among several: the first ``n_own`` nodes and
+    points are its own, ``columns`` the nodes' global numbers (of
+    ``n_global``); ``exchange`` takes one value per owned row to the rows
+    with the ghosts', ``reduce_max`` a number to its maximum over the ranks."""
+    n_own: int
+    columns: np.ndarray
+    n_global: int
+    exchange: object
+    reduce_max: object
+
+
 def project(sf, W, rho, u_star, dt: float, fixed, p_fixed, solver: PressureSolver,
-            guess=None, xi=None, penalty: float = 0.0) -> Projected:
+            guess=None, xi=None, penalty: float = 0.0, ranks: Ranks | None = None
+            ) -> Projected:
     """The projection of ``u_star`` (points x dim) with the shape functions
     ``sf`` at the points (stored gradients), weights ``W`` and densities
     ``rho`` there, over as many nodes as points (nodal quadrature); the
     ``fixed`` nodes (a mask) take the pressures ``p_fixed``; ``xi``: the
     test functions' gradient correction (None: the symmetric K);
     ``penalty``: beta of the parameters' value penalty
-    (:func:`gsph.pressure.value_weights`)."""
+    (:func:`gsph.pressure.value_weights`).  On several ranks (``ranks``)
+    the arrays hold the owned rows and the ghosts', and the result the
+    owned rows'."""
     n = sf.n_points
+    nr = n if ranks is None else ranks.n_own
     fixed = np.asarray(fixed, dtype=bool)
-    ptr, ind, val, scale = solver.assemble(sf, W / rho, fixed, n, xi=xi, penalty=penalty)
+    cols = None if ranks is None else ranks.columns
+    ptr, ind, val, scale = solver.assemble(
+        sf, W / rho, fixed, n, rows=nr, columns=cols,
+        n_global=None if ranks is None else ranks.n_global, xi=xi, penalty=penalty)
     div = ((lambda u: weak_divergence(sf, W, u, n)) if xi is None else
            (lambda u: corrected_divergence(sf, W, u, n, xi)))
-    du = div(u_star)
-    b = dirichlet_rhs(ptr, ind, val, du / dt, fixed, np.asarray(p_fixed, float), n, scale)
-    p = solver.solve(b, np.zeros(n) if guess is None else guess)
-    u = u_star - dt * gradient(sf, p) / rho[:, None]
-    return Projected(u, p, solver.iterations[-1], solver.residuals[-1],
-                     divergence_error(sf, W, div(u), fixed, dt))
+    du = div(u_star)[:nr]
+    b = dirichlet_rhs(ptr, ind, val, du / dt, fixed, np.asarray(p_fixed, float), nr, scale)
+    p = solver.solve(b, np.zeros(nr) if guess is None else guess)
+    p_all = p if ranks is None else ranks.exchange(p)
+    u = u_star[:nr] - dt * gradient(sf, p_all)[:nr] / rho[:nr, None]
+    u_all = u if ranks is None else ranks.exchange(u)
+    err = divergence_error(sf, W, div(u_all)[:nr], fixed[:nr], dt)
+    if ranks is not None:
+        err = ranks.reduce_max(err)
+    return Projected(u, p, solver.iterations[-1], solver.residuals[-1], err)
 
 
 def divergence_error(sf, W, du, fixed, dt: float) -> float:
@@ -70,5 +94,6 @@ def divergence_error(sf, W, du, fixed, dt: float) -> float:
     the remaining weak divergence makes in one step."""
     rows = point_rows(sf)
     m = np.bincount(sf.indices, weights=W[rows] * sf.N, minlength=len(du))[:len(du)]
+    # (the owned rows' m: their points are all among the rank's)
     free = ~np.asarray(fixed, dtype=bool) & (m > 0)
     return float((dt * np.abs(du[free]) / m[free]).max(initial=0.0))

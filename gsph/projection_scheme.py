@@ -34,6 +34,7 @@ and ``C_f sqrt(h / max|a*|)`` (``-gsph_cfl``, ``-gsph_cfl_viscous``,
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -41,7 +42,7 @@ from . import free_surface
 from .integrator import max_norm
 from .monitor import timed
 from .pressure import PressureSolver, point_rows
-from .projection import project
+from .projection import Ranks, project
 
 
 def stable_dt(h: float, vmax: float, amax: float, mu: float, rho_min: float,
@@ -69,12 +70,11 @@ class ProjectionScheme:
         self.solver = PressureSolver(run.layout.solver_comm, rtol=o["pressure_rtol"],
                                      symmetric=not self.corrected)
         self.evaluations = 0
-        self.p = None                  # the last pressure parameters (the guess)
         self.values = None             # p at the particles, for the output
         self.log: list[tuple] = []     # (t, dt, iterations, residual, divergence, surface)
         self.volume0 = None
-        self.acc = None                # the last step's particle accelerations
-        self.rho_c = None              # the density by continuity (70), a diagnostic
+        # kept by id (keep/carried): the pressure (the next guess), the
+        # accelerations, the continuity density (70) and the surface rows
 
     def step(self, ts) -> None:
         self.guard(self._step)(ts)
@@ -83,44 +83,68 @@ class ProjectionScheme:
         r = self.run
         t, dt = ts.getTime(), ts.getTimeStep()
         Y = ts.getSolution()
-        x, v, rho = r.unpack(Y.getArray())
+        x, v, rho = (np.array(a) for a in r.unpack(Y.getArray()))
+        lay, ids = r.layout, r.table.ids
         if self.volume0 is None:
-            self.volume0 = r.layout.allreduce(float((r.table.mass / rho).sum()))
-            self.surface0 = None
-        ev = r.evaluate(np.array(x), np.array(v), np.array(rho), t)
+            self.volume0 = lay.allreduce(float((r.table.mass / rho).sum()))
+        nodes = lay.extend(x, v, rho, r.table, r.n_fluid_global)
+        nodes = dataclasses.replace(nodes, kappa=np.zeros_like(nodes.kappa))
+        ev = r.evaluator.evaluate(nodes, t)           # a*: no Tait pressure
         self.evaluations += 1
-        sf = ev.shape_particles
-        vol = r.table.mass / rho
-        u_star = v + dt * ev.acceleration
+        sf, nr = ev.shape_particles, nodes.n_own
+        vol = nodes.mass / nodes.rho
+        u_star = lay.with_ghosts(v + dt * ev.acceleration)
         with timed("gsph.pressure.boundary"):
-            bnd = free_surface.boundary(r.evaluator.approx, r.case, r.cfg, np.array(x), vol,
-                                        sf, r.case.dx, self.threshold)
-        n = len(rho)
-        guess = self.p if self.p is not None and len(self.p) == n else np.zeros(n)
-        a = self.acc if self.acc is not None and len(self.acc) == n else np.zeros_like(v)
-        p_s = surface_pressure(r.table.rho0_p, a, r.evaluator.gravity, bnd.normal, r.case.dx)
+            bnd = free_surface.boundary(r.evaluator.approx, r.case, r.cfg, nodes.x, vol, sf,
+                                        r.case.dx, self.threshold)
+        a = self.carried("acc", ids, np.zeros_like(v))
+        p_s = surface_pressure(r.table.rho0_p, a, r.evaluator.gravity, bnd.normal[:nr],
+                               r.case.dx)
+        surface = bnd.surface[:nr]
+        fixed = lay.with_ghosts(surface.astype(float)) > 0.5
+        ranks = None if nodes.columns is None else Ranks(
+            nr, nodes.columns, nodes.n_global, lay.with_ghosts,
+            lambda e: lay.allreduce(e, "max"))
         with timed("gsph.pressure.solve"):
-            res = project(sf, vol, r.table.rho0_p, u_star, dt, bnd.surface, p_s,
-                          self.solver, guess=guess, xi=bnd.xi if self.corrected else None,
-                          penalty=self.penalty)
-
+            res = project(sf, vol, nodes.rho0, u_star, dt, fixed, lay.with_ghosts(p_s),
+                          self.solver, guess=self.carried("p", ids, np.zeros(nr)),
+                          xi=bnd.xi if self.corrected else None, penalty=self.penalty,
+                          ranks=ranks)
         u = free_surface.off_planes(res.velocity, x, r.case, r.case.dx)
-        self.p = res.pressure
-        self.values = _values(sf, res.pressure)
-        self.acc = (u - v) / dt
+        self.values = _values(sf, lay.with_ghosts(res.pressure))[:nr]
+        rho_c = self.carried("rho_c", ids, rho)
+        rho_c = rho_c - dt * rho_c * _divergence(sf, lay.with_ghosts(u))[:nr]
+        self.keep(ids, p=res.pressure, acc=(u - v) / dt, rho_c=rho_c, surface=surface)
         shift = ev.move_velocity - v          # -gsph_move nodal: the shift alone
-        div = _divergence(sf, u)
         y = Y.getArray()
         d = r.dim
-        y[d * n:2 * d * n] = u.ravel()
-        y[:d * n] += dt * (u + shift).ravel()
-        if self.rho_c is None or len(self.rho_c) != n:
-            self.rho_c = np.array(rho)
-        self.rho_c -= dt * self.rho_c * div
+        y[d * nr:2 * d * nr] = u.ravel()
+        y[:d * nr] += dt * (u + shift).ravel()
         self.log.append((t + dt, dt, res.iterations, res.residual, res.divergence,
-                         int(bnd.surface.sum())))
-        self.surface = bnd.surface
+                         int(lay.allreduce(float(surface.sum())))))
         ts.setTime(t + dt)
+
+    def keep(self, ids, **arrays) -> None:
+        """Per-particle arrays for the next step, by particle id (the rows
+        change order when particles migrate between ranks)."""
+        self._ids = np.array(ids)
+        self._kept = arrays
+
+    def carried(self, name: str, ids, default) -> np.ndarray:
+        """The array ``name`` kept at the last step, in the rows of ``ids``
+        (``default``'s rows where a particle has none)."""
+        kept = getattr(self, "_kept", {}).get(name)
+        if kept is None:
+            return default
+        if len(self._ids) == len(ids) and np.array_equal(self._ids, ids):
+            return kept
+        order = np.argsort(self._ids)
+        at = np.searchsorted(self._ids, ids, sorter=order).clip(0, len(order) - 1)
+        src = order[at]
+        found = self._ids[src] == ids
+        out = np.array(default, dtype=float)
+        out[found] = kept[src[found]]
+        return out
 
     def flow_maxima(self, vmax: float, amax: float) -> list[float]:
         """The largest speed and acceleration for the time step: the state's
@@ -130,18 +154,19 @@ class ProjectionScheme:
         r = self.run
         _, v, _ = r.unpack(r.Y)
         out = [max(vmax, float(max_norm(v)) if len(v) else 0.0), amax]
-        if self.acc is not None and len(self.acc):
-            out[1] = max(amax, float(max_norm(self.acc)))
+        acc = getattr(self, "_kept", {}).get("acc")
+        if acc is not None and len(acc):
+            out[1] = max(amax, float(max_norm(acc)))
         return out
 
     def summary(self) -> dict:
         """The solver's and the volume's figures for ``summary.json``."""
         r = self.run
         _, _, rho = r.unpack(r.Y)
-        rc = self.rho_c if self.rho_c is not None and len(self.rho_c) == len(rho) else rho
+        ids = r.table.ids
+        rc = self.carried("rho_c", ids, np.array(rho))
         volume = r.layout.allreduce(float((r.table.mass / rc).sum()))
-        inner = ~self.surface if getattr(self, "surface", None) is not None and len(
-            self.surface) == len(rho) else np.ones(len(rho), dtype=bool)
+        inner = ~(self.carried("surface", ids, np.zeros(len(rho))) > 0.5)
         rho_rel = (rc / np.asarray(rho))[inner]
         its = [e[2] for e in self.log]
         return {

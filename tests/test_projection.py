@@ -3,7 +3,8 @@ exact hydrostatic pressure in its raw particle pressures and stays at rest
 with a time step far above the sound speed's; what it does not run is
 refused with exit status 2 and one line; a pressure solve that fails ends
 with exit status 3; the weakly compressible default is untouched by the
-scheme's options."""
+scheme's options; on two ranks it equals the serial run to the solver's
+tolerance."""
 import json
 import os
 
@@ -11,7 +12,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import run_driver_in_process
+from conftest import run_driver_in_process, run_mpi
 
 TANK = ["-gsph_case", "hydrostatic", "-gsph_scheme", "projection", "-gsph_wall_nodes", "none",
         "-gsph_hydrostatic_ny", "10", "-gsph_png", "0", "-gsph_monitor_every", "-1"]
@@ -76,3 +77,36 @@ def test_failed_pressure_solve_exits_3(tmp_path, capfd):
     assert code == 3, err
     assert "pressure KSP did not converge" in err and "-pressure_ksp_" in err
     assert any(n.startswith("failed_") for n in os.listdir(out))
+
+
+def by_id(d):
+    names = sorted(n for n in os.listdir(d) if n.startswith("particles_") and n.endswith(".h5"))
+    with h5py.File(os.path.join(d, names[-1])) as f:
+        fl = np.asarray(f["kind"]).ravel() == 0
+        order = np.argsort(np.asarray(f["id"]).ravel()[fl])
+        x = np.asarray(f["position"])[fl][order]
+        p = np.asarray(f["pressure"]).ravel()[fl][order]
+        v = np.asarray(f["nodal_velocity"])[fl][order]
+        t = float(f.attrs["time"])
+    return x, p, v, t
+
+
+def test_two_ranks_equal_one_to_the_solver_tolerance(tmp_path):
+    """30 steps of the dam break (16 particles across the column) on one
+    rank and on two, through the particles' migrations between the ranks
+    and a rebalance: the same positions (1e-9 m), pressures (1e-6 rho0 g
+    H0) and velocities (1e-7 m/s) particle by particle (measured 2.6e-11 m,
+    1.2e-9 and 3e-9 m/s, the end times 2e-12 s apart: the pressure KSP's rtol
+    1e-8)."""
+    args = ["-gsph_case", "dam_break", "-gsph_scheme", "projection", "-gsph_dam_break_nx", "16",
+            "-ts_max_steps", "30", "-gsph_png", "0", "-gsph_monitor_every", "-1"]
+    out = {n: tmp_path / f"r{n}" for n in (1, 2)}
+    for n in (1, 2):
+        run_mpi(n, *args, "-gsph_output_dir", out[n])
+    s2 = json.loads((out[2] / "summary.json").read_text())
+    assert s2["ranks"] == 2 and s2["migrations"] > 0
+    (x1, p1, v1, t1), (x2, p2, v2, t2) = by_id(out[1]), by_id(out[2])
+    assert abs(t1 - t2) < 1e-9 and t1 > 0.03       # dt from the accelerations
+    assert np.abs(x1 - x2).max() < 1e-9
+    assert np.abs(p1 - p2).max() < 1e-6 * 1000.0 * 9.81 * 0.1143
+    assert np.abs(v1 - v2).max() < 1e-7
