@@ -167,12 +167,19 @@ def off_planes(u, x, case, reach: float) -> np.ndarray:
     return out
 
 
-def boundary(approx, case, cfg, x, vol, sf, dx: float, threshold: float) -> Boundary:
+def boundary(approx, case, cfg, x, vol, sf, dx: float, threshold: float,
+             correction_max: float = np.inf) -> Boundary:
     """The boundary of the pressure equation at the particles ``x``
-    (volumes ``vol``, nodal quadrature: ``sf`` at the particles)."""
+    (volumes ``vol``, nodal quadrature: ``sf`` at the particles).  A row
+    whose test function needs a correction ``|xi_i| h`` above
+    ``correction_max`` counts as free surface too: its support lies mostly
+    outside the fluid (a thin layer, a jet, a splash), where the corrected
+    operator loses its definiteness."""
     xg, vg, _ = ghosts(case, x, vol, cfg.cutoff)
     surface, normal, lam = surface_and_normal(x, vol, xg, vg, cfg, dx, threshold)
     ds = 0.25 * dx
     xw, nw = wall_points(case, x, cfg.cutoff, ds)
     sfw = approx.shape_at(xw, x, vol, None, gradients=False) if len(xw) else None
-    return Boundary(surface, normal, lam, correction(sf, vol, len(x), sfw, nw, ds))
+    xi = correction(sf, vol, len(x), sfw, nw, ds)
+    surface = surface | (np.sqrt((xi ** 2).sum(1)) * cfg.h > correction_max)
+    return Boundary(surface, normal, lam, xi)

@@ -262,6 +262,10 @@ declare("gsph_pressure_test", str, "corrected", "projection: the test functions 
         "translation has no weak divergence; not symmetric, GMRES), plain (the MLS "
         "functions: the symmetric K, CG; the free surface's truncation counts as a "
         "flux and slows the flow there)", choices=("corrected", "plain"), group=G)
+declare("gsph_pressure_correction_max", float, 2.0, "projection: a row whose "
+        "corrected test function needs |xi| h above this is a free-surface row too "
+        "(its support lies mostly outside the fluid: thin layers, jets)", group=G,
+        positive=True)
 declare("gsph_pressure_surface", float, 0.75, "projection: a particle with "
         "div r / dim below this (the walls filled by their mirror images) is at the "
         "free surface, a Dirichlet row of the pressure equation", group=G,

@@ -40,6 +40,7 @@ class Projected:
     iterations: int
     residual: float            # the KSP's final residual over |b|
     divergence: float          # max over the free rows of dt |D u|_i / m_i
+    volume_rate: np.ndarray | None = None   # (D u)_i / m_i, owned rows (0 on fixed ones)
 
 
 @dataclass
@@ -82,18 +83,21 @@ def project(sf, W, rho, u_star, dt: float, fixed, p_fixed, solver: PressureSolve
     p_all = p if ranks is None else ranks.exchange(p)
     u = u_star[:nr] - dt * gradient(sf, p_all)[:nr] / rho[:nr, None]
     u_all = u if ranks is None else ranks.exchange(u)
-    err = divergence_error(sf, W, div(u_all)[:nr], fixed[:nr], dt)
+    rate = volume_rate(sf, W, div(u_all)[:nr], fixed[:nr])
+    err = float(dt * np.abs(rate).max(initial=0.0))
     if ranks is not None:
         err = ranks.reduce_max(err)
-    return Projected(u, p, solver.iterations[-1], solver.residuals[-1], err)
+    return Projected(u, p, solver.iterations[-1], solver.residuals[-1], err, rate)
 
 
-def divergence_error(sf, W, du, fixed, dt: float) -> float:
-    """``max_i dt |D u|_i / m_i`` over the free rows, ``m_i = sum_k W_k
-    N_i(x_k)``: the relative volume change of a particle's support that
-    the remaining weak divergence makes in one step."""
+def volume_rate(sf, W, du, fixed) -> np.ndarray:
+    """``(D u)_i / m_i``, ``m_i = sum_k W_k N_i(x_k)``, on the free rows (0
+    on the fixed ones): the relative rate at which the weak divergence
+    changes the volume of a particle's support."""
     rows = point_rows(sf)
-    m = np.bincount(sf.indices, weights=W[rows] * sf.N, minlength=len(du))[:len(du)]
-    # (the owned rows' m: their points are all among the rank's)
+    n = len(du)
+    m = np.bincount(sf.indices, weights=W[rows] * sf.N, minlength=n)[:n]
     free = ~np.asarray(fixed, dtype=bool) & (m > 0)
-    return float((dt * np.abs(du[free]) / m[free]).max(initial=0.0))
+    out = np.zeros(n)
+    out[free] = du[free] / m[free]
+    return out

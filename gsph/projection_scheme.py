@@ -21,12 +21,10 @@ values; nodal quadrature, the points are the particles):
    component into a wall within dx of it (:func:`gsph.free_surface.off_planes`);
 4. ``x^(n+1) = x^n + dt (u^(n+1) + u_s)`` (``u_s`` the shift).  The
    particle volumes ``M/rho`` stay as they start (incompressible); the
-   density by continuity (70) with ``u^(n+1)`` is integrated beside them
-   as the scheme's volume error (the summary's ``volume_drift``, the
-   relative change of ``sum M/rho_c``, and ``density_deviation_max``,
-   the largest ``|rho_c/rho - 1|`` off the free surface, where the
-   collocated divergence (70) of the surface particles' truncated
-   supports means little).
+   volume change the remaining weak divergence makes,
+   ``sum_steps dt (D~u)_i / m_i`` per particle off the free surface, is
+   the scheme's volume error (the summary's ``volume_drift_mean`` and
+   ``volume_drift_max``).
 
 The time step (:func:`stable_dt`): ``C h / max|u|``, ``C_nu rho h^2/mu``
 and ``C_f sqrt(h / max|a*|)`` (``-gsph_cfl``, ``-gsph_cfl_viscous``,
@@ -66,15 +64,15 @@ class ProjectionScheme:
         self.run, self.guard = run, guard
         o = run.opts
         self.penalty, self.threshold = o["pressure_penalty"], o["pressure_surface"]
+        self.correction_max = o["pressure_correction_max"]
         self.corrected = o["pressure_test"] == "corrected"
         self.solver = PressureSolver(run.layout.solver_comm, rtol=o["pressure_rtol"],
                                      symmetric=not self.corrected)
         self.evaluations = 0
         self.values = None             # p at the particles, for the output
         self.log: list[tuple] = []     # (t, dt, iterations, residual, divergence, surface)
-        self.volume0 = None
         # kept by id (keep/carried): the pressure (the next guess), the
-        # accelerations, the continuity density (70) and the surface rows
+        # accelerations, the accumulated relative volume change
 
     def step(self, ts) -> None:
         self.guard(self._step)(ts)
@@ -85,8 +83,6 @@ class ProjectionScheme:
         Y = ts.getSolution()
         x, v, rho = (np.array(a) for a in r.unpack(Y.getArray()))
         lay, ids = r.layout, r.table.ids
-        if self.volume0 is None:
-            self.volume0 = lay.allreduce(float((r.table.mass / rho).sum()))
         nodes = lay.extend(x, v, rho, r.table, r.n_fluid_global)
         nodes = dataclasses.replace(nodes, kappa=np.zeros_like(nodes.kappa))
         ev = r.evaluator.evaluate(nodes, t)           # a*: no Tait pressure
@@ -96,7 +92,8 @@ class ProjectionScheme:
         u_star = lay.with_ghosts(v + dt * ev.acceleration)
         with timed("gsph.pressure.boundary"):
             bnd = free_surface.boundary(r.evaluator.approx, r.case, r.cfg, nodes.x, vol, sf,
-                                        r.case.dx, self.threshold)
+                                        r.case.dx, self.threshold,
+                                        self.correction_max if self.corrected else np.inf)
         a = self.carried("acc", ids, np.zeros_like(v))
         p_s = surface_pressure(r.table.rho0_p, a, r.evaluator.gravity, bnd.normal[:nr],
                                r.case.dx)
@@ -112,9 +109,8 @@ class ProjectionScheme:
                           ranks=ranks)
         u = free_surface.off_planes(res.velocity, x, r.case, r.case.dx)
         self.values = _values(sf, lay.with_ghosts(res.pressure))[:nr]
-        rho_c = self.carried("rho_c", ids, rho)
-        rho_c = rho_c - dt * rho_c * _divergence(sf, lay.with_ghosts(u))[:nr]
-        self.keep(ids, p=res.pressure, acc=(u - v) / dt, rho_c=rho_c, surface=surface)
+        dv = self.carried("dvol", ids, np.zeros(nr)) + dt * res.volume_rate
+        self.keep(ids, p=res.pressure, acc=(u - v) / dt, dvol=dv)
         shift = ev.move_velocity - v          # -gsph_move nodal: the shift alone
         y = Y.getArray()
         d = r.dim
@@ -162,12 +158,9 @@ class ProjectionScheme:
     def summary(self) -> dict:
         """The solver's and the volume's figures for ``summary.json``."""
         r = self.run
-        _, _, rho = r.unpack(r.Y)
-        ids = r.table.ids
-        rc = self.carried("rho_c", ids, np.array(rho))
-        volume = r.layout.allreduce(float((r.table.mass / rc).sum()))
-        inner = ~(self.carried("surface", ids, np.zeros(len(rho))) > 0.5)
-        rho_rel = (rc / np.asarray(rho))[inner]
+        lay, ids = r.layout, r.table.ids
+        dv = self.carried("dvol", ids, np.zeros(len(ids)))
+        n = lay.allreduce(float(len(dv)))
         its = [e[2] for e in self.log]
         return {
             "pressure_ksp_iterations_mean": float(np.mean(its)) if its else 0.0,
@@ -175,9 +168,9 @@ class ProjectionScheme:
             "pressure_ksp_residual_max": float(max((e[3] for e in self.log), default=0.0)),
             "divergence_error_max": float(max((e[4] for e in self.log), default=0.0)),
             "divergence_error_mean": float(np.mean([e[4] for e in self.log])) if its else 0.0,
-            "volume_drift": (volume - self.volume0) / self.volume0 if self.volume0 else 0.0,
-            "density_deviation_max": float(r.layout.allreduce(
-                float(np.abs(rho_rel - 1.0).max(initial=0.0)), "max")),
+            "volume_drift_mean": lay.allreduce(float(dv.sum())) / n if n else 0.0,
+            "volume_drift_max": float(lay.allreduce(float(np.abs(dv).max(initial=0.0)),
+                                                    "max")),
             "pressure_penalty": self.penalty,
         }
 
@@ -207,13 +200,3 @@ def _values(sf, p) -> np.ndarray:
     """``p(x_k) = sum_j N_j(x_k) p_j`` at the points of ``sf``."""
     rows = point_rows(sf)
     return np.bincount(rows, weights=sf.N * p[sf.indices], minlength=sf.n_points)
-
-
-def _divergence(sf, u) -> np.ndarray:
-    """``div u (x_k) = sum_j u_j . grad N_j(x_k)`` (the collocated form of (70))."""
-    g = np.zeros(sf.n_points)
-    rows = point_rows(sf)
-    g += np.bincount(rows, weights=sf.dNx * u[sf.indices, 0], minlength=sf.n_points)
-    g += np.bincount(rows, weights=sf.dNy * u[sf.indices, 1], minlength=sf.n_points)
-    return g
-

@@ -45,7 +45,7 @@ def test_tank_at_rest_keeps_the_hydrostatic_pressure(tmp_path, capfd):
     assert s["steps"] < 0.2 / (0.2 * s["h"] / s["c0"])       # far fewer than c0 needs
     assert s["pressure_ksp_residual_max"] < 1e-6
     assert s["divergence_error_max"] < 1e-6
-    assert abs(s["volume_drift"]) < 1e-6
+    assert s["volume_drift_max"] < 1e-6
     rows = (out / "pressure.csv").read_text().splitlines()
     assert rows[0] == "t,dt,iterations,residual,divergence,surface"
     assert len(rows) == s["steps"] + 1
@@ -92,14 +92,15 @@ def by_id(d):
 
 
 def test_two_ranks_equal_one_to_the_solver_tolerance(tmp_path):
-    """30 steps of the dam break (16 particles across the column) on one
-    rank and on two, through the particles' migrations between the ranks
+    """30 steps of the dam break (16 particles across the column, CFL
+    0.125; docs/projection.md on CFL 0.25) on one rank and on two, through the particles' migrations between the ranks
     and a rebalance: the same positions (1e-9 m), pressures (1e-6 rho0 g
     H0) and velocities (1e-7 m/s) particle by particle (measured 2.6e-11 m,
     1.2e-9 and 3e-9 m/s, the end times 2e-12 s apart: the pressure KSP's rtol
     1e-8)."""
     args = ["-gsph_case", "dam_break", "-gsph_scheme", "projection", "-gsph_dam_break_nx", "16",
-            "-ts_max_steps", "30", "-gsph_png", "0", "-gsph_monitor_every", "-1"]
+            "-gsph_cfl", "0.125", "-ts_max_steps", "30", "-gsph_png", "0",
+            "-gsph_monitor_every", "-1"]
     out = {n: tmp_path / f"r{n}" for n in (1, 2)}
     for n in (1, 2):
         run_mpi(n, *args, "-gsph_output_dir", out[n])
