@@ -149,3 +149,28 @@ def test_failed_solve_names_the_reason():
     with pytest.raises(P.PressureSolveError, match=r"DIVERGED_MAX_IT.*-pressure_ksp_"):
         solver.solve(np.random.default_rng(0).normal(size=n), np.zeros(n))
     solver.destroy()
+
+
+def test_corrected_operator_matches_dense_assembly():
+    """The Petrov-Galerkin operator with the value penalty, K + diag(xi)
+    N^T W rho^-1 G + beta (I - N)^T diag(c) (I - N), from the one-pass
+    CSR routine against dense matrices built from the same functions."""
+    x, vol, sf = block(jitter=0.2, seed=4)
+    n = len(x)
+    rho = np.full(n, RHO0)
+    xi = np.random.default_rng(5).normal(size=(n, 2)) * 20.0
+    ptr, ind, val, sym = P.operator_csr(sf, vol / rho, n, n, xi, 0.7)
+    rows = np.repeat(np.arange(n), np.diff(ptr))
+    A, S = np.zeros((n, n)), np.zeros((n, n))
+    A[rows, ind], S[rows, ind] = val, sym
+    Gx, Gy = dense(sf, n)
+    N = np.zeros((n, n))
+    N[np.repeat(np.arange(n), np.diff(sf.indptr)), sf.indices] = sf.N
+    c = vol / rho
+    K = Gx.T @ np.diag(c) @ Gx + Gy.T @ np.diag(c) @ Gy
+    cr = c * (Gx ** 2 + Gy ** 2).sum(1)
+    R = (np.eye(n) - N).T @ np.diag(cr) @ (np.eye(n) - N)
+    C = np.diag(xi[:, 0]) @ N.T @ np.diag(c) @ Gx + np.diag(xi[:, 1]) @ N.T @ np.diag(c) @ Gy
+    scale = np.abs(K).max()
+    assert np.abs(S - (K + 0.7 * R)).max() < 1e-13 * scale
+    assert np.abs(A - (K + 0.7 * R + C)).max() < 1e-12 * scale
