@@ -55,9 +55,17 @@ class Config:
                    kappa=fluid.tait_kappa(case.rho0, case.c0, opts["gamma"]),
                    zeta_per_rho=opts["bulk_viscosity"] * case.c0 * h,
                    p_back=case.background_pressure if pb < 0 else pb,
-                   r0=opts["wall_r0"] * h, wall_A=A if A > 0 else 0.1 * case.c0 ** 2,
+                   r0=opts["wall_r0"] * h, wall_A=A if A > 0 else default_wall_strength(
+                       case, opts),
                    mass_solver=mass_solver(opts), wall_nodes=mode,
                    wall_nodes_ghosts=opts["wall_nodes_layout"] == "ghosts")
+
+
+def default_wall_strength(case: CaseSetup, opts: dict) -> float:
+    """A of (113) when not given: 0.1 c0^2; none with -gsph_scheme projection,
+    whose pressure keeps the fluid out of the walls (a stiff penalty would
+    bring back a time step of the sound speed's order)."""
+    return 0.0 if opts["scheme"] == "projection" else 0.1 * case.c0 ** 2
 
 
 def check_scales(case: CaseSetup, opts: dict) -> None:
@@ -88,6 +96,49 @@ def mass_solver(opts) -> str | None:
         return "factored" if opts["quadrature"] == "nodal" else "assembled"
     return opts["mass_solver"]
 
+
+def _wall_nodes(c, o) -> str:
+    return c.wall_nodes if o["wall_nodes"] == "case" else o["wall_nodes"]
+
+
+def _projection(o) -> bool:
+    return o["scheme"] == "projection"
+
+
+_P = "-gsph_scheme projection: "
+# what -gsph_scheme projection (gsph/projection_scheme.py) does not run
+PROJECTION_REFUSALS = [
+    (lambda c, o, r: o["scheme"] not in for_dim(c.dim).schemes,
+     lambda c, o, r: f"-gsph_scheme {o['scheme']}: case {c.name} is {c.dim}D, and "
+                     f"{c.dim}D runs have the schemes {', '.join(for_dim(c.dim).schemes)} "
+                     f"(the projection is 2D only)"),
+    (lambda c, o, r: _projection(o) and len(c.materials or [1]) > 1,
+     lambda c, o, r: f"{_P}case {c.name} has several fluids; the pressure equation "
+                     f"has one density"),
+    (lambda c, o, r: _projection(o) and bool(c.open),
+     lambda c, o, r: f"{_P}case {c.name} has inflow or outflow; the projection has no "
+                     f"inlet condition"),
+    (lambda c, o, r: _projection(o) and o["quadrature"] != "nodal",
+     lambda c, o, r: f"{_P}-gsph_quadrature {o['quadrature']}: the projection corrects "
+                     f"the particles' own velocities; valid: nodal"),
+    (lambda c, o, r: _projection(o) and o["mass"] == "consistent",
+     lambda c, o, r: f"{_P}-gsph_mass consistent: valid: lumped, physical"),
+    (lambda c, o, r: _projection(o) and _wall_nodes(c, o) != "none",
+     lambda c, o, r: f"{_P}case {c.name} uses boundary nodes ({_wall_nodes(c, o)}); the "
+                     f"projection takes the Lennard-Jones walls: add -gsph_wall_nodes none"),
+    (lambda c, o, r: _projection(o) and any(b is not None for b in c.periodic),
+     lambda c, o, r: f"{_P}case {c.name} is periodic; the pressure equation has no "
+                     f"periodic images"),
+    (lambda c, o, r: _projection(o) and c.wall_velocity is not None,
+     lambda c, o, r: f"{_P}case {c.name} has moving walls; the wall flux of the pressure "
+                     f"equation is for walls at rest"),
+    (lambda c, o, r: _projection(o) and len(c.wall_position) > 0 and not c.mirror_planes,
+     lambda c, o, r: f"{_P}case {c.name} gives no mirror planes for its walls, which the "
+                     f"free-surface detection needs next to a wall"),
+    (lambda c, o, r: _projection(o) and o["move"] == "xsph",
+     lambda c, o, r: f"{_P}-gsph_move xsph: the particles move with their projected "
+                     f"velocities; valid: nodal"),
+]
 
 # (applies(case, opts, ranks), message(case, opts, ranks)): what does not run.
 CAPABILITIES = [
@@ -123,7 +174,7 @@ CAPABILITIES = [
                      f"and {c.dim}D runs use "
                      f"{' or '.join(for_dim(c.dim).quadratures)} quadrature only; "
                      f"valid: {', '.join(for_dim(c.dim).quadratures)}"),
-]
+] + PROJECTION_REFUSALS
 
 
 def refusal(case: CaseSetup, opts: dict, ranks: int) -> str | None:

@@ -16,10 +16,11 @@ from . import shape, shape3d
 from .generated import forces2, forces3, kernels2, kernels3, nodal2, nodal3
 
 
-def _ops(dim, kernels, forces, nodal, shape_functions, quadratures):
+def _ops(dim, kernels, forces, nodal, shape_functions, quadratures, schemes):
     return SimpleNamespace(
         dim=dim,
         quadratures=quadratures,                    # the -gsph_quadrature variants
+        schemes=schemes,                            # the -gsph_scheme choices
         kernel=kernels.kernel,                      # (18), (19), Wendland C2
         kernel_values=kernels.kernel_values,
         galerkin_forces=forces.galerkin_forces,     # (67), (68), (56) at points
@@ -31,9 +32,11 @@ def _ops(dim, kernels, forces, nodal, shape_functions, quadratures):
 
 
 OPS = {2: _ops(2, kernels2, forces2, nodal2, shape.shape_functions,
-               ("nodal", "background", "attached", "stress_points", "nodal_stress")),
-       # the background cells and stress points are built in 2D only
-       3: _ops(3, kernels3, forces3, nodal3, shape3d.shape_functions3, ("nodal",))}
+               ("nodal", "background", "attached", "stress_points", "nodal_stress"),
+               ("pc", "leapfrog", "projection")),
+       # the background cells, stress points and the projection are 2D only
+       3: _ops(3, kernels3, forces3, nodal3, shape3d.shape_functions3, ("nodal",),
+               ("pc", "leapfrog"))}
 
 
 def for_dim(dim: int) -> SimpleNamespace:
