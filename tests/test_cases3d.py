@@ -30,6 +30,13 @@ def front(d):
 
 @pytest.fixture(scope="module")
 def dam3(tmp_path_factory):
+    """The 3D dam break at half resolution to its end.  A step of it runs
+    first, so that this run and the restart below use the same compiled
+    kernels: the run that compiles them differs from the runs that load
+    them at round-off (docs/known-problems.md)."""
+    warm = tmp_path_factory.mktemp("dam3_warm")
+    run_gsph("-gsph_case", "dam_break_3d", "-gsph_resolution", "0.5", "-ts_max_steps", "1",
+             "-gsph_png", "0", "-gsph_output_dir", warm, *QUIET)
     out = tmp_path_factory.mktemp("dam3")
     run_gsph("-gsph_case", "dam_break_3d", "-gsph_resolution", "0.5",
              "-gsph_output_dir", out, *QUIET)
