@@ -33,33 +33,14 @@ import numba
 import numpy as np
 from petsc4py import PETSc
 
+from .shape_functions import by_node
+
 MASS_TYPES = ("consistent", "lumped", "physical")
 MASS_SOLVERS = ("auto", "factored", "assembled")    # the converged solves
 
 
 class MassSolveError(RuntimeError):
     """The consistent-mass KSP did not converge."""
-
-
-@numba.njit(cache=True)
-def _transpose(indptr, indices, n_cols):
-    nnz = indices.shape[0]
-    tptr = np.zeros(n_cols + 1, dtype=np.int64)
-    for p in range(nnz):
-        tptr[indices[p] + 1] += 1
-    for c in range(n_cols):
-        tptr[c + 1] += tptr[c]
-    fill = tptr[:-1].copy()
-    trow = np.empty(nnz, dtype=np.int64)
-    tpos = np.empty(nnz, dtype=np.int64)
-    nq = indptr.shape[0] - 1
-    for k in range(nq):
-        for p in range(indptr[k], indptr[k + 1]):
-            c = indices[p]
-            trow[fill[c]] = k
-            tpos[fill[c]] = p
-            fill[c] += 1
-    return tptr, trow, tpos
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -110,7 +91,7 @@ def global_rows(mptr, mind, mval, columns):
 def mass_rows(indptr, indices, N, coef, n, n_rows):
     """Rows 0..n_rows-1 of ``M = N^T diag(coef) N`` (42) over ``n``
     nodes, columns unsorted."""
-    tptr, trow, tpos = _transpose(indptr, indices, n)
+    tptr, trow, tpos = by_node(indptr, indices, n)
     marker = np.full(n, -1, dtype=np.int64)
     mptr = np.zeros(n_rows + 1, dtype=np.int32)
     for i in range(n_rows):

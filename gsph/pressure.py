@@ -27,6 +27,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from .mass import global_rows, reason_name
+from .shape_functions import by_node
 
 
 class PressureSolveError(RuntimeError):
@@ -70,29 +71,6 @@ def sorted_order(ptr, cols):
     return out, order
 
 
-@numba.njit(cache=True)
-def _by_node(indptr, indices, n_cols):
-    """The pairs of a CSR (points x nodes) grouped by node: for node ``c``,
-    ``trow[tptr[c]:tptr[c+1]]`` are its points and ``tpos`` the pairs'
-    positions in the CSR."""
-    nnz = indices.shape[0]
-    tptr = np.zeros(n_cols + 1, dtype=np.int64)
-    for p in range(nnz):
-        tptr[indices[p] + 1] += 1
-    for c in range(n_cols):
-        tptr[c + 1] += tptr[c]
-    fill = tptr[:-1].copy()
-    trow = np.empty(nnz, dtype=np.int64)
-    tpos = np.empty(nnz, dtype=np.int64)
-    for k in range(indptr.shape[0] - 1):
-        for p in range(indptr[k], indptr[k + 1]):
-            c = indices[p]
-            trow[fill[c]] = k
-            tpos[fill[c]] = p
-            fill[c] += 1
-    return tptr, trow, tpos
-
-
 @numba.njit(cache=True, fastmath=True)
 def operator_rows(indptr, indices, N, dNx, dNy, Nd, coef, c_r, n, n_rows):
     """Rows 0..n_rows-1 of the parts of the pressure operator, in one pass
@@ -100,7 +78,7 @@ def operator_rows(indptr, indices, N, dNx, dNy, Nd, coef, c_r, n, n_rows):
     :func:`gsph.mass.mass_rows`): ``K = sum_k coef_k grad N_i . grad N_j``,
     ``C^x, C^y = sum_k coef_k N_i dN_j/dx, dN_j/dy`` and ``R = sum_k c_r,k
     Nd_i Nd_j`` (``Nd = N - I``)."""
-    tptr, trow, tpos = _by_node(indptr, indices, n)
+    tptr, trow, tpos = by_node(indptr, indices, n)
     marker = np.full(n, -1, dtype=np.int64)
     mptr = np.zeros(n_rows + 1, dtype=np.int32)
     for i in range(n_rows):

@@ -4,7 +4,9 @@
 CSR structure (rows: points ``q``, columns: nodes ``j``); the gradient is
 a tuple of its ``dim`` components, each an (nnz,) array, which the
 compiled kernels take as ``*sf.grads``.  :mod:`gsph.shape` (2D) and
-:mod:`gsph.shape3d` (3D) evaluate them.
+:mod:`gsph.shape3d` (3D) evaluate them; :func:`column_filter` and
+:func:`by_node` are the CSR's column operations the mass and pressure
+matrices share.
 
 Why components in arrays of their own rather than one (dim, nnz) block:
 the MLS rows write them side by side, and with the block the compiler
@@ -84,3 +86,26 @@ def column_filter(indptr, indices, n):
                 c += 1
         out[k + 1] = out[k] + c
     return out, keep
+
+
+@numba.njit(cache=True)
+def by_node(indptr, indices, n_cols):
+    """The pairs of a CSR (points x nodes) grouped by node: for node ``c``,
+    ``trow[tptr[c]:tptr[c+1]]`` are its points and ``tpos`` the pairs'
+    positions in the CSR."""
+    nnz = indices.shape[0]
+    tptr = np.zeros(n_cols + 1, dtype=np.int64)
+    for p in range(nnz):
+        tptr[indices[p] + 1] += 1
+    for c in range(n_cols):
+        tptr[c + 1] += tptr[c]
+    fill = tptr[:-1].copy()
+    trow = np.empty(nnz, dtype=np.int64)
+    tpos = np.empty(nnz, dtype=np.int64)
+    for k in range(indptr.shape[0] - 1):
+        for p in range(indptr[k], indptr[k + 1]):
+            c = indices[p]
+            trow[fill[c]] = k
+            tpos[fill[c]] = p
+            fill[c] += 1
+    return tptr, trow, tpos
