@@ -15,7 +15,7 @@ import os
 
 import numpy as np
 
-from . import restart
+from . import restart, state
 
 
 def restart_data(run) -> tuple[dict[str, np.ndarray], dict]:
@@ -25,9 +25,7 @@ def restart_data(run) -> tuple[dict[str, np.ndarray], dict]:
     g = lambda a: lay.by_id(ids, a)     # noqa: E731 - rows in global id order
     rates = run.stepper.rates()
     if rates is not None:
-        data["rates"] = np.concatenate([g(rates[:d * n].reshape(n, d)).ravel(),
-                                        g(rates[d * n:2 * d * n].reshape(n, d)).ravel(),
-                                        g(rates[2 * d * n:])])
+        data["rates"] = state.join(*(g(a) for a in state.split(rates, d, n)))
     last = run.evaluator.last
     if last is not None:
         data["acceleration"] = g(np.asarray(last.acceleration))
@@ -105,7 +103,4 @@ def restore_bookkeeping(run, r: restart.RestartData) -> None:
 def local_packed(packed: np.ndarray, n_global: int, rows: np.ndarray,
                  dim: int = 2) -> np.ndarray:
     """A global [x, v, rho] array (by id, as in a file) -> the rows ``rows``."""
-    N, p = n_global, np.asarray(packed, dtype=float)
-    return np.concatenate([p[:dim * N].reshape(N, dim)[rows].ravel(),
-                           p[dim * N:2 * dim * N].reshape(N, dim)[rows].ravel(),
-                           p[2 * dim * N:][rows]])
+    return state.rows_of(packed, dim, rows, n_global)

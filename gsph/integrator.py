@@ -28,6 +28,8 @@ import numba
 import numpy as np
 from petsc4py import PETSc
 
+from . import state
+
 
 class PredictorCorrector:
     """Context of a ``TS.Type.PYTHON`` stepping (108)-(110).
@@ -95,11 +97,7 @@ class Leapfrog:
         Y = ts.getSolution()
         y = Y.getArray()
         a = self.last_acceleration()
-        d = self.dim
-        n = len(y) // (2 * d + 1)
-        x = y[:d * n].reshape(n, d)
-        v = y[d * n:2 * d * n].reshape(n, d)
-        rho = y[2 * d * n:]
+        x, v, rho = state.split(y, self.dim)
         if self.evaluations == 0 or a is None:
             a = self.evaluate(x, v, rho, t).acceleration
             self.evaluations += 1

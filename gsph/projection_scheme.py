@@ -36,7 +36,7 @@ import dataclasses
 import math
 
 import numpy as np
-from . import free_surface
+from . import free_surface, state
 from .integrator import max_norm
 from .monitor import timed
 from .pressure import PressureSolver, point_rows
@@ -112,10 +112,9 @@ class ProjectionScheme:
         dv = self.carried("dvol", ids, np.zeros(nr)) + dt * res.volume_rate
         self.keep(ids, p=res.pressure, acc=(u - v) / dt, dvol=dv)
         shift = ev.move_velocity - v          # -gsph_move nodal: the shift alone
-        y = Y.getArray()
-        d = r.dim
-        y[d * nr:2 * d * nr] = u.ravel()
-        y[:d * nr] += dt * (u + shift).ravel()
+        y_x, y_v, _ = state.split(Y.getArray(), r.dim, nr)
+        y_v[:] = u
+        y_x += dt * (u + shift)
         self.log.append((t + dt, dt, res.iterations, res.residual, res.divergence,
                          int(lay.allreduce(float(surface.sum())))))
         ts.setTime(t + dt)

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import state
 from .evaluation import Evaluation
 from .particles import FLUID
 from .table import pack_history, unpack_history
@@ -57,10 +58,9 @@ class Relayout:
         if not r.case.inlets:
             return
         n, d = r.n_fluid, r.dim
-        y = r.Y.getArray()
-        x, v = y[:d * n].reshape(n, d), y[d * n:2 * d * n].reshape(n, d)
+        x, v, _ = state.split(r.Y.getArray(), d, n)
         rates = r.stepper.rates(writable=True)
-        rv = rates[d * n:2 * d * n].reshape(n, d) if rates is not None else None
+        rv = state.split(rates, d, n)[1] if rates is not None else None
         for inlet in r.case.inlets:
             m = inlet.in_buffer(x)
             if not m.any():
@@ -196,7 +196,7 @@ class Relayout:
         None); the old layout's Vecs are freed."""
         r = self.run
         r.Y.destroy()
-        r.Y = r.layout.state_vec(len(rho), 2 * r.dim + 1)
-        r.Y.getArray()[:] = np.concatenate([np.ravel(x), np.ravel(v), rho])
+        r.Y = r.layout.state_vec(len(rho), state.width(r.dim))
+        r.Y.getArray()[:] = state.join(x, v, rho)
         r.walls.reset_pairs()             # another particle set
         r.stepper.relayout(r.Y, packed)

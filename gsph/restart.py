@@ -197,7 +197,7 @@ def _check_history(path: str, arrays: dict, fluid_ids) -> None:
         if a.ndim == 2 and a.shape[0] == n:
             where = f"fluid particle id {int(fluid_ids[first // a.shape[1]])}"
         elif k == "rates" and n and a.size % n == 0:
-            d = (a.size // n - 1) // 2         # x and v blocks of d, rho of 1
+            d = (a.size // n - 1) // 2         # x and v blocks of d, rho of 1 (gsph.state)
             r = (first % (d * n)) // d if first < 2 * d * n else first - 2 * d * n
             where = f"fluid particle id {int(fluid_ids[r])}"
         raise _bad(path, f"restart/{k} of {where} is not finite ({a.ravel()[first]:g})")

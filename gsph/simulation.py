@@ -27,7 +27,7 @@ import weakref
 import numpy as np
 from petsc4py import PETSc
 
-from . import checkpoint, diagnostics, restart
+from . import checkpoint, diagnostics, restart, state
 from .boundary import make_boundary_nodes
 from .case import CaseSetup
 from .checks import SimulationDiverged, particles_problem, state_problem
@@ -145,21 +145,20 @@ class Simulation:
         self.stepper = Stepper(self)
         self.step_count = 0
         self.init_iterations: list[int] = []
-        # state Vec Y = [x, v, rho]
-        dn = cfg.dim * len(rows)
-        self.Y = self.layout.state_vec(len(rows), 2 * cfg.dim + 1)
-        y = self.Y.getArray()
-        y[:dn] = fpos.ravel()
-        y[2 * dn:] = fden
+        # the state Vec Y = [x, v, rho] (gsph.state)
+        self.Y = self.layout.state_vec(len(rows), state.width(cfg.dim))
+        y_x, y_v, y_rho = state.split(self.Y.getArray(), cfg.dim)
+        y_x[:] = fpos
+        y_rho[:] = fden
         if restart_from is None:
             with timed("gsph.init"):
-                y[dn:2 * dn] = self.initial_velocity_parameters(np.asarray(
-                    case.fluid_velocity, dtype=float).reshape(-1, cfg.dim)[ids]).ravel()
+                y_v[:] = self.initial_velocity_parameters(np.asarray(
+                    case.fluid_velocity, dtype=float).reshape(-1, cfg.dim)[ids])
         else:    # the state of the file, exactly
             f = restart_from.fluid
-            y[:dn] = np.asarray(f["position"], dtype=float)[rows].ravel()
-            y[dn:2 * dn] = np.asarray(f["nodal_velocity"], dtype=float)[rows].ravel()
-            y[2 * dn:] = np.asarray(f["density"], dtype=float).ravel()[rows]
+            y_x[:] = np.asarray(f["position"], dtype=float)[rows]
+            y_v[:] = np.asarray(f["nodal_velocity"], dtype=float)[rows]
+            y_rho[:] = np.asarray(f["density"], dtype=float).ravel()[rows]
         self.ledger.total_mass_initial = self.layout.allreduce(float(self.table.mass.sum()))
         _LIVE.add(self)      # destroyed at exit unless its owner does it
         if self.boundary.n:      # the boundary nodes' initial values
@@ -188,8 +187,7 @@ class Simulation:
 
     def unpack(self, Y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         a = Y.getArray(readonly=True) if isinstance(Y, PETSc.Vec) else Y
-        n, d = self.n_fluid, self.dim
-        return (a[:d * n].reshape(n, d), a[d * n:2 * d * n].reshape(n, d), a[2 * d * n:])
+        return state.split(a, self.dim, self.n_fluid)
 
     @property
     def mass(self) -> np.ndarray:
@@ -253,11 +251,10 @@ class Simulation:
         x, v, rho = self.unpack(Y)
         ev = self.evaluate(x, v, rho, t)
         with timed("gsph.integrate"):
-            out = F.getArray()
-            n, d = self.n_fluid, self.dim
-            out[:d * n] = ev.move_velocity.ravel()
-            out[d * n:2 * d * n] = ev.acceleration.ravel()
-            out[2 * d * n:] = ev.density_rate
+            dx_dt, dv_dt, drho_dt = state.split(F.getArray(), self.dim, self.n_fluid)
+            dx_dt[:] = ev.move_velocity
+            dv_dt[:] = ev.acceleration
+            drho_dt[:] = ev.density_rate
 
     # --------------------------------------------------------------- checks
     def check_state(self, t: float) -> None:

@@ -21,7 +21,7 @@ import time
 import numpy as np
 from petsc4py import PETSc
 
-from . import checkpoint, integrator
+from . import checkpoint, integrator, state
 from .probes import Probes
 from .projection_scheme import ProjectionScheme, stable_dt as projection_dt
 from .sensors import WallSensors
@@ -206,9 +206,8 @@ class Stepper:
         r = self.run
         per = r.evaluator.approx.periodic
         if per is not None:
-            n, d = r.n_fluid, r.dim
-            y = r.Y.getArray()
-            y[:d * n] = per.wrap(y[:d * n].reshape(n, d)).ravel()
+            x = state.split(r.Y.getArray(), r.dim, r.n_fluid)[0]
+            x[:] = per.wrap(x)
 
     def _inlets(self, ts, t, dt):
         self.run.relayout.constrain_inlets()

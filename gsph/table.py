@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import fluid
+from . import fluid, state
 
 
 class Materials:
@@ -80,10 +80,9 @@ def pack_history(rates: np.ndarray | None, n: int, acceleration, move_velocity,
                  ksp_guess, dim: int = 2) -> np.ndarray:
     """(n, 5 dim + 1): the predictor-corrector's rates [x, v, rho] (zeros
     without them), the last acceleration and motion velocity, the KSP guess."""
-    r = rates if rates is not None else np.zeros((2 * dim + 1) * n)
-    d = dim * n
-    return np.column_stack([r[:d].reshape(n, dim), r[d:2 * d].reshape(n, dim),
-                            r[2 * d:], acceleration, move_velocity, ksp_guess])
+    r = rates if rates is not None else np.zeros(state.width(dim) * n)
+    return np.column_stack([*state.split(r, dim, n), acceleration, move_velocity,
+                            ksp_guess])
 
 
 def unpack_history(h: np.ndarray, dim: int = 2):
@@ -91,8 +90,8 @@ def unpack_history(h: np.ndarray, dim: int = 2):
     acceleration, move velocity, KSP guess)."""
     h = h.reshape(len(h), -1)
     d = dim
-    rates = np.concatenate([h[:, 0:d].ravel(), h[:, d:2 * d].ravel(), h[:, 2 * d]])
-    a = 2 * d + 1
+    rates = state.join(h[:, 0:d], h[:, d:2 * d], h[:, 2 * d])
+    a = state.width(d)
     return (rates, np.ascontiguousarray(h[:, a:a + d]),
             np.ascontiguousarray(h[:, a + d:a + 2 * d]),
             np.ascontiguousarray(h[:, a + 2 * d:a + 3 * d]))

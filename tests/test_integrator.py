@@ -1,6 +1,8 @@
 """The TS python type running the predictor-corrector (108)-(110) with the
-a^k ~ a^(k-1/2) economy: one RHS evaluation per step, second order."""
+a^k ~ a^(k-1/2) economy: one RHS evaluation per step, second order; and
+the layout of the state it steps (gsph.state)."""
 import numpy as np
+import pytest
 from petsc4py import PETSc
 
 from gsph.integrator import create_ts
@@ -86,3 +88,31 @@ def test_leapfrog_keeps_acoustic_energy_bounded():
     assert sim.stepper.ctx.evaluations == 401
     assert abs(e1 - e0) < 0.03 * e0
     sim.destroy()
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_state_layout_is_x_then_v_then_rho(dim):
+    """gsph.state: a real PETSc Vec of n particles holds x (n*dim), v
+    (n*dim), rho (n) in that order; split gives writable views of it, join
+    and rows_of invert and select."""
+    from gsph import state
+    n = 5
+    x = np.arange(n * dim, dtype=float).reshape(n, dim)
+    v = -x - 1.0
+    rho = 1000.0 + np.arange(n)
+    Y = PETSc.Vec().createSeq(state.width(dim) * n, comm=PETSc.COMM_SELF)
+    try:
+        Y.getArray()[:] = state.join(x, v, rho)
+        a = Y.getArray()
+        np.testing.assert_array_equal(a[:n * dim], x.ravel())
+        np.testing.assert_array_equal(a[n * dim:2 * n * dim], v.ravel())
+        np.testing.assert_array_equal(a[2 * n * dim:], rho)
+        xs, vs, rs = state.split(a, dim)
+        assert state.count(a, dim) == n and xs.shape == vs.shape == (n, dim)
+        vs[:] = 0.0                      # views: the Vec itself changes
+        assert not Y.getArray()[n * dim:2 * n * dim].any()
+        rows = np.array([3, 1])
+        np.testing.assert_array_equal(state.rows_of(a, dim, rows),
+                                      state.join(x[rows], np.zeros((2, dim)), rho[rows]))
+    finally:
+        Y.destroy()
