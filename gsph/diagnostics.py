@@ -49,10 +49,10 @@ def summary(run) -> dict:
     ran = steps - (run.restarted.step if run.restarted is not None else 0)
     n_all = run.n_fluid_global + run.n_wall + run.n_fixed
     its = run.consistent.iterations if run.consistent else []
-    lumped = (float(ev.last.lumped_mass.sum()) + ev.lumped_boundary
+    lumped = (float(ev.last.lumped_mass.sum()) + ev.stats.lumped_boundary
               if ev.last is not None else 0.0)
     mass_final, lumped, n_fb, n_guard = lay.allreduce(np.array(
-        [float(run.table.mass.sum()), lumped, ev.fallback_fraction * run.n_fluid,
+        [float(run.table.mass.sum()), lumped, ev.stats.fallback_fraction * run.n_fluid,
          ev.guarded_fraction * run.n_fluid]))
     o, cfg, wall = run.opts, run.cfg, run.stepper.wall_seconds
     s = {
@@ -70,7 +70,7 @@ def summary(run) -> dict:
         "wall_seconds": wall,
         "steps_this_run": ran,
         "particle_steps_per_second": n_all * ran / wall if wall else 0.0,
-        "rhs_evaluations": ev.n_evaluations,
+        "rhs_evaluations": ev.stats.n_evaluations,
         "mass": o["mass"], "mass_solver": cfg.mass_solver,
         "quadrature": o["quadrature"], "shape": o["shape"], "weight": o["weight"],
         "kernel": o["kernel"], "move": o["move"],
@@ -128,7 +128,7 @@ def _conservation(run) -> dict:
     pscale = max(lay.allreduce(float((t.mass * np.sqrt((vhat ** 2).sum(1))).sum())),
                  1e-300)
     escale = max(abs(c0["energy"]), 1e-300)
-    lumped = (lay.allreduce(float(ev.last.lumped_mass.sum()) + ev.lumped_boundary)
+    lumped = (lay.allreduce(float(ev.last.lumped_mass.sum()) + ev.stats.lumped_boundary)
               if ev.last is not None else m)
     return {"momentum_initial": c0["momentum"], "momentum_final": c1["momentum"],
             "momentum_drift": _length(np.subtract(c1["momentum"], c0["momentum"])) / pscale,

@@ -16,8 +16,13 @@ order of method.md sections 1-8:
 6. the stabilising terms of :mod:`gsph.regularisation` (density diffusion,
    particle shifting), if any.
 
-Steps 1-2 and the rates of 5 run in one compiled pass with nodal quadrature
-(:mod:`gsph.generated.nodal2`, ``-gsph_fused``).  Only the owned rows leave.
+Each step is a stage of :data:`STAGES` (``prepare`` the state, then
+``interior`` 1, 2 and 5, ``walls`` and ``boundary_nodes`` 3, ``mass`` 4,
+``stabilisers`` 6), a method that reads and fills one :class:`Record`; a new
+term goes into the stage of its step.  Steps 1-2 and the rates of 5 run in
+one compiled pass with nodal quadrature (:mod:`gsph.generated.nodal2`,
+``-gsph_fused``).  Only the owned rows leave; the observers (the run's
+:class:`Statistics`) see each finished record.
 """
 from __future__ import annotations
 
@@ -50,6 +55,54 @@ class Evaluation:
     wall_velocity: np.ndarray | None = None
 
 
+#: the stages of :meth:`Evaluator.evaluate`, in the order of the module doc:
+#: each a method ``_<name>`` of the evaluator that reads and fills the record
+STAGES = ("prepare", "interior", "walls", "boundary_nodes", "mass", "stabilisers")
+
+
+@dataclass
+class Record:
+    """What the stages of one evaluation hand on: the state they start from
+    (``nodes``, ``t``) and the terms and rates as they are computed (this
+    rank's rows first, then its ghosts', until the owned rows are kept)."""
+    nodes: object
+    t: float
+    x: np.ndarray | None = None          # positions in the periodic box
+    vn: np.ndarray | None = None         # velocity parameters, boundary nodes' too
+    slope: np.ndarray | None = None      # the stabilisers' hydrostatic slopes
+    sfp: ShapeFunctions | None = None    # the particles' shape functions
+    q: object = None                     # the quadrature points
+    f: np.ndarray | None = None          # nodal forces (67)-(68), walls, boundary
+    lumped: np.ndarray | None = None     # row sums (56)
+    pq: np.ndarray | None = None         # the quadrature points' pressure (64)
+    vhat: np.ndarray | None = None       # (75)
+    vmove: np.ndarray | None = None      # what dx/dt uses
+    drho: np.ndarray | None = None       # (70) and the stabilisers' terms
+    G: np.ndarray | None = None          # the density gradient (delta-SPH, shift)
+    L: np.ndarray | None = None          # the velocity gradient (shift)
+    contacts: int = 0                    # wall contacts (111)-(113)
+    wall_velocity: np.ndarray | None = None
+    lumped_boundary: float = 0.0         # the boundary nodes' share of (56)
+    acc: np.ndarray | None = None        # (35)/(42) or (56)/(58)
+    terms: Terms | None = None           # the stabilisers' (the drift reuses them)
+
+
+class Statistics:
+    """An observer of the evaluations: how many, and the last one's MLS
+    fallback fraction and boundary share of the row sums (summary.json)."""
+
+    def __init__(self):
+        self.n_evaluations = 0
+        self.fallback_fraction = 0.0
+        self.lumped_boundary = 0.0
+
+    def seen(self, s: Record) -> None:
+        nr = s.nodes.n_own
+        self.n_evaluations += 1
+        self.fallback_fraction = float(s.sfp.fallback[:nr].mean()) if nr else 0.0
+        self.lumped_boundary = s.lumped_boundary
+
+
 class Evaluator:
     """The terms of one evaluation (module doc) for one run's parts."""
 
@@ -64,11 +117,10 @@ class Evaluator:
                                              allreduce or (lambda v, op: v))
         self.table = table          # the owned rows' KSP guess lives there
         self.last: Evaluation | None = None
-        self.n_evaluations = 0
-        self.fallback_fraction = 0.0
+        self.stats = Statistics()
+        self.observers = [self.stats]   # each sees every finished evaluation
         self.guarded_fraction = 0.0     # rows whose row-sum mass was bounded
         self.lumped_ratio_min = np.inf  # min M_L / m over the run (this rank)
-        self.lumped_boundary = 0.0
         self.shape_state = None     # (x, rho) the last shape functions belong to
         self.keep_shape_state = False   # set when the drift reuses them (leapfrog)
 
@@ -93,60 +145,100 @@ class Evaluator:
                                     gradients=gradients)
 
     def evaluate(self, nodes, t: float) -> Evaluation:
-        cfg, b = self.cfg, self.boundary
+        """The stages of :data:`STAGES` in turn at the state ``nodes`` and
+        time ``t``; the observers see the finished record."""
         if self.opts.get("fault_rank", -1) >= 0:
             _planted_fault(self.opts["fault_rank"])
         check_finite(nodes.x, nodes.v, nodes.rho)      # else the searches fail obscurely
-        n, nr = nodes.n, nodes.n_own
+        s = Record(nodes, t)
+        for name in STAGES:
+            getattr(self, "_" + name)(s)
+        self.last = Evaluation(s.sfp, s.vhat, s.vmove, s.acc, s.drho, s.f, s.lumped, s.pq,
+                               s.contacts, s.terms, s.wall_velocity)
+        for observer in self.observers:
+            observer.seen(s)
+        return self.last
+
+    def _prepare(self, s: "Record") -> None:
+        """The state as the terms take it: positions in the periodic box,
+        the boundary nodes' values from it, their velocity parameters beside
+        the particles', the hydrostatic slopes of the stabilisers."""
+        nodes, b = s.nodes, self.boundary
         self._release_last()
-        self.walls.at(t)
+        self.walls.at(s.t)
         self.shape_state = ((np.array(nodes.x), np.array(nodes.rho))
                             if nodes.columns is None and self.keep_shape_state else None)
-        x, v, rho = self.approx.wrap(nodes.x), nodes.v, nodes.rho
-        b.update_mirror(self.approx, x, nodes.mass / rho, rho, nodes.rho0, nodes.kappa, v)
-        vn = b.with_fixed(v, b.v)         # with the boundary nodes' parameters
-        g = self.gravity
-        reg = self.regularisation
-        slope = reg.slopes(nodes)
-        if self.fused():                  # 1, 2 and the rates of 5 in one pass
-            sfp, f, lumped, pq, vhat, drho, G, L = self.approx.nodal_pass(
-                x, nodes.mass / rho, b, vn, rho, self.materials(nodes, n), g,
-                gradients=self.opts["scheme"] in ("leapfrog", "projection"), slope=slope,
-                grad_v=reg.shift > 0)
-            q = self.quadrature.points(self.qctx, x, rho, nodes.mass, sfp)
-            _, vmove, _ = self.motion(sfp, x, v, rho, nodes, vn, rates=(vhat, drho))
-        else:
-            sfp = self.particle_shape(x, nodes)                                # 1
-            q = self.quadrature.points(self.qctx, x, rho, nodes.mass, sfp)
-            with timed("gsph.forces"):                                         # 2
-                r0q, kq, muq = self.materials(nodes, q.shape.n_points)
-                f, lumped, pq = self.ops.galerkin_forces_materials(
-                    q.shape.indptr, q.shape.indices, q.shape.N, *q.shape.grads,
-                    q.weights, q.density, vn, r0q, kq, cfg.gamma, muq, *g,
-                    n + b.n, cfg.zeta_per_rho, cfg.p_back)
-            vhat, vmove, drho = self.motion(sfp, x, v, rho, nodes, vn)         # 5
-            G, L = reg.gradients(sfp, x, nodes, vn, slope)
-        contacts = self.walls.add_forces(x, vmove, nodes.mass, nr, sfp, f)     # 3
-        wall_velocity = vmove[:nr]
+        s.x = self.approx.wrap(nodes.x)
+        b.update_mirror(self.approx, s.x, nodes.mass / nodes.rho, nodes.rho, nodes.rho0,
+                        nodes.kappa, nodes.v)
+        s.vn = b.with_fixed(nodes.v, b.v)
+        s.slope = self.regularisation.slopes(nodes)
+
+    def _interior(self, s: "Record") -> None:
+        """1, 2 and 5: the shape functions and the quadrature (1)/(14)/(15),
+        (41)-(54); the stress (60)-(64), the forces (67)-(68) and the row
+        sums (56); the interpolated velocity (75), the motion velocity and
+        the density rate (70); the stabilisers' field gradients.  With
+        nodal quadrature in one compiled pass."""
+        cfg, b, nodes, reg, g = self.cfg, self.boundary, s.nodes, self.regularisation, self.gravity
+        x, v, rho, n = s.x, nodes.v, nodes.rho, nodes.n
+        if self.fused():
+            (s.sfp, s.f, s.lumped, s.pq, s.vhat, s.drho, s.G,
+             s.L) = self.approx.nodal_pass(
+                x, nodes.mass / rho, b, s.vn, rho, self.materials(nodes, n), g,
+                gradients=self.opts["scheme"] in ("leapfrog", "projection"),
+                slope=s.slope, grad_v=reg.shift > 0)
+            s.q = self.quadrature.points(self.qctx, x, rho, nodes.mass, s.sfp)
+            _, s.vmove, _ = self.motion(s.sfp, x, v, rho, nodes, s.vn,
+                                        rates=(s.vhat, s.drho))
+            return
+        s.sfp = self.particle_shape(x, nodes)
+        q = s.q = self.quadrature.points(self.qctx, x, rho, nodes.mass, s.sfp)
+        with timed("gsph.forces"):
+            r0q, kq, muq = self.materials(nodes, q.shape.n_points)
+            s.f, s.lumped, s.pq = self.ops.galerkin_forces_materials(
+                q.shape.indptr, q.shape.indices, q.shape.N, *q.shape.grads,
+                q.weights, q.density, s.vn, r0q, kq, cfg.gamma, muq, *g,
+                n + b.n, cfg.zeta_per_rho, cfg.p_back)
+        s.vhat, s.vmove, s.drho = self.motion(s.sfp, x, v, rho, nodes, s.vn)
+        s.G, s.L = reg.gradients(s.sfp, x, nodes, s.vn, s.slope)
+
+    def _walls(self, s: "Record") -> None:
+        """3: the wall particles' forces (111)-(113), spread by (94)."""
+        nr = s.nodes.n_own
+        s.contacts = self.walls.add_forces(s.x, s.vmove, s.nodes.mass, nr, s.sfp, s.f)
+        s.wall_velocity = s.vmove[:nr]
+
+    def _boundary_nodes(self, s: "Record") -> None:
+        """3: with boundary nodes, the quadrature of the extended domain (the
+        wall traction of (44)); their rows are not unknowns (their
+        acceleration is 0), and their share of the row sums (56) completes
+        (57).  The forces and row sums keep the owned rows from here."""
+        nodes, b = s.nodes, self.boundary
+        n, nr = nodes.n, nodes.n_own
         if b.n:
             with timed("gsph.forces"):
-                b.mirror_forces(self.approx, x, rho, vn, nodes, cfg, g, f)
-        # the boundary nodes' rows are not unknowns (their acceleration is 0);
-        # their share of the row sums (56) completes (57)
-        self.lumped_boundary = (float(lumped[n:].sum()) if nodes.columns is None else
-                                _boundary_share(q, nr, n))
-        f, lumped = f[:nr], lumped[:nr]
-        acc = self.solve_mass(q, f, lumped, nodes)                             # 4
-        if nr < n:          # the ghosts' rates were only means to the owned rows
-            vhat, vmove, drho = vhat[:nr], vmove[:nr], drho[:nr]
-        self.table.acc = acc              # the next solve's guess
-        terms = reg.terms(sfp, x, nodes, b, slope, G, L)                       # 6
-        vmove, drho, acc = _added(reg.rates(terms, vhat), vmove, drho, acc)
-        self.n_evaluations += 1
-        self.fallback_fraction = float(sfp.fallback[:nr].mean()) if nr else 0.0
-        self.last = Evaluation(sfp, vhat, vmove, acc, drho, f, lumped, pq, contacts,
-                               terms, wall_velocity)
-        return self.last
+                b.mirror_forces(self.approx, s.x, nodes.rho, s.vn, nodes, self.cfg,
+                                self.gravity, s.f)
+        s.lumped_boundary = (float(s.lumped[n:].sum()) if nodes.columns is None else
+                             _boundary_share(s.q, nr, n))
+        s.f, s.lumped = s.f[:nr], s.lumped[:nr]
+
+    def _mass(self, s: "Record") -> None:
+        """4: ``M a = F``, consistent (35)/(42) or lumped (56)/(58); the rates
+        keep the owned rows from here (the ghosts' were means to them)."""
+        nr = s.nodes.n_own
+        s.acc = self.solve_mass(s.q, s.f, s.lumped, s.nodes)
+        if nr < s.nodes.n:
+            s.vhat, s.vmove, s.drho = s.vhat[:nr], s.vmove[:nr], s.drho[:nr]
+        self.table.acc = s.acc            # the next solve's guess
+
+    def _stabilisers(self, s: "Record") -> None:
+        """6: the density diffusion and the particle shift
+        (:mod:`gsph.regularisation`) added to the rates."""
+        reg = self.regularisation
+        s.terms = reg.terms(s.sfp, s.x, s.nodes, self.boundary, s.slope, s.G, s.L)
+        s.vmove, s.drho, s.acc = _added(reg.rates(s.terms, s.vhat), s.vmove, s.drho, s.acc)
 
     def _release_last(self) -> None:
         """The previous shape functions served the leapfrog's drift; let them

@@ -267,7 +267,7 @@ def test_tank_rows_at_the_walls_start_in_equilibrium(nodes):
         walls = ((x[:, 1] < x[:, 1].min() + 1.5 * dx) | (x[:, 0] < x[:, 0].min() + 1.5 * dx)
                  | (x[:, 0] > x[:, 0].max() - 1.5 * dx))
         assert (sim.boundary.n > 0) == (nodes != "none")
-        assert sim.evaluator.fallback_fraction == 0.0       # linear MLS everywhere
+        assert sim.evaluator.stats.fallback_fraction == 0.0       # linear MLS everywhere
         if nodes == "none":
             assert a[walls & ~surface].max() > 10.0
         else:

@@ -1,10 +1,12 @@
 """The code's shape as the developers' guide asks it: no import cycles, no
 private name used across modules, no branch on the dimension outside the
-table of operations, modules of at most ~400 lines."""
+table of operations, modules of at most ~400 lines, and an evaluation as
+its stages with observers."""
 import ast
 import os
 import re
 
+import numpy as np
 import pytest
 
 GSPH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "gsph")
@@ -73,3 +75,32 @@ def test_the_dimension_is_asked_in_the_table_of_operations_alone():
 def test_every_module_is_at_most_400_lines():
     long = {m: len(lines) for m, (_, lines) in _modules().items() if len(lines) > 400}
     assert long == {}
+
+
+def test_an_observer_sees_each_evaluation_as_its_stages_left_it():
+    """Evaluator.evaluate runs the stages of STAGES in turn over one record;
+    an observer appended to the evaluator sees each finished record, whose
+    rates are those the evaluation returns."""
+    from conftest import make_sim
+    from gsph.evaluation import STAGES
+
+    assert STAGES == ("prepare", "interior", "walls", "boundary_nodes", "mass",
+                      "stabilisers")
+    seen = []
+
+    class Keep:
+        def seen(self, record):
+            seen.append(record)
+
+    sim = make_sim("dam_break", gsph_dam_break_nx="8")
+    try:
+        sim.evaluator.observers.append(Keep())
+        x, v, rho = (np.array(a) for a in sim.unpack(sim.Y))
+        ev = sim.evaluate(x, v, rho)
+        assert len(seen) == 1 and sim.evaluator.stats.n_evaluations >= 1
+        r = seen[0]
+        assert r.acc is ev.acceleration and r.vmove is ev.move_velocity
+        assert r.drho is ev.density_rate and r.terms is ev.terms
+        assert r.acc.shape == (sim.n_fluid, 2) and np.isfinite(r.acc).all()
+    finally:
+        sim.destroy()
