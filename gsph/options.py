@@ -342,7 +342,7 @@ def get(name: str, options: PETSc.Options | None = None) -> Any:
         if given and opt.nonnegative and value < 0:
             raise OptionError(f"-{name} {value!r}: must be >= 0")
         if given and not _in_range(opt, value):
-            raise OptionError(f"-{name} {value!r}: must be in {_range_text(opt)}"
+            raise OptionError(f"-{name} {value!r}: must be in {range_text(opt)}"
                               + (f" ({opt.why})" if opt.why else ""))
     return value
 
@@ -352,7 +352,7 @@ def _in_range(opt: Option, value: float) -> bool:
             and (opt.high is None or value <= opt.high))
 
 
-def _range_text(opt: Option) -> str:
+def range_text(opt: Option) -> str:
     """``[low, high]``; ``(0, high]`` for a positive option without a low."""
     lo = (f"[{opt.low:g}" if opt.low is not None else "(0" if opt.positive
           else "[0" if opt.nonnegative else "(-inf")
@@ -439,7 +439,7 @@ def print_help(file=None) -> None:
                 if o.files:
                     line += f"|FILE{o.files}"
             if o.low is not None or o.high is not None:
-                line += " range: " + _range_text(o)
+                line += " range: " + range_text(o)
             print(line, file=f)
             print(f"        {o.help}", file=f)
     print("\n  solvers: -mass_ksp_* / -mass_pc_* (consistent mass solve), "

@@ -100,3 +100,10 @@ def test_the_two_commands():
     assert re.search(r"^run:", make, flags=re.M) and re.search(r"^test:", make, flags=re.M)
     ci = [line.strip() for line in read(os.path.join(ROOT, ".ci", "run")).splitlines()]
     assert "make test" in ci
+
+
+def test_the_option_reference_is_the_options_table():
+    """docs/options.md is what ``python -m solvers.options_reference``
+    writes from the declared options (regenerate it after adding one)."""
+    from solvers.options_reference import reference
+    assert read(os.path.join(ROOT, "docs", "options.md")) == reference()

@@ -55,7 +55,7 @@ def test_a_value_outside_the_declared_range_is_refused(opt, capfd, tmp_path):
             continue            # the sign's own message (tests/test_errors.py)
         v = opt.type(v)
         line = refused(("-" + opt.name, repr(v)), capfd, tmp_path)
-        assert f"-{opt.name} {v!r}: must be in {options._range_text(opt)}" in line, line
+        assert f"-{opt.name} {v!r}: must be in {options.range_text(opt)}" in line, line
     assert not options._in_range(opt, outside[0])
 
 
