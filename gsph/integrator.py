@@ -82,6 +82,9 @@ class Leapfrog:
     Stoermer-Verlet scheme, neutrally stable for oscillations with
     omega dt < 2, where (108)-(110) with the economy amplifies them."""
 
+    #: the drift takes the shape functions of the evaluation before it
+    reuses_shape_functions = True
+
     def __init__(self, evaluate, drift, last_acceleration, dim: int = 2):
         # evaluate(x, v, rho, t) -> the evaluation (its .acceleration);
         # drift(x, v, rho) -> (dx/dt, drho/dt) with the last shape functions;

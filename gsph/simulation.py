@@ -145,20 +145,32 @@ class Simulation:
         self.stepper = Stepper(self)
         self.step_count = 0
         self.init_iterations: list[int] = []
-        # the state Vec Y = [x, v, rho] (gsph.state)
-        self.Y = self.layout.state_vec(len(rows), state.width(cfg.dim))
+        self._initial_state(case, init, restart_from)
+        # a quadrature with its own moving points builds them here and is
+        # told of every step (see gsph/quadrature.py, "hooks")
+        if hasattr(self.quadrature, "setup"):
+            self.quadrature.setup(self.view)
+        if restart_from is not None:
+            checkpoint.restore_bookkeeping(self, restart_from)
+
+    def _initial_state(self, case, init, restart_from) -> None:
+        """The state Vec Y = [x, v, rho] (gsph.state) at the start: the
+        case's positions and densities with the velocity parameters of (99),
+        or a restart file's state exactly; the boundary nodes' values from it."""
+        cfg = self.cfg
+        self.Y = self.layout.state_vec(len(init.rows), state.width(cfg.dim))
         y_x, y_v, y_rho = state.split(self.Y.getArray(), cfg.dim)
-        y_x[:] = fpos
-        y_rho[:] = fden
+        y_x[:] = init.position
+        y_rho[:] = init.density
         if restart_from is None:
             with timed("gsph.init"):
                 y_v[:] = self.initial_velocity_parameters(np.asarray(
-                    case.fluid_velocity, dtype=float).reshape(-1, cfg.dim)[ids])
+                    case.fluid_velocity, dtype=float).reshape(-1, cfg.dim)[init.ids])
         else:    # the state of the file, exactly
             f = restart_from.fluid
-            y_x[:] = np.asarray(f["position"], dtype=float)[rows]
-            y_v[:] = np.asarray(f["nodal_velocity"], dtype=float)[rows]
-            y_rho[:] = np.asarray(f["density"], dtype=float).ravel()[rows]
+            y_x[:] = np.asarray(f["position"], dtype=float)[init.rows]
+            y_v[:] = np.asarray(f["nodal_velocity"], dtype=float)[init.rows]
+            y_rho[:] = np.asarray(f["density"], dtype=float).ravel()[init.rows]
         self.ledger.total_mass_initial = self.layout.allreduce(float(self.table.mass.sum()))
         _LIVE.add(self)      # destroyed at exit unless its owner does it
         if self.boundary.n:      # the boundary nodes' initial values
@@ -168,12 +180,6 @@ class Simulation:
                                         self.evaluator.approx.wrap(nodes.x),
                                         nodes.mass / nodes.rho, nodes.rho, nodes.rho0,
                                         nodes.kappa)
-        # a quadrature with its own moving points builds them here and is
-        # told of every step (see gsph/quadrature.py, "hooks")
-        if hasattr(self.quadrature, "setup"):
-            self.quadrature.setup(self.view)
-        if restart_from is not None:
-            checkpoint.restore_bookkeeping(self, restart_from)
 
     # --------------------------------------------------------------- state
     @property

@@ -80,9 +80,11 @@ class Stepper:
             self._guarded(self._before_step), self._guarded(self._after_step),
             scheme=r.opts["scheme"], leapfrog=leapfrog, t0=t0, step0=step0,
             context=context)
-        # the leapfrog's drift takes the last evaluation's shape functions
+        # a context whose drift takes the last evaluation's shape functions
+        # says so (the leapfrog); the frames may then reuse them too
         r.evaluator.keep_shape_state = (self.ts.getType() == PETSc.TS.Type.PYTHON
-                                        and isinstance(self.ctx, integrator.Leapfrog))
+                                        and getattr(self.ctx, "reuses_shape_functions",
+                                                    False))
 
     def setup(self, r) -> None:
         """The TS after the first evaluation; on restart (``r``, the file)
