@@ -2,8 +2,8 @@
 
 Every kernel of the method is written once, as a template that
 :mod:`gsph.codegen` writes out for 2D and for 3D (``gsph/generated``); the
-MLS rows and neighbour searches of each dimension are in :mod:`gsph.shape`
-and :mod:`gsph.shape3d`.  A run takes the operations of its dimension from
+MLS rows of each dimension are :mod:`gsph.shape` and :mod:`gsph.shape3d`.
+A run takes the operations of its dimension from
 :data:`OPS` once (``for_dim(cfg.dim)``); the modules that use them pass
 gradients as ``*sf.grads`` and gravity as ``*g`` and never ask for the
 dimension themselves.
