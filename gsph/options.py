@@ -296,6 +296,10 @@ declare("gsph_mpi_imbalance", float, 1.1, "under mpiexec: recompute the slab "
         why="the largest count is at least the mean")
 
 
+#: the solver's own options, as declared above (cases and tools add theirs)
+SOLVER_OPTIONS = tuple(_TABLE)
+
+
 def _parse_bool(raw: str) -> bool:
     low = raw.strip().lower()
     if low in ("", "1", "true", "yes", "on"):

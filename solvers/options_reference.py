@@ -47,12 +47,21 @@ def reference() -> str:
     from gsph import options
     for name in cases.CASES:               # each case declares its options
         cases.load(name)
-    builtin = {f"case {name}" for name in cases.CASES}
+    # the solver's options as gsph.options declares them, then the built-in
+    # cases' in their list's order (not the order this process loaded them
+    # in); a case file's or a tool's own options are left out
+    table = options.table()
     groups: dict[str, list] = {}
-    for o in options.table().values():
-        if o.group.startswith("case ") and o.group not in builtin:
-            continue                        # a case file's own, loaded in this process
-        groups.setdefault(o.group, []).append(o)
+    for name in options.SOLVER_OPTIONS:
+        groups.setdefault(table[name].group, []).append(table[name])
+    builtin = {f"case {name}" for name in cases.CASES}
+    case_groups: dict[str, list] = {}
+    for o in table.values():
+        if o.group in builtin:
+            case_groups.setdefault(o.group, []).append(o)
+    for name in cases.CASES:
+        if f"case {name}" in case_groups:
+            groups[f"case {name}"] = case_groups[f"case {name}"]
     out = [HEAD]
     for g, opts in groups.items():
         out.append(f"\n## {g}\n\n| option | type | default | valid | what |\n|---|---|---|---|---|")

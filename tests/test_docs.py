@@ -107,3 +107,11 @@ def test_the_option_reference_is_the_options_table():
     writes from the declared options (regenerate it after adding one)."""
     from solvers.options_reference import reference
     assert read(os.path.join(ROOT, "docs", "options.md")) == reference()
+
+
+def test_the_option_reference_does_not_depend_on_the_cases_load_order():
+    import cases
+    from solvers.options_reference import reference
+    for name in reversed(cases.CASES):
+        cases.load(name)
+    assert read(os.path.join(ROOT, "docs", "options.md")) == reference()
