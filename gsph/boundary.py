@@ -39,6 +39,7 @@ import numpy as np
 from . import fluid, mirror
 from .interpolation import interpolate
 from .ops import for_dim
+from .shape_functions import csr_rows
 
 
 class NoBoundaryNodes:
@@ -353,7 +354,7 @@ class BoundaryNodes(NoBoundaryNodes):
         the nodes' pressures at the mirror point, ``R (grad p_ext - rho0
         (I - R) g)``."""
         dg = self.no_slip_gravity(groups, sf, wg, rg, r0, rho, nodes, g)
-        rows = np.repeat(np.arange(len(wg)), np.diff(sf.indptr))
+        rows = csr_rows(sf.indptr)
         share = sf.N * (wg * rg)[rows]
         for c in range(len(g)):
             f[:, c] += np.bincount(sf.indices, share * dg[rows, c], minlength=f.shape[0])

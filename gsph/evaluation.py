@@ -35,7 +35,7 @@ from .monitor import timed
 from .neighbors import neighbor_lists
 from .ops import for_dim
 from .regularisation import Regularisation, Terms
-from .shape_functions import ShapeFunctions
+from .shape_functions import ShapeFunctions, csr_rows
 
 
 @dataclass
@@ -366,7 +366,7 @@ def _boundary_share(q, nr: int, n: int) -> float:
     sf = q.shape
     ip = sf.indptr
     keep = sf.indices[:ip[nr]] >= n
-    rows = np.repeat(np.arange(nr), np.diff(ip[:nr + 1]))
+    rows = csr_rows(ip[:nr + 1])
     per_point = np.bincount(rows[keep], weights=sf.N[:ip[nr]][keep], minlength=nr)
     return float((per_point * (q.density * q.weights)[:nr]).sum())
 

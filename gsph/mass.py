@@ -33,7 +33,7 @@ import numba
 import numpy as np
 from petsc4py import PETSc
 
-from .shape_functions import by_node
+from .shape_functions import pair_pattern
 
 MASS_TYPES = ("consistent", "lumped", "physical")
 MASS_SOLVERS = ("auto", "factored", "assembled")    # the converged solves
@@ -91,19 +91,7 @@ def global_rows(mptr, mind, mval, columns):
 def mass_rows(indptr, indices, N, coef, n, n_rows):
     """Rows 0..n_rows-1 of ``M = N^T diag(coef) N`` (42) over ``n``
     nodes, columns unsorted."""
-    tptr, trow, tpos = by_node(indptr, indices, n)
-    marker = np.full(n, -1, dtype=np.int64)
-    mptr = np.zeros(n_rows + 1, dtype=np.int32)
-    for i in range(n_rows):
-        cnt = 0
-        for t in range(tptr[i], tptr[i + 1]):
-            k = trow[t]
-            for p in range(indptr[k], indptr[k + 1]):
-                j = indices[p]
-                if marker[j] != i:
-                    marker[j] = i
-                    cnt += 1
-        mptr[i + 1] = mptr[i] + cnt
+    mptr, tptr, trow, tpos = pair_pattern(indptr, indices, n, n_rows)
     mind = np.empty(mptr[n_rows], dtype=np.int32)
     mval = np.zeros(mptr[n_rows])
     slot = np.full(n, -1, dtype=np.int64)

@@ -27,7 +27,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from .mass import global_rows, reason_name
-from .shape_functions import by_node
+from .shape_functions import by_node, csr_rows, pair_pattern
 
 
 class PressureSolveError(RuntimeError):
@@ -39,8 +39,7 @@ def point_rows(sf) -> np.ndarray:
     on ``sf`` for its other callers."""
     rows = getattr(sf, "_point_rows", None)
     if rows is None or len(rows) != len(sf.indices):
-        rows = np.repeat(np.arange(sf.n_points), np.diff(sf.indptr))
-        sf._point_rows = rows
+        rows = sf._point_rows = csr_rows(sf.indptr)
     return rows
 
 
@@ -49,25 +48,12 @@ def sorted_order(ptr, cols):
     """Sorted columns and the order of the entries that sorts each row of
     a square CSR whose pattern is symmetric: two transpositions, O(nnz)."""
     n = ptr.shape[0] - 1
-    nnz = cols.shape[0]
-    fill = ptr[:-1].astype(np.int64)
-    tcol = np.empty(nnz, dtype=np.int32)
-    tsrc = np.empty(nnz, dtype=np.int64)
-    for i in range(n):
-        for p in range(ptr[i], ptr[i + 1]):
-            q = fill[cols[p]]
-            tcol[q] = i
-            tsrc[q] = p
-            fill[cols[p]] += 1
-    fill = ptr[:-1].astype(np.int64)
-    out = np.empty(nnz, dtype=np.int32)
-    order = np.empty(nnz, dtype=np.int64)
-    for j in range(n):
-        for q in range(ptr[j], ptr[j + 1]):
-            r = fill[tcol[q]]
-            out[r] = j
-            order[r] = tsrc[q]
-            fill[tcol[q]] += 1
+    # each column's rows, with the entries they come from; then the same
+    # again, which lists each row's columns in order
+    tptr, tcol, tsrc = by_node(ptr, cols, n)
+    _, out, tq = by_node(tptr, tcol, n)
+    order = tsrc[tq]
+    out = out.astype(np.int32)
     return out, order
 
 
@@ -78,18 +64,7 @@ def operator_rows(indptr, indices, N, dNx, dNy, Nd, coef, c_r, n, n_rows):
     :func:`gsph.mass.mass_rows`): ``K = sum_k coef_k grad N_i . grad N_j``,
     ``C^x, C^y = sum_k coef_k N_i dN_j/dx, dN_j/dy`` and ``R = sum_k c_r,k
     Nd_i Nd_j`` (``Nd = N - I``)."""
-    tptr, trow, tpos = by_node(indptr, indices, n)
-    marker = np.full(n, -1, dtype=np.int64)
-    mptr = np.zeros(n_rows + 1, dtype=np.int32)
-    for i in range(n_rows):
-        cnt = 0
-        for t in range(tptr[i], tptr[i + 1]):
-            k = trow[t]
-            for p in range(indptr[k], indptr[k + 1]):
-                if marker[indices[p]] != i:
-                    marker[indices[p]] = i
-                    cnt += 1
-        mptr[i + 1] = mptr[i] + cnt
+    mptr, tptr, trow, tpos = pair_pattern(indptr, indices, n, n_rows)
     nnz = mptr[n_rows]
     mind = np.empty(nnz, dtype=np.int32)
     K = np.zeros(nnz)
@@ -154,11 +129,6 @@ def value_weights(sf, coef):
     Nd = sf.N - (sf.indices == rows)
     g2 = np.bincount(rows, weights=sf.dNx ** 2 + sf.dNy ** 2, minlength=sf.n_points)
     return Nd, np.asarray(coef, dtype=float) * g2
-
-
-def csr_rows(ptr) -> np.ndarray:
-    """The row of each entry of a CSR."""
-    return np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
 
 
 def dirichlet_scale(ptr, ind, val, n_rows: int, rows=None) -> float:

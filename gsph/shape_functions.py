@@ -5,8 +5,8 @@ CSR structure (rows: points ``q``, columns: nodes ``j``); the gradient is
 a tuple of its ``dim`` components, each an (nnz,) array, which the
 compiled kernels take as ``*sf.grads``.  :mod:`gsph.shape` (2D) and
 :mod:`gsph.shape3d` (3D) evaluate them; :func:`column_filter` and
-:func:`by_node` are the CSR's column operations the mass and pressure
-matrices share.
+:func:`by_node`, :func:`pair_pattern` and :func:`csr_rows` are the CSR
+operations the mass and pressure matrices and the wall loads share.
 
 Why components in arrays of their own rather than one (dim, nnz) block:
 the MLS rows write them side by side, and with the block the compiler
@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+
+from .binning import cell_order
 
 
 @dataclass
@@ -88,24 +90,40 @@ def column_filter(indptr, indices, n):
     return out, keep
 
 
+def csr_rows(ptr) -> np.ndarray:
+    """The row of each entry of a CSR."""
+    return np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
+
+
 @numba.njit(cache=True)
 def by_node(indptr, indices, n_cols):
     """The pairs of a CSR (points x nodes) grouped by node: for node ``c``,
     ``trow[tptr[c]:tptr[c+1]]`` are its points and ``tpos`` the pairs'
-    positions in the CSR."""
-    nnz = indices.shape[0]
-    tptr = np.zeros(n_cols + 1, dtype=np.int64)
-    for p in range(nnz):
-        tptr[indices[p] + 1] += 1
-    for c in range(n_cols):
-        tptr[c + 1] += tptr[c]
-    fill = tptr[:-1].copy()
-    trow = np.empty(nnz, dtype=np.int64)
-    tpos = np.empty(nnz, dtype=np.int64)
+    positions in the CSR (a stable counting sort of the columns)."""
+    tptr, tpos = cell_order(indices, n_cols)
+    row = np.empty(indices.shape[0], dtype=np.int64)
     for k in range(indptr.shape[0] - 1):
         for p in range(indptr[k], indptr[k + 1]):
-            c = indices[p]
-            trow[fill[c]] = k
-            tpos[fill[c]] = p
-            fill[c] += 1
-    return tptr, trow, tpos
+            row[p] = k
+    return tptr, row[tpos], tpos
+
+
+@numba.njit(cache=True)
+def pair_pattern(indptr, indices, n, n_rows):
+    """The rows ``0..n_rows-1`` of ``N^T D N``'s pattern over ``n`` nodes
+    (node i against every node sharing a point with it): the row starts,
+    and :func:`by_node`'s grouping the matrices are filled from."""
+    tptr, trow, tpos = by_node(indptr, indices, n)
+    marker = np.full(n, -1, dtype=np.int64)
+    mptr = np.zeros(n_rows + 1, dtype=np.int32)
+    for i in range(n_rows):
+        cnt = 0
+        for t in range(tptr[i], tptr[i + 1]):
+            k = trow[t]
+            for p in range(indptr[k], indptr[k + 1]):
+                j = indices[p]
+                if marker[j] != i:
+                    marker[j] = i
+                    cnt += 1
+        mptr[i + 1] = mptr[i] + cnt
+    return mptr, tptr, trow, tpos

@@ -35,6 +35,7 @@ import numpy as np
 from . import fluid, mirror
 from .lennard_jones import wall_forces
 from .neighbors import neighbor_lists
+from .shape_functions import csr_rows
 
 AXES = "xyz"
 
@@ -188,7 +189,7 @@ def point_shares(sf, vn, p, mu, zeta_per_rho, rho, w, g, extra_g=None):
     dim = vn.shape[1]
     dN = np.stack(sf.grads, axis=1)
     nq = len(sf.indptr) - 1
-    rows = np.repeat(np.arange(nq), np.diff(sf.indptr))
+    rows = csr_rows(sf.indptr)
     L = np.zeros((nq, dim, dim))
     for a in range(dim):
         for b in range(dim):
