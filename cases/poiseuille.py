@@ -79,6 +79,57 @@ def exact_u(y, t, d, F, nu, terms: int = 200):
     return u
 
 
+class Profile:
+    """``profile.csv`` and the summary of a channel of width ``d``: at each
+    output the L2 error of the x velocity over the particles against
+    :func:`exact_u`, relative to the steady ``umax``, and the largest and
+    the exact centre-line speeds; ``across`` (3D: the z column) adds the
+    largest |velocity| along it, ``w_max`` (0 for the exact flow).  The
+    rows travel with a restart."""
+
+    def __init__(self, d, F, nu, umax, length, across=None):
+        self.d, self.F, self.nu, self.umax, self.length = d, F, nu, umax, length
+        self.across = across
+        self.columns = ["t", "l2_error", "u_max", "u_max_exact"] + (
+            ["w_max"] if across is not None else [])
+        self.rows: list[tuple] = []
+
+    def record(self, sim):
+        fl = sim.fields["kind"] == 0
+        xf = sim.fields["position"][fl]
+        u = sim.fields["velocity"][fl]
+        t = sim.time
+        ue = exact_u(xf[:, 1], t, self.d, self.F, self.nu)
+        centre = float(exact_u(np.array([0.5 * self.d]), t, self.d, self.F, self.nu)[0])
+        l2 = float(np.sqrt(((u[:, 0] - ue) ** 2).mean()) / self.umax)
+        row = (t, l2, float(u[:, 0].max()), centre)
+        if self.across is not None:
+            row += (float(np.abs(u[:, self.across]).max()),)
+        if self.rows and abs(self.rows[-1][0] - t) < 1e-15:
+            self.rows[-1] = row
+        else:
+            self.rows.append(row)
+        write_csv(os.path.join(sim.output_dir, "profile.csv"), self.columns, self.rows)
+
+    def summary(self, sim):
+        last = self.rows[-1] if self.rows else (0.0,) * len(self.columns)
+        out = {"error": last[1],
+               "error_measure": "L2 error of u over the particles / steady u_max",
+               "u_max": last[2], "u_max_exact": last[3]}
+        if self.across is not None:
+            out["w_max"] = last[4]
+        out.update(u_max_steady=self.umax, width=self.d, length=self.length)
+        return out
+
+    def get_state(self):
+        return {"profile": np.array(self.rows, dtype=float).reshape(-1, len(self.columns))}
+
+    def load_state(self, st):
+        if "profile" in st:
+            self.rows[:] = [tuple(r) for r in
+                            np.asarray(st["profile"]).reshape(-1, len(self.columns))]
+
+
 def setup(opts: dict) -> CaseSetup:
     d = options.get(P + "width")
     ny = int(round(options.get(P + "ny") * opts["resolution"]))
@@ -126,37 +177,7 @@ def setup(opts: dict) -> CaseSetup:
     low = fixed[:, 1] < 0
     mirror[low, 1] = -fixed[low, 1]
     mirror[~low, 1] = 2 * d - fixed[~low, 1]
-    rows_out: list[tuple[float, float, float, float]] = []
-
-    def record(sim):
-        fl = sim.fields["kind"] == 0
-        xf = sim.fields["position"][fl]
-        u = sim.fields["velocity"][fl, 0]
-        t = sim.time
-        ue = exact_u(xf[:, 1], t, d, F, nu)
-        centre = float(exact_u(np.array([0.5 * d]), t, d, F, nu)[0])
-        l2 = float(np.sqrt(((u - ue) ** 2).mean()) / umax)
-        row = (t, l2, float(u.max()), centre)
-        if rows_out and abs(rows_out[-1][0] - t) < 1e-15:
-            rows_out[-1] = row
-        else:
-            rows_out.append(row)
-        write_csv(os.path.join(sim.output_dir, "profile.csv"),
-                  ["t", "l2_error", "u_max", "u_max_exact"], rows_out)
-
-    def summary(sim):
-        last = rows_out[-1] if rows_out else (0.0, 0.0, 0.0, 0.0)
-        return {"error": last[1],
-                "error_measure": "L2 error of u over the particles / steady u_max",
-                "u_max": last[2], "u_max_exact": last[3],
-                "u_max_steady": umax, "width": d, "length": Lx}
-
-    def get_state():
-        return {"profile": np.array(rows_out, dtype=float).reshape(-1, 4)}
-
-    def load_state(st):
-        if "profile" in st:
-            rows_out[:] = [tuple(r) for r in np.asarray(st["profile"]).reshape(-1, 4)]
+    profile = Profile(d, F, nu, umax, Lx)
 
     return CaseSetup(name="poiseuille", dx=dx, rho0=rho0, c0=c0, mu=mu,
                      gravity=(F, 0.0), end_time=options.get(P + "end_time"),
@@ -169,7 +190,7 @@ def setup(opts: dict) -> CaseSetup:
                      wall_nodes="noslip",
                      mirror_planes=[((0.0, 0.0), (0.0, 1.0), None),
                                     ((0.0, d), (0.0, -1.0), None)],
-                     height_scale=d, on_output=record, summary=summary,
+                     height_scale=d, on_output=profile.record, summary=profile.summary,
                      periodic=((0.0, Lx), None),
                      domain=(-Lx, 2 * Lx, -d, 2 * d),
-                     state=get_state, load_state=load_state)
+                     state=profile.get_state, load_state=profile.load_state)

@@ -2,7 +2,8 @@
 plates ``y = 0`` and ``y = d``, periodic in x and in z, driven from t = 0 by
 a body force ``F`` along x.  The flow is the 2D case's
 (:mod:`cases.poiseuille`, Morris, Fox & Zhu 1997), so its exact answer is
-the same series, :func:`cases.poiseuille.exact_u`; the third direction is a
+the same series, :func:`cases.poiseuille.exact_u` (and the same
+:class:`cases.poiseuille.Profile`); the third direction is a
 periodic one the solution does not depend on.
 
 Defaults: those of the 2D case (d = 1e-3 m, nu = 1e-6 m^2/s, F = 1e-4
@@ -21,14 +22,12 @@ flow).
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
-from cases.poiseuille import exact_u
+from cases.poiseuille import Profile
 from gsph import options
 from gsph.case import CaseSetup
-from gsph.output import write_csv
 from gsph.walls3d import lattice3
 
 P = "gsph_poiseuille_3d_"
@@ -120,37 +119,7 @@ def setup(opts: dict) -> CaseSetup:
     ws = dx * opts["wall_spacing_ratio"]
     bottom, nb = _plate(L, 0.0, ws, 1.0)
     top, nt = _plate(L, d, ws, -1.0)
-    rows_out: list[tuple] = []
-
-    def record(sim):
-        fl = sim.fields["kind"] == 0
-        xf = sim.fields["position"][fl]
-        u = sim.fields["velocity"][fl]
-        t = sim.time
-        ue = exact_u(xf[:, 1], t, d, F, nu)
-        centre = float(exact_u(np.array([0.5 * d]), t, d, F, nu)[0])
-        l2 = float(np.sqrt(((u[:, 0] - ue) ** 2).mean()) / umax)
-        row = (t, l2, float(u[:, 0].max()), centre, float(np.abs(u[:, 2]).max()))
-        if rows_out and abs(rows_out[-1][0] - t) < 1e-15:
-            rows_out[-1] = row
-        else:
-            rows_out.append(row)
-        write_csv(os.path.join(sim.output_dir, "profile.csv"),
-                  ["t", "l2_error", "u_max", "u_max_exact", "w_max"], rows_out)
-
-    def summary(sim):
-        last = rows_out[-1] if rows_out else (0.0,) * 5
-        return {"error": last[1],
-                "error_measure": "L2 error of u over the particles / steady u_max",
-                "u_max": last[2], "u_max_exact": last[3], "w_max": last[4],
-                "u_max_steady": umax, "width": d, "length": L}
-
-    def get_state():
-        return {"profile": np.array(rows_out, dtype=float).reshape(-1, 5)}
-
-    def load_state(st):
-        if "profile" in st:
-            rows_out[:] = [tuple(r) for r in np.asarray(st["profile"]).reshape(-1, 5)]
+    profile = Profile(d, F, nu, umax, L, across=2)
 
     return CaseSetup(name="poiseuille_3d", dx=dx, rho0=rho0, c0=c0, mu=mu,
                      gravity=(F, 0.0, 0.0), end_time=options.get(P + "end_time"),
@@ -160,7 +129,7 @@ def setup(opts: dict) -> CaseSetup:
                      wall_position=np.concatenate([bottom, top]),
                      wall_normal=np.concatenate([nb, nt]),
                      **_boundary_nodes(d, dx, n, opts["hdx"]), wall_nodes="noslip",
-                     height_scale=d, on_output=record, summary=summary,
+                     height_scale=d, on_output=profile.record, summary=profile.summary,
                      periodic=((0.0, L), None, (0.0, L)),
                      domain=(-L, 2 * L, -d, 2 * d, -L, 2 * L), dimension=DIMENSION,
-                     state=get_state, load_state=load_state)
+                     state=profile.get_state, load_state=profile.load_state)
