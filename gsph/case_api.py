@@ -74,15 +74,21 @@ def particle_count(opts: dict, *, spacing, fluid, walls=(), obstacles=(),
 def _check_memory(opts: dict, geo, dx: float) -> None:
     """Refuse fluid regions whose particles would not fit in memory, before
     any is made (the likely cause: coordinates or spacing in another unit)."""
-    from solvers import limits          # the driver's estimate, one figure for both
     n = geometry.fill_count(geo, dx)
-    need, avail = limits.memory_estimate(n, opts), limits.mem_available()
+    _refuse_oversize(f"the fluid regions ({geo.region.area:.4g} m^2) at dx = {dx:.4g} m "
+                     f"give", n, opts, 2)
+
+
+def _refuse_oversize(what: str, n: int, opts: dict, dim: int) -> None:
+    """A GeometryError where ``n`` particles would not fit in the memory
+    available (the driver's estimate, one figure for both)."""
+    from solvers import limits
+    need, avail = limits.memory_estimate(n, opts, dim=dim), limits.mem_available()
     if avail is not None and need > avail:
         raise geometry.GeometryError(
-            f"the fluid regions ({geo.region.area:.4g} m^2) at dx = {dx:.4g} m give about "
-            f"{n:.3g} particles, an estimated {need / 2**30:.3g} GiB, more than the "
-            f"{avail / 2**30:.3g} GiB of memory available: are the coordinates in metres "
-            f"and the spacing what you meant?")
+            f"{what} about {n:.3g} particles, an estimated {need / 2**30:.3g} GiB, more "
+            f"than the {avail / 2**30:.3g} GiB of memory available: are the coordinates "
+            f"in metres and the spacing what you meant?")
 
 
 def _warn(text: str | None) -> None:
@@ -219,17 +225,10 @@ def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
     height ``level`` (z, m), its walls the mesh's Lennard-Jones particles;
     the rest as :func:`tank_case`.  Ghost nodes mirror across the planes of
     box tanks only (:mod:`gsph.walls3d`): refused here."""
-    from solvers import limits
     from . import geometry3d
     mesh = geometry3d.load(tank, "tank")
     dx, n = _mesh_count(opts, mesh, spacing, level)
-    need, avail = limits.memory_estimate(n, opts, dim=3), limits.mem_available()
-    if avail is not None and need > avail:
-        raise geometry.GeometryError(
-            f"the tank below z = {level:.4g} m at dx = {dx:.4g} m holds about {n:.3g} "
-            f"particles, an estimated {need / 2**30:.3g} GiB, more than the "
-            f"{avail / 2**30:.3g} GiB of memory available: are the coordinates in metres "
-            f"and the spacing what you meant?")
+    _refuse_oversize(f"the tank below z = {level:.4g} m at dx = {dx:.4g} m holds", n, opts, 3)
     _warn(geometry3d.large_domain_warning(mesh))
     mode = _wall_mode(opts, wall_nodes)
     if mode != "none":
