@@ -20,12 +20,10 @@ import time
 
 import numpy as np
 
+from gsph.generated.nodal2 import nodal_pass
 from gsph.kernels import KERNELS
 from gsph.neighbors import neighbor_lists
-from gsph.neighbors3d import neighbor_lists3
-from gsph.generated.nodal2 import nodal_pass
 from gsph.shape import shape_functions
-from gsph.shape3d import shape_functions3
 
 DX = 0.01
 H = 1.3 * DX
@@ -57,7 +55,7 @@ def main():
     v2 = np.full(len(x2), DX ** 2)
     v3 = np.full(len(x3), DX ** 3)
     ip2, ind2 = neighbor_lists(x2, x2, 2 * H)
-    ip3, ind3 = neighbor_lists3(x3, x3, 2 * H)
+    ip3, ind3 = neighbor_lists(x3, x3, 2 * H)
     n = len(x2)
     rho = np.full(n, 1000.0)
     rows = [
@@ -71,12 +69,12 @@ def main():
          lambda: nodal_pass(x2, v2, ip2, ind2, H, CUBIC, "mls", "rkpm", 1e6,
                             np.zeros((n, 2)), rho, rho, np.full(n, 1e5), 7.0,
                             np.full(n, 1e-3), (0.0, -9.81))),
-        ("3D neighbor_lists3", len(ind3), lambda: neighbor_lists3(x3, x3, 2 * H)),
-        ("3D shape_functions3", len(ind3),
-         lambda: shape_functions3(x3, x3, v3, ip3, ind3, H, CUBIC, "mls", "rkpm")),
+        ("3D neighbor_lists", len(ind3), lambda: neighbor_lists(x3, x3, 2 * H)),
+        ("3D shape_functions", len(ind3),
+         lambda: shape_functions(x3, x3, v3, ip3, ind3, H, CUBIC, "mls", "rkpm")),
         ("3D   values alone", len(ind3),
-         lambda: shape_functions3(x3, x3, v3, ip3, ind3, H, CUBIC, "mls", "rkpm",
-                                  gradients=False)),
+         lambda: shape_functions(x3, x3, v3, ip3, ind3, H, CUBIC, "mls", "rkpm",
+                                 gradients=False)),
     ]
     print(f"2D: {len(x2)} particles, 3D: {len(x3)} particles")
     print(f"{'call':22s} {'pairs':>9s} {'ms':>9s} {'ns/pair':>8s}")

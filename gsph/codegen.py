@@ -19,7 +19,9 @@ The template language is Python with two additions:
   loop variables of the enclosing directives and the helpers below.
 - a directive ``#: for c`` (every component), ``#: for a, b`` (every pair),
   ``#: for a <= b`` (the pairs of a symmetric tensor, row by row) or
-  ``#: for a < b`` (those off the diagonal), or
+  ``#: for a < b`` (those off the diagonal), ``#: for NAME in EXPR``
+  (any name over a Python range in ``D``, e.g. the ``D + 1`` entries of
+  the linear basis), or
   ``#: if EXPR``, at the end of a line applies to that line; alone on a
   line it opens a block that ``#: end`` closes.  Inside a loop ``x`` is
   ``X[c]`` (and ``xa``, ``xb`` for ``a``, ``b``; ``xd`` for a loop over ``d``).
@@ -46,6 +48,9 @@ _DIRECTIVE = re.compile(r"^(?P<code>.*?)\s*#:\s*(?P<what>.+?)\s*$")
 def _loops(spec: str, D: int):
     """The bindings of one ``for`` directive."""
     X = "xyz"[:D]
+    m = re.match(r"^(\w+)\s+in\s+(.+)$", spec)
+    if m:                                     # any name over any range
+        return [{m.group(1): k} for k in eval(m.group(2), {"D": D})]
     spec = spec.replace(" ", "")
     if spec.isidentifier():                   # one index: c, with x = X[c]
         letter = "x" if spec == "c" else "x" + spec

@@ -19,15 +19,15 @@ the hydrostatic one, over any neighbourhood, truncated ones included.
 ``psi_ij = psi_ji`` and ``grad_i W_ij = -grad_j W_ji``, so
 ``sum_i V_i D_i = 0``.  The sums run over pairs of one fluid (never across
 an interface of two fluids, whose densities differ by their ratio) and over
-fluid particles only (no boundary nodes, no wall particles).
+fluid particles only (no boundary nodes, no wall particles).  The sums are
+compiled with the shift's, in one pass over the pairs
+(``gsph/templates/stabilisers.py.in``).
 """
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-from .generated.kernels2 import kernel
-from .generated.pointwise2 import density_gradient, hydrostatic_difference, separation
+from .ops import for_dim
 
 
 def hydrostatic_slopes(rho, rho0, kappa, gamma, hydro=True):
@@ -40,57 +40,21 @@ def hydrostatic_slopes(rho, rho0, kappa, gamma, hydro=True):
     return rho0 * rho0 / (gamma * kappa) * (rho / rho0) ** (2.0 - gamma)
 
 
-@numba.njit(cache=True, fastmath=True)
-def _gradients(indptr, indices, dNx, dNy, x, rho, rho0, slope, gx, gy, n_fluid, L0, L1):
-    n = indptr.shape[0] - 1
-    G = np.zeros((n, 2))
-    for k in range(n):
-        g0, g1 = density_gradient(indices, indptr[k], indptr[k + 1], dNx, dNy, 0, x,
-                                  rho, rho0, slope, gx, gy, k, n_fluid, L0, L1)
-        G[k, 0] = g0
-        G[k, 1] = g1
-    return G
-
-
-def density_gradients(sf, x, rho, rho0, slope, gravity, periods):
-    """``G`` of :func:`gsph.generated.pointwise2.density_gradient` at every row of the
-    particle shape functions ``sf`` (stored gradients)."""
-    return _gradients(sf.indptr, sf.indices, sf.dNx, sf.dNy, np.ascontiguousarray(x),
-                      rho, rho0, slope, float(gravity[0]), float(gravity[1]), len(rho),
-                      float(periods[0]), float(periods[1]))
-
-
-@numba.njit(cache=True, fastmath=True)
-def _diffusion(indptr, indices, x, rho, vol, rho0, slope, gx, gy, G, n_rows, n_fluid,
-               h, kid, coef, L0, L1):
-    D = np.zeros(n_rows)
-    for i in range(n_rows):
-        ri = rho[i]
-        s = 0.0
-        for p in range(indptr[i], indptr[i + 1]):
-            j = indices[p]
-            if j >= n_fluid or j == i or rho0[j] != rho0[i]:
-                continue
-            d0, d1 = separation(x, i, j, L0, L1)        # x_j - x_i
-            r2 = d0 * d0 + d1 * d1
-            if r2 <= 0.0:
-                continue
-            _, wx, wy = kernel(kid, -d0, -d1, h)       # grad_i W(x_i - x_j)
-            dr = rho[j] - ri - hydrostatic_difference(slope[i], slope[j], gx, gy, d0, d1)
-            c = 2.0 * dr / r2
-            p0 = c * d0 - (G[i, 0] + G[j, 0])
-            p1 = c * d1 - (G[i, 1] + G[j, 1])
-            s += (p0 * wx + p1 * wy) * vol[j]
-        D[i] = coef * s
-    return D
+def density_gradients(sf, x, rho, rho0, slope, gravity, periods=None):
+    """``G`` of :func:`gsph.generated.pointwise2.density_gradient` at every
+    row of the particle shape functions ``sf`` (stored gradients);
+    ``periods``: the periodic lengths (None or 0: none)."""
+    dim = len(gravity)
+    return for_dim(dim).stabilisers.density_gradients(
+        sf, x, rho, rho0, slope, gravity, periods or (0.0,) * dim)
 
 
 def density_diffusion(sf, x, rho, vol, rho0, slope, gravity, G, n_rows, h, kernel_id,
-                      delta, c0, periods):
+                      delta, c0, periods=None):
     """``D_i`` of the module doc for the first ``n_rows`` rows of the
     particle shape functions ``sf`` (its CSR gives the pairs; columns at or
     beyond ``len(rho)`` are boundary nodes and are skipped)."""
-    return _diffusion(sf.indptr, sf.indices, np.ascontiguousarray(x), rho, vol, rho0,
-                      slope, float(gravity[0]), float(gravity[1]), G, int(n_rows),
-                      len(rho), float(h), int(kernel_id), float(delta * h * c0),
-                      float(periods[0]), float(periods[1]))
+    dim = len(gravity)
+    return for_dim(dim).stabilisers.stabiliser_sums(
+        sf, x, vol, rho, rho0, slope, gravity, G, n_rows, 0, h, kernel_id,
+        delta * h * c0, 1.0, 1.0, 0.0, periods or (0.0,) * dim)[0]

@@ -4,7 +4,7 @@ the package's sources.
 Why: numba checks a cached kernel against its own file only (that file's
 modification time and size). A kernel that calls or inlines functions of
 other modules, as every pair loop here does (the kernels and per-point
-terms of ``gsph.generated``, ``gsph.shape3d.row3`` inside the 3D nodal pass), stays
+terms of ``gsph.generated``, the MLS row of ``gsph.generated.mls2`` and ``mls3`` inside the nodal pass), stays
 cached when only those modules change: after an edit or a ``git pull`` a
 run, or the tests, would use the old code without a word. With the cache
 keyed by a hash of all of gsph's sources, any change compiles the kernels

@@ -3,7 +3,7 @@
 :class:`NearestNode3` gives each point its nearest node (wall particle)
 closer than a reach, or -1, without a pair list: the nodes binned once,
 the search visiting cells nearest first, and each point's candidates kept
-while it moves less than a skin (the class docstring gives why).  A module of its own beside :mod:`gsph.neighbors3d`, whose
+while it moves less than a skin (the class docstring gives why).  A module of its own beside :mod:`gsph.generated.neighbors3`, whose
 job is the neighbour lists; the binning and the bounding box are shared
 with it.
 """
@@ -13,7 +13,7 @@ import numba
 import numpy as np
 
 from .binning import bounding_box
-from .neighbors3d import bin3
+from .generated.neighbors3 import bin_cells as bin3
 
 
 @numba.njit(cache=True)

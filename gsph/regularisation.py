@@ -15,8 +15,9 @@ from the stored shape-function gradients) and turns them into
 alone (the diffusion, the shift's direction, the density gradient); the
 velocity enters through :meth:`Regularisation.rates`, at the evaluation and
 again at the leapfrog's drift, whose velocity parameters are the kicked
-ones (the shift scales with their largest interpolated speed).  A 3D run
-takes the same terms from the kernels of :mod:`gsph.regularisation3d`.
+ones (the shift scales with their largest interpolated speed).  Both
+terms' kernel sums run in one pass over the pairs, compiled for the run's
+dimension (``gsph/templates/stabilisers.py.in``).
 """
 from __future__ import annotations
 
@@ -24,8 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import diffusion, regularisation3d as r3, shifting
+from . import diffusion, shifting
 from .monitor import timed
+from .ops import for_dim
 
 
 @dataclass
@@ -35,8 +37,7 @@ class Terms:
     drho: np.ndarray | None = None       # delta-SPH D
     direction: np.ndarray | None = None  # u_s / U (gsph.shifting)
     grad_rho: np.ndarray | None = None   # for the transport term
-    grad_v: np.ndarray | None = None     # L at the evaluation, rows (L00, L01, L10, L11)
-    #                                      (3D: the nine entries, row-major)
+    grad_v: np.ndarray | None = None     # L at the evaluation, its entries row-major
 
 
 class Regularisation:
@@ -49,13 +50,9 @@ class Regularisation:
         self.allreduce = allreduce
         self.dx = cfg.h / opts["hdx"]
         self.close = opts["shift_close"]
-        # the pair sums of the run's dimension, chosen once
-        self._terms_of_dim = {2: self._terms2, 3: self._terms3}[cfg.dim]
-        self._density_gradients, self._velocity_gradients, self._transport = {
-            2: (diffusion.density_gradients, shifting.velocity_gradients,
-                shifting.transport_acceleration),
-            3: (r3.density_gradients3, r3.velocity_gradients3,
-                r3.transport_acceleration)}[cfg.dim]
+        self.sums = for_dim(cfg.dim).stabilisers    # the pair sums of the run's dimension
+        self.w_dx, self.w_close = shifting.kernel_weights(cfg.kernel_id, self.dx, cfg.h,
+                                                          cfg.dim)
 
     @property
     def active(self) -> bool:
@@ -78,10 +75,10 @@ class Regularisation:
         gradients (None where not needed)."""
         G = L = None
         if self.active:
-            G = self._density_gradients(sfp, x, nodes.rho, nodes.rho0, slope,
-                                        self.gravity, self.periods())
+            G = self.sums.density_gradients(sfp, x, nodes.rho, nodes.rho0, slope,
+                                            self.gravity, self.periods())
         if self.shift > 0:
-            L = self._velocity_gradients(sfp, vn, nodes.n_own)
+            L = self.sums.velocity_gradients(sfp, vn, nodes.n_own)
         return G, L
 
     def terms(self, sfp, x, nodes, boundary, slope, G, L) -> Terms | None:
@@ -89,49 +86,28 @@ class Regularisation:
         if not self.active:
             return None
         with timed("gsph.regularisation"):
-            return self._terms_of_dim(Terms(), sfp, x, nodes, boundary, slope, G, L)
+            return self._terms(Terms(), sfp, x, nodes, boundary, slope, G, L)
 
-    def _terms2(self, out, sfp, x, nodes, boundary, slope, G, L) -> Terms:
-        """:meth:`terms` in 2D: the diffusion's and the shift's kernel sums
-        (:mod:`gsph.diffusion`, :mod:`gsph.shifting`)."""
-        cfg, nr, g = self.cfg, nodes.n_own, self.gravity
-        if self.delta > 0:
-            out.drho = diffusion.density_diffusion(
-                sfp, x, nodes.rho, nodes.mass / nodes.rho, nodes.rho0, slope, g, G,
-                nr, cfg.h, cfg.kernel_id, self.delta, cfg.c0, self.periods())
-        if self.shift > 0:
-            xs, vs = self.approx.with_boundary_nodes(x, nodes.mass / nodes.rho,
-                                                     boundary)
-            grad_c, grad_close, lam = shifting.concentration_gradient(
-                sfp, xs, vs, nodes.n, cfg.h, cfg.kernel_id, self.periods(), self.dx,
-                self.close)
-            near = shifting.near_surface(sfp, lam, nr, self.surface)
-            unit = shifting.shifting_velocity(grad_c[:nr], grad_close[:nr], near, 1.0,
-                                              cfg.h, self.shift)
-            out.direction = shifting.off_walls(unit, x, self.walls, cfg.cutoff)
-            # grad rho: G is of the deviation from rest (gsph.diffusion)
-            out.grad_rho = G[:nr] + slope[:nr, None] * g[None, :]
-            out.grad_v = L[:nr]
-        return out
-
-    def _terms3(self, out, sfp, x, nodes, boundary, slope, G, L) -> Terms:
-        """:meth:`terms` in 3D: both terms' kernel sums
-        in one pass over the pairs (:func:`gsph.regularisation3d.stabiliser_sums3`)."""
+    def _terms(self, out, sfp, x, nodes, boundary, slope, G, L) -> Terms:
+        """:meth:`terms`: the diffusion's and the shift's kernel sums in one
+        pass over the pairs (``stabiliser_sums`` of the run's dimension)."""
         cfg, nr, g = self.cfg, nodes.n_own, self.gravity
         # the rows' columns beyond the particles are boundary nodes
         xs, vs = self.approx.with_boundary_nodes(x, nodes.mass / nodes.rho, boundary)
         n_d = nr if self.delta > 0 else 0
         n_c = nodes.n if self.shift > 0 else 0
-        D, grad_c, grad_close, lam = r3.stabiliser_sums3(
+        D, grad_c, grad_close, lam = self.sums.stabiliser_sums(
             sfp, xs, vs, nodes.rho, nodes.rho0, slope, g, G, n_d, n_c, cfg.h,
-            cfg.kernel_id, self.delta, cfg.c0, self.dx, self.close, self.periods())
+            cfg.kernel_id, self.delta * cfg.h * cfg.c0, self.w_dx, self.w_close,
+            self.close, self.periods())
         if n_d:
             out.drho = D
         if n_c:
             near = shifting.near_surface(sfp, lam, nr, self.surface)
-            unit = r3.shifting_velocity3(grad_c[:nr], grad_close[:nr], near, 1.0, cfg.h,
-                                         self.shift)
-            out.direction = r3.off_walls3(unit, x, self.walls, cfg.cutoff)
+            unit = shifting.shifting_velocity(grad_c[:nr], grad_close[:nr], near, 1.0,
+                                              cfg.h, self.shift)
+            out.direction = shifting.off_walls(unit, x, self.walls, cfg.cutoff)
+            # grad rho: G is of the deviation from rest (gsph.diffusion)
             out.grad_rho = G[:nr] + slope[:nr, None] * g[None, :]
             out.grad_v = L[:nr]
         return out
@@ -151,5 +127,5 @@ class Regularisation:
             us = self.allreduce(speed, "max") * terms.direction
             transport = (terms.grad_rho * us).sum(1)
             drho = transport if drho is None else drho + transport
-            acc = self._transport(terms.grad_v, us)
+            acc = shifting.transport_acceleration(terms.grad_v, us)
         return us, drho, acc

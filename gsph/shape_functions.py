@@ -3,8 +3,8 @@
 :class:`ShapeFunctions` holds ``N_j(x_q)`` and ``grad N_j(x_q)`` along a
 CSR structure (rows: points ``q``, columns: nodes ``j``); the gradient is
 a tuple of its ``dim`` components, each an (nnz,) array, which the
-compiled kernels take as ``*sf.grads``.  :mod:`gsph.shape` (2D) and
-:mod:`gsph.shape3d` (3D) evaluate them; :func:`column_filter` and
+compiled kernels take as ``*sf.grads``.  :mod:`gsph.shape` evaluates
+them; :func:`column_filter` and
 :func:`by_node`, :func:`pair_pattern` and :func:`csr_rows` are the CSR
 operations the mass and pressure matrices and the wall loads share.
 
@@ -21,6 +21,13 @@ import numba
 import numpy as np
 
 from .binning import cell_order
+
+#: the shape functions: SPH (1), Shepard, linear MLS (8)-(15)
+SPH, SHEPARD, MLS = 0, 1, 2
+SHAPES = {"sph": SPH, "shepard": SHEPARD, "mls": MLS}
+#: the MLS weights: ``W_j V_j`` (MLS-RKPM, (11)) or ``W_j`` (classic MLS, (12))
+WEIGHT_RKPM, WEIGHT_MLS = 0, 1
+WEIGHTS = {"rkpm": WEIGHT_RKPM, "mls": WEIGHT_MLS}
 
 
 @dataclass

@@ -13,6 +13,7 @@ from .lennard_jones import distribute, wall_forces
 from .monitor import timed
 from .neighbors import max_abs_difference, neighbor_lists, sort_rows
 from .nearest3d import NearestNode3
+from .ops import for_dim
 
 
 class WallSet:
@@ -34,6 +35,7 @@ class WallSet:
         self.distribute = opts["wall_distribute"]
         self._cache = {}          # reach -> (x at build, indptr, indices, skin)
         self._nearest = {}        # reach -> NearestNode3 (3D walls at rest)
+        self._ops = for_dim(cfg.dim)
 
     def at(self, t: float) -> None:
         """Moving walls to their positions at time ``t``."""
@@ -61,10 +63,15 @@ class WallSet:
         return wx, np.ascontiguousarray(wn), ip, ind
 
     def nearest_within(self, x, reach: float):
-        """3D: the wall normals and, per point of ``x``, the nearest wall
-        particle closer than ``reach`` (of a tie the first; -1: none),
-        without a pair list (the shift's wall rule, gsph.regularisation3d).
-        No periodic images in 3D."""
+        """The wall normals and, per point of ``x``, the nearest wall
+        particle closer than ``reach`` (of a tie the first; -1: none): the
+        shift's wall rule (gsph.shifting).  From the pair lists of
+        :meth:`pairs_within` (periodic images included, the normals then
+        those of the images), or, for the many walls of 3D at rest, by a
+        cell search without pair lists."""
+        if not self._ops.wall_cells or self.periodic is not None:
+            wx, wn, ip, ind = self.pairs_within(x, reach)
+            return wn, self._ops.stabilisers.nearest_of_rows(ip, ind, x, wx, float(reach))
         if self.moving:     # binned afresh each time: kept candidates would be lost
             return self.normal, NearestNode3(self.x, reach).search(x)
         if reach not in self._nearest:

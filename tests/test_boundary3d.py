@@ -15,7 +15,7 @@ from gsph import fluid
 from gsph.boundary import BoundaryNodes
 from gsph.generated.forces3 import galerkin_forces_materials as galerkin_forces_materials3
 from gsph.kernels import KERNELS
-from gsph.neighbors3d import neighbor_lists3
+from gsph.neighbors import neighbor_lists as neighbor_lists3
 from gsph.generated.nodal3 import nodal_pass as nodal_pass3
 from gsph.walls import tank_boundary_nodes
 from gsph.walls3d import box_tank_boundary_nodes, box_tank_nodes_count, lattice3

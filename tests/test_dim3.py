@@ -7,8 +7,8 @@ import pytest
 from gsph.generated.kernels2 import kernel_values
 from gsph.generated.kernels3 import kernel_values as kernel_values3
 from gsph.kernels import KERNELS
-from gsph.neighbors3d import neighbor_lists3
-from gsph.shape3d import shape_functions3
+from gsph.neighbors import neighbor_lists as neighbor_lists3
+from gsph.shape import shape_functions as shape_functions3
 
 DX = 0.1
 H = 1.3 * DX
@@ -145,16 +145,18 @@ def lattice(jitter=0.0, seed=0, n=8):
     return xs, np.full(len(xs), DX ** 3)
 
 
+@pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("box", [False, True])
-def test_neighbor_lists3_equal_brute_force(box):
+def test_neighbor_lists_equal_brute_force(box, dim):
     """Random nodes, some far outside the query points' box (left out of
     the cell grid), query points inside and outside the nodes' box; each
-    node listed once per row, and the particles' own lists."""
+    node listed once per row, and the particles' own lists (the search of
+    either dimension, one template)."""
     rng = np.random.default_rng(3)
-    xs = np.concatenate([rng.uniform(0, 1, (3000, 3)), rng.uniform(4, 6, (500, 3))])
-    xq = np.concatenate([rng.uniform(-0.2, 0.8, (600, 3)), [[-3.0, -3.0, -3.0],
-                                                            [0.95, 1.05, 0.5]]])
-    cut = 0.12
+    xs = np.concatenate([rng.uniform(0, 1, (3000, dim)), rng.uniform(4, 6, (500, dim))])
+    xq = np.concatenate([rng.uniform(-0.2, 0.8, (600, dim)), [[-3.0] * dim,
+                                                              [0.95, 1.05, 0.5][:dim]]])
+    cut = 0.12 if dim == 3 else 0.05
     for q_pts in (xq, xs):
         ip, ind = neighbor_lists3(q_pts, xs, cut, box)
         assert ind.dtype == np.int32 and ip.dtype == np.int32

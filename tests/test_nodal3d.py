@@ -8,9 +8,9 @@ import pytest
 
 from gsph.lennard_jones import distribute, wall_forces
 from gsph.kernels import KERNELS
-from gsph.neighbors3d import neighbor_lists3
+from gsph.neighbors import neighbor_lists as neighbor_lists3
 from gsph.generated.nodal3 import nodal_pass as nodal_pass3
-from gsph.shape3d import shape_functions3
+from gsph.shape import shape_functions as shape_functions3
 
 DX = 0.1
 H = 1.3 * DX

@@ -11,8 +11,9 @@ import numpy as np
 from conftest import make_sim
 
 from gsph import diffusion, shifting
-from gsph.lennard_jones import distribute
+from gsph.generated import stabilisers2
 from gsph.kernels import KERNELS
+from gsph.lennard_jones import distribute
 from gsph.neighbors import neighbor_lists
 from gsph.shape import shape_functions
 
@@ -170,8 +171,9 @@ def test_shift_does_not_push_into_walls():
         x = np.array([[0.0, 0.0]])
         normal = np.array([[0.0, 1.0]])
 
-        def pairs_within(self, xq, reach):
-            return (self.x, self.normal) + neighbor_lists(xq, self.x, reach)
+        def nearest_within(self, xq, reach):
+            ip, ind = neighbor_lists(xq, self.x, reach)
+            return self.normal, stabilisers2.nearest_of_rows(ip, ind, xq, self.x, reach)
     x = np.array([[0.0, 0.05], [0.0, 0.06]])
     us = np.array([[0.3, -0.2], [0.1, 0.4]])
     out = shifting.off_walls(us, x, Walls(), 2 * H)

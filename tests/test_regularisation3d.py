@@ -1,4 +1,4 @@
-"""The 3D stabilisers of gsph.regularisation3d: the delta-SPH density
+"""The stabilisers in 3D (gsph.generated.stabilisers3): the delta-SPH density
 diffusion and the particle shift, each against an identity that holds to
 round-off or a property a wrong sign, a lost component or a 2D constant
 left in place breaks; and the 3D kernels on a 2D cloud extruded in z
@@ -7,16 +7,16 @@ import numpy as np
 import pytest
 
 from gsph import diffusion, fluid, shifting
-from gsph import regularisation3d as r3
+from gsph.generated import stabilisers3
 from gsph.generated.kernels2 import kernel
 from gsph.generated.kernels3 import kernel as kernel3
 from gsph.generated.kernels3 import kernel_values as kernel_values3
 from gsph.kernels import KERNELS
 from gsph.neighbors import neighbor_lists
 from gsph.nearest3d import NearestNode3
-from gsph.neighbors3d import neighbor_lists3
+from gsph.neighbors import neighbor_lists as neighbor_lists3
 from gsph.shape import shape_functions
-from gsph.shape3d import shape_functions3
+from gsph.shape import shape_functions as shape_functions3
 from gsph.shifting import CLOSE
 
 DX = 0.1
@@ -42,8 +42,8 @@ def diffuse(sf, x, vol, rho, slope=None):
     n = len(x)
     rho0 = np.full(n, 1000.0)
     slope = np.zeros(n) if slope is None else slope
-    G = r3.density_gradients3(sf, x, rho, rho0, slope, GRAVITY)
-    return G, r3.density_diffusion3(sf, x, rho, vol, rho0, slope, GRAVITY, G, n, H, KID,
+    G = diffusion.density_gradients(sf, x, rho, rho0, slope, GRAVITY)
+    return G, diffusion.density_diffusion(sf, x, rho, vol, rho0, slope, GRAVITY, G, n, H, KID,
                                     0.1, 20.0)
 
 
@@ -110,9 +110,10 @@ def test_diffusion_conserves_the_volume_weighted_sum_and_diffuses():
 
 
 def test_one_pass_of_both_terms_equals_each_alone():
-    """stabiliser_sums3 (what a 3D run calls with both terms on) gives the
-    D of density_diffusion3 and the grad C, anti-clustering part and
-    tr(B)/3 of concentration_gradient3, over fewer D rows than C rows (the
+    """stabiliser_sums (what a run calls with both terms on) gives the
+    D of density_diffusion and the grad C, anti-clustering part and
+    tr(B)/3 of concentration_gradient, each with the other term off, over
+    fewer D rows than C rows (the
     owned rows against all), to round-off."""
     x, vol = block(jitter=0.3, seed=6)
     vol = vol * np.random.default_rng(7).uniform(0.8, 1.2, len(x))
@@ -120,13 +121,14 @@ def test_one_pass_of_both_terms_equals_each_alone():
     n = len(x)
     rho = 1000.0 + np.random.default_rng(8).normal(0, 2.0, n)
     rho0, slope = np.full(n, 1000.0), np.full(n, 1e-4)
-    G = r3.density_gradients3(sf, x, rho, rho0, slope, GRAVITY)
+    G = diffusion.density_gradients(sf, x, rho, rho0, slope, GRAVITY)
     nd = n - 50
-    D, gc, gclose, lam = r3.stabiliser_sums3(sf, x, vol, rho, rho0, slope, GRAVITY, G, nd,
-                                             n, H, KID, 0.1, 20.0, DX, 0.2)
-    D1 = r3.density_diffusion3(sf, x, rho, vol, rho0, slope, GRAVITY, G, nd, H, KID, 0.1,
+    D, gc, gclose, lam = stabilisers3.stabiliser_sums(
+        sf, x, vol, rho, rho0, slope, GRAVITY, G, nd, n, H, KID, 0.1 * H * 20.0,
+        *shifting.kernel_weights(KID, DX, H, 3), 0.2, (0.0, 0.0, 0.0))
+    D1 = diffusion.density_diffusion(sf, x, rho, vol, rho0, slope, GRAVITY, G, nd, H, KID, 0.1,
                                20.0)
-    gc1, gclose1, lam1 = r3.concentration_gradient3(sf, x, vol, n, H, KID, DX, 0.2)
+    gc1, gclose1, lam1 = shifting.concentration_gradient(sf, x, vol, n, H, KID, None, DX, 0.2)
     assert D.shape == (nd,) and gc.shape == (n, 3)
     np.testing.assert_allclose(D, D1, rtol=0, atol=1e-12 * np.abs(D1).max())
     for a, b in ((gc, gc1), (gclose, gclose1), (lam, lam1)):
@@ -143,7 +145,7 @@ def test_concentration_gradient_surface_measure_and_shift_back():
     x, vol = block((10, 10, 10))
     idx = np.arange(len(x)).reshape(10, 10, 10)
     sf = mls(x, vol)
-    gc, gclose, lam = r3.concentration_gradient3(sf, x, vol, len(x), H, KID, DX)
+    gc, gclose, lam = shifting.concentration_gradient(sf, x, vol, len(x), H, KID, None, DX)
     inner = idx[3:7, 3:7, 3:7].ravel()
     assert np.abs(gc).max() > 1.0                       # the faces' truncation
     assert np.abs(gc[inner]).max() < 1e-12 and np.abs(gclose[inner]).max() == 0.0
@@ -153,16 +155,16 @@ def test_concentration_gradient_surface_measure_and_shift_back():
     assert gc[face, 2] < 0                  # inwards: -grad C would push the face out...
     near = shifting.near_surface(sf, lam, len(x), 0.75)
     assert near[face] and near[idx[5, 5, 8]] and not near[idx[5, 5, 5]]
-    us = r3.shifting_velocity3(gc, gclose, near, 1.0, H, 4.0)
+    us = shifting.shifting_velocity(gc, gclose, near, 1.0, H, 4.0)
     assert np.abs(us[face]).max() == 0.0    # ...so at the surface only anti-clustering acts
 
     k = idx[5, 5, 5]
     x2 = x.copy()
     x2[k, 0] += 0.4 * DX                    # towards idx[6, 5, 5]
     sf2 = mls(x2, vol)
-    gc2, gclose2, _ = r3.concentration_gradient3(sf2, x2, vol, len(x2), H, KID, DX)
+    gc2, gclose2, _ = shifting.concentration_gradient(sf2, x2, vol, len(x2), H, KID, None, DX)
     assert gclose2[k].tolist() == [0.0, 0.0, 0.0]       # 0.6 dx apart: not close
-    us = r3.shifting_velocity3(gc2, gclose2, np.zeros(len(x2), bool), 1.0, H, 4.0)
+    us = shifting.shifting_velocity(gc2, gclose2, np.zeros(len(x2), bool), 1.0, H, 4.0)
     assert us[k, 0] < 0 and np.abs(us[k, 1:]).max() < 1e-12 * abs(us[k, 0])
     assert us[idx[6, 5, 5], 0] > 0          # the neighbour moves away
     # a pair closer than CLOSE dx, along x and along z: the anti-clustering
@@ -171,7 +173,7 @@ def test_concentration_gradient_surface_measure_and_shift_back():
         x3 = x.copy()
         x3[k, axis] += 0.7 * DX
         sf3 = mls(x3, vol)
-        _, gclose3, _ = r3.concentration_gradient3(sf3, x3, vol, len(x3), H, KID, DX)
+        _, gclose3, _ = shifting.concentration_gradient(sf3, x3, vol, len(x3), H, KID, None, DX)
         assert gclose3[k, axis] > 0 and gclose3[other, axis] < 0
 
 
@@ -183,7 +185,7 @@ def test_concentration_gradient_equals_the_dense_sum():
     vol = vol * np.random.default_rng(8).uniform(0.8, 1.2, len(x))
     R = 0.2
     sf = mls(x, vol)
-    gc, gclose, lam = r3.concentration_gradient3(sf, x, vol, len(x), H, KID, DX, R)
+    gc, gclose, lam = shifting.concentration_gradient(sf, x, vol, len(x), H, KID, None, DX, R)
     i, j = np.nonzero(~np.eye(len(x), dtype=bool))
     d = x[i] - x[j]                                     # x_i - x_j
     w, *grad = kernel_values3(KID, *d.T.copy(), H)
@@ -209,7 +211,7 @@ def test_shifting_velocity_bounded_and_near_rows_take_the_close_part():
     gclose = rng.normal(0, 1, (n, 3)) * rng.choice([1e-3, 1e3], (n, 1))
     near = rng.random(n) < 0.5
     speed, h, A = 0.7, H, 4.0
-    us = r3.shifting_velocity3(gc, gclose, near, speed, h, A)
+    us = shifting.shifting_velocity(gc, gclose, near, speed, h, A)
     assert np.linalg.norm(us, axis=1).max() <= speed * (1 + 1e-12)
     g = np.where(near[:, None], gclose, gc)
     free = -A * h * speed * g
@@ -247,10 +249,10 @@ def test_off_walls_removes_the_component_into_the_nearest_wall():
                   [0.05, 0.0, 0.02],      # floor, moving away from it
                   [1.0, 1.0, 1.0]])       # beyond the reach
     us = np.array([[0.3, 0.1, -0.2], [-0.4, 0.2, -0.1], [-0.3, 0.1, 0.2], [0.1, 0.1, -0.5]])
-    out = r3.off_walls3(us, x, walls, 2 * H)
+    out = shifting.off_walls(us, x, walls, 2 * H)
     np.testing.assert_allclose(out, [[0.3, 0.1, 0.0], [0.0, 0.2, -0.1],
                                      [-0.3, 0.1, 0.2], [0.1, 0.1, -0.5]], rtol=0, atol=1e-15)
-    assert r3.off_walls3(us, x, Walls(np.zeros((0, 3)), np.zeros((0, 3))), 2 * H) is us
+    assert shifting.off_walls(us, x, Walls(np.zeros((0, 3)), np.zeros((0, 3))), 2 * H) is us
 
 
 # ------------------------------------------------ the transport of the ALE step
@@ -260,7 +262,7 @@ def test_velocity_gradients_exact_for_a_linear_field():
     A = np.random.default_rng(5).normal(0, 1, (3, 3))
     v = x @ A.T + [0.1, -0.2, 0.3]
     nr = len(x) - 17
-    L = r3.velocity_gradients3(sf, v, nr)
+    L = shifting.velocity_gradients(sf, v, nr)
     assert L.shape == (nr, 9)
     ok = sf.fallback[:nr] == 0
     assert ok.sum() > 0.9 * nr
@@ -273,7 +275,7 @@ def test_transport_acceleration_is_grad_v_times_the_shift(d):
     rng = np.random.default_rng(d)
     L = rng.normal(0, 1, (50, d * d))
     us = rng.normal(0, 1, (50, d))
-    acc = r3.transport_acceleration(L, us)
+    acc = shifting.transport_acceleration(L, us)
     np.testing.assert_allclose(acc, np.einsum("nab,nb->na", L.reshape(50, d, d), us),
                                rtol=1e-14)
     if d == 2:          # the rows (L00, L01, L10, L11) of the 2D Regularisation.rates
@@ -281,7 +283,7 @@ def test_transport_acceleration_is_grad_v_times_the_shift(d):
             [L[:, 0] * us[:, 0] + L[:, 1] * us[:, 1],
              L[:, 2] * us[:, 0] + L[:, 3] * us[:, 1]]), rtol=1e-14)
     with pytest.raises(ValueError):
-        r3.transport_acceleration(L[:, :d], us)
+        shifting.transport_acceleration(L[:, :d], us)
 
 
 # ------------------------------------------------------------- quasi-2D
@@ -325,14 +327,14 @@ def test_extruded_cloud_against_the_2d_terms():
     g2, g3 = (0.0, -9.81), (0.0, -9.81, 0.0)
     G2 = diffusion.density_gradients(sf2, xs2, rho2, np.full(len(xs2), 1000.0), s2, g2,
                                      (0.0, 0.0))
-    G3 = r3.density_gradients3(sf3, xs3, rho3, np.full(len(xs3), 1000.0), s3, g3)
+    G3 = diffusion.density_gradients(sf3, xs3, rho3, np.full(len(xs3), 1000.0), s3, g3)
     scale = np.abs(G2).max()
     np.testing.assert_allclose(G3[mid, :2], G2, rtol=0, atol=1e-13 * scale)
     assert np.abs(G3[mid, 2]).max() < 1e-13 * scale
 
     gc2, _, _ = shifting.concentration_gradient(sf2, xs2, v2, len(xs2), H, kid, (0.0, 0.0),
                                                 DX, R=0.0)
-    gc3, _, _ = r3.concentration_gradient3(sf3, xs3, v3, len(xs3), H, kid, DX, R=0.0)
+    gc3, _, _ = shifting.concentration_gradient(sf3, xs3, v3, len(xs3), H, kid, None, DX, R=0.0)
     c = DX * sum(kernel3(kid, 0.0, 0.0, z, H)[0] for z in levels) / kernel(kid, 0.0, 0.0, H)[0]
     scale = np.abs(gc2).max()
     np.testing.assert_allclose(gc3[mid, :2], c * gc2, rtol=0, atol=1e-12 * scale)
@@ -340,7 +342,7 @@ def test_extruded_cloud_against_the_2d_terms():
 
     D2 = diffusion.density_diffusion(sf2, xs2, rho2, v2, np.full(len(xs2), 1000.0), s2, g2,
                                      G2, len(xs2), H, kid, 0.1, 20.0, (0.0, 0.0))
-    D3 = r3.density_diffusion3(sf3, xs3, rho3, v3, np.full(len(xs3), 1000.0), s3, g3, G3,
+    D3 = diffusion.density_diffusion(sf3, xs3, rho3, v3, np.full(len(xs3), 1000.0), s3, g3, G3,
                                len(xs3), H, kid, 0.1, 20.0)[mid]
     scale = np.abs(D2).max()
     assert np.abs(D3 - D2).max() < 0.05 * scale

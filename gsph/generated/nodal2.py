@@ -9,7 +9,7 @@ what the shape functions, :func:`gsph.generated.forces2.galerkin_forces_material
 and :func:`gsph.generated.forces2.particle_rates` do in three passes:
 
 - the shape functions of the point (1), Shepard or (8)-(15), by the same
-  row routine the shape functions use (``gsph.shape.row``);
+  row routine the shape functions use (:func:`gsph.generated.mls2.row`);
 - the velocity gradient (31)/(62), the Tait pressure (64) and the stress
   (60)-(62), the internal (67) and body (68) forces and the row-sum mass (56);
 - the interpolated velocity (75) and the density rate (70);
@@ -30,9 +30,8 @@ import math
 import numba
 import numpy as np
 
-from ..shape import SHAPES, WEIGHTS
-from ..shape import row, row_buffers
-from ..shape_functions import ShapeFunctions
+from ..shape_functions import SHAPES, WEIGHTS, ShapeFunctions
+from .mls2 import row, row_buffers
 from .pointwise2 import (add_forces_and_mass, density_gradient, density_rate,
                          newtonian_stress, tait_pressure, velocity_terms)
 
@@ -42,7 +41,7 @@ def _nodal_pass(xs, vol, indptr, indices, h, kid, shape, weight, cond_max, grad_
                 gradients, v, rho, rho0q, kappaq, gamma, muq, gx, gy, n_nodes,
                 zeta_per_rho, p_back, grad_rho, slope, grad_v):
     nq = indptr.shape[0] - 1
-    N, dNx, dNy = row_buffers(indptr, indices.shape[0], gradients)
+    N, dNx, dNy, S = row_buffers(indptr, indices.shape[0], gradients)
     fallback = np.zeros(nq, dtype=np.int8)
     f = np.zeros((n_nodes, 2))
     lumped = np.zeros(n_nodes)
@@ -59,7 +58,7 @@ def _nodal_pass(xs, vol, indptr, indices, h, kid, shape, weight, cond_max, grad_
         if b > a:
             fallback[k] = row(xs[k, 0], xs[k, 1], xs, vol, indices, a, b, h, ih,
                               kid, shape, weight, cond_max, grad_max, N, dNx, dNy,
-                              o)
+                              o, S)
         (s0, s1, div, l00, l01, l10, l11) = velocity_terms(
             indices, a, b, N, dNx, dNy, o, v)                    # (75), (70), (31)/(62)
         if grad_rho:      # the delta-SPH term's G (gsph.diffusion)

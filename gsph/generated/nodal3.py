@@ -9,7 +9,7 @@ what the shape functions, :func:`gsph.generated.forces3.galerkin_forces_material
 and :func:`gsph.generated.forces3.particle_rates` do in three passes:
 
 - the shape functions of the point (1), Shepard or (8)-(15), by the same
-  row routine the shape functions use (``gsph.shape3d.row3``);
+  row routine the shape functions use (:func:`gsph.generated.mls3.row`);
 - the velocity gradient (31)/(62), the Tait pressure (64) and the stress
   (60)-(62), the internal (67) and body (68) forces and the row-sum mass (56);
 - the interpolated velocity (75) and the density rate (70);
@@ -30,9 +30,8 @@ import math
 import numba
 import numpy as np
 
-from ..shape import SHAPES, WEIGHTS
-from ..shape3d import row3 as row, row_buffers3 as row_buffers
-from ..shape_functions import ShapeFunctions
+from ..shape_functions import SHAPES, WEIGHTS, ShapeFunctions
+from .mls3 import row, row_buffers
 from .pointwise3 import (add_forces_and_mass, density_gradient, density_rate,
                          newtonian_stress, tait_pressure, velocity_terms)
 
