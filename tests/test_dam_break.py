@@ -39,13 +39,13 @@ def test_a_taller_column_hits_the_right_wall_probe(tmp_path, capfd):
     """A 0.15 m column (2.6 a) to 0.3 s with two probes on the right wall, a
     quarter spacing inside the outer column of particles: the lower one is
     empty until the front comes within a support (2h) of it, then records
-    the impact (measured 2026-12-15, nx 10: fluid from t = 0.2862 s, when
-    front.csv puts the front 2h from it at 0.2860 s; peak 14.4 kPa = 9.8
-    rho0 g H), the upper one (0.03 m) is reached later."""
+    the impact (measured, nx 10: fluid from t = 0.2850 s, when front.csv puts
+    the front 2h from it; peak 33 kPa = 22 rho0 g H), the upper one (0.02 m)
+    is reached later (0.2922 s)."""
     dx = A / 10
     x = 8 * A - max(0.5, 0.7 * 1.3) * dx - 0.25 * dx
     code, err = run_driver_in_process([*QUIET, "-gsph_dam_break_height", "0.15",
-                                       "-gsph_probes", f"{x},{0.91 * dx + dx};{x},0.03",
+                                       "-gsph_probes", f"{x},{0.91 * dx + dx};{x},0.02",
                                        "-gsph_output_dir", str(tmp_path)], capfd)
     assert code == 0, err
     s = json.loads((tmp_path / "summary.json").read_text())

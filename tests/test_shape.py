@@ -153,3 +153,44 @@ def test_neighbor_lists_grow_past_their_first_guess():
     near = ((xq[:, None, :] - xs[None, :, :]) ** 2).sum(2) < cut * cut
     for q in range(len(xq)):
         assert sorted(ind[ip[q]:ip[q + 1]].tolist()) == np.flatnonzero(near[q]).tolist()
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_switch_fires_where_the_isotropic_condition_number_exceeds_the_option(dim):
+    """The switch to the constant basis by the documented measure, in both
+    dimensions: the 1-norm condition number of ``S M S``,
+    ``S = diag(m00, m2, ..., m2)^(-1/2)`` with ``m2`` the mean second
+    moment, computed here with numpy on a sheet of particles thin in its
+    last coordinate (where a scaling by each diagonal entry would not see
+    the thinness); points within 1e-6 of the threshold are left out."""
+    from gsph.generated.kernels2 import kernel as k2
+    from gsph.generated.kernels3 import kernel as k3
+    rng = np.random.default_rng(11)
+    dx = 0.1
+    h = 1.3 * dx
+    n = 400 if dim == 2 else 1500
+    span = 10 * dx if dim == 2 else 6 * dx
+    x = rng.uniform(0.0, span, (n, dim))
+    # a sheet in the last coordinate, from 0.05 dx thick at x = 0 to 2 dx
+    x[:, -1] = rng.uniform(0.0, 1.0, n) * dx * (0.05 + 1.95 * x[:, 0] / span)
+    vol = np.full(n, dx ** dim)
+    cid = KERNELS["cubic"]
+    ip, ind = neighbor_lists(x, x, 2 * h)
+    cond_max = 20.0
+    sf = shape_functions(x, x, vol, ip, ind, h, cid, "mls", "rkpm", cond_max)
+    kernel = k2 if dim == 2 else k3
+    expected, keep = [], []
+    for q in range(n):
+        M = np.zeros((dim + 1, dim + 1))
+        for j in ind[ip[q]:ip[q + 1]]:
+            w = kernel(cid, *(x[q] - x[j]), h)[0] * vol[j]
+            p = np.r_[1.0, (x[j] - x[q]) / h]
+            M += w * np.outer(p, p)
+        s = np.r_[M[0, 0], np.full(dim, np.trace(M[1:, 1:]) / dim)] ** -0.5
+        A = M * np.outer(s, s)
+        c = np.linalg.norm(A, 1) * np.linalg.norm(np.linalg.inv(A), 1)
+        expected.append(c > cond_max)
+        keep.append(abs(c / cond_max - 1.0) > 1e-6)
+    expected, keep = np.array(expected), np.array(keep)
+    assert 0.1 * n < expected.sum() < 0.9 * n          # both sides are tested
+    np.testing.assert_array_equal(sf.fallback[keep] == 1, expected[keep])

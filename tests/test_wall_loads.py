@@ -187,13 +187,14 @@ def test_momentum_balance_of_the_dam_break(tmp_path):
 
 
 def test_jet_impact_runs_and_reports_its_force(tmp_path):
-    """The jet on a wall, coarse (8 particles across) to 0.08 s: the inflow
+    """The jet on a wall, coarse (8 particles across) to 0.1 s: the inflow
     enters and leaves, the wall takes about rho U^2 b over the run's last
-    half (measured: the wall clear of the outlets +1.7 %, the whole wall
-    -9.2 %; the stagnation sensor +79 % at this resolution; the default
-    resolution's figures are the long lane's)."""
+    half (measured: the wall clear of the outlets -1.8 %, the whole wall
+    -13 %; the stagnation sensor +39 % at this resolution; the default
+    resolution's figures are the long lane's).  The first particles leave
+    at about 0.08 s."""
     import json
-    run_gsph("-gsph_case", "jet_impact", "-gsph_jet_impact_nb", "8", "-ts_max_time", "0.08",
+    run_gsph("-gsph_case", "jet_impact", "-gsph_jet_impact_nb", "8", "-ts_max_time", "0.1",
              "-gsph_output_dir", tmp_path, *QUIET)
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["n_injected"] > 0 and s["n_removed"] > 0
