@@ -113,6 +113,22 @@ def test_dam_break(tmp_path):
     assert pressure_noise(tmp_path, s["a"]) < 0.12
 
 
+def test_dam_break_behind_a_gate(tmp_path):
+    """The column held by a gate lifted at sqrt(g H/2) = 0.749 m/s, the
+    slowest lift the instantaneous-release criterion admits
+    (docs/validation.md, "The front behind a gate and on a no-slip floor"):
+    the lead at the data's last times shrinks, the jet under the gate puts
+    the front ahead early, and the RMS grows (measured 2026-12-24: largest
+    |Z - Z_exp| 0.319 a, RMS 11.8 %; released at once 0.480 a, 9.91 %)."""
+    s = run_case("dam_break", tmp_path, extra=("-gsph_dam_break_gate_speed", "0.749"))
+    ends(s, 0.3)
+    assert s["wall_crossings"] == 0
+    assert abs(s["gate_lift"] - 0.749 * 0.3) < 1e-12
+    e = validate_set.read_dam_break(str(tmp_path), s)
+    assert e["front_max"] < 0.36
+    assert 0.10 < e["front_rms"] < 0.135
+
+
 def test_elliptical_drop(tmp_path):
     s = run_case("elliptical_drop", tmp_path)
     ends(s, 0.0076)
