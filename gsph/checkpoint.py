@@ -30,7 +30,7 @@ def restart_data(run) -> tuple[dict[str, np.ndarray], dict]:
     if last is not None:
         data["acceleration"] = g(np.asarray(last.acceleration))
         data["move_velocity"] = g(np.asarray(last.move_velocity))
-    data["ksp_guess"] = g(np.asarray(run.table.acc))
+    data["ksp_guess"] = g(np.asarray(run.table.ksp_guess))
     fr = run.frames.list
     data["frame_time"] = np.array([f[0] for f in fr], dtype=float)
     data["frame_name"] = np.array([f[1] for f in fr], dtype="S")
@@ -84,7 +84,7 @@ def restore_bookkeeping(run, r: restart.RestartData) -> None:
         fr.list = [(float(t), nm, int(k)) for t, nm, k in
                    zip(r.arrays["frame_time"], names, r.arrays["frame_n"])]
     if "ksp_guess" in r.arrays:
-        run.table.acc = np.array(r.arrays["ksp_guess"], dtype=float)[run.file_rows]
+        run.table.ksp_guess = np.array(r.arrays["ksp_guess"], dtype=float)[run.file_rows]
     led.n_injected = int(r.attrs.get("n_injected", 0))
     led.n_removed = int(r.attrs.get("n_removed", 0))
     led.mass_injected = float(r.attrs.get("mass_injected", 0.0))

@@ -231,7 +231,7 @@ class Evaluator:
         s.acc = self.solve_mass(s.q, s.f, s.lumped, s.nodes)
         if nr < s.nodes.n:
             s.vhat, s.vmove, s.drho = s.vhat[:nr], s.vmove[:nr], s.drho[:nr]
-        self.table.acc = s.acc            # the next solve's guess
+        self.table.ksp_guess = s.acc.copy()     # the next solve's guess, a state of its own
 
     def _stabilisers(self, s: "Record") -> None:
         """6: the density diffusion and the particle shift
@@ -263,7 +263,7 @@ class Evaluator:
                                          columns=nodes.columns, n_global=nodes.n_global,
                                          lumped=self.guarded(lumped, nodes.mass[:nr]))
             with timed("gsph.mass.solve"):
-                return self.consistent.solve(f, self.table.acc)
+                return self.consistent.solve(f, self.table.ksp_guess)
         if mtype == "lumped":
             return f / self.guarded(lumped, nodes.mass[:nr])[:, None]
         return f / nodes.mass[:nr, None]
@@ -319,12 +319,13 @@ class Evaluator:
                                              cfg.kernel_id, self.opts["xsph_eps"])
         return vhat, vmove, drho
 
-    def drift(self, nodes, fresh: bool):
+    def drift(self, last: Evaluation, nodes, fresh: bool):
         """Motion velocity and density rate for the node set's velocity
-        parameters with the shape functions of the last evaluation (at the
-        same positions; built anew if they were values only or the ghosts
-        are ``fresh``).  Returns the owned rows."""
-        sf, b = self.last.shape_particles, self.boundary
+        parameters with the shape functions and the stabilisers' terms of
+        the evaluation ``last`` (at the same positions; built anew, and kept
+        in ``last``, if they were values only or the ghosts are ``fresh``).
+        Returns the owned rows."""
+        sf, b = last.shape_particles, self.boundary
         if fresh:     # the mirror points' functions over the new node set too
             b.update_mirror(self.approx, self.approx.wrap(nodes.x), nodes.mass / nodes.rho,
                             nodes.rho, nodes.rho0, nodes.kappa, nodes.v)
@@ -332,11 +333,11 @@ class Evaluator:
         else:
             vn = b.nodal_velocity(nodes.v)
         if fresh or sf is None or sf.dNx is None:
-            sf = self.last.shape_particles = self.particle_shape(
+            sf = last.shape_particles = self.particle_shape(
                 self.approx.wrap(nodes.x), nodes)
         vhat, vmove, drho = self.motion(sf, nodes.x, nodes.v, nodes.rho, nodes, vn)
         nr = nodes.n_own
-        terms = self.last.terms
+        terms = last.terms
         if fresh and terms is not None:
             # the owned rows changed (a migration): the terms anew, at the same
             # positions and densities, with the velocity gradient of the
@@ -344,7 +345,7 @@ class Evaluator:
             reg, x = self.regularisation, self.approx.wrap(nodes.x)
             slope = reg.slopes(nodes)
             G, L = reg.gradients(sf, x, nodes, vn, slope)
-            terms = self.last.terms = reg.terms(sf, x, nodes, b, slope, G, L)
+            terms = last.terms = reg.terms(sf, x, nodes, b, slope, G, L)
         added = self.regularisation.rates(terms, vhat[:nr])
         vmove, drho, _ = _added(added, vmove[:nr], drho[:nr], None)
         return vmove, drho

@@ -85,12 +85,14 @@ class Leapfrog:
     #: the drift takes the shape functions of the evaluation before it
     reuses_shape_functions = True
 
-    def __init__(self, evaluate, drift, last_acceleration, dim: int = 2):
+    def __init__(self, evaluate, drift, last_evaluation, dim: int = 2):
         # evaluate(x, v, rho, t) -> the evaluation (its .acceleration);
-        # drift(x, v, rho) -> (dx/dt, drho/dt) with the last shape functions;
-        # last_acceleration() -> a^k, or None before the first evaluation
+        # drift(ev, x, v, rho) -> (dx/dt, drho/dt) with the shape functions
+        # (and the stabilisers' terms) of the evaluation ev;
+        # last_evaluation() -> the evaluation of a^k (after any relayout of
+        # the particles), or None before the first
         self.evaluate, self.drift = evaluate, drift
-        self.last_acceleration = last_acceleration
+        self.last_evaluation = last_evaluation
         self.dim = dim
         self.evaluations = 0
 
@@ -99,13 +101,13 @@ class Leapfrog:
         dt = ts.getTimeStep()
         Y = ts.getSolution()
         y = Y.getArray()
-        a = self.last_acceleration()
+        last = self.last_evaluation()
         x, v, rho = state.split(y, self.dim)
-        if self.evaluations == 0 or a is None:
-            a = self.evaluate(x, v, rho, t).acceleration
+        if self.evaluations == 0 or last is None or last.acceleration is None:
+            last = self.evaluate(x, v, rho, t)
             self.evaluations += 1
-        v += 0.5 * dt * a                                      # kick
-        vmove, drho = self.drift(x, v, rho)
+        v += 0.5 * dt * last.acceleration                      # kick
+        vmove, drho = self.drift(last, x, v, rho)
         x += dt * vmove                                         # drift
         rho += dt * drho
         ev = self.evaluate(x, v, rho, t + dt)
@@ -185,7 +187,7 @@ def create_ts(comm, rhs, Y: PETSc.Vec, t_end: float, dt0: float,
     """Create and configure the TS (``setFromOptions`` called once here);
     ``t0``/``step0`` continue a restarted run (``-ts_max_steps`` counts the
     steps of the whole run); ``leapfrog``: the (evaluate, drift,
-    last_acceleration) callables of :class:`Leapfrog`; ``context``: a step
+    last_evaluation) callables of :class:`Leapfrog`; ``context``: a step
     context of its own (the projection's) instead of either."""
     ts = PETSc.TS().create(comm=comm)
     ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)

@@ -70,7 +70,7 @@ class Relayout:
                 rv[m] = 0.0
             if r.evaluator.last is not None:
                 r.evaluator.last.acceleration[m] = 0.0
-            r.table.acc[m] = 0.0
+            r.table.ksp_guess[m] = 0.0
 
     def inflow_changes(self, t: float):
         """The particles due at the inlets by time ``t`` (a dict of their
@@ -113,7 +113,7 @@ class Relayout:
         rates = r.stepper.rates()
         # the history of a particle moving at U: rates [U, 0, 0], no acceleration
         hist = np.concatenate([pack_history(rates, n, ev.acceleration, ev.move_velocity,
-                                            tab.acc, d)[keep],
+                                            tab.ksp_guess, d)[keep],
                                pack_history(np.concatenate([vin.ravel(), z2.ravel(), z1]),
                                             na, z2, vin, z2, d)])
         if remove is not None:
@@ -130,7 +130,7 @@ class Relayout:
         r.n_fluid_global = n2
         tab.take(keep)
         tab.append(ids_in, m_in, f_in)
-        packed, acc, vmove, tab.acc = unpack_history(hist, d)
+        packed, acc, vmove, tab.ksp_guess = unpack_history(hist, d)
         # the swarm: the fluid rows anew, the walls and boundary nodes as they are
         p = r.particles
         fields = {k: p.get(k) for k in p.names()}
@@ -168,7 +168,7 @@ class Relayout:
         x, v, rho = (np.array(a) for a in r.unpack(r.Y))
         rates = r.stepper.rates()
         has_rates = r.layout.allreduce(int(rates is not None), "max")
-        hist = pack_history(rates, n, ev.acceleration, ev.move_velocity, tab.acc, r.dim)
+        hist = pack_history(rates, n, ev.acceleration, ev.move_velocity, tab.ksp_guess, r.dim)
         p = r.particles
         with p.fields("position", "nodal_velocity", "density", "mass", "history") as (
                 X, V, R, M, H):
@@ -184,7 +184,7 @@ class Relayout:
         tab.ids = fields["id"][order][fl].astype(np.int64)
         tab.mass = fields["mass"][order][fl].copy()
         tab.set_fluid(fields["fluid"][order][fl])
-        packed, ev.acceleration, ev.move_velocity, tab.acc = unpack_history(
+        packed, ev.acceleration, ev.move_velocity, tab.ksp_guess = unpack_history(
             fields["history"][order][fl], r.dim)
         self.new_layout(fields["position"][order][fl],
                         fields["nodal_velocity"][order][fl],

@@ -247,11 +247,11 @@ class Simulation:
             nodes = dataclasses.replace(nodes, kappa=np.zeros_like(nodes.kappa))
         return self.evaluator.evaluate(nodes, self.time if t is None else t)
 
-    def drift_rates(self, x, v, rho):
+    def drift_rates(self, last, x, v, rho):
         """The leapfrog's drift: motion velocity and density rate with the
-        last evaluation's shape functions."""
+        shape functions of the evaluation ``last``."""
         nodes, fresh = self.layout.with_velocity(x, v, rho, self.table, self.n_fluid_global)
-        return self.evaluator.drift(nodes, fresh)
+        return self.evaluator.drift(last, nodes, fresh)
 
     def rhs(self, ts, t, Y, F) -> None:
         x, v, rho = self.unpack(Y)

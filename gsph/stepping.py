@@ -70,9 +70,7 @@ class Stepper:
     def create(self, dt0: float, t0: float, step0: int) -> None:
         r = self.run
         self.error = None
-        leapfrog = (r.evaluate, r.drift_rates,
-                    lambda: None if r.evaluator.last is None else r.evaluator.last.acceleration,
-                    r.dim)
+        leapfrog = (r.evaluate, r.drift_rates, lambda: r.evaluator.last, r.dim)
         context = (ProjectionScheme(r, self._guarded) if r.opts["scheme"] == "projection"
                    else None)
         self.ts, self.ctx = integrator.create_ts(
@@ -95,7 +93,7 @@ class Stepper:
             rows = run.file_rows
             ev.acceleration = np.array(r.arrays["acceleration"], dtype=float)[rows]
             ev.move_velocity = np.array(r.arrays["move_velocity"], dtype=float)[rows]
-            run.table.acc = np.array(r.arrays.get("ksp_guess", r.arrays["acceleration"]),
+            run.table.ksp_guess = np.array(r.arrays.get("ksp_guess", r.arrays["acceleration"]),
                                      dtype=float)[rows]
         dt0 = r.dt if (r is not None and r.dt > 0) else self.stable_dt()
         self.create(dt0, r.time if r is not None else 0.0, r.step if r is not None else 0)

@@ -45,7 +45,7 @@ class FluidTable:
         self.ids = np.asarray(ids)
         self.mass = np.asarray(mass, dtype=float)
         self.set_fluid(fid)
-        self.acc = np.zeros((len(self.mass), dim))      # the mass KSP's guess
+        self.ksp_guess = np.zeros((len(self.mass), dim))      # the mass KSP's guess
 
     def __len__(self) -> int:
         return len(self.mass)
@@ -60,7 +60,7 @@ class FluidTable:
         self.ids = self.ids[rows]
         self.mass = np.ascontiguousarray(self.mass[rows])
         self.set_fluid(self.fluid_id[rows])
-        self.acc = np.ascontiguousarray(self.acc[rows])
+        self.ksp_guess = np.ascontiguousarray(self.ksp_guess[rows])
 
     def append(self, ids, mass, fid) -> None:
         """New rows after the old ones (no history: KSP guess 0)."""
@@ -68,7 +68,7 @@ class FluidTable:
         self.ids = cat(self.ids.astype(np.int64), np.asarray(ids, dtype=np.int64))
         self.mass = cat(self.mass, np.asarray(mass, dtype=float))
         self.set_fluid(cat(self.fluid_id, np.asarray(fid, dtype=int)))
-        self.acc = cat(self.acc, np.zeros((len(ids), self.dim)))
+        self.ksp_guess = cat(self.ksp_guess, np.zeros((len(ids), self.dim)))
 
 
 # The packed history: one row per particle, the columns rate_x (dim),

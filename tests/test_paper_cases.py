@@ -195,7 +195,7 @@ def test_resize_keeps_the_survivors_bit_for_bit():
         x, v, rho = (np.array(a) for a in sim.unpack(sim.Y))
         rates = sim.stepper.ctx.rates.getArray().copy()
         acc, mv, guess = (np.array(a) for a in (sim.last.acceleration,
-                                                 sim.last.move_velocity, sim.table.acc))
+                                                 sim.last.move_velocity, sim.table.ksp_guess))
         ids, mass = sim.table.ids.copy(), sim.mass.copy()
         remove = np.zeros(n, dtype=bool)
         remove[::3] = True
@@ -223,7 +223,7 @@ def test_resize_keeps_the_survivors_bit_for_bit():
         assert np.array_equal(split(r2)[0][m:], np.tile(U, (2, 1)))
         assert not split(r2)[1][m:].any() and not split(r2)[2][m:].any()
         for new, was in ((x2, x), (v2, v), (rho2, rho), (sim.last.acceleration, acc),
-                         (sim.last.move_velocity, mv), (sim.table.acc, guess),
+                         (sim.last.move_velocity, mv), (sim.table.ksp_guess, guess),
                          (sim.mass, mass), (sim.table.ids, ids)):
             assert np.array_equal(np.asarray(new)[:m], was[keep])
         assert np.array_equal(x2[m:], add["position"]) and np.array_equal(v2[m:], add["velocity"])
