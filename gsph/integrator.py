@@ -183,14 +183,16 @@ def restore_history(ctx, Y: PETSc.Vec, rates) -> None:
 
 def create_ts(comm, rhs, Y: PETSc.Vec, t_end: float, dt0: float,
               prestep, poststep, scheme: str = "pc", leapfrog=None,
-              t0: float = 0.0, step0: int = 0, context=None):
+              t0: float = 0.0, step0: int = 0, context=None, dim: int = 2):
     """Create and configure the TS (``setFromOptions`` called once here);
     ``t0``/``step0`` continue a restarted run (``-ts_max_steps`` counts the
     steps of the whole run); ``leapfrog``: the (evaluate, drift,
     last_evaluation) callables of :class:`Leapfrog`; ``context``: a step
-    context of its own (the projection's) instead of either."""
+    context of its own (the projection's) instead of either; ``dim``: the
+    state's, whose fields the TS's DM names (:func:`gsph.state.field_dm`)."""
     ts = PETSc.TS().create(comm=comm)
     ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)
+    ts.setDM(state.field_dm(Y, dim))        # before the RHS, which the DM keeps
     F = Y.duplicate()
     ts.setRHSFunction(rhs, F)
     if context is not None:

@@ -77,7 +77,7 @@ class Stepper:
             r.layout.solver_comm, self._guarded(r.rhs), r.Y, r.case.end_time, dt0,
             self._guarded(self._before_step), self._guarded(self._after_step),
             scheme=r.opts["scheme"], leapfrog=leapfrog, t0=t0, step0=step0,
-            context=context)
+            context=context, dim=r.dim)
         # a context whose drift takes the last evaluation's shape functions
         # says so (the leapfrog); the frames may then reuse them too
         r.evaluator.keep_shape_state = (self.ts.getType() == PETSc.TS.Type.PYTHON
@@ -118,6 +118,7 @@ class Stepper:
         if hasattr(self.ctx, "reset"):     # the old layout's history Vecs
             self.ctx.reset()
         ts.reset()
+        ts.setDM(state.field_dm(Y, self.run.dim))     # before the RHS, which the DM keeps
         ts.setRHSFunction(self._guarded(self.run.rhs), Y.duplicate())
         ts.setSolution(Y)
         ts.setTime(t)

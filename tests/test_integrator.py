@@ -116,3 +116,49 @@ def test_the_state_layout_is_x_then_v_then_rho(dim):
                                       state.join(x[rows], np.zeros((2, dim)), rho[rows]))
     finally:
         Y.destroy()
+
+
+@pytest.mark.parametrize("case", ["elliptical_drop", "drop_3d"])
+def test_the_ts_is_told_the_state_fields(case):
+    """The run's TS has a DM whose field decomposition names x, v, rho and
+    gives each one's IS: the sub-vectors are the particles' positions,
+    velocity parameters and densities."""
+    from conftest import make_sim
+    sim = make_sim(case, gsph_monitor_every=-1)
+    try:
+        ts = sim.setup_ts()
+        names, iss, _ = ts.getDM().createFieldDecomposition()
+        assert names == ["x", "v", "rho"]
+        x, v, rho = sim.unpack(sim.Y)
+        for is_, field in zip(iss, (x, v, rho)):
+            sub = sim.Y.getSubVector(is_)
+            np.testing.assert_array_equal(sub.getArray(), np.ravel(field))
+            sim.Y.restoreSubVector(is_, sub)
+    finally:
+        sim.destroy()
+
+
+def test_the_state_fields_on_two_ranks():
+    """gsph.state.field_dm under mpiexec -n 2: each rank's ISs hold the
+    global indices of its own block, x then v then rho."""
+    import subprocess
+    import sys
+    from conftest import ROOT, clean_env
+    code = (
+        "import numpy as np\n"
+        "from petsc4py import PETSc\n"
+        "from gsph import state\n"
+        "r = PETSc.COMM_WORLD.getRank(); n = 3 + r; dim = 2\n"
+        "Y = PETSc.Vec().createMPI((state.width(dim) * n, PETSc.DECIDE))\n"
+        "s = Y.getOwnershipRange()[0]\n"
+        "names, iss, _ = state.field_dm(Y, dim).createFieldDecomposition()\n"
+        "got = [i.getIndices().tolist() for i in iss]\n"
+        "want = [list(range(s, s + dim * n)), list(range(s + dim * n, s + 2 * dim * n)),\n"
+        "        list(range(s + 2 * dim * n, s + 2 * dim * n + n))]\n"
+        "assert names == ['x', 'v', 'rho'] and got == want, (r, got, want)\n"
+        "print('ok', r)\n")
+    p = subprocess.run(["mpiexec", "-n", "2", sys.executable, "-c", code], cwd=ROOT,
+                       env=clean_env(PYTHONPATH=ROOT), capture_output=True, text=True,
+                       timeout=120)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert sorted(p.stdout.split("\n")[:2]) == ["ok 0", "ok 1"]
