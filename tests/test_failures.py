@@ -14,6 +14,7 @@ import shutil
 import h5py
 import numpy as np
 import pytest
+from petsc4py import PETSc
 
 import cases
 from conftest import run_driver_in_process, run_gsph, run_mpi
@@ -56,13 +57,13 @@ def test_a_value_outside_the_declared_range_is_refused(opt, capfd, tmp_path):
         v = opt.type(v)
         line = refused(("-" + opt.name, repr(v)), capfd, tmp_path)
         assert f"-{opt.name} {v!r}: must be in {options.range_text(opt)}" in line, line
-    assert not options._in_range(opt, outside[0])
+    assert not options.in_range(opt, outside[0])
 
 
 def test_the_range_bounds_are_valid():
     """The bounds and the defaults themselves pass (a range must not refuse
     the default or the boundary value)."""
-    db = options.PETSc.Options()
+    db = PETSc.Options()
     for opt in ranged():
         for v in (opt.low, opt.high, opt.default):
             if v is None or (opt.positive and v <= 0):
@@ -293,7 +294,7 @@ def test_an_exception_is_one_line_and_exit_3(tmp_path, capfd, traceback):
 def test_nan_and_inf_of_every_number_option_are_refused():
     """Every declared number option refuses nan and inf (read directly)."""
     cases.declare_all()
-    db = options.PETSc.Options()
+    db = PETSc.Options()
     for opt in options.table().values():
         if opt.type not in (int, float):
             continue

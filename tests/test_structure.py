@@ -70,8 +70,6 @@ def test_the_dimension_is_asked_in_the_table_of_operations_alone():
     assert hits == []
 
 
-@pytest.mark.xfail(strict=True, reason="options.py declares every option in one "
-                   "module (426 lines)")
 def test_every_module_is_at_most_400_lines():
     long = {m: len(lines) for m, (_, lines) in _modules().items() if len(lines) > 400}
     assert long == {}
