@@ -118,13 +118,14 @@ def test_the_state_layout_is_x_then_v_then_rho(dim):
         Y.destroy()
 
 
-@pytest.mark.parametrize("case", ["elliptical_drop", "drop_3d"])
-def test_the_ts_is_told_the_state_fields(case):
+@pytest.mark.parametrize("case, size", [("elliptical_drop", {"gsph_elliptical_drop_dx": 0.1}),
+                                        ("drop_3d", {"gsph_resolution": 0.5})])
+def test_the_ts_is_told_the_state_fields(case, size):
     """The run's TS has a DM whose field decomposition names x, v, rho and
     gives each one's IS: the sub-vectors are the particles' positions,
     velocity parameters and densities."""
     from conftest import make_sim
-    sim = make_sim(case, gsph_monitor_every=-1)
+    sim = make_sim(case, gsph_monitor_every=-1, **size)
     try:
         ts = sim.setup_ts()
         names, iss, _ = ts.getDM().createFieldDecomposition()
@@ -161,4 +162,4 @@ def test_the_state_fields_on_two_ranks():
                        env=clean_env(PYTHONPATH=ROOT), capture_output=True, text=True,
                        timeout=120)
     assert p.returncode == 0, p.stdout + p.stderr
-    assert sorted(p.stdout.split("\n")[:2]) == ["ok 0", "ok 1"]
+    assert p.stdout.count("ok") == 2, p.stdout      # both ranks (lines may interleave)
