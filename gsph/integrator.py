@@ -103,7 +103,7 @@ class Leapfrog:
         y = Y.getArray()
         last = self.last_evaluation()
         x, v, rho = state.split(y, self.dim)
-        if self.evaluations == 0 or last is None or last.acceleration is None:
+        if self.evaluations == 0 or last is None:
             last = self.evaluate(x, v, rho, t)
             self.evaluations += 1
         v += 0.5 * dt * last.acceleration                      # kick
