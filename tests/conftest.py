@@ -25,8 +25,24 @@ def clean_env(**extra):
     return env
 
 
+#: options whose effect is at PETSc's initialisation or finalisation (or
+#: on the whole process): a run with one of them needs a process of its own
+PROCESS_OPTIONS = ("-log", "-help", "-h", "-malloc", "-options_left", "-on_error",
+                   "-info", "-fp_trap", "-no_signal_handler")
+
+
 def run_gsph(*args, check=True, timeout=600):
-    """Run the installed ``gsph`` driver in a subprocess (fresh options DB)."""
+    """Run the ``gsph`` driver: in this process when the run must succeed
+    (:func:`run_in_process`), in a subprocess (fresh process, exit status,
+    stdout and stderr of its own) when the test looks at a failure or an
+    option acts on the whole process."""
+    args = tuple(map(str, args))
+    if check and not any(a.startswith(PROCESS_OPTIONS) for a in args):
+        proc = run_in_process(args)
+        if proc.returncode != 0:
+            raise AssertionError(f"gsph {' '.join(args)} exited "
+                                 f"{proc.returncode}\n{proc.stdout}\n{proc.stderr}")
+        return proc
     env = clean_env()
     proc = subprocess.run([GSPH, *map(str, args)], capture_output=True,
                           text=True, timeout=timeout, env=env, cwd=ROOT)
@@ -73,6 +89,71 @@ def run_mpi(n, *args, check=True, timeout=600):
         raise AssertionError(f"mpiexec -n {n} gsph {' '.join(map(str, args))} exited "
                              f"{proc.returncode}\n{proc.stdout}\n{proc.stderr}")
     return proc
+
+
+@contextlib.contextmanager
+def _captured_fds():
+    """stdout and stderr of this process, the C level's too (PETSc
+    prints there), into files read back on leaving: yields a dict that
+    gets ``out`` and ``err``."""
+    import tempfile
+    got = {}
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    streams = sys.stdout, sys.stderr       # pytest's capture, not fd 1 and 2
+    with tempfile.TemporaryFile("w+") as fo, tempfile.TemporaryFile("w+") as fe:
+        os.dup2(fo.fileno(), 1)
+        os.dup2(fe.fileno(), 2)
+        sys.stdout = open(1, "w", closefd=False)
+        sys.stderr = open(2, "w", closefd=False)
+        try:
+            yield got
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            sys.stdout, sys.stderr = streams
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+            fo.seek(0)
+            fe.seek(0)
+            got["out"], got["err"] = fo.read(), fe.read()
+
+
+def run_in_process(args):
+    """The driver's main() on ``args`` in this process, from the
+    repository root as a subprocess would run: its exit status, stdout and
+    stderr as a ``CompletedProcess``.  The options go into the database
+    for the call and every option it leaves there is removed after; the
+    signal handlers are restored.  It spares a process start and the
+    compiled functions' loading (about 2 s a run)."""
+    import signal
+
+    from petsc4py import PETSc
+
+    from solvers.run import main
+    db = PETSc.Options()
+    had = set(db.getAll())
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    cwd = os.getcwd()
+    code = None
+    try:
+        os.chdir(ROOT)
+        with _captured_fds() as got:
+            db.insertString(" ".join(f"'{a}'" if (" " in a or not a) else a for a in args))
+            try:
+                code = main(["gsph", *args])
+            except SystemExit as exc:
+                code = exc.code if isinstance(exc.code, int) else 1
+    finally:
+        os.chdir(cwd)
+        for k in set(db.getAll()) - had:
+            db.delValue(k)
+        for sig, h in handlers.items():
+            signal.signal(sig, h)
+    return subprocess.CompletedProcess(["gsph", *args], code, got["out"], got["err"])
 
 
 def run_driver_in_process(args, capfd):
