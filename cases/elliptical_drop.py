@@ -36,19 +36,19 @@ def particle_count(opts: dict) -> int:
 
 def exact_semi_major_axis(t: float, A0: float = 100.0, n: int = 20000) -> float:
     """RK4 integration of the Monaghan ODE for (A, a); returns 1/a(t)."""
-    def f(y):
-        A, a = y
+    def f(A, a):        # (dA/dt, da/dt); scalars, not arrays: 20000 steps
         a4 = a ** 4
-        return np.array([A * A * (a4 - 1.0) / (a4 + 1.0), -a * A])
-    y = np.array([A0, 1.0])
+        return A * A * (a4 - 1.0) / (a4 + 1.0), -a * A
+    A, a = float(A0), 1.0
     dt = t / n
     for _ in range(n):
-        k1 = f(y)
-        k2 = f(y + 0.5 * dt * k1)
-        k3 = f(y + 0.5 * dt * k2)
-        k4 = f(y + dt * k3)
-        y = y + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return 1.0 / y[1]
+        k1 = f(A, a)
+        k2 = f(A + 0.5 * dt * k1[0], a + 0.5 * dt * k1[1])
+        k3 = f(A + 0.5 * dt * k2[0], a + 0.5 * dt * k2[1])
+        k4 = f(A + dt * k3[0], a + dt * k3[1])
+        A = A + dt / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        a = a + dt / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    return 1.0 / a
 
 
 def setup(opts: dict) -> CaseSetup:
