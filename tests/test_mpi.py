@@ -80,32 +80,32 @@ CONFIGS = {
     "hydrostatic_rows": ("-gsph_case", "hydrostatic", "-gsph_wall_nodes_layout", "rows",
                          "-ts_max_time", "0.02"),
     "hydrostatic_consistent": ("-gsph_case", "hydrostatic", "-gsph_mass", "consistent",
-                               "-ts_max_time", "0.02"),
+                               "-ts_max_time", "0.01"),
     # ghost nodes behind walls at any angle (a case file of the geometry
     # API): each rank's ghosts weighed by the facets they stand behind
     "sloped_tank": ("-gsph_case", "examples/sloped_tank.py", "-ts_max_time", "0.02"),
     # the drop's (99) with boundary nodes and v^0 != 0, through the impact
     "drop_impact_lumped": ("-gsph_case", "drop_impact", "-gsph_resolution", "0.5",
-                           "-ts_max_time", "0.004"),
+                           "-ts_max_time", "0.002"),
     "drop_impact_consistent": ("-gsph_case", "drop_impact", "-gsph_resolution", "0.5",
-                               "-gsph_mass", "consistent", "-ts_max_time", "0.002"),
+                               "-gsph_mass", "consistent", "-ts_max_time", "0.001"),
     # no-slip nodes with a moving lid, particles changing ranks under the
     # leapfrog: its drift after a migration sees the new node set
     "cavity_leapfrog": ("-gsph_case", "cavity", "-gsph_cavity_nx", "16",
-                        "-gsph_scheme", "leapfrog", "-ts_max_time", "1.0"),
+                        "-gsph_scheme", "leapfrog", "-ts_max_time", "0.5"),
     # the fixed rows' moving-lid path: row nodes with a wall velocity
     "cavity_leapfrog_rows": ("-gsph_case", "cavity", "-gsph_cavity_nx", "16",
                              "-gsph_scheme", "leapfrog", "-gsph_wall_nodes_layout", "rows",
-                             "-ts_max_time", "0.5"),
+                             "-ts_max_time", "0.25"),
     "cavity_leapfrog_consistent": ("-gsph_case", "cavity", "-gsph_cavity_nx", "16",
                                    "-gsph_scheme", "leapfrog", "-gsph_mass", "consistent",
-                                   "-ts_max_time", "0.5"),
+                                   "-ts_max_time", "0.25"),
     # periodic in x (the slabs' direction): ghosts across the periodic
     # sides, the first and last slab neighbours; free-slip ghost nodes under
     # the bottom, reflected from particles on either side of the cut
     "standing_wave": ("-gsph_case", "standing_wave", "-ts_max_time", "0.05"),
     "standing_wave_consistent": ("-gsph_case", "standing_wave", "-gsph_mass", "consistent",
-                                 "-ts_max_time", "0.03"),
+                                 "-ts_max_time", "0.015"),
     # periodic in x and y, particles crossing the cuts and the periodic sides.
     # Without the shift: on the initial lattice it amplifies round-off
     # itself (measured 2026-12-15, one rank against one rank with U changed

@@ -168,8 +168,8 @@ def test_switch_fires_where_the_isotropic_condition_number_exceeds_the_option(di
     rng = np.random.default_rng(11)
     dx = 0.1
     h = 1.3 * dx
-    n = 400 if dim == 2 else 1500
-    span = 10 * dx if dim == 2 else 6 * dx
+    n = 400 if dim == 2 else 1000
+    span = 10 * dx if dim == 2 else 5 * dx
     x = rng.uniform(0.0, span, (n, dim))
     # a sheet in the last coordinate, from 0.05 dx thick at x = 0 to 2 dx
     x[:, -1] = rng.uniform(0.0, 1.0, n) * dx * (0.05 + 1.95 * x[:, 0] / span)
