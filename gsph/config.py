@@ -87,7 +87,8 @@ def check_scales(case: CaseSetup, opts: dict) -> None:
 
 def mass_solver(opts) -> str | None:
     """The consistent-mass solve used (``None`` for the diagonal masses):
-    ``iterated`` (:mod:`gsph.mass_iterated`), or a converged one, where
+    ``polynomial`` or ``iterated`` (:mod:`gsph.mass_iterated`), or a
+    converged one, where
     ``auto`` takes the factored solve wherever N is square (nodal
     quadrature)."""
     if opts["mass"] != "consistent":

@@ -1,4 +1,5 @@
-"""The consistent mass (42) by a few lumped-preconditioned iterations.
+"""The consistent mass (42) by a polynomial in ``M_L^-1 M``: the default
+``-gsph_mass_solver polynomial`` and the ``iterated`` Richardson solve.
 
 ``M = N^T D N`` (42)/(45) is a smoothing operator: on the clouds gsph runs,
 the spectrum of ``M_L^-1 M`` (M_L the row sums (56)) spans [4e-8, 1] with
@@ -7,8 +8,14 @@ h = 1.3 dx, a lattice jittered by 0.1 dx; docs/equations.md).  A converged
 solve (:mod:`gsph.mass`) multiplies the rough part of a force by up to
 1/lambda_min, and the runs diverge.
 
-Here ``M a = F`` is solved by ``k`` Richardson iterations preconditioned by
-the row-sum masses, from the lumped solution:
+Both solves here apply a fixed polynomial ``p`` of ``A = M_L^-1 M`` to the
+lumped solution, ``a = p(A) M_L^-1 F``, bounded on (0, 1] whatever the
+kernel.  The default (:class:`PolynomialMass`) is ``p(l) = 1 + l - l^2``:
+consistent to second order on smooth modes, 1 (the lumped response) on the
+roughest, at most 5/4, at the lumped time step.
+
+The iterated solve (:class:`IteratedMass`) is ``k`` Richardson iterations
+preconditioned by the row-sum masses, from the lumped solution:
 
     a_1 = M_L^-1 F,   a_{i+1} = a_i + M_L^-1 (F - M a_i),
 
@@ -169,6 +176,90 @@ class IteratedMass:
         self.ksp.destroy()
 
 
+class PolynomialPreconditioner:
+    """The preconditioner ``p(A) M_L^-1`` with ``A = M_L^-1 M`` and
+    ``p(l) = 1 + l - l^2`` (:class:`PolynomialMass`), by Horner: two
+    products with ``M``."""
+
+    def __init__(self):
+        self.inv = self.mat = None
+        self._z = self._w = None
+
+    def set(self, mat: PETSc.Mat, inv: np.ndarray):
+        if self._z is None or self._z.getSizes() != mat.getSizes()[0]:
+            for v in (self._z, self._w):
+                if v is not None:
+                    v.destroy()
+            self._z, self._w = mat.createVecRight(), mat.createVecRight()
+        self.mat, self.inv = mat, inv
+
+    def apply(self, pc, b, x):
+        y = x.getArray()
+        y[:] = b.getArray() * self.inv                  # y = M_L^-1 F
+        self.mat.mult(x, self._z)
+        z = self._z.getArray()
+        z *= self.inv                                   # z = A y
+        self.mat.mult(self._z, self._w)
+        w = self._w.getArray()
+        w *= self.inv                                   # w = A^2 y
+        y += z - w
+
+    def release(self):
+        for v in (self._z, self._w):
+            if v is not None:
+                v.destroy()
+        self._z = self._w = None
+
+
+class PolynomialMass(IteratedMass):
+    """Solves (42) ``M a = F`` approximately by ``a = p(A) M_L^-1 F`` with
+    ``A = M_L^-1 M`` and ``p(l) = 1 + l - l^2``: a KSP ``preonly`` whose PC
+    applies the polynomial (prefix ``mass_``, as the iterated solve).
+
+    Its residual ``1 - l p(l) = (1 - l)^2 (1 + l)`` vanishes to second order
+    at ``l = 1``, as two Richardson iterations' ``(1 - l)^2`` does: smooth
+    modes get the consistent answer.  Unlike theirs (``p_2 = 2 - l``, twice
+    the lumped gain on the roughest modes), ``p`` is 1 at ``l = 0`` and at
+    most 5/4 (at ``l = 1/2``) on (0, 1]: rough forces get the lumped
+    mass's response, and the highest frequency rises by at most
+    ``sqrt(5/4)``, inside the CFL number's margin, so the time step is the
+    lumped one (:data:`dt_factor` 1; the runs are in docs/validation.md,
+    "Consistent mass")."""
+
+    solver = "polynomial"
+
+    def __init__(self, comm=PETSc.COMM_SELF):
+        self.comm = comm
+        self.k = 2                              # products with M a solve
+        self.dt_factor = 1.0
+        self.ksp = PETSc.KSP().create(comm=comm)
+        self.ksp.setOptionsPrefix("mass_")
+        self.ksp.setType(PETSc.KSP.Type.PREONLY)
+        self.ksp.setInitialGuessNonzero(False)
+        self._pc = PolynomialPreconditioner()
+        pc = self.ksp.getPC()
+        pc.setType(PETSc.PC.Type.PYTHON)
+        pc.setPythonContext(self._pc)
+        self.ksp.setFromOptions()
+        if pc.getType() != PETSc.PC.Type.PYTHON:
+            raise ValueError(f"-mass_pc_type {pc.getType()}: the polynomial consistent mass "
+                             f"is its own preconditioner and never forms M; for another PC "
+                             f"use -gsph_mass_solver factored or assembled")
+        self._op = _Operator()
+        self.mat = None
+        self._size = None
+        self.iterations: list[int] = []
+
+    def assemble(self, *args, **kwargs):
+        mat = super().assemble(*args, **kwargs)
+        self._pc.set(mat, self._pc.inv)
+        return mat
+
+    def destroy(self):
+        self._pc.release()
+        super().destroy()
+
+
 def consistent_mass(comm, solver: str | None, iterations: int):
     """The consistent-mass solve ``solver`` (config.mass_solver; None: the
     diagonal masses, no solve)."""
@@ -176,4 +267,6 @@ def consistent_mass(comm, solver: str | None, iterations: int):
         return None
     if solver == "iterated":
         return IteratedMass(comm=comm, iterations=iterations)
+    if solver == "polynomial":
+        return PolynomialMass(comm=comm)
     return ConsistentMass(comm=comm, solver=solver)

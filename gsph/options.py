@@ -100,14 +100,17 @@ declare("gsph_quadrature_attached_motion", str, "rigid", "attached points keep "
 declare("gsph_mass", str, "lumped", "mass matrix: consistent (42) solved by "
         "KSP (prefix mass_), lumped row sum (56), physical (58)",
         choices=("consistent", "lumped", "physical"), group=G)
-declare("gsph_mass_solver", str, "iterated", "consistent mass solve: iterated "
-        "(-gsph_mass_iterations Richardson iterations preconditioned by the "
-        "row sums (56), from the lumped solution; M applied as N^T D N, never "
-        "formed; bounded on rough modes), converged solves: factored (N^T y = "
-        "F, N a = y/(rho W) with the shape matrix; nodal quadrature only), "
-        "assembled (M as an AIJ Mat, CG + ICC), auto (factored with nodal "
-        "quadrature, else assembled)",
-        choices=("iterated", "auto", "factored", "assembled"), group=G)
+declare("gsph_mass_solver", str, "polynomial", "consistent mass solve: "
+        "polynomial (a = p(A) M_L^-1 F with A = M_L^-1 M and p(l) = 1 + l - l^2: "
+        "consistent on smooth modes, the lumped response on the roughest, at the "
+        "lumped time step; M applied as N^T D N, never formed), iterated "
+        "(-gsph_mass_iterations Richardson iterations preconditioned by the row "
+        "sums (56), from the lumped solution; rough modes gain up to k, the time "
+        "step is scaled by 1/k), converged solves: factored (N^T y = F, N a = "
+        "y/(rho W) with the shape matrix; nodal quadrature only), assembled (M as "
+        "an AIJ Mat, CG + ICC), auto (factored with nodal quadrature, else "
+        "assembled)",
+        choices=("polynomial", "iterated", "auto", "factored", "assembled"), group=G)
 declare("gsph_mass_iterations", int, 2, "iterated consistent mass: the "
         "iteration count k (1 = lumped); rough modes are amplified by at most "
         "k and the acoustic and viscous time-step limits are scaled by 1/k",

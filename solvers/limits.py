@@ -165,7 +165,7 @@ MASS_SPECTRUM_MIN = {"cubic": 4e-8, "wendland2": 1.7e-3}
 def mass_note(opts: dict) -> str | None:
     """One line at start for a converged consistent-mass solve on a kernel
     whose nodal mass matrix is near-singular."""
-    if (opts["mass"] != "consistent" or opts["mass_solver"] == "iterated"
+    if (opts["mass"] != "consistent" or opts["mass_solver"] in ("iterated", "polynomial")
             or opts["quadrature"] != "nodal" or opts["kernel"] != "cubic"):
         return None
     lam = MASS_SPECTRUM_MIN["cubic"]
@@ -173,4 +173,4 @@ def mass_note(opts: dict) -> str | None:
             f"nodal consistent mass is near-singular (the spectrum of M_L^-1 M reaches "
             f"{lam:g} on a jittered lattice, {MASS_SPECTRUM_MIN['wendland2']:g} with "
             f"wendland2), so a converged solve multiplies rough forces by up to "
-            f"1/{lam:g}; the default -gsph_mass_solver iterated is bounded")
+            f"1/{lam:g}; the default -gsph_mass_solver polynomial is bounded")

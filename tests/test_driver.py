@@ -46,15 +46,14 @@ def test_elliptical_drop_consistent_wendland_within_one_percent(tmp_path):
 
 def test_elliptical_drop_consistent_within_one_percent(tmp_path):
     """The default consistent configuration: -gsph_mass consistent alone
-    (cubic spline, the iterated solve, k = 2, the time step halved).  The
-    target is 1 %; the check is 3x the measured error at dx = 0.1
-    (2026-12-15: 0.122 %, 1425 steps; lumped 0.037 %, 713 steps)."""
+    (cubic spline, the polynomial solve at the lumped time step).  The
+    target is 1 %; the check is 3x the measured error at dx = 0.1."""
     run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
              "-gsph_mass", "consistent", "-gsph_output_dir", tmp_path, "-gsph_png", "0",
              *QUIET)
     s = summary(tmp_path)
-    assert (s["mass"], s["mass_solver"], s["kernel"]) == ("consistent", "iterated", "cubic")
-    assert s["mass_ksp_iterations_mean"] == 2 and 1300 < s["steps"] < 1550
+    assert (s["mass"], s["mass_solver"], s["kernel"]) == ("consistent", "polynomial", "cubic")
+    assert s["mass_ksp_iterations_mean"] == 1 and 650 < s["steps"] < 780
     assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.0037 * s["semi_major_axis_exact"]
 
 
@@ -245,8 +244,8 @@ def test_consistent_mass_run_uses_ksp(tmp_path):
     run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "6", "-gsph_mass", "consistent",
              "-ts_max_steps", "5", "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
     s = summary(tmp_path)
-    assert s["mass"] == "consistent" and s["mass_ksp_iterations_mean"] == 2
-    assert s["mass_solver"] == "iterated"       # the default
+    assert s["mass"] == "consistent" and s["mass_ksp_iterations_mean"] == 1
+    assert s["mass_solver"] == "polynomial"     # the default: one preonly solve
     run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "6", "-gsph_mass", "consistent",
              "-gsph_mass_solver", "auto", "-ts_max_steps", "5", "-gsph_output_dir",
              tmp_path / "auto", "-gsph_png", "0", *QUIET)
@@ -254,10 +253,11 @@ def test_consistent_mass_run_uses_ksp(tmp_path):
     assert s["mass_solver"] == "factored" and s["mass_ksp_iterations_mean"] > 0
 
 
-@pytest.mark.parametrize("solver, used", [("iterated", "iterated"), ("auto", "assembled")])
+@pytest.mark.parametrize("solver, used", [("polynomial", "polynomial"), ("iterated", "iterated"),
+                                          ("auto", "assembled")])
 def test_consistent_mass_where_quadrature_is_not_nodal(tmp_path, solver, used):
     """Background cells: N is rectangular (quadrature points x nodes); the
-    iterated solve applies it, auto takes the assembled M."""
+    polynomial and iterated solves apply it, auto takes the assembled M."""
     run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.2",
              "-gsph_mass", "consistent", "-gsph_kernel", "wendland2", "-gsph_mass_solver",
              solver, "-gsph_quadrature", "background", "-ts_max_steps", "3",

@@ -54,12 +54,15 @@ BAD = [
     (("-gsph_move", "euler"), "-gsph_move 'euler': unknown value"),
     (("-gsph_scheme", "rk4"), "-gsph_scheme 'rk4': unknown value; valid choices: pc, leapfrog"),
     (("-gsph_mass_solver", "lu"), "-gsph_mass_solver 'lu': unknown value; valid choices: "
-                                  "iterated, auto, factored, assembled"),
+                                  "polynomial, iterated, auto, factored, "
+                                  "assembled"),
     (("-gsph_mass", "consistent", "-gsph_mass_solver", "factored", "-gsph_quadrature",
       "background"), "-gsph_mass_solver factored: needs -gsph_quadrature nodal"),
     (("-gsph_mass", "consistent", "-gsph_mass_solver", "factored", "-mass_pc_type", "icc"),
      "-mass_pc_type icc: the factored mass solve works with the shape matrix N"),
     (("-gsph_mass", "consistent", "-mass_pc_type", "icc"),
+     "-mass_pc_type icc: the polynomial consistent mass is its own preconditioner"),
+    (("-gsph_mass", "consistent", "-gsph_mass_solver", "iterated", "-mass_pc_type", "icc"),
      "-mass_pc_type icc: the iterated consistent mass is preconditioned by the row sums"),
     (("-gsph_mass_iterations", "0"), "-gsph_mass_iterations 0: must be > 0"),
     (("-gsph_hdx", "-1"), "-gsph_hdx -1.0: must be > 0"),

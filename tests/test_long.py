@@ -298,29 +298,28 @@ CONSISTENT = ("-gsph_mass", "consistent")
 
 
 def test_dam_break_consistent(tmp_path):
-    """-gsph_mass consistent alone (the iterated solve, k = 2, half the
-    lumped time step): to 0.3 s, front within 0.537 a of the experiment and
-    pressure noise 0.093 rho0 g H0 (2026-12-15, the leapfrog; lumped 0.480 a
-    and 0.096)."""
+    """-gsph_mass consistent alone (the polynomial solve at the lumped time
+    step): to 0.3 s, front within 0.526 a of the experiment and pressure
+    noise 0.093 rho0 g H0 (lumped 0.532 a and 0.092)."""
     s = run_case("dam_break", tmp_path, extra=CONSISTENT)
     ends(s, 0.3)
-    assert s["mass_solver"] == "iterated" and s["wall_crossings"] == 0
+    assert s["mass_solver"] == "polynomial" and s["wall_crossings"] == 0
     assert front_error(tmp_path, s["a"]) < 0.56
     assert pressure_noise(tmp_path, s["a"]) < 0.12
 
 
 def test_elliptical_drop_consistent(tmp_path):
-    """The issue's target: below 0.1 % with either mass (2026-12-15:
-    2.3e-4 consistent, 3.3e-4 lumped)."""
+    """Below 0.1 % with either mass (measured: 3.9e-4 with the polynomial
+    solve, 2.3e-4 iterated at half the time step, 3.3e-4 lumped)."""
     s = run_case("elliptical_drop", tmp_path, extra=CONSISTENT)
     ends(s, 0.0076)
     assert s["error"] < 1e-3
 
 
 def test_hydrostatic_consistent(tmp_path):
-    """Raw pressures 0.41 % RMS of rho0 g H at 1 s, max speed 0.012 % of
-    sqrt(gH), bottom pressure +0.65 % (2026-12-24, ghost nodes; lumped
-    0.39 %, 0.031 %, +0.73 %)."""
+    """Raw pressures 0.40 % RMS of rho0 g H at 1 s, max speed 0.014 % of
+    sqrt(gH), bottom pressure +0.63 % (measured with the polynomial solve;
+    lumped 0.39 %, 0.031 %, +0.73 %)."""
     s = run_case("hydrostatic", tmp_path, extra=CONSISTENT)
     ends(s, 1.0)
     assert raw_pressure_rms(tmp_path, s) < 0.006
@@ -329,7 +328,7 @@ def test_hydrostatic_consistent(tmp_path):
 
 
 def test_gate_consistent(tmp_path):
-    """Front at 0.251 m at 0.2 s (2026-12-15; lumped 0.250 m)."""
+    """Front at 0.2515 m at 0.2 s (measured; lumped 0.250 m)."""
     s = run_case("gate", tmp_path, extra=CONSISTENT)
     ends(s, 0.2)
     assert s["wall_crossings"] == 0
@@ -337,8 +336,8 @@ def test_gate_consistent(tmp_path):
 
 
 def test_two_fluid_dam_break_consistent(tmp_path):
-    """Heavy under light: centre-of-mass heights 0.129 m and 0.309 m at
-    0.95 s, densities within [0.996, 1.009] (2026-12-15)."""
+    """Heavy under light: centre-of-mass heights 0.133 m and 0.316 m at
+    0.95 s (measured with the polynomial solve)."""
     s = run_case("two_fluid_dam_break", tmp_path, extra=CONSISTENT)
     ends(s, 0.95)
     heavy, light = s["com_height_heavy"], s["com_height_light"]
@@ -369,8 +368,9 @@ def test_standing_wave(tmp_path):
 
 
 def test_standing_wave_consistent(tmp_path):
-    """2026-12-24: period -0.087 %, zero crossings -0.47 %, amplitude 0.999,
-    damping 0.006 per period (52,560 steps)."""
+    """The polynomial solve: period -0.051 %, zero crossings -0.49 %,
+    amplitude 0.999 of the expected, damping 0.006 per period (26,280 steps;
+    the iterated solve: -0.087 % in 52,560)."""
     assert_clean_wave(run_case("standing_wave", tmp_path, extra=CONSISTENT))
 
 

@@ -160,7 +160,8 @@ def test_ksp_failure_reports_reason(drop):
 
 
 QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
-CONSISTENT = ("-gsph_mass", "consistent")            # the defaults: iterated, cubic
+CONSISTENT = ("-gsph_mass", "consistent")            # the defaults: polynomial, cubic
+ITERATED = CONSISTENT + ("-gsph_mass_solver", "iterated")
 FACTORED = ("-gsph_mass", "consistent", "-gsph_mass_solver", "factored", "-gsph_kernel",
             "wendland2", "-gsph_shape", "shepard", "-gsph_scheme", "leapfrog")
 # each kind of case: (its options, what its summary must show)
@@ -179,34 +180,36 @@ KINDS = {
 }
 
 
-@pytest.mark.parametrize("solver", ["iterated", "factored"])
+@pytest.mark.parametrize("solver", ["polynomial", "iterated", "factored"])
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_consistent_mass_runs_every_kind_of_case(tmp_path, capfd, kind, solver):
-    """A few steps with -gsph_mass consistent and its defaults (the iterated
-    solve's two iterations in every evaluation), and with the converged
-    factored solve (Wendland C2): the run ends normally."""
+    """A few steps with -gsph_mass consistent and its defaults (the
+    polynomial solve in every evaluation), with the iterated solve's two
+    iterations, and with the converged factored solve (Wendland C2): the run
+    ends normally."""
     args, checks = KINDS[kind]
-    mass = CONSISTENT if solver == "iterated" else FACTORED
+    mass = {"polynomial": CONSISTENT, "iterated": ITERATED, "factored": FACTORED}[solver]
     code, err = run_driver_in_process([*args, *mass, "-ts_max_steps", "3", *QUIET,
                                        "-gsph_output_dir", str(tmp_path)], capfd)
     assert code == 0, err
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["steps"] == 3 and s["final_time"] > 0
     assert (s["mass"], s["mass_solver"]) == ("consistent", solver)
-    if solver == "iterated":
-        assert s["kernel"] == "cubic" and s["mass_ksp_iterations_mean"] == 2
+    if solver != "factored":
+        assert s["kernel"] == "cubic"
+        assert s["mass_ksp_iterations_mean"] == (2 if solver == "iterated" else 1)
     else:
         assert s["mass_ksp_iterations_mean"] > 0
     for key, ok in checks.items():
         assert ok(s[key]), (key, s[key])
 
 
-@pytest.mark.parametrize("solver", ["iterated", "factored"])
+@pytest.mark.parametrize("solver", ["polynomial", "iterated", "factored"])
 def test_consistent_mass_runs_across_an_inflow_resize(tmp_path, capfd, solver):
     """The mould at half resolution to 60 us: one row enters (a resize of
     the consistent mass system), the run goes on (measured 2026-12-15 with
     the factored solve: 203 steps, 10 particles injected)."""
-    args = CONSISTENT if solver == "iterated" else FACTORED
+    args = {"polynomial": CONSISTENT, "iterated": ITERATED, "factored": FACTORED}[solver]
     code, err = run_driver_in_process(["-gsph_case", "mould_filling", "-gsph_resolution",
                                        "0.5", "-ts_max_time", "6e-5", *args, *QUIET,
                                        "-gsph_output_dir", str(tmp_path)], capfd)

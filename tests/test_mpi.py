@@ -50,9 +50,12 @@ CONFIGS = {
     "dam_break_lumped": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
                          "-gsph_shape", "shepard", "-gsph_scheme", "pc", "-gsph_kernel",
                          "cubic", "-gsph_mpi_imbalance", "1.1", "-ts_max_time", "0.06"),
-    # the default consistent mass: iterated, the shape matrix distributed
+    # the default consistent mass: polynomial, the shape matrix distributed
     "dam_break_consistent": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
                              "-gsph_mass", "consistent", "-ts_max_steps", "200"),
+    "dam_break_consistent_iterated": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
+                                      "-gsph_mass", "consistent", "-gsph_mass_solver",
+                                      "iterated", "-ts_max_steps", "200"),
     # the converged solves: factored N (block Jacobi + ILU(0))
     "dam_break_consistent_factored": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
                                       "-gsph_mass", "consistent", "-gsph_kernel", "wendland2",
@@ -128,7 +131,7 @@ def test_two_ranks_equal_one_rank(tmp_path, name):
     assert s["ranks"] == 2 and s["n_fluid"] == s1["n_fluid"]
     assert s["total_mass_final"] == pytest.approx(s1["total_mass_final"], rel=1e-13)
     if "consistent" in name:
-        solver = name.split("consistent")[1].lstrip("_") or "iterated"
+        solver = name.split("consistent")[1].lstrip("_") or "polynomial"
         assert s["mass_solver"] == s1["mass_solver"] == solver
     if name == "taylor_green":
         assert s["migrations"] > 0, s["migrations"]
