@@ -50,6 +50,20 @@ class ShapeFunctions:
         return None if self.grads is None or len(self.grads) <= c else self.grads[c]
 
     @property
+    def dN(self) -> np.ndarray | None:
+        """The gradients as one (dim, nnz) array: the block the MLS row
+        wrote, whose rows are ``grads`` (no copy), or their stack where the
+        rows were gathered apart (a fluid-column view, a concatenation)."""
+        if self.grads is None:
+            return None
+        base = self.grads[0].base
+        if (base is not None and base.ndim == 2 and base.shape[0] == len(self.grads)
+                and all(g.base is base for g in self.grads)
+                and base.shape[1] == self.grads[0].shape[0]):
+            return base
+        return np.stack(self.grads)
+
+    @property
     def dNx(self) -> np.ndarray | None:
         return self._component(0)
 

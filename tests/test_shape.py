@@ -194,3 +194,21 @@ def test_switch_fires_where_the_isotropic_condition_number_exceeds_the_option(di
     expected, keep = np.array(expected), np.array(keep)
     assert 0.1 * n < expected.sum() < 0.9 * n          # both sides are tested
     np.testing.assert_array_equal(sf.fallback[keep] == 1, expected[keep])
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_gradients_are_one_dim_by_nnz_block(dim):
+    """``sf.dN`` is one (dim, nnz) array, the block the MLS row wrote:
+    ``sf.grads`` are its rows, not copies; a fluid-column view stacks its
+    own."""
+    rng = np.random.default_rng(3)
+    x = rng.uniform(0.0, 1.0, (300, dim))
+    h = 0.13 if dim == 2 else 0.2
+    ip, ind = neighbor_lists(x, x, 2 * h)
+    sf = shape_functions(x, x, np.full(len(x), 1.0 / len(x)), ip, ind, h,
+                         KERNELS["cubic"], "mls", "rkpm", 20.0)
+    assert sf.dN.shape == (dim, len(ind)) and sf.dN.flags["C_CONTIGUOUS"]
+    assert all(np.shares_memory(sf.dN, g) for g in sf.grads)
+    np.testing.assert_array_equal(sf.dN, np.stack(sf.grads))
+    sub = sf.fluid_columns(len(x) // 2)
+    np.testing.assert_array_equal(sub.dN, np.stack(sub.grads))

@@ -223,24 +223,25 @@ def row(x0, x1, xs, vol, indices, a, b, h, ih, kid, shape, weight,
 
 @numba.njit(cache=True)
 def row_buffers(indptr, nnz, gradients):
-    """``N`` along the CSR and the gradient arrays: along the CSR too, or
-    one scratch row as long as the longest row (the values alone are
-    kept); and the (6, longest row) scratch of :func:`row`."""
+    """``N`` along the CSR and the gradients ``dN``, one (2, nnz) block
+    whose rows the kernels take as components: along the CSR too, or one
+    scratch row as long as the longest row (the values alone are kept);
+    and the (6, longest row) scratch of :func:`row`."""
     N = np.empty(nnz)
     m = 1
     for q in range(indptr.shape[0] - 1):
         m = max(m, indptr[q + 1] - indptr[q])
     S = np.empty((6, m))
-    if gradients:
-        return N, np.empty(nnz), np.empty(nnz), S
-    return N, np.empty(m), np.empty(m), S
+    dN = np.empty((2, nnz if gradients else m))
+    return N, dN, S
 
 
 @numba.njit(cache=True, fastmath=True)
 def _shape_functions(xq, xs, vol, indptr, indices, h, kid, shape, weight,
                      cond_max, grad_max, gradients):
     nq = xq.shape[0]
-    N, dNx, dNy, S = row_buffers(indptr, indices.shape[0], gradients)
+    N, dN, S = row_buffers(indptr, indices.shape[0], gradients)
+    dNx, dNy = dN[0], dN[1]
     fallback = np.zeros(nq, dtype=np.int8)
     ih = 1.0 / h
     for q in range(nq):
@@ -252,8 +253,8 @@ def _shape_functions(xq, xs, vol, indptr, indices, h, kid, shape, weight,
                           kid, shape, weight, cond_max, grad_max, N, dNx, dNy,
                           0 if gradients else a, S)
     if not gradients:
-        return N, dNx[:0], dNy[:0], fallback
-    return N, dNx, dNy, fallback
+        return N, dN[:, :0], fallback
+    return N, dN, fallback
 
 
 def shape_functions(xq, xs, vol, indptr, indices, h, kernel_id, shape="mls",
@@ -263,11 +264,11 @@ def shape_functions(xq, xs, vol, indptr, indices, h, kernel_id, shape="mls",
     nodes (n, 2), ``vol`` their volumes V_j (used by SPH and by the RKPM
     weights (11)), ``xq`` the points (m, 2).  ``gradients=False``: the
     values alone (``grads`` is None).  Serial, no communication."""
-    N, dNx, dNy, fb = _shape_functions(
+    N, dN, fb = _shape_functions(
         np.ascontiguousarray(xq, dtype=np.float64),
         np.ascontiguousarray(xs, dtype=np.float64),
         np.ascontiguousarray(vol, dtype=np.float64), indptr, indices,
         float(h), int(kernel_id), SHAPES[shape] if isinstance(shape, str)
         else int(shape), WEIGHTS[weight] if isinstance(weight, str)
         else int(weight), float(cond_max), float(grad_max), bool(gradients))
-    return ShapeFunctions(indptr, indices, N, (dNx, dNy) if gradients else None, fb)
+    return ShapeFunctions(indptr, indices, N, tuple(dN) if gradients else None, fb)

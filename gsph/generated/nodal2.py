@@ -41,7 +41,8 @@ def _nodal_pass(xs, vol, indptr, indices, h, kid, shape, weight, cond_max, grad_
                 gradients, v, rho, rho0q, kappaq, gamma, muq, gx, gy, n_nodes,
                 zeta_per_rho, p_back, grad_rho, slope, grad_v):
     nq = indptr.shape[0] - 1
-    N, dNx, dNy, S = row_buffers(indptr, indices.shape[0], gradients)
+    N, dN, S = row_buffers(indptr, indices.shape[0], gradients)
+    dNx, dNy = dN[0], dN[1]
     fallback = np.zeros(nq, dtype=np.int8)
     f = np.zeros((n_nodes, 2))
     lumped = np.zeros(n_nodes)
@@ -83,8 +84,8 @@ def _nodal_pass(xs, vol, indptr, indices, h, kid, shape, weight, cond_max, grad_
         add_forces_and_mass(f, lumped, indices, a, b, N, dNx, dNy, o,
                             s00, s01, s11, vol[k], rk, gx, gy)
     if not gradients:
-        return N, dNx[:0], dNy[:0], fallback, f, lumped, pq, vhat, drho, G, L
-    return N, dNx, dNy, fallback, f, lumped, pq, vhat, drho, G, L
+        return N, dN[:, :0], fallback, f, lumped, pq, vhat, drho, G, L
+    return N, dN, fallback, f, lumped, pq, vhat, drho, G, L
 
 
 def nodal_pass(xs, vol, indptr, indices, h, kernel_id, shape, weight, cond_max,
@@ -109,7 +110,7 @@ def nodal_pass(xs, vol, indptr, indices, h, kernel_id, shape, weight, cond_max,
     particles, rows ``(L_00, L_01, L_10, L_11)`` (else empty).
     """
     nq = indptr.shape[0] - 1
-    N, dNx, dNy, fb, f, lumped, pq, vhat, drho, G, L = _nodal_pass(
+    N, dN, fb, f, lumped, pq, vhat, drho, G, L = _nodal_pass(
         np.ascontiguousarray(xs, dtype=np.float64),
         np.ascontiguousarray(vol, dtype=np.float64), indptr, indices, float(h),
         int(kernel_id), SHAPES[shape] if isinstance(shape, str) else int(shape),
@@ -123,5 +124,5 @@ def nodal_pass(xs, vol, indptr, indices, h, kernel_id, shape, weight, cond_max,
         len(xs), float(zeta_per_rho), float(p_back), slope is not None,
         np.zeros(0) if slope is None else np.ascontiguousarray(slope, dtype=np.float64),
         bool(grad_v))
-    sf = ShapeFunctions(indptr, indices, N, (dNx, dNy) if gradients else None, fb)
+    sf = ShapeFunctions(indptr, indices, N, tuple(dN) if gradients else None, fb)
     return sf, f, lumped, pq, vhat, drho, G, L

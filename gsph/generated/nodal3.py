@@ -41,7 +41,8 @@ def _nodal_pass(xs, vol, indptr, indices, h, kid, shape, weight, cond_max, grad_
                 gradients, v, rho, rho0q, kappaq, gamma, muq, gx, gy, gz, n_nodes,
                 zeta_per_rho, p_back, grad_rho, slope, grad_v):
     nq = indptr.shape[0] - 1
-    N, dNx, dNy, dNz, S = row_buffers(indptr, indices.shape[0], gradients)
+    N, dN, S = row_buffers(indptr, indices.shape[0], gradients)
+    dNx, dNy, dNz = dN[0], dN[1], dN[2]
     fallback = np.zeros(nq, dtype=np.int8)
     f = np.zeros((n_nodes, 3))
     lumped = np.zeros(n_nodes)
@@ -90,8 +91,8 @@ def _nodal_pass(xs, vol, indptr, indices, h, kid, shape, weight, cond_max, grad_
         add_forces_and_mass(f, lumped, indices, a, b, N, dNx, dNy, dNz, o,
                             s00, s01, s02, s11, s12, s22, vol[k], rk, gx, gy, gz)
     if not gradients:
-        return N, dNx[:0], dNy[:0], dNz[:0], fallback, f, lumped, pq, vhat, drho, G, L
-    return N, dNx, dNy, dNz, fallback, f, lumped, pq, vhat, drho, G, L
+        return N, dN[:, :0], fallback, f, lumped, pq, vhat, drho, G, L
+    return N, dN, fallback, f, lumped, pq, vhat, drho, G, L
 
 
 def nodal_pass(xs, vol, indptr, indices, h, kernel_id, shape, weight, cond_max,
@@ -116,7 +117,7 @@ def nodal_pass(xs, vol, indptr, indices, h, kernel_id, shape, weight, cond_max,
     particles, rows ``(L_00, L_01, L_02, L_10, L_11, L_12, L_20, L_21, L_22)`` (else empty).
     """
     nq = indptr.shape[0] - 1
-    N, dNx, dNy, dNz, fb, f, lumped, pq, vhat, drho, G, L = _nodal_pass(
+    N, dN, fb, f, lumped, pq, vhat, drho, G, L = _nodal_pass(
         np.ascontiguousarray(xs, dtype=np.float64),
         np.ascontiguousarray(vol, dtype=np.float64), indptr, indices, float(h),
         int(kernel_id), SHAPES[shape] if isinstance(shape, str) else int(shape),
@@ -130,5 +131,5 @@ def nodal_pass(xs, vol, indptr, indices, h, kernel_id, shape, weight, cond_max,
         len(xs), float(zeta_per_rho), float(p_back), slope is not None,
         np.zeros(0) if slope is None else np.ascontiguousarray(slope, dtype=np.float64),
         bool(grad_v))
-    sf = ShapeFunctions(indptr, indices, N, (dNx, dNy, dNz) if gradients else None, fb)
+    sf = ShapeFunctions(indptr, indices, N, tuple(dN) if gradients else None, fb)
     return sf, f, lumped, pq, vhat, drho, G, L
