@@ -113,7 +113,9 @@ def test_meaningless_values_are_refused(args, needle, capfd, tmp_path):
     (("-ts_type", "ssp", "-ts_ssp_type", "zz"), "-ts_ssp_type 'zz': not valid in this PETSc"),
     (("-ts_adapt_type", "qq"), "-ts_adapt_type 'qq'"),
     # found by setFromOptions, the option named from the value PETSc quotes
-    (("-gsph_mass", "consistent", "-mass_ksp_rtol", "abc"),
+    # (the iterated solve's Richardson reads tolerances; the polynomial's
+    # preonly KSP reads none, so there the option is only reported unused)
+    (("-gsph_mass", "consistent", "-gsph_mass_solver", "iterated", "-mass_ksp_rtol", "abc"),
      "a solver option: -mass_ksp_rtol 'abc': PETSc error 63"),
 ], ids=lambda a: " ".join(a) if isinstance(a, tuple) else "")
 def test_bad_petsc_options_are_refused(args, needle, capfd, tmp_path):
