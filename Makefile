@@ -29,7 +29,7 @@ run: install
 
 # two workers: the machine's two cores (the MPI tests start 2-3 ranks each)
 test: install
-	$(VENV)/bin/python -m pytest -q -n 2 tests
+	$(VENV)/bin/python -m pytest -q -n 2 --maxschedchunk 2 tests
 
 # Every case with its defaults to its own end (docs/validation.md: how long),
 # and the long budget of random options.

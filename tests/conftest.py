@@ -122,6 +122,26 @@ def _captured_fds():
             got["out"], got["err"] = fo.read(), fe.read()
 
 
+@contextlib.contextmanager
+def options_restored():
+    """The PETSc options database as it was on entry, on leaving: the
+    options added meanwhile removed, the ones changed set back (a run sets
+    defaults of its own there, e.g. -ts_adapt_type none, which a later
+    run's -ts_adapt_type would otherwise overwrite for good)."""
+    from petsc4py import PETSc
+    db = PETSc.Options()
+    had = dict(db.getAll())
+    try:
+        yield db
+    finally:
+        now = db.getAll()
+        for k in set(now) - set(had):
+            db.delValue(k)
+        for k, v in had.items():
+            if now.get(k) != v:
+                db.setValue(k, v)
+
+
 def run_in_process(args):
     """The driver's main() on ``args`` in this process, from the
     repository root as a subprocess would run: its exit status, stdout and
@@ -131,17 +151,13 @@ def run_in_process(args):
     compiled functions' loading (about 2 s a run)."""
     import signal
 
-    from petsc4py import PETSc
-
     from solvers.run import main
-    db = PETSc.Options()
-    had = set(db.getAll())
     handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     cwd = os.getcwd()
     code = None
     try:
         os.chdir(ROOT)
-        with _captured_fds() as got:
+        with options_restored() as db, _captured_fds() as got:
             db.insertString(" ".join(f"'{a}'" if (" " in a or not a) else a for a in args))
             try:
                 code = main(["gsph", *args])
@@ -149,8 +165,6 @@ def run_in_process(args):
                 code = exc.code if isinstance(exc.code, int) else 1
     finally:
         os.chdir(cwd)
-        for k in set(db.getAll()) - had:
-            db.delValue(k)
         for sig, h in handlers.items():
             signal.signal(sig, h)
     return subprocess.CompletedProcess(["gsph", *args], code, got["out"], got["err"])
@@ -163,18 +177,11 @@ def run_driver_in_process(args, capfd):
     exit statuses of a real process are checked by subprocess tests
     (test_errors.py); this spares a process start and the compiled
     functions' loading (~2 s) per call."""
-    from petsc4py import PETSc
-
     from solvers.run import main
-    db = PETSc.Options()
-    had = set(db.getAll())
     capfd.readouterr()
-    try:
+    with options_restored() as db:
         db.insertString(" ".join(f"'{a}'" if " " in a else a for a in args))
         code = main(["gsph", *args])
-    finally:
-        for k in set(db.getAll()) - had:
-            db.delValue(k)
     return code, capfd.readouterr().err
 
 
@@ -218,6 +225,32 @@ def pytest_addoption(parser):
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "long: a case run to its own end (make test-long)")
+
+
+#: the quick lane's longest tests (``pytest --durations``), started first so
+#: that ``pytest -n 2 --maxschedchunk 2`` (make test) hands them out before
+#: the short ones and no worker is left with a long test at the end
+LONGEST_FIRST = (
+    "test_validate.py::test_quick_level",
+    "test_mpi.py::test_two_ranks_equal_one_rank[dam_break_lumped]",
+    "test_cases3d.py::test_dam_break_3d_runs_to_its_end_with_3d_output",
+    "test_mpi.py::test_two_ranks_equal_one_rank[gate_leapfrog]",
+    "test_wall_loads.py::test_two_ranks_give_the_serial_forces",
+    "test_cases3d.py::test_two_ranks_equal_one_rank_in_3d",
+    "test_benchmark.py::test_bench_dam_break_tiny",
+    "test_benchmark.py::test_compare_pysph_script_runs_gsph_side_tiny",
+    "test_mpi.py::test_two_ranks_equal_one_rank",
+    "test_wall_loads.py::test_jet_impact_runs_and_reports_its_force",
+    "test_study.py",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    def rank(item):
+        name = item.nodeid.split("/")[-1]
+        return next((i for i, p in enumerate(LONGEST_FIRST) if name.startswith(p)),
+                    len(LONGEST_FIRST))
+    items.sort(key=rank)            # stable: the rest keep their order
 
 
 def pytest_collection_modifyitems(config, items):
