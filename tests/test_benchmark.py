@@ -170,3 +170,21 @@ def test_bench_mpi_script_runs_tiny(tmp_path):
     for r in recs.values():
         assert r["steps"] == 3 and r["pss"] > 0 and r["particles"] == 2 * 64 + 48 * 8 + 1
     assert recs["2"]["events"]["gsph.ghosts"] > 0
+
+
+def test_bench_memory_tiny():
+    """The bandwidth benchmark at toy size: a positive triad bandwidth, the
+    step time from the difference of two runs, the byte floor of the
+    fluid pairs (2 (4 + 8 + 8 dim) + 4 B a pair) and their ratio."""
+    script = os.path.join(ROOT, "benchmarks", "bench_memory.py")
+    proc = subprocess.run([sys.executable, script, "--mib", "8", "--repeat", "2", "--nx", "10",
+                           "--steps", "20"], capture_output=True, text=True, timeout=120,
+                          cwd=ROOT, env=clean_env())
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    bw = float(re.search(r"STREAM triad, 3 x 8 MiB, best of 2: ([\d.]+) GB/s", proc.stdout)[1])
+    assert bw > 0
+    m = re.search(r"floor: (\d+) fluid pairs x (\d+) B = ([\d.]+) MB a step", proc.stdout)
+    assert m and int(m[2]) == 2 * (4 + 8 + 16) + 4
+    assert float(m[3]) == pytest.approx(int(m[1]) * int(m[2]) / 1e6, abs=0.01)
+    # (at this size the difference of two runs may be noise, of either sign)
+    assert re.search(r"step time / floor time: -?[\d.]+", proc.stdout), proc.stdout
