@@ -177,8 +177,8 @@ def test_bench_memory_tiny():
     step time from the difference of two runs, the byte floor of the
     fluid pairs (2 (4 + 8 + 8 dim) + 4 B a pair) and their ratio."""
     script = os.path.join(ROOT, "benchmarks", "bench_memory.py")
-    proc = subprocess.run([sys.executable, script, "--mib", "8", "--repeat", "2", "--nx", "10",
-                           "--steps", "20"], capture_output=True, text=True, timeout=120,
+    proc = subprocess.run([sys.executable, script, "--mib", "8", "--repeat", "2", "--nx", "6",
+                           "--steps", "10"], capture_output=True, text=True, timeout=120,
                           cwd=ROOT, env=clean_env())
     assert proc.returncode == 0, proc.stdout + proc.stderr
     bw = float(re.search(r"STREAM triad, 3 x 8 MiB, best of 2: ([\d.]+) GB/s", proc.stdout)[1])

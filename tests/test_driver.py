@@ -87,10 +87,11 @@ def test_factored_and_assembled_mass_solves_give_the_same_run(tmp_path):
 
 
 def test_hydrostatic_tank_stays_at_rest(tmp_path):
-    """The issue's check with the default configuration (linear MLS, lumped,
-    free-slip boundary nodes with mirror quadrature; measured 0.53 % of
-    sqrt(gH) and +0.23 %)."""
-    run_gsph("-gsph_case", "hydrostatic", "-gsph_mass", "lumped", "-ts_max_time", "0.5",
+    """The tank at rest with the default configuration (linear MLS, lumped,
+    free-slip ghost nodes) to 0.25 s: max speed under 1 % of sqrt(gH),
+    bottom pressure within 2 % (the long lane runs it to 1 s: 0.031 % and
+    +0.73 %)."""
+    run_gsph("-gsph_case", "hydrostatic", "-gsph_mass", "lumped", "-ts_max_time", "0.25",
              "-gsph_output_dir", tmp_path, "-gsph_png", "0", *QUIET)
     s = summary(tmp_path)
     assert s["max_speed"] < 0.01 * s["sqrt_gH"]
