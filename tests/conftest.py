@@ -146,8 +146,8 @@ def run_in_process(args):
     """The driver's main() on ``args`` in this process, from the
     repository root as a subprocess would run: its exit status, stdout and
     stderr as a ``CompletedProcess``.  The options go into the database
-    for the call and every option it leaves there is removed after; the
-    signal handlers are restored.  It spares a process start and the
+    for the call and the database is restored after
+    (:func:`options_restored`), as are the signal handlers.  It spares a process start and the
     compiled functions' loading (about 2 s a run)."""
     import signal
 
@@ -172,8 +172,9 @@ def run_in_process(args):
 
 def run_driver_in_process(args, capfd):
     """The driver's main() on ``args`` in this process (its exit status and
-    stderr): the options go into the database for the call and every option
-    it leaves there is removed after, so the next call starts clean.  The
+    stderr): the options go into the database for the call and the
+    database is restored after (:func:`options_restored`), so the next call
+    starts clean.  The
     exit statuses of a real process are checked by subprocess tests
     (test_errors.py); this spares a process start and the compiled
     functions' loading (~2 s) per call."""
