@@ -102,31 +102,43 @@ class IteratedMass:
     calls as :class:`gsph.mass.ConsistentMass`."""
 
     solver = "iterated"
+    #: the ``mass_`` KSP's type, and why another ``-mass_pc_type`` is refused
+    ksp_type = PETSc.KSP.Type.RICHARDSON
+    pc_role = "is preconditioned by the row sums (56)"
 
     def __init__(self, comm=PETSc.COMM_SELF, iterations: int = 2):
-        self.comm = comm
         self.k = int(iterations)
         self.dt_factor = dt_factor(self.k)
+        self._start(comm, _Lumped())
+
+    def _start(self, comm, pc_context) -> None:
+        """The ``mass_`` KSP of :attr:`ksp_type` with the shell PC
+        ``pc_context``, from the options database, and the empty state."""
+        self.comm = comm
         self.ksp = PETSc.KSP().create(comm=comm)
         self.ksp.setOptionsPrefix("mass_")
-        self.ksp.setType(PETSc.KSP.Type.RICHARDSON)
-        self.ksp.setNormType(PETSc.KSP.NormType.NONE)
-        self.ksp.setConvergenceTest(lambda ksp, its, rnorm: 0)  # run all k
-        self.ksp.setTolerances(max_it=self.k)
+        self.ksp.setType(self.ksp_type)
+        self._configure(self.ksp)
         self.ksp.setInitialGuessNonzero(False)   # from the lumped solution
-        self._pc = _Lumped()
+        self._pc = pc_context
         pc = self.ksp.getPC()
         pc.setType(PETSc.PC.Type.PYTHON)
         pc.setPythonContext(self._pc)
         self.ksp.setFromOptions()
         if pc.getType() != PETSc.PC.Type.PYTHON:
-            raise ValueError(f"-mass_pc_type {pc.getType()}: the iterated consistent mass "
-                             f"is preconditioned by the row sums (56) and never forms M; "
-                             f"for another PC use -gsph_mass_solver factored or assembled")
+            raise ValueError(f"-mass_pc_type {pc.getType()}: the {self.solver} consistent "
+                             f"mass {self.pc_role} and never forms M; for another PC use "
+                             f"-gsph_mass_solver factored or assembled")
         self._op = _Operator()
         self.mat = None             # the shell Mat M, one per local size
         self._size = None
         self.iterations: list[int] = []
+
+    def _configure(self, ksp) -> None:
+        """Exactly k Richardson iterations, no norms."""
+        ksp.setNormType(PETSc.KSP.NormType.NONE)
+        ksp.setConvergenceTest(lambda ksp, its, rnorm: 0)  # run all k
+        ksp.setTolerances(max_it=self.k)
 
     def assemble(self, indptr, indices, N, coef, n, rows=None, columns=None,
                  n_global=None, lumped=None):
@@ -227,28 +239,16 @@ class PolynomialMass(IteratedMass):
     "Consistent mass")."""
 
     solver = "polynomial"
+    ksp_type = PETSc.KSP.Type.PREONLY
+    pc_role = "is its own preconditioner"
 
     def __init__(self, comm=PETSc.COMM_SELF):
-        self.comm = comm
         self.k = 2                              # products with M a solve
         self.dt_factor = 1.0
-        self.ksp = PETSc.KSP().create(comm=comm)
-        self.ksp.setOptionsPrefix("mass_")
-        self.ksp.setType(PETSc.KSP.Type.PREONLY)
-        self.ksp.setInitialGuessNonzero(False)
-        self._pc = PolynomialPreconditioner()
-        pc = self.ksp.getPC()
-        pc.setType(PETSc.PC.Type.PYTHON)
-        pc.setPythonContext(self._pc)
-        self.ksp.setFromOptions()
-        if pc.getType() != PETSc.PC.Type.PYTHON:
-            raise ValueError(f"-mass_pc_type {pc.getType()}: the polynomial consistent mass "
-                             f"is its own preconditioner and never forms M; for another PC "
-                             f"use -gsph_mass_solver factored or assembled")
-        self._op = _Operator()
-        self.mat = None
-        self._size = None
-        self.iterations: list[int] = []
+        self._start(comm, PolynomialPreconditioner())
+
+    def _configure(self, ksp) -> None:
+        """Nothing: the PC is the whole solve."""
 
     def assemble(self, *args, **kwargs):
         mat = super().assemble(*args, **kwargs)
