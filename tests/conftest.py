@@ -147,8 +147,8 @@ def run_in_process(args):
     repository root as a subprocess would run: its exit status, stdout and
     stderr as a ``CompletedProcess``.  The options go into the database
     for the call and the database is restored after
-    (:func:`options_restored`), as are the signal handlers.  It spares a process start and the
-    compiled functions' loading (about 2 s a run)."""
+    (:func:`options_restored`), as are the signal handlers.  It spares a
+    process start and the compiled functions' loading per run."""
     import signal
 
     from solvers.run import main
@@ -177,7 +177,7 @@ def run_driver_in_process(args, capfd):
     starts clean.  The
     exit statuses of a real process are checked by subprocess tests
     (test_errors.py); this spares a process start and the compiled
-    functions' loading (~2 s) per call."""
+    functions' loading per call."""
     from solvers.run import main
     capfd.readouterr()
     with options_restored() as db:
