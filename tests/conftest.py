@@ -247,15 +247,14 @@ LONGEST_FIRST = (
 
 
 def pytest_collection_modifyitems(config, items):
+    """The longest tests first; the long lane's skipped without --long."""
+    import pytest
+
     def rank(item):
         name = item.nodeid.split("/")[-1]
         return next((i for i, p in enumerate(LONGEST_FIRST) if name.startswith(p)),
                     len(LONGEST_FIRST))
     items.sort(key=rank)            # stable: the rest keep their order
-
-
-def pytest_collection_modifyitems(config, items):
-    import pytest
     if config.getoption("--long"):
         return
     skip = pytest.mark.skip(reason="the long lane: make test-long (pytest --long)")
