@@ -127,19 +127,45 @@ class ProjectionScheme:
 
     def carried(self, name: str, ids, default) -> np.ndarray:
         """The array ``name`` kept at the last step, in the rows of ``ids``
-        (``default``'s rows where a particle has none)."""
+        (``default``'s rows where a particle has none).  Collective: after
+        a migration the kept rows follow their particles to their new
+        ranks."""
         kept = getattr(self, "_kept", {}).get(name)
         if kept is None:
             return default
-        if len(self._ids) == len(ids) and np.array_equal(self._ids, ids):
-            return kept
-        order = np.argsort(self._ids)
-        at = np.searchsorted(self._ids, ids, sorter=order).clip(0, len(order) - 1)
-        src = order[at]
-        found = self._ids[src] == ids
+        ids = np.asarray(ids)
+        same = len(self._ids) == len(ids) and np.array_equal(self._ids, ids)
+        if self.run.layout.allreduce(int(not same), "max"):
+            self._follow(ids)
+            kept = self._kept[name]
         out = np.array(default, dtype=float)
-        out[found] = kept[src[found]]
+        found = ~np.isnan(kept).reshape(len(kept), -1).any(axis=1)
+        out[found] = kept[found]
         return out
+
+    def _follow(self, ids) -> None:
+        """The kept arrays in the rows of ``ids``, gathered from every rank
+        by particle id (NaN rows for particles none of them kept)."""
+        lay = self.run.layout
+        names = sorted(self._kept)
+        cols = [np.asarray(self._kept[k], dtype=float).reshape(len(self._ids), -1)
+                for k in names]
+        rows = np.concatenate([np.asarray(self._ids, dtype=float)[:, None]] + cols, axis=1)
+        if lay.parallel:
+            rows = np.concatenate(lay.mpi.allgather(rows))
+        all_ids = rows[:, 0].astype(np.int64)
+        order = np.argsort(all_ids, kind="stable")
+        at = np.searchsorted(all_ids, ids, sorter=order).clip(0, max(len(order) - 1, 0))
+        src = order[at] if len(order) else np.zeros(len(ids), dtype=np.int64)
+        found = (all_ids[src] == ids) if len(order) else np.zeros(len(ids), dtype=bool)
+        c0 = 1
+        for k, c in zip(names, cols):
+            w = c.shape[1]
+            a = np.full((len(ids), w), np.nan)
+            a[found] = rows[src[found], c0:c0 + w]
+            self._kept[k] = a.reshape((len(ids),) + np.shape(self._kept[k])[1:])
+            c0 += w
+        self._ids = np.array(ids)
 
     def flow_maxima(self, vmax: float, amax: float) -> list[float]:
         """The largest speed and acceleration for the time step: the state's
@@ -151,7 +177,8 @@ class ProjectionScheme:
         out = [max(vmax, float(max_norm(v)) if len(v) else 0.0), amax]
         acc = getattr(self, "_kept", {}).get("acc")
         if acc is not None and len(acc):
-            out[1] = max(amax, float(max_norm(acc)))
+            acc = acc[~np.isnan(acc).any(axis=1)]      # rows no rank kept
+            out[1] = max(amax, float(max_norm(acc)) if len(acc) else 0.0)
         return out
 
     def summary(self) -> dict:

@@ -93,11 +93,13 @@ def by_id(d):
 
 def test_two_ranks_equal_one_to_the_solver_tolerance(tmp_path):
     """30 steps of the dam break (16 particles across the column, CFL
-    0.125; docs/projection.md on CFL 0.25) on one rank and on two, through the particles' migrations between the ranks
-    and a rebalance: the same positions (1e-9 m), pressures (1e-6 rho0 g
-    H0) and velocities (1e-7 m/s) particle by particle (measured 2.6e-11 m,
-    1.2e-9 and 3e-9 m/s, the end times 2e-12 s apart: the pressure KSP's rtol
-    1e-8)."""
+    0.125; docs/projection.md on CFL 0.25) on one rank and on two, through
+    the particles' migrations between the ranks (free-surface particles
+    among them, whose last acceleration sets their surface pressure and
+    moves with them) and a rebalance: the same positions (1e-9 m),
+    pressures (1e-6 rho0 g H0) and velocities (1e-7 m/s) particle by
+    particle (measured 4.0e-11 m, 5.7e-9 and 2.9e-9 m/s, the end times
+    2e-12 s apart: the pressure KSP's rtol 1e-8)."""
     args = ["-gsph_case", "dam_break", "-gsph_scheme", "projection", "-gsph_dam_break_nx", "16",
             "-gsph_cfl", "0.125", "-ts_max_steps", "30", "-gsph_png", "0",
             "-gsph_monitor_every", "-1"]
