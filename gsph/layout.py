@@ -3,8 +3,8 @@
 One code path for one rank and several: on one rank the layout is the one
 with zero ghosts, and every collective below is the value itself.  On
 several ranks (``mpiexec -n P``) a :class:`gsph.parallel.Decomposition`
-cuts slabs along x and brings the ghosts within two kernel supports (see
-gsph/parallel.py for why two).  This is the only module that asks how
+bisects the fluid into near-cubic parts and brings the ghosts within two
+kernel supports (see gsph/parallel.py for why two).  This is the only module that asks how
 many ranks there are.
 """
 from __future__ import annotations
@@ -53,9 +53,9 @@ class Layout:
         self.n_migrations = 0
 
     def set_periodic(self, periodic) -> None:
-        """Ghosts across the periodic sides of x (gsph/parallel.py)."""
+        """Ghosts across the periodic sides (gsph/parallel.py)."""
         if self.dd is not None and periodic is not None:
-            self.dd.period = float(periodic.L[0])
+            self.dd.periods = np.array(periodic.L, dtype=float)
 
     @property
     def parallel(self) -> bool:
@@ -75,7 +75,7 @@ class Layout:
         return np.flatnonzero(self.dd.owner(x_all) == self.rank)
 
     def needs_relayout(self, x: np.ndarray, n_local: int) -> tuple[bool, bool]:
-        """(some particle left its slab or a slab is too full, rebalance)."""
+        """(some particle left its part or a part is too full, rebalance)."""
         if self.dd is None:
             return False, False
         leave = int(np.any(self.dd.owner(x) != self.rank))
@@ -194,7 +194,7 @@ class Layout:
 
     # ------------------------------------------------------------ migration
     def migrate(self, particles, x, rebalance: bool, n: int) -> None:
-        """Send each fluid row of the swarm to the rank of its slab
+        """Send each fluid row of the swarm to the rank of its part
         (``x``: the fluid rows' positions; the walls stay)."""
         if rebalance:
             self.dd.balance(x)

@@ -245,9 +245,10 @@ declare("gsph_traceback", bool, False, "on an internal error (an exception "
         group=G)
 declare("gsph_fault_rank", int, -1, "the failure path's test: raise an error "
         "inside the first evaluation on this rank (-1: never)", group=G)
-declare("gsph_mpi_imbalance", float, 1.1, "under mpiexec: recompute the slab "
-        "cuts from the particle counts when a rank holds more than this times "
-        "the mean number of fluid particles", group=G, positive=True, low=1.0,
+declare("gsph_mpi_imbalance", float, 1.1, "under mpiexec: recompute the "
+        "bisection from the particle counts when a rank holds more than this times "
+        "the mean number of fluid particles (times the last bisection's own "
+        "imbalance)", group=G, positive=True, low=1.0,
         why="the largest count is at least the mean")
 
 

@@ -2,30 +2,34 @@
 
 Decisions (documented in docs/mpi.md):
 
-- **Subdomains**: slabs along x, the one-dimensional case of a recursive
-  bisection: the P-1 cut positions are the quantiles of the fluid
-  particles' x, recomputed from the particle counts whenever the most
-  loaded rank holds more than ``imbalance`` times the mean.  A fluid
-  particle belongs to the rank whose slab holds it; after every step the
-  particles that left their rank's slab are moved with ``DMSwarm.migrate``.
+- **Subdomains**: a recursive coordinate bisection of the fluid particles
+  (gsph/bisection.py): each set is cut across its longest extent at the
+  particle quantile of its share of the ranks, until every part is one
+  rank.  The parts hold equal counts and stay near cubes, so a rank's halo
+  grows with its surface at any P (slabs along one axis get thinner than
+  the halo).  The tree is recomputed from the particle counts whenever the
+  most loaded rank holds more than ``imbalance`` times the mean.  A fluid
+  particle belongs to the rank whose part holds it; after every step the
+  particles that left their rank's part are moved with ``DMSwarm.migrate``.
 - **Ghosts**: every evaluation, each rank receives copies (position,
   velocity parameters, density, mass, fluid id, PETSc global row) of the
-  other ranks' fluid particles within ``halo`` = two kernel supports of the
-  x-extent of its own particles.  One support is what a node's quadrature
-  points reach, the second what those points' shape functions reach, so
-  every quantity of an owned row (force, row-sum mass, consistent-mass row,
-  continuity, interpolated velocity) is computed on one rank from complete
-  neighbourhoods: the ghost quadrature points are evaluated redundantly
-  and no partial sums travel back (one exchange per evaluation, not two).
+  other ranks' fluid particles within ``halo`` = two kernel supports, along
+  every axis, of the bounding box of its own particles.  One support is
+  what a node's quadrature points reach, the second what those points'
+  shape functions reach, so every quantity of an owned row (force, row-sum
+  mass, consistent-mass row, continuity, interpolated velocity) is computed
+  on one rank from complete neighbourhoods: the ghost quadrature points are
+  evaluated redundantly and no partial sums travel back (one exchange per
+  evaluation, not two).
 - **Walls**: the wall particles are few (O(N^(1/2)) in 2D) and move only
   by prescription; every rank keeps all of them for the boundary forces,
   and rank 0 owns them in the swarm (and the output).
-- **Periodic x**: the slabs cut the periodic box (positions wrapped into
-  it after every step); the first and the last slab are neighbours, so the
-  ghost test measures the distance across the periodic sides too, and each
-  rank's image points (gsph/periodic.py) are made from its particles and
-  ghosts together, as on one rank from all particles.  Periodic y needs
-  nothing: the slabs span y whole.
+- **Periodic sides**: the positions are wrapped into the periodic box after
+  every step, and the ghost test measures the distance across the periodic
+  sides of every periodic axis too (a part at one end of the box
+  neighbours the one at the other end); each rank's image points
+  (gsph/periodic.py) are made from its particles and ghosts together, as on
+  one rank from all particles.
 - **Boundary nodes** (``-gsph_wall_nodes noslip|freeslip``): ghost nodes
   (the default layout) are made on each rank from its particles and ghosts,
   as on one rank from all particles: the images within one support of an
@@ -46,9 +50,11 @@ from __future__ import annotations
 import numpy as np
 from mpi4py import MPI
 
+from .bisection import bisect, near_box, owners
+
 
 class Decomposition:
-    """Slab decomposition along x with ghost exchange (see module doc)."""
+    """Bisection decomposition with ghost exchange (see module doc)."""
 
     def __init__(self, comm, halo: float, imbalance: float = 1.1):
         self.mpi = comm.tompi4py() if hasattr(comm, "tompi4py") else comm
@@ -56,61 +62,55 @@ class Decomposition:
         self.rank = self.mpi.Get_rank()
         self.halo = float(halo)
         self.imbalance = float(imbalance)
-        self.cuts = np.array([-np.inf, np.inf])
+        self.tree: list = []     # the bisection (gsph/bisection.py)
+        self.best = 1.0          # its largest count over the mean
         self.plan: list[np.ndarray] | None = None     # send indices per rank
-        self.extents: np.ndarray | None = None   # every rank's (min x, max x)
-        self.period = 0.0        # the periodic length along x (0: none)
+        self.boxes: np.ndarray | None = None   # every rank's (lo, hi), (P, 2, dim)
+        self.periods = None      # the periodic length per axis (0: none)
         self.counts_recv: np.ndarray | None = None
         self.n_rebalances = 0
 
     # ------------------------------------------------------------ ownership
     def balance(self, x: np.ndarray) -> None:
-        """Cut positions at the quantiles of every rank's fluid x
-        (``x``: this rank's positions)."""
-        allx = np.sort(np.concatenate(self.mpi.allgather(np.asarray(x)[:, 0])))
-        n = len(allx)
-        cuts = [-np.inf]
-        for r in range(1, self.size):
-            k = (r * n) // self.size
-            if n == 0:
-                cuts.append(0.0)
-            elif k <= 0:
-                cuts.append(allx[0])
-            elif k >= n:
-                cuts.append(np.nextafter(allx[-1], np.inf))
-            else:       # midway between the two particles at the quantile
-                cuts.append(0.5 * (allx[k - 1] + allx[k]))
-        cuts.append(np.inf)
-        self.cuts = np.array(cuts)
+        """The bisection of every rank's fluid positions (``x``: this
+        rank's), the same tree on every rank."""
+        x = np.asarray(x)
+        allx = np.concatenate(self.mpi.allgather(x))
+        self.tree = bisect(allx, self.size)
+        counts = np.bincount(owners(self.tree, allx), minlength=self.size)
+        self.best = counts.max() / counts.mean() if len(allx) else 1.0
         self.n_rebalances += 1
 
     def owner(self, x: np.ndarray) -> np.ndarray:
-        """The rank owning each position (by its slab)."""
-        return np.searchsorted(self.cuts[1:-1], np.asarray(x)[:, 0], side="right")
+        """The rank owning each position (by its part)."""
+        return owners(self.tree, x)
 
     def needs_rebalance(self, n_local: int) -> bool:
+        """Whether the most loaded rank holds more than ``imbalance`` times
+        the mean, beyond the imbalance the last bisection itself left (a
+        lattice's cuts fall between layers), which a new one would not
+        remove."""
         counts = np.array(self.mpi.allgather(int(n_local)))
         mean = counts.mean() if counts.size else 0.0
-        return bool(mean > 0 and counts.max() > self.imbalance * mean)
+        return bool(mean > 0 and counts.max() > self.imbalance * self.best * mean)
 
     # ---------------------------------------------------------------- ghosts
     def exchange(self, x: np.ndarray, columns: list[np.ndarray]) -> list[np.ndarray]:
         """Ghosts for this rank: the other ranks' rows of ``columns`` (arrays
         with one row per local particle) whose positions ``x`` lie within
-        ``halo`` of the x-extent of this rank's particles.  Stores the plan
-        for :meth:`refresh`.  Returns the received arrays (source rank
+        ``halo`` of the bounding box of this rank's particles.  Stores the
+        plan for :meth:`refresh`.  Returns the received arrays (source rank
         order, then the source's local order)."""
         x = np.asarray(x)
-        lo, hi = ((float(x[:, 0].min()), float(x[:, 0].max())) if len(x)
-                  else (np.inf, -np.inf))
-        ext = np.array(self.mpi.allgather((lo, hi)), dtype=float)
-        self.extents = ext
+        box = (np.stack([x.min(axis=0), x.max(axis=0)]) if len(x)
+               else np.stack([np.full(x.shape[1], np.inf), np.full(x.shape[1], -np.inf)]))
+        self.boxes = np.array(self.mpi.allgather(box), dtype=float)
         plan = []
         for q in range(self.size):
-            if q == self.rank or not len(x) or ext[q, 0] > ext[q, 1]:
+            if q == self.rank or not len(x):
                 plan.append(np.zeros(0, dtype=np.int64))
                 continue
-            plan.append(np.flatnonzero(self._within(x[:, 0], ext[q], self.halo)))
+            plan.append(np.flatnonzero(self._within(x, self.boxes[q], self.halo)))
         self.plan = plan
         send = np.array([len(p) for p in plan], dtype=np.int64)
         self.counts_recv = np.array(self.mpi.alltoall(send.tolist()), dtype=np.int64)
@@ -143,30 +143,23 @@ class Decomposition:
 
     def complete_here(self, xp: np.ndarray, reach: float) -> np.ndarray:
         """Which of the points ``xp`` this rank evaluates: each point goes
-        to the lowest rank whose particles' x-extent, widened by ``halo -
-        reach``, holds it.  That rank has every fluid particle within
+        to the lowest rank whose particles' bounding box, widened by ``halo
+        - reach``, holds it.  That rank has every fluid particle within
         ``reach`` of the point (its own and its ghosts reach ``halo`` past
-        its extent), so its sums there are the serial ones.  A point no rank
+        its box), so its sums there are the serial ones.  A point no rank
         takes has no fluid within ``reach`` at all: rank 0 takes it (an
-        empty sum anywhere).  Uses the extents of the last :meth:`exchange`."""
-        ext, w = self.extents, self.halo - reach
-        xs = np.asarray(xp)[:, 0]
-        owner = np.full(len(xs), -1)
+        empty sum anywhere).  Uses the boxes of the last :meth:`exchange`."""
+        w = self.halo - reach
+        owner = np.full(len(xp), -1)
         for q in range(self.size - 1, -1, -1):       # the lowest rank wins
-            if ext[q, 0] <= ext[q, 1]:
-                owner[self._within(xs, ext[q], w)] = q
+            owner[self._within(xp, self.boxes[q], w)] = q
         owner[owner < 0] = 0
         return owner == self.rank
 
-    def _within(self, xs: np.ndarray, ext, w: float) -> np.ndarray:
-        """Which of the x-coordinates ``xs`` lie within ``w`` of the extent
-        ``ext`` = (min, max), across the periodic sides too (a slab at one
-        end of a periodic box neighbours the one at the other end)."""
-        near = (xs >= ext[0] - w) & (xs <= ext[1] + w)
-        if self.period > 0:
-            for s in (-self.period, self.period):
-                near |= (xs + s >= ext[0] - w) & (xs + s <= ext[1] + w)
-        return near
+    def _within(self, x: np.ndarray, box, w: float) -> np.ndarray:
+        """Which of the positions ``x`` lie within ``w`` of ``box`` = (lo,
+        hi) along every axis, across the periodic sides too."""
+        return near_box(x, box[0], box[1], w, self.periods)
 
     # ---------------------------------------------------------------- blocks
     def offset(self, n_local: int) -> int:

@@ -9,7 +9,7 @@ rows move with their integrator history packed as one array
   an inlet enter with ids from a counter above every id in use, v = U and
   the history of a particle moving at U; particles past an outlet leave.
   :class:`Ledger` counts what entered and left for the mass check.
-- **Migration** (several ranks): particles that left their slab move to
+- **Migration** (several ranks): particles that left their part move to
   their new rank with DMSwarm.migrate (gsph/layout.py).
 """
 from __future__ import annotations
@@ -160,7 +160,7 @@ class Relayout:
 
     # ------------------------------------------------------------ migration
     def migrate(self, rebalance: bool) -> None:
-        """Move the particles that left their slab to their new rank,
+        """Move the particles that left their part to their new rank,
         carrying the integrator history along, then rebuild the state Vec."""
         r = self.run
         n, tab, ev = r.n_fluid, r.table, r.evaluator.last

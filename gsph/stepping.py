@@ -255,7 +255,7 @@ class Stepper:
             fr.write_checkpoint()
 
     def _particle_set(self, ts, t, dt):
-        """Particles enter or leave, or left their slab: the TS stops here
+        """Particles enter or leave, or left their part: the TS stops here
         (after the output of this state) and :meth:`run` goes on with the
         new particle set."""
         r, t_end = self.run, ts.getMaxTime()

@@ -144,20 +144,25 @@ def test_two_ranks_equal_one_rank(tmp_path, name):
                                                                      else "ghosts")
         assert s["mass_drift"] == pytest.approx(s1["mass_drift"], abs=1e-13)
     if name == "dam_break_lumped":      # particles did change ranks
-        # docs/mpi.md: ~50 migrations and a rebalance (measured 2026-12-15:
-        # 52 migrations, 2 cuts: the initial one and one rebalance)
-        assert 40 <= s["migrations"] <= 65, s["migrations"]
+        # docs/mpi.md: the bisection's first cut lies across the column (its
+        # longest extent), which the falling water crosses: 92 migrations
+        # and 3 bisections, the initial one and two rebalances
+        assert 70 <= s["migrations"] <= 115, s["migrations"]
         assert 2 <= s["rebalances"] <= 4, s["rebalances"]
         assert s["x_front_final"] == pytest.approx(s1["x_front_final"], rel=1e-12)
 
 
-def test_three_ranks_equal_one_rank(tmp_path):
+@pytest.mark.parametrize("ranks", [3, 4])
+def test_more_ranks_equal_one_rank(tmp_path, ranks):
+    """3 and 4 ranks (oversubscribed on a 2-core machine): parts cut along
+    both axes, ghosts from several neighbours, particles crossing."""
     args = ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20", "-gsph_shape",
             "shepard", "-ts_max_time", "0.03") + QUIET
     run_gsph(*args, "-gsph_output_dir", tmp_path / "serial")
-    run_mpi(3, *args, "-gsph_output_dir", tmp_path / "mpi")
+    run_mpi(ranks, *args, "-gsph_output_dir", tmp_path / "mpi")
     assert_same_particles(frames(tmp_path / "serial")[-1], frames(tmp_path / "mpi")[-1])
-    assert json.loads((tmp_path / "mpi" / "summary.json").read_text())["migrations"] > 0
+    s = json.loads((tmp_path / "mpi" / "summary.json").read_text())
+    assert s["ranks"] == ranks and s["migrations"] > 0
 
 
 def test_parallel_file_is_the_serial_layout(tmp_path):
