@@ -188,3 +188,19 @@ def test_bench_memory_tiny():
     assert float(m[3]) == pytest.approx(int(m[1]) * int(m[2]) / 1e6, abs=0.01)
     # (at this size the difference of two runs may be noise, of either sign)
     assert re.search(r"step time / floor time: -?[\d.]+", proc.stdout), proc.stdout
+
+
+def test_bench_partition_tiny():
+    """The offline partition benchmark on a tiny column (8 x 8 x 16): two
+    parts are the halves across its height, each receiving the 5 layers of
+    64 particles within 5.2 dx of its box (320 / 512); the ideal cube of
+    512 particles needs (18.4^3 - 8^3) / 8^3."""
+    script = os.path.join(ROOT, "benchmarks", "bench_partition.py")
+    proc = subprocess.run([sys.executable, script, "--nx", "8", "--parts", "2", "8"],
+                          capture_output=True, text=True, timeout=120, cwd=ROOT,
+                          env=clean_env())
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "| 2 | 512 | 1.000 | 0.625, 0.625 |" in proc.stdout, proc.stdout
+    ideal = (18.4 ** 3 - 8 ** 3) / 8 ** 3
+    assert f"| {ideal:.3f} |" in proc.stdout, proc.stdout
+    assert "| 8 | 128 | 1.000 |" in proc.stdout, proc.stdout
