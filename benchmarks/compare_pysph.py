@@ -30,14 +30,15 @@ What it does
    ``n/a`` without PySPH), the same from CPU seconds, the front errors and
    gsph's dam-break time per phase (``-log_view``).
 
-The gsph options are *not* its defaults (linear MLS with delta-SPH and
-shifting; the dam break with the leapfrog at CFL 0.25, the drop with the
-predictor-corrector at 0.125): the drop runs ``DROP_OPTIONS`` (``-gsph_scheme
-leapfrog -gsph_cfl 0.5``), the dam break ``DAM_OPTIONS`` (``-gsph_shape shepard
--gsph_delta 0 -gsph_shift 0 -gsph_scheme leapfrog -gsph_cfl 0.7``), the
+gsph runs its defaults (linear MLS with delta-SPH and shifting; the dam
+break with the leapfrog at CFL 0.25, the drop with the predictor-corrector
+at 0.125).  ``--fast-sets`` runs, beside them, the named faster sets, the
 fastest runs with an error under PySPH's (docs/benchmarks.md, "Beside
-PySPH"); ``--gsph-drop-options`` and ``--gsph-dam-options`` replace them (an
-empty string: the defaults).
+PySPH"): the drop with ``FAST_DROP`` (``-gsph_scheme leapfrog -gsph_cfl
+0.5``), the dam break with ``FAST_DAM`` (``-gsph_shape shepard -gsph_delta 0
+-gsph_shift 0 -gsph_scheme leapfrog -gsph_cfl 0.7``), as the cases
+``dam_break_fast`` and ``elliptical_drop_fast``; ``--gsph-drop-options`` and
+``--gsph-dam-options`` add options to the default runs.
 
 ``--tiny`` runs both codes at a toy size and short time (a smoke test);
 ``--no-pysph`` runs gsph alone (no network, no PySPH; the speed-up lines say
@@ -73,8 +74,8 @@ G = 9.81
 #: PySPH's dam_break_2d: the 1 m x 2 m column in a 4 m x 4 m tank (the
 #: experiment's 4a tank; gsph's own default is 8a)
 DAM_GEOMETRY = ["-gsph_dam_break_a", "1.0", "-gsph_dam_break_tank_length", "4.0"]
-DROP_OPTIONS = ["-gsph_scheme", "leapfrog", "-gsph_cfl", "0.5"]
-DAM_OPTIONS = ["-gsph_shape", "shepard", "-gsph_delta", "0", "-gsph_shift", "0",
+FAST_DROP = ["-gsph_scheme", "leapfrog", "-gsph_cfl", "0.5"]
+FAST_DAM = ["-gsph_shape", "shepard", "-gsph_delta", "0", "-gsph_shift", "0",
                "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.7"]
 #: gsph's log events shown per phase (the stabilisers' pair passes included)
 EVENTS = PHASES + ("gsph.regularisation", "gsph.ghosts", "gsph.migrate")
@@ -320,12 +321,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--cpu", type=int, default=cores()[-1],
                     help="the core the serial runs are pinned to (default: the last)")
-    ap.add_argument("--gsph-dam-options", default=" ".join(DAM_OPTIONS),
+    ap.add_argument("--gsph-dam-options", default="",
                     help="gsph options of the dam break beyond its size and end "
-                         "(default: %(default)s; '' for gsph's defaults)")
-    ap.add_argument("--gsph-drop-options", default=" ".join(DROP_OPTIONS),
+                         "(default: none, gsph's defaults)")
+    ap.add_argument("--gsph-drop-options", default="",
                     help="gsph options of the drop beyond its size and end "
-                         "(default: %(default)s; '' for gsph's defaults)")
+                         "(default: none, gsph's defaults)")
+    ap.add_argument("--fast-sets", action="store_true",
+                    help="also run the named faster sets: the dam break with "
+                         f"{' '.join(FAST_DAM)}, the drop with {' '.join(FAST_DROP)}")
     ap.add_argument("--serial-only", action="store_true", help="skip the all-cores pair")
     ap.add_argument("--tiny", action="store_true", help="toy sizes and times (smoke test)")
     ap.add_argument("--no-pysph", action="store_true", help="run gsph only")
@@ -340,6 +344,11 @@ def main(argv: list[str] | None = None) -> int:
            "-ts_max_time", repr(tf_dam), *a.gsph_dam_options.split()]
     drop = ["-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", repr(drop_dx),
             "-ts_max_time", repr(tf_drop), *a.gsph_drop_options.split()]
+    gsph_runs = {"dam_break": dam, "elliptical_drop": drop}
+    if a.fast_sets:
+        gsph_runs.update(dam_break_fast=dam + FAST_DAM, elliptical_drop_fast=drop + FAST_DROP)
+    pairs = [(g, "dam_break_2d" if g.startswith("dam") else "elliptical_drop")
+             for g in gsph_runs]
     py = None
     if not a.no_pysph:
         py, secs = ensure_pysph(a.pysph_venv)
@@ -375,13 +384,15 @@ def main(argv: list[str] | None = None) -> int:
                       f"{time.perf_counter() - t0:.1f} s, {', '.join(st)}", flush=True)
         for serial in modes:
             for k in range(a.repeat):
-                for code, case in (("gsph", "dam_break"), ("PySPH", "dam_break_2d"),
-                                   ("gsph", "elliptical_drop"), ("PySPH", "elliptical_drop")):
+                order = [("gsph", "dam_break"), ("PySPH", "dam_break_2d"),
+                         ("gsph", "elliptical_drop"), ("PySPH", "elliptical_drop")]
+                order += [("gsph", g) for g in gsph_runs if g.endswith("_fast")]
+                for code, case in order:
                     if code == "PySPH" and py is None:
                         continue
                     if code == "gsph":
-                        dm = case == "dam_break"
-                        r = run_gsph(dam if dm else drop, case, work, serial, a.cpu,
+                        dm = case.startswith("dam_break")
+                        r = run_gsph(gsph_runs[case], case, work, serial, a.cpu,
                                      tf_dam if dm else tf_drop)
                     else:
                         r = run_pysph(py, case, tf_dam if case == "dam_break_2d" else tf_drop,
@@ -393,26 +404,29 @@ def main(argv: list[str] | None = None) -> int:
     print_table(recs)
     print()
     for serial in modes:
-        for g, p in (("dam_break", "dam_break_2d"), ("elliptical_drop", "elliptical_drop")):
+        for g, p in pairs:
             label = g if serial else f"{g} all cores"
             print(LINE.format(label, speedup(recs, g, p, serial, py is not None)))
     if py is not None:   # a cross-check that the other jobs on the cores do not inflate
         parts = []
         for serial in modes:
-            for g, p in (("dam_break", "dam_break_2d"), ("elliptical_drop", "elliptical_drop")):
+            for g, p in pairs:
                 q = speedup(recs, g, p, serial, True, key="cpu_seconds")
                 parts.append(f"{g}{'' if serial else ' all cores'} {q}")
         print("the same from CPU seconds (PySPH CPU s / gsph CPU s): " + ", ".join(parts))
     print()
     for serial in modes:
-        errs = {code: [r["front_error"] for r in recs if r["code"] == code and
-                       r["serial"] == serial and "front_error" in r] for code in ("gsph", "PySPH")}
+        errs = {f"{code} {case}": [r["front_error"] for r in recs if r["code"] == code and
+                                   r["case"] == case and r["serial"] == serial
+                                   and "front_error" in r]
+                for code, case in (("gsph", "dam_break"), ("gsph", "dam_break_fast"),
+                                   ("PySPH", "dam_break_2d"))}
         print(f"front error against Koshizuka & Oka, RMS of (Z - Z_exp)/Z_exp "
               f"({'serial' if serial else 'all cores'}): " + ", ".join(
                   f"{c} {100 * min(v):.1f} %" for c, v in errs.items() if v))
     for r in recs:
-        if r["code"] == "gsph" and r.get("phases") and r["case"] == "dam_break":
-            print(f"gsph dam_break {'serial' if r['serial'] else 'all cores'} "
+        if r["code"] == "gsph" and r.get("phases") and r["case"].startswith("dam_break"):
+            print(f"gsph {r['case']} {'serial' if r['serial'] else 'all cores'} "
                   f"time per step by phase (-log_view): {phase_line(r)}")
     return write_results(recs, a.json)
 
