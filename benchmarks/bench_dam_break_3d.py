@@ -7,10 +7,11 @@ driver runs ``dam_break_3d`` (its defaults: linear MLS with the
 stabilisers, lumped mass, the leapfrog) for ``--steps`` steps under
 ``/usr/bin/time -v`` in a temporary directory (no PNG), in a tank of
 ``--tank`` (length, height) column widths a: by default 4a x 2a, lower and
-shorter than the case's 8a x 4a, because wall particles at the paper's dx/3
-on planes are 9 per dx^2 of wall and the case's tank has 720 nx^2 of them
-(208,000 beside 9,826 fluid particles at nx 17); 4a x 2a has 216 nx^2.  The
-column is a x 2a x a (width a), 2 nx^3 fluid particles.
+shorter than the case's 8a x 4a.  The case's walls are planes (no wall
+particles); with ``--gsph-options "-gsph_wall_model particles"`` they are
+the paper's wall particles at dx/3, 9 per dx^2 of wall: the case's tank has
+720 nx^2 of them (208,000 beside 9,826 fluid particles at nx 17), 4a x 2a
+216 nx^2.  The column is a x 2a x a (width a), 2 nx^3 fluid particles.
 
 Reported per size: fluid and wall particles, the loop's wall seconds
 (``wall_seconds`` of summary.json: set-up and compilation excluded),
@@ -19,7 +20,7 @@ fluid particle-steps per second, peak RSS, and the bytes per particle
 tiny run (nx 3), the memory that grows with the problem.
 
 Run: ``.venv/bin/python benchmarks/bench_dam_break_3d.py [--sizes 17,37,79]``
-(nx 79: about 1M fluid particles, 1.35M wall particles).
+(nx 79: about 1M fluid particles; 1.35M wall particles with the particle walls).
 """
 from __future__ import annotations
 

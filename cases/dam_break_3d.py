@@ -25,7 +25,7 @@ import numpy as np
 from gsph import fluid, options
 from gsph.case import CaseSetup, wall_gap
 from gsph.output import write_csv
-from gsph.walls3d import box_tank, box_tank_count, lattice3, lattice3_count
+from gsph.walls3d import box_tank_count, box_tank_walls, lattice3, lattice3_count
 
 P = "gsph_dam_break_3d_"
 GRP = "case dam_break_3d"
@@ -94,8 +94,9 @@ def particle_count(opts: dict) -> int:
     dx, gap, a, H, (y0, y1), L, W, Ht, z0 = _geometry(opts)
     lo = (gap - 0.5 * dx, y0, z0)
     hi = (gap - 0.5 * dx + a, y1, z0 + H)
-    return (lattice3_count(lo, hi, dx)
-            + box_tank_count(L, W, Ht, dx * opts["wall_spacing_ratio"]))
+    walls = (box_tank_count(L, W, Ht, dx * opts["wall_spacing_ratio"])
+             if opts["wall_model"] == "particles" else 0)
+    return lattice3_count(lo, hi, dx) + walls
 
 
 def setup(opts: dict) -> CaseSetup:
@@ -117,7 +118,9 @@ def setup(opts: dict) -> CaseSetup:
     x = lattice3((gap - 0.5 * dx, y0, z0), (gap - 0.5 * dx + a, y1, z0 + H), dx)
     rho = fluid.hydrostatic_density(x[:, 2], z0 + H, rho0, kappa, opts["gamma"], G)
     mass = rho * dx ** 3
-    wx, wn = box_tank(L, W, Ht, dx * opts["wall_spacing_ratio"])
+    # the walls as planes (gsph.wall_planes): the paper's wall particles at
+    # dx/3 are 9 per dx^2 of wall, 19 times the fluid's count at nx 20
+    walls = box_tank_walls(opts, L, W, Ht, dx * opts["wall_spacing_ratio"], "planes")
 
     def h_wall(xf, reduce=float) -> float:
         top = reduce(float(xf[xf[:, 0] < 2.0 * dx, 2].max(initial=-np.inf)))
@@ -157,8 +160,8 @@ def setup(opts: dict) -> CaseSetup:
                      gravity=(0.0, 0.0, -G), end_time=options.get(P + "end_time"),
                      output_every=options.get(P + "output_every"),
                      fluid_position=x, fluid_velocity=np.zeros_like(x),
-                     fluid_density=rho, fluid_mass=mass, wall_position=wx,
-                     wall_normal=wn, height_scale=H, on_step=on_step,
+                     fluid_density=rho, fluid_mass=mass, **walls,
+                     height_scale=H, on_step=on_step,
                      on_output=on_output, summary=summary,
                      info={"a": a, "height": H}, state=get_state,
                      load_state=load_state, dimension=DIMENSION)

@@ -18,8 +18,8 @@ import numpy as np
 
 from gsph import fluid, options
 from gsph.case import CaseSetup, wall_gap
-from gsph.walls3d import (box_tank, box_tank_boundary_nodes, box_tank_count,
-                          box_tank_nodes_count, lattice3, lattice3_count)
+from gsph.walls3d import (box_tank_boundary_nodes, box_tank_count, box_tank_nodes_count,
+                          box_tank_walls, lattice3, lattice3_count)
 
 P = "gsph_hydrostatic_3d_"
 GRP = "case hydrostatic_3d"
@@ -67,7 +67,8 @@ def particle_count(opts: dict) -> int:
     """Fluid and wall particles and boundary nodes of :func:`setup`."""
     dx, gap, H, L, W, lo, hi = _geometry(opts)
     return (lattice3_count(lo, hi, dx)
-            + box_tank_count(L, W, 1.2 * H, dx * opts["wall_spacing_ratio"])
+            + (box_tank_count(L, W, 1.2 * H, dx * opts["wall_spacing_ratio"])
+               if opts["wall_model"] != "planes" else 0)
             + box_tank_nodes_count(L, W, 1.2 * H, dx, gap, opts["hdx"]))
 
 
@@ -80,7 +81,7 @@ def setup(opts: dict) -> CaseSetup:
     x = lattice3(lo, hi, dx)
     z0 = lo[2]
     rho = fluid.hydrostatic_density(x[:, 2], z0 + H, rho0, kappa, opts["gamma"], G)
-    wx, wn = box_tank(L, W, 1.2 * H, dx * opts["wall_spacing_ratio"])
+    walls = box_tank_walls(opts, L, W, 1.2 * H, dx * opts["wall_spacing_ratio"], "particles")
 
     def summary(sim):
         g = sim.gather_fluid()              # every rank's, by id
@@ -110,7 +111,7 @@ def setup(opts: dict) -> CaseSetup:
                      gravity=(0.0, 0.0, -G), end_time=options.get(P + "end_time"),
                      output_every=options.get(P + "output_every"),
                      fluid_position=x, fluid_velocity=np.zeros_like(x),
-                     fluid_density=rho, fluid_mass=rho * dx ** 3, wall_position=wx,
-                     wall_normal=wn, height_scale=H, summary=summary, dimension=DIMENSION,
+                     fluid_density=rho, fluid_mass=rho * dx ** 3, **walls, height_scale=H,
+                     summary=summary, dimension=DIMENSION,
                      **box_tank_boundary_nodes(L, W, 1.2 * H, dx, gap, opts["hdx"]),
                      wall_nodes="freeslip")

@@ -48,6 +48,10 @@ class CaseSetup:
     #: corners) of them that meet (gsph.boundary.BoundaryNodes.mirror_points)
     mirror_planes: list = field(default_factory=list)
     mirror_corners: list = field(default_factory=list)
+    #: the walls as planes for ``-gsph_wall_model planes`` (3D box tanks,
+    #: gsph.wall_planes): (point, normal into the fluid (a coordinate
+    #: axis), the (lo, hi) ranges of the two other coordinates, in order)
+    wall_planes: list = field(default_factory=list)
     #: walls of any angle: ``keep(g, chain) -> weights`` in [0, 1] of the
     #: reflections ``g`` across the planes ``chain`` (each point behind the
     #: walls mirrored across its nearest facet; gsph.facets); None: all 1

@@ -136,6 +136,9 @@ PROJECTION_REFUSALS = [
     (lambda c, o, r: _projection(o) and len(c.wall_position) > 0 and not c.mirror_planes,
      lambda c, o, r: f"{_P}case {c.name} gives no mirror planes for its walls, which the "
                      f"free-surface detection needs next to a wall"),
+    (lambda c, o, r: _projection(o) and o["wall_model"] == "planes",
+     lambda c, o, r: f"{_P}-gsph_wall_model planes: the free-surface detection next to "
+                     f"a wall needs the wall particles; add -gsph_wall_model particles"),
     (lambda c, o, r: _projection(o) and o["move"] == "xsph",
      lambda c, o, r: f"{_P}-gsph_move xsph: the particles move with their projected "
                      f"velocities; valid: nodal"),
@@ -169,6 +172,9 @@ CAPABILITIES = [
     (lambda c, o, r: r > 1 and bool(o.get("probes", "").strip()),
      lambda c, o, r: f"mpiexec -n {r}: -gsph_probes are not distributed yet (a "
                      f"point's support may cross ranks), or run on one rank"),
+    (lambda c, o, r: o["wall_model"] == "planes" and _planes_refusal(c, o) is not None,
+     lambda c, o, r: f"-gsph_wall_model planes: case {c.name}: {_planes_refusal(c, o)}; "
+                     f"valid: particles"),
     # what a dimension has (gsph.ops; docs/three-dimensions.md)
     (lambda c, o, r: o["quadrature"] not in for_dim(c.dim).quadratures,
      lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: case {c.name} is {c.dim}D, "
@@ -176,6 +182,11 @@ CAPABILITIES = [
                      f"{' or '.join(for_dim(c.dim).quadratures)} quadrature only; "
                      f"valid: {', '.join(for_dim(c.dim).quadratures)}"),
 ] + PROJECTION_REFUSALS
+
+
+def _planes_refusal(case: CaseSetup, opts: dict) -> str | None:
+    from .wall_planes import check
+    return check(case, opts)
 
 
 def refusal(case: CaseSetup, opts: dict, ranks: int) -> str | None:
@@ -189,13 +200,22 @@ def refusal(case: CaseSetup, opts: dict, ranks: int) -> str | None:
 def domain_box(case: CaseSetup) -> np.ndarray:
     """The domain bounding box (xmin, xmax, ymin, ymax[, zmin, zmax]) of the
     check "particle outside the domain": the case's, or the box of the
-    initial fluid and wall particles enlarged by its own size on every side
+    initial fluid, the wall particles and the wall planes enlarged by its
+    own size on every side
     (a splash above an open tank stays inside; a blow-up leaves it)."""
     if case.domain is not None:
         return np.asarray(case.domain, dtype=float)
     d = case.dim
+    corners = [np.zeros((0, d))]
+    for p0, nrm, ranges in case.wall_planes:      # two opposite corners of each
+        others = [a for a in range(d) if abs(nrm[a]) < 0.5]
+        for pick in (0, 1):
+            c = np.array(p0, dtype=float)
+            for a, r in zip(others, ranges):
+                c[a] = r[pick]
+            corners.append(c[None])
     pts = np.concatenate([np.reshape(case.fluid_position, (-1, d)),
-                          np.reshape(case.wall_position, (-1, d))])
+                          np.reshape(case.wall_position, (-1, d))] + corners)
     lo, hi = pts.min(0), pts.max(0)
     ext = np.maximum(hi - lo, case.dx)
     return np.column_stack([lo - ext, hi + ext]).ravel()

@@ -117,3 +117,46 @@ def distribute(indptr, indices, N, F, f, n_fluid):
                 continue
             for c in range(d):
                 f[i, c] += N[p] * scale * F[j, c]
+
+
+@numba.njit(cache=True, fastmath=True)
+def plane_forces(xf, vf, mass, p0, nrm, lo, hi, axes, r0, G0, switch):
+    """The forces (111)-(113) of walls that are planes, each the continuum
+    of wall particles at areal density ``1/ds^2``: a particle at distance
+    ``z < r0`` from plane ``k`` (``p0[k]``, normal into the fluid
+    ``nrm[k]``), its foot inside the plane's rectangle (``lo[k] <= x[a] <=
+    hi[k]`` for the two in-plane axes ``axes[k]``), feels along the normal
+    ``M_j G0 (u - 1)^2 (u + 2) / 3``, ``u = r0/z``, ``G0 = 2 pi A r0 / ds^2``:
+    the sum of (113) over the plane's particles, ``(1/ds^2) int g(r) dA``,
+    with the switch (112) for a plane at rest.  Returns ``F`` (n, dim), the
+    number of contacts, and the normal force of each (particle, plane)
+    (n, planes; 0 without contact)."""
+    n = xf.shape[0]
+    d = xf.shape[1]
+    m = p0.shape[0]
+    F = np.zeros((n, d))
+    mag = np.zeros((n, m))
+    count = 0
+    for j in range(n):
+        for k in range(m):
+            z = 0.0
+            vn = 0.0
+            for c in range(d):
+                z += (xf[j, c] - p0[k, c]) * nrm[k, c]
+                vn += vf[j, c] * nrm[k, c]
+            if z >= r0 or z <= 0.0:
+                continue
+            inside = True
+            for t in range(d - 1):
+                a = axes[k, t]
+                if xf[j, a] < lo[k, t] or xf[j, a] > hi[k, t]:
+                    inside = False
+            if not inside or (switch and vn >= 0.0):                      # (112)
+                continue
+            u = r0 / z
+            g = mass[j] * G0 * (u - 1.0) * (u - 1.0) * (u + 2.0) / 3.0
+            mag[j, k] = g
+            for c in range(d):
+                F[j, c] += g * nrm[k, c]
+            count += 1
+    return F, count, mag

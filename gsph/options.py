@@ -198,6 +198,13 @@ declare("gsph_wall_nodes_layout", str, "ghosts", "mirror boundary nodes (noslip,
         "(the layout of walls sliding along themselves whose case gives no plane "
         "velocity)",
         choices=("ghosts", "rows"), group=G)
+declare("gsph_wall_model", str, "case", "the Lennard-Jones walls (111)-(113): "
+        "particles, the paper's rows of wall particles (-gsph_wall_spacing_ratio); "
+        "planes, the same force summed over a continuum of them at that spacing, "
+        "from each particle's distance to the walls' planes: no wall particles "
+        "(3D box tanks; gsph/wall_planes.py); case: the case's choice (planes in "
+        "dam_break_3d, particles in the others)",
+        choices=("case", "particles", "planes"), group=G)
 declare("gsph_wall_switch", bool, True, "apply the boundary force only while "
         "the particle approaches the wall, f1 of (112)", group=G)
 

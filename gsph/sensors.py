@@ -44,7 +44,8 @@ class WallSensors:
     def __init__(self, run):
         self.run = run
         case, cfg, opts = run.case, run.cfg, run.opts
-        self.planes = list(case.mirror_planes)
+        # the walls: the boundary nodes' mirror planes, else the walls' own
+        self.planes = list(case.mirror_planes) or list(run.walls.planes)
         self.names = wall_names = wall_loads.wall_names(self.planes, cfg.dim)
         walls = run.walls
         spacing = case.dx * opts["wall_spacing_ratio"]
@@ -69,7 +70,7 @@ class WallSensors:
         if opts["force_every"] < 0 and opts["force_every"] != -1:
             raise OptionError(f"-gsph_force_every {opts['force_every']!r}: must be >= 0, "
                               f"or -1 (with each output)")
-        self.on = bool(walls.n or b.n) and self.nodes_ok
+        self.on = bool(walls.present or b.n) and self.nodes_ok
         out, rank, again = run.output_dir, run.layout.rank, run.restarted is not None
         axes = wall_loads.AXES[:cfg.dim]
         cols = ["t"] + [f"F{a}_{w}" for w in wall_names[:self.n_walls] for a in axes]
@@ -135,15 +136,18 @@ class WallSensors:
         loads = wall_loads.PointLoads(r.dim)
         ev = r.evaluator
         nr = r.n_fluid
-        if r.walls.n and ev.last is not None:
+        if r.walls.present and ev.last is not None:
             r.walls.at(r.time)
             # the velocity the last evaluation's wall forces saw; after a new
             # particle set and before its first evaluation, the motion velocity
             wv = ev.last.wall_velocity
             if wv is None or len(wv) != nr:
                 wv = ev.last.move_velocity
-            wall_loads.lennard_jones_loads(r.walls, self.wall_chains, self.spacing,
-                                           ev.approx.wrap(x), wv, r.table.mass, loads)
+            if r.walls.n:
+                wall_loads.lennard_jones_loads(r.walls, self.wall_chains, self.spacing,
+                                               ev.approx.wrap(x), wv, r.table.mass, loads)
+            else:
+                self._plane_loads(x, wv, loads)
         if r.boundary.follow:     # on every rank: the halo exchange is collective,
             # while a rank far from the walls has no ghost nodes of its own
             nodes = r.layout.extend(x, v, rho, r.table, r.n_fluid_global)
@@ -153,6 +157,16 @@ class WallSensors:
             wall_loads.boundary_node_loads(ev.approx, r.boundary, r.cfg, nodes, nr,
                                            r.case.gravity, loads)
         return loads
+
+    def _plane_loads(self, x, wv, loads) -> None:
+        """The wall planes' contacts as point loads at their feet, a spacing
+        of the fluid wide (gsph.wall_planes)."""
+        r = self.run
+        foot, force, k = r.walls.contact_loads(x, wv, r.table.mass)
+        if len(foot):
+            chains = wall_loads.planes_through(self.planes, foot, self.tol,
+                                               r.walls.nrm[k])
+            loads.add(foot, force, chains, r.case.dx)
 
     def sample(self, t: float, sensors: bool, forces: bool) -> None:
         with timed("gsph.sensors"):

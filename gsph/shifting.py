@@ -128,7 +128,7 @@ def off_walls(us, x, walls, reach):
     the particles into the wall; along it and away from it the shift is free.
     ``walls.nearest_within(x, reach)`` gives the normals and each point's
     nearest wall particle (-1: none within reach)."""
-    if not walls.n or not len(us):
+    if not walls.present or not len(us):
         return us
     wn, nearest = walls.nearest_within(np.ascontiguousarray(x[:len(us)]), reach)
     return for_dim(np.shape(us)[1]).stabilisers.project_off_walls(

@@ -48,6 +48,7 @@ from .relayout import Ledger, Relayout
 from .stepping import RunInterrupted, Stepper
 from .table import FluidTable, Materials, initial_fluid
 from .view import RunView
+from .wall_planes import PlaneWalls
 from .wallset import WallSet
 
 __all__ = ["Simulation", "SimulationDiverged", "RunInterrupted", "Evaluation"]
@@ -114,7 +115,8 @@ class Simulation:
                     if any(b is not None for b in case.periodic) else None)
         self.layout.set_periodic(periodic)
         self.boundary = make_boundary_nodes(case, cfg, case.gravity, periodic, self.layout)
-        self.walls = WallSet(case, cfg, opts, periodic)
+        self.walls = (PlaneWalls(case, cfg, opts) if opts["wall_model"] == "planes"
+                      else WallSet(case, cfg, opts, periodic))
         # every rank keeps all walls and boundary nodes for the forces; rank 0
         # has them in the swarm (ghost nodes, rebuilt at each evaluation from
         # the particles, are not in it)

@@ -45,6 +45,33 @@ def box_tank(length: float, width: float, height: float, spacing: float):
     return x, n / np.linalg.norm(n, axis=1)[:, None]
 
 
+def box_tank_planes(length: float, width: float, height: float) -> list:
+    """The five walls of :func:`box_tank` as planes (gsph.wall_planes):
+    (point, normal into the box, the ranges of the two other coordinates)."""
+    L, W, H = length, width, height
+    return [((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), ((0.0, W), (0.0, H))),
+            ((L, 0.0, 0.0), (-1.0, 0.0, 0.0), ((0.0, W), (0.0, H))),
+            ((0.0, 0.0, 0.0), (0.0, 1.0, 0.0), ((0.0, L), (0.0, H))),
+            ((0.0, W, 0.0), (0.0, -1.0, 0.0), ((0.0, L), (0.0, H))),
+            ((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), ((0.0, L), (0.0, W)))]
+
+
+def box_tank_walls(opts: dict, length: float, width: float, height: float,
+                   spacing: float, default: str) -> dict:
+    """The walls a box tank case hands to :class:`gsph.case.CaseSetup`:
+    its planes, and its wall particles (:func:`box_tank`) unless
+    ``-gsph_wall_model`` (or, with ``case``, the case's ``default``) is
+    ``planes``; ``opts["wall_model"]`` is set to the model used."""
+    model = default if opts["wall_model"] == "case" else opts["wall_model"]
+    opts["wall_model"] = model
+    out = {"wall_planes": box_tank_planes(length, width, height)}
+    if model == "particles":
+        out["wall_position"], out["wall_normal"] = box_tank(length, width, height, spacing)
+    else:
+        out["wall_position"], out["wall_normal"] = np.zeros((0, 3)), np.zeros((0, 3))
+    return out
+
+
 def box_tank_count(length: float, width: float, height: float, spacing: float) -> int:
     """The number of points of :func:`box_tank`, without building them."""
     a, b, c = (_divisions(e, spacing) for e in (length, width, height))

@@ -36,6 +36,12 @@ class WallSet:
         self._cache = {}          # reach -> (x at build, indptr, indices, skin)
         self._nearest = {}        # reach -> NearestNode3 (3D walls at rest)
         self._ops = for_dim(cfg.dim)
+        self.planes: list = []      # (the walls as planes: gsph.wall_planes)
+
+    @property
+    def present(self) -> bool:
+        """Whether the case has walls of this model."""
+        return self.n > 0
 
     def at(self, t: float) -> None:
         """Moving walls to their positions at time ``t``."""

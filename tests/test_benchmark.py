@@ -130,7 +130,8 @@ def test_compare_pysph_3d_script_runs_gsph_side_tiny(tmp_path):
     recs = json.loads(out.read_text())["results"]
     assert [r["case"] for r in recs] == ["dam_break_3d", "dam_break_3d fast"]
     for r in recs:
-        assert r["status"] == "ok" and r["n_fluid"] == 72 and r["particles"] > r["n_fluid"]
+        # the case's walls are planes: no wall particles
+        assert r["status"] == "ok" and r["n_fluid"] == 72 and r["particles"] == r["n_fluid"]
         assert r["final_time"] == pytest.approx(r["target_time"])
 
 

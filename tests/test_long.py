@@ -419,12 +419,14 @@ def test_cavity_consistent(tmp_path):
 
 
 def test_dam_break_3d(tmp_path):
-    """The quasi-2D 3D dam break with its defaults against the 2D case at
-    the same resolution: the front within 3 % over the whole run (1.5 %
-    measured, +0.003 % at 0.3 s; 2026-12-24)."""
+    """The quasi-2D 3D dam break with its defaults (its walls planes)
+    against the 2D case at the same resolution: the front within 3 % over
+    the whole run (0.9 % measured, +0.07 % at 0.3 s; over the wall
+    particles 1.5 % and +0.003 %; 2026-12-24), and no wall particles."""
     s = run_case("dam_break_3d", tmp_path / "3d")
     ends(s, 0.3)
     assert s["dim"] == 3 and s["wall_crossings"] == 0
+    assert s["wall_model"] == "planes" and s["n_wall"] == 0
     run_case("dam_break", tmp_path / "2d", extra=("-gsph_png", "0"))
     f3, f2 = (np.genfromtxt(tmp_path / d / "front.csv", delimiter=",", names=True)
               for d in ("3d", "2d"))
@@ -433,7 +435,7 @@ def test_dam_break_3d(tmp_path):
     assert np.abs(dev).max() < 0.03, dev
     fr = last_frame(tmp_path / "3d")
     z = fr["position"][fr["kind"].ravel() == 0, 2]
-    assert z.max() < s["height"], z.max()     # no spray: 0.029 m of 0.114 measured
+    assert z.max() < s["height"], z.max()     # no spray: 0.028 m of 0.114 measured
 
 
 def test_drop_3d(tmp_path):

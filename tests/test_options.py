@@ -225,7 +225,15 @@ def fluid_extent(s, d):
 
 
 def wall_max(s, d):
-    return np.asarray(s.wall_position)[:, d].max()
+    """The walls' largest coordinate d: of the wall particles, else of the
+    wall planes (the points and the ranges of their rectangles)."""
+    if len(s.wall_position):
+        return np.asarray(s.wall_position)[:, d].max()
+    out = []
+    for p0, nrm, ranges in s.wall_planes:
+        others = [a for a in range(len(nrm)) if abs(nrm[a]) < 0.5]
+        out.append(ranges[others.index(d)][1] if d in others else p0[d])
+    return max(out)
 
 
 def in_drop(s):

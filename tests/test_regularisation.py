@@ -168,6 +168,7 @@ def test_shift_does_not_push_into_walls():
     removed and the component away from it is kept."""
     class Walls:
         n = 1
+        present = True
         x = np.array([[0.0, 0.0]])
         normal = np.array([[0.0, 1.0]])
 
@@ -289,7 +290,7 @@ def library(x, vol, rho, v, slope_on, g, c0, delta, A, R, surface):
     opts = {"delta": delta, "delta_hydrostatic": slope_on, "shift": A,
             "shift_surface": surface, "shift_close": R, "hdx": H / DX}
     approx = NS(periodic=None, with_boundary_nodes=lambda xx, vv, b: (xx, vv))
-    reg = Regularisation(cfg, opts, approx, NS(n=0), g, lambda val, op: val)
+    reg = Regularisation(cfg, opts, approx, NS(n=0, present=False), g, lambda val, op: val)
     nodes = NS(rho=rho, rho0=np.full(n, 1000.0), kappa=np.full(n, kappa), mass=vol * rho,
                n=n, n_own=n)
     sf = mls(x, vol)

@@ -233,6 +233,7 @@ class Walls:
         self.x = np.asarray(x, float).reshape(-1, 3)
         self.normal = np.asarray(normal, float).reshape(-1, 3)
         self.n = len(self.x)
+        self.present = self.n > 0
 
     def nearest_within(self, xq, reach):
         return self.normal, NearestNode3(self.x, reach).query(xq)

@@ -67,6 +67,8 @@ def test_tank_at_rest_reads_hydrostatic(tmp_path):
     ("dam_break", {"gsph_dam_break_nx": 8}),
     ("poiseuille", {"gsph_poiseuille_ny": 8}),
     ("hydrostatic_3d", {"gsph_hydrostatic_3d_nz": 6}),
+    ("hydrostatic_3d", {"gsph_hydrostatic_3d_nz": 6, "gsph_wall_model": "planes"}),
+    ("dam_break_3d", {"gsph_dam_break_3d_nx": 6}),        # its walls: planes
 ])
 def test_loads_are_what_the_walls_apply(case, opts):
     """After 40 steps, at one state: the fluid rows' forces of an
