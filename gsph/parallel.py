@@ -8,7 +8,8 @@ Decisions (documented in docs/mpi.md):
   rank.  The parts hold equal counts and stay near cubes, so a rank's halo
   grows with its surface at any P (slabs along one axis get thinner than
   the halo).  The tree is recomputed from the particle counts whenever the
-  most loaded rank holds more than ``imbalance`` times the mean.  A fluid
+  most loaded rank holds more than ``imbalance`` times the mean, beyond the
+  imbalance the last tree left itself (on a lattice).  A fluid
   particle belongs to the rank whose part holds it; after every step the
   particles that left their rank's part are moved with ``DMSwarm.migrate``.
 - **Ghosts**: every evaluation, each rank receives copies (position,
