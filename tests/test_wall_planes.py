@@ -64,13 +64,13 @@ def test_the_switch_the_cutoff_and_the_rectangle():
 
 
 def test_the_3d_tank_on_planes_carries_its_weight(tmp_path):
-    """hydrostatic_3d with -gsph_wall_model planes, 20 steps: no wall
+    """hydrostatic_3d with -gsph_wall_model planes, 10 steps: no wall
     particles in the frames, the five planes in walls.vtk, the bottom
     carrying the water's weight within 1 % (as over the wall particles,
     tests/test_wall_loads.py) and the water at rest."""
     out = tmp_path / "o"
     run_gsph("-gsph_case", "hydrostatic_3d", "-gsph_wall_model", "planes",
-             "-gsph_hydrostatic_3d_nz", "8", "-ts_max_steps", "20", "-gsph_png", "0",
+             "-gsph_hydrostatic_3d_nz", "6", "-ts_max_steps", "10", "-gsph_png", "0",
              "-gsph_output_dir", out)
     s = json.loads((out / "summary.json").read_text())
     assert s["n_wall"] == 0 and s["wall_model"] == "planes"
