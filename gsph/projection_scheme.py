@@ -71,7 +71,7 @@ class ProjectionScheme:
         self.evaluations = 0
         self.values = None             # p at the particles, for the output
         self.log: list[tuple] = []     # (t, dt, iterations, residual, divergence, surface)
-        # kept by id (keep/carried): the pressure (the next guess), the
+        # kept by id (keep, follow, carried): the pressure (the next guess), the
         # accelerations, the accumulated relative volume change
 
     def step(self, ts) -> None:
@@ -94,7 +94,8 @@ class ProjectionScheme:
             bnd = free_surface.boundary(r.evaluator.approx, r.case, r.cfg, nodes.x, vol, sf,
                                         r.case.dx, self.threshold,
                                         self.correction_max if self.corrected else np.inf)
-        a = self.carried("acc", ids, np.zeros_like(v))
+        self.follow(ids)
+        a = self.carried("acc", np.zeros_like(v))
         p_s = surface_pressure(r.table.rho0_p, a, r.evaluator.gravity, bnd.normal[:nr],
                                r.case.dx)
         surface = bnd.surface[:nr]
@@ -104,12 +105,12 @@ class ProjectionScheme:
             lambda e: lay.allreduce(e, "max"))
         with timed("gsph.pressure.solve"):
             res = project(sf, vol, nodes.rho0, u_star, dt, fixed, lay.with_ghosts(p_s),
-                          self.solver, guess=self.carried("p", ids, np.zeros(nr)),
+                          self.solver, guess=self.carried("p", np.zeros(nr)),
                           xi=bnd.xi if self.corrected else None, penalty=self.penalty,
                           ranks=ranks)
         u = free_surface.off_planes(res.velocity, x, r.case, r.case.dx)
         self.values = _values(sf, lay.with_ghosts(res.pressure))[:nr]
-        dv = self.carried("dvol", ids, np.zeros(nr)) + dt * res.volume_rate
+        dv = self.carried("dvol", np.zeros(nr)) + dt * res.volume_rate
         self.keep(ids, p=res.pressure, acc=(u - v) / dt, dvol=dv)
         shift = ev.move_velocity - v          # -gsph_move nodal: the shift alone
         y_x, y_v, _ = state.split(Y.getArray(), r.dim, nr)
@@ -125,19 +126,23 @@ class ProjectionScheme:
         self._ids = np.array(ids)
         self._kept = arrays
 
-    def carried(self, name: str, ids, default) -> np.ndarray:
-        """The array ``name`` kept at the last step, in the rows of ``ids``
-        (``default``'s rows where a particle has none).  Collective: after
-        a migration the kept rows follow their particles to their new
-        ranks."""
-        kept = getattr(self, "_kept", {}).get(name)
-        if kept is None:
-            return default
+    def follow(self, ids) -> None:
+        """The kept arrays in the rows of ``ids``, this rank's particles now.
+        Collective: after a migration the kept rows follow their particles
+        to their new ranks (once per step, before :meth:`carried`)."""
+        if not getattr(self, "_kept", None):
+            return
         ids = np.asarray(ids)
         same = len(self._ids) == len(ids) and np.array_equal(self._ids, ids)
         if self.run.layout.allreduce(int(not same), "max"):
             self._follow(ids)
-            kept = self._kept[name]
+
+    def carried(self, name: str, default) -> np.ndarray:
+        """The array ``name`` kept at the last step, in the rows of the last
+        :meth:`follow` (``default``'s rows where a particle has none)."""
+        kept = getattr(self, "_kept", {}).get(name)
+        if kept is None:
+            return default
         out = np.array(default, dtype=float)
         found = ~np.isnan(kept).reshape(len(kept), -1).any(axis=1)
         out[found] = kept[found]
@@ -185,7 +190,8 @@ class ProjectionScheme:
         """The solver's and the volume's figures for ``summary.json``."""
         r = self.run
         lay, ids = r.layout, r.table.ids
-        dv = self.carried("dvol", ids, np.zeros(len(ids)))
+        self.follow(ids)
+        dv = self.carried("dvol", np.zeros(len(ids)))
         n = lay.allreduce(float(len(dv)))
         its = [e[2] for e in self.log]
         return {
