@@ -206,16 +206,10 @@ def domain_box(case: CaseSetup) -> np.ndarray:
     if case.domain is not None:
         return np.asarray(case.domain, dtype=float)
     d = case.dim
-    corners = [np.zeros((0, d))]
-    for p0, nrm, ranges in case.wall_planes:      # two opposite corners of each
-        others = [a for a in range(d) if abs(nrm[a]) < 0.5]
-        for pick in (0, 1):
-            c = np.array(p0, dtype=float)
-            for a, r in zip(others, ranges):
-                c[a] = r[pick]
-            corners.append(c[None])
+    from .wall_planes import corners
+    rects = [np.zeros((0, d))] + [corners(p) for p in case.wall_planes]
     pts = np.concatenate([np.reshape(case.fluid_position, (-1, d)),
-                          np.reshape(case.wall_position, (-1, d))] + corners)
+                          np.reshape(case.wall_position, (-1, d))] + rects)
     lo, hi = pts.min(0), pts.max(0)
     ext = np.maximum(hi - lo, case.dx)
     return np.column_stack([lo - ext, hi + ext]).ravel()

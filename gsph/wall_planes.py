@@ -30,6 +30,18 @@ from .lennard_jones import distribute, plane_forces
 from .monitor import timed
 
 
+def corners(plane) -> np.ndarray:
+    """The four corners (4, 3) of a wall plane ``(point, normal, ranges)``
+    (:attr:`gsph.case.CaseSetup.wall_planes`), in order around it."""
+    p0, nrm, ranges = plane
+    a, b = (k for k in range(len(nrm)) if abs(nrm[k]) < 0.5)
+    (lo_a, hi_a), (lo_b, hi_b) = ranges
+    out = np.repeat(np.asarray(p0, dtype=float)[None], 4, axis=0)
+    out[:, a] = (lo_a, hi_a, hi_a, lo_a)
+    out[:, b] = (lo_b, lo_b, hi_b, hi_b)
+    return out
+
+
 def check(case, opts: dict) -> str | None:
     """Why the planes cannot serve this case, or None."""
     if not case.wall_planes:
@@ -122,13 +134,7 @@ class PlaneWalls:
     def vtk(self, path: str) -> None:
         """The planes as a legacy VTK polydata file of quadrilaterals (for
         ParaView, beside ``particles.xdmf``)."""
-        pts = []
-        for k in range(len(self.planes)):
-            (a, b), (lo, hi) = self.axes[k], (self.lo[k], self.hi[k])
-            for ua, ub in ((lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])):
-                p = self.p0[k].copy()
-                p[a], p[b] = ua, ub
-                pts.append(p)
+        pts = np.concatenate([corners(p) for p in self.planes])
         m = len(self.planes)
         with open(path, "w") as f:
             f.write("# vtk DataFile Version 3.0\ngsph wall planes\nASCII\n"

@@ -229,11 +229,8 @@ def wall_max(s, d):
     wall planes (the points and the ranges of their rectangles)."""
     if len(s.wall_position):
         return np.asarray(s.wall_position)[:, d].max()
-    out = []
-    for p0, nrm, ranges in s.wall_planes:
-        others = [a for a in range(len(nrm)) if abs(nrm[a]) < 0.5]
-        out.append(ranges[others.index(d)][1] if d in others else p0[d])
-    return max(out)
+    from gsph.wall_planes import corners
+    return max(corners(p)[:, d].max() for p in s.wall_planes)
 
 
 def in_drop(s):
