@@ -25,7 +25,7 @@ import numpy as np
 from gsph import fluid, options
 from gsph.case import CaseSetup, wall_gap
 from gsph.output import write_csv
-from gsph.walls3d import box_tank_count, box_tank_walls, lattice3, lattice3_count
+from gsph.walls3d import box_tank_wall_count, box_tank_walls, lattice3, lattice3_count
 
 P = "gsph_dam_break_3d_"
 GRP = "case dam_break_3d"
@@ -55,6 +55,8 @@ G = 9.81
 #: the space dimension (the driver's memory estimate reads it before the set-up)
 DIMENSION = 3
 SIZE = (P + "nx",)
+#: the case's wall model (-gsph_wall_model case)
+WALLS = "planes"
 
 
 def _geometry(opts: dict):
@@ -94,9 +96,8 @@ def particle_count(opts: dict) -> int:
     dx, gap, a, H, (y0, y1), L, W, Ht, z0 = _geometry(opts)
     lo = (gap - 0.5 * dx, y0, z0)
     hi = (gap - 0.5 * dx + a, y1, z0 + H)
-    walls = (box_tank_count(L, W, Ht, dx * opts["wall_spacing_ratio"])
-             if opts["wall_model"] == "particles" else 0)
-    return lattice3_count(lo, hi, dx) + walls
+    return (lattice3_count(lo, hi, dx)
+            + box_tank_wall_count(opts, L, W, Ht, dx * opts["wall_spacing_ratio"], WALLS))
 
 
 def setup(opts: dict) -> CaseSetup:
@@ -120,7 +121,7 @@ def setup(opts: dict) -> CaseSetup:
     mass = rho * dx ** 3
     # the walls as planes (gsph.wall_planes): the paper's wall particles at
     # dx/3 are 9 per dx^2 of wall, 19 times the fluid's count at nx 20
-    walls = box_tank_walls(opts, L, W, Ht, dx * opts["wall_spacing_ratio"], "planes")
+    walls = box_tank_walls(opts, L, W, Ht, dx * opts["wall_spacing_ratio"], WALLS)
 
     def h_wall(xf, reduce=float) -> float:
         top = reduce(float(xf[xf[:, 0] < 2.0 * dx, 2].max(initial=-np.inf)))

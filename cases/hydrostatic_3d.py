@@ -18,7 +18,7 @@ import numpy as np
 
 from gsph import fluid, options
 from gsph.case import CaseSetup, wall_gap
-from gsph.walls3d import (box_tank_boundary_nodes, box_tank_count, box_tank_nodes_count,
+from gsph.walls3d import (box_tank_boundary_nodes, box_tank_nodes_count, box_tank_wall_count,
                           box_tank_walls, lattice3, lattice3_count)
 
 P = "gsph_hydrostatic_3d_"
@@ -40,6 +40,8 @@ G = 9.81
 #: the space dimension (the driver's memory estimate reads it before the set-up)
 DIMENSION = 3
 SIZE = (P + "nz",)
+#: the case's wall model (-gsph_wall_model case)
+WALLS = "particles"
 
 
 def _geometry(opts: dict):
@@ -67,8 +69,7 @@ def particle_count(opts: dict) -> int:
     """Fluid and wall particles and boundary nodes of :func:`setup`."""
     dx, gap, H, L, W, lo, hi = _geometry(opts)
     return (lattice3_count(lo, hi, dx)
-            + (box_tank_count(L, W, 1.2 * H, dx * opts["wall_spacing_ratio"])
-               if opts["wall_model"] != "planes" else 0)
+            + box_tank_wall_count(opts, L, W, 1.2 * H, dx * opts["wall_spacing_ratio"], WALLS)
             + box_tank_nodes_count(L, W, 1.2 * H, dx, gap, opts["hdx"]))
 
 
@@ -81,7 +82,7 @@ def setup(opts: dict) -> CaseSetup:
     x = lattice3(lo, hi, dx)
     z0 = lo[2]
     rho = fluid.hydrostatic_density(x[:, 2], z0 + H, rho0, kappa, opts["gamma"], G)
-    walls = box_tank_walls(opts, L, W, 1.2 * H, dx * opts["wall_spacing_ratio"], "particles")
+    walls = box_tank_walls(opts, L, W, 1.2 * H, dx * opts["wall_spacing_ratio"], WALLS)
 
     def summary(sim):
         g = sim.gather_fluid()              # every rank's, by id

@@ -56,14 +56,25 @@ def box_tank_planes(length: float, width: float, height: float) -> list:
             ((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), ((0.0, L), (0.0, W)))]
 
 
+def wall_model(opts: dict, default: str) -> str:
+    """``-gsph_wall_model``, or with ``case`` the case's ``default``."""
+    return default if opts["wall_model"] == "case" else opts["wall_model"]
+
+
+def box_tank_wall_count(opts: dict, length: float, width: float, height: float,
+                        spacing: float, default: str) -> int:
+    """The wall particles of :func:`box_tank_walls`, without building them."""
+    return (box_tank_count(length, width, height, spacing)
+            if wall_model(opts, default) == "particles" else 0)
+
+
 def box_tank_walls(opts: dict, length: float, width: float, height: float,
                    spacing: float, default: str) -> dict:
     """The walls a box tank case hands to :class:`gsph.case.CaseSetup`:
     its planes, and its wall particles (:func:`box_tank`) unless
-    ``-gsph_wall_model`` (or, with ``case``, the case's ``default``) is
-    ``planes``; ``opts["wall_model"]`` is set to the model used."""
-    model = default if opts["wall_model"] == "case" else opts["wall_model"]
-    opts["wall_model"] = model
+    :func:`wall_model` is ``planes``; ``opts["wall_model"]`` is set to the
+    model used."""
+    model = opts["wall_model"] = wall_model(opts, default)
     out = {"wall_planes": box_tank_planes(length, width, height)}
     if model == "particles":
         out["wall_position"], out["wall_normal"] = box_tank(length, width, height, spacing)
