@@ -69,10 +69,12 @@ class Approximation:
         return sf
 
     def nodal_pass(self, x, vol, boundary, vn, rho, materials, gravity,
-                   gradients: bool, slope=None, grad_v: bool = False):
+                   gradients: bool, slope=None, grad_v: bool = False, diffusing=None):
         """:func:`gsph.generated.nodal2.nodal_pass` (or ``nodal3``) at the particles ``x`` against the
         nodes: shape functions, stresses, forces, row sums and rates in one
-        pass (no periodic images: their columns are remapped afterwards)."""
+        pass (no periodic images: their columns are remapped afterwards);
+        ``diffusing``: the densities of ``G``'s columns
+        (:meth:`gsph.regularisation.Regularisation.diffusing`)."""
         c = self.cfg
         xs, vs = self.with_boundary_nodes(x, vol, boundary)
         with timed("gsph.neighbors"):
@@ -83,7 +85,7 @@ class Approximation:
                                    self.weight, self.cond_max, vn, rho, r0q, kq, c.gamma,
                                    muq, gravity, c.zeta_per_rho, c.p_back,
                                    gradients=gradients, slope=slope, grad_v=grad_v,
-                                   grad_max=self.grad_max)
+                                   grad_max=self.grad_max, diffusing=diffusing)
         if boundary.n:
             out[0].fixed = (boundary.rho, boundary.v)
         return out

@@ -172,7 +172,7 @@ class Evaluator:
         b.update_mirror(self.approx, s.x, nodes.mass / nodes.rho, nodes.rho, nodes.rho0,
                         nodes.kappa, nodes.v)
         s.vn = b.with_fixed(nodes.v, b.v)
-        s.slope = self.regularisation.slopes(nodes)
+        s.slope = self.regularisation.slopes(nodes, b)
 
     def _interior(self, s: "Record") -> None:
         """1, 2 and 5: the shape functions and the quadrature (1)/(14)/(15),
@@ -187,7 +187,8 @@ class Evaluator:
              s.L) = self.approx.nodal_pass(
                 x, nodes.mass / rho, b, s.vn, rho, self.materials(nodes, n), g,
                 gradients=self.opts["scheme"] in ("leapfrog", "projection"),
-                slope=s.slope, grad_v=reg.shift > 0)
+                slope=s.slope, grad_v=reg.shift > 0,
+                diffusing=reg.diffusing(nodes, b)[:2] if reg.ghosts else None)
             s.q = self.quadrature.points(self.qctx, x, rho, nodes.mass, s.sfp)
             _, s.vmove, _ = self.motion(s.sfp, x, v, rho, nodes, s.vn,
                                         rates=(s.vhat, s.drho))
@@ -201,7 +202,7 @@ class Evaluator:
                 q.weights, q.density, s.vn, r0q, kq, cfg.gamma, muq, *g,
                 n + b.n, cfg.zeta_per_rho, cfg.p_back)
         s.vhat, s.vmove, s.drho = self.motion(s.sfp, x, v, rho, nodes, s.vn)
-        s.G, s.L = reg.gradients(s.sfp, x, nodes, s.vn, s.slope)
+        s.G, s.L = reg.gradients(s.sfp, x, nodes, s.vn, s.slope, b)
 
     def _walls(self, s: "Record") -> None:
         """3: the wall particles' forces (111)-(113), spread by (94)."""
@@ -343,8 +344,8 @@ class Evaluator:
             # positions and densities, with the velocity gradient of the
             # drift's parameters instead of the evaluation's
             reg, x = self.regularisation, self.approx.wrap(nodes.x)
-            slope = reg.slopes(nodes)
-            G, L = reg.gradients(sf, x, nodes, vn, slope)
+            slope = reg.slopes(nodes, b)
+            G, L = reg.gradients(sf, x, nodes, vn, slope, b)
             terms = last.terms = reg.terms(sf, x, nodes, b, slope, G, L)
         added = self.regularisation.rates(terms, vhat[:nr])
         vmove, drho, _ = _added(added, vmove[:nr], drho[:nr], None)

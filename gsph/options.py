@@ -134,6 +134,10 @@ declare("gsph_delta", float, 0.1, "delta-SPH density diffusion in the "
 declare("gsph_delta_hydrostatic", bool, True, "subtract the hydrostatic "
         "density difference from the delta-SPH term (Fourtakas et al. 2019), so "
         "that a fluid at rest does not drift", group=G)
+declare("gsph_delta_ghosts", bool, False, "the ghost nodes take part in the "
+        "delta-SPH sums and its density gradient (gsph/regularisation.py): next to a "
+        "wall the diffusion runs over the mirrored support, not a truncated one",
+        group=G)
 declare("gsph_shift", float, 4.0, "particle shifting: A of the Fickian shift "
         "delta r = -A h U dt grad C (Lind et al. 2012; Sun et al. 2017), as a "
         "shifting velocity with ALE transport terms (gsph/shifting.py); 0: none",

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import diffusion, shifting
+from . import diffusion, mirror, shifting
 from .monitor import timed
 from .ops import for_dim
 
@@ -46,6 +46,7 @@ class Regularisation:
     def __init__(self, cfg, opts: dict, approx, walls, gravity, allreduce):
         self.cfg, self.approx, self.walls, self.gravity = cfg, approx, walls, gravity
         self.delta, self.hydro = opts["delta"], opts["delta_hydrostatic"]
+        self.ghosts = opts["delta_ghosts"]
         self.shift, self.surface = opts["shift"], opts["shift_surface"]
         self.allreduce = allreduce
         self.dx = cfg.h / opts["hdx"]
@@ -62,20 +63,50 @@ class Regularisation:
         per = self.approx.periodic
         return tuple(per.L) if per is not None else (0.0,) * self.cfg.dim
 
-    def slopes(self, nodes) -> np.ndarray | None:
+    def diffusing(self, nodes, boundary):
+        """``(rho, rho0, kappa)`` of the columns whose densities enter the
+        diffusion and ``G``: the particles, then, with ``-gsph_delta_ghosts``
+        and ghost nodes, the ghosts (each its particle's reflection, with the
+        density :mod:`gsph.boundary` gives it), so that the sums next to a
+        wall run over the mirrored, not a truncated, support."""
+        rho, rho0, kappa = nodes.rho, nodes.rho0, nodes.kappa
+        groups = boundary.ghost_groups if self.ghosts else None
+        if groups and boundary.n:
+            src = np.concatenate([idx for idx, _ in groups])
+            return (np.concatenate([rho, boundary.rho]), np.concatenate([rho0, rho0[src]]),
+                    np.concatenate([kappa, kappa[src]]))
+        return rho, rho0, kappa
+
+    def slopes(self, nodes, boundary=None) -> np.ndarray | None:
         """The hydrostatic slopes of the density gradient ``G`` (zeros: the
-        plain gradient), or None when no term needs ``G``."""
+        plain gradient) at the columns of :meth:`diffusing`, or None when no
+        term needs ``G``."""
         if not self.active:
             return None
-        return diffusion.hydrostatic_slopes(nodes.rho, nodes.rho0, nodes.kappa,
-                                            self.cfg.gamma, self.hydro and self.delta > 0)
+        rho, rho0, kappa = self.diffusing(nodes, boundary)
+        return diffusion.hydrostatic_slopes(rho, rho0, kappa, self.cfg.gamma,
+                                            self.hydro and self.delta > 0)
 
-    def gradients(self, sfp, x, nodes, vn, slope):
+    def ghost_gradients(self, G, boundary):
+        """``G`` of the particles followed by the ghost nodes' (each its
+        particle's, reflected across the planes it was reflected across: the
+        deviation from rest is even about a wall) when the ghosts diffuse."""
+        groups = boundary.ghost_groups if self.ghosts else None
+        if G is None or not groups or not boundary.n:
+            return G
+        return np.concatenate([G, mirror.reflect_velocities(
+            boundary.planes, boundary.plane_v, "freeslip", groups, G)])
+
+    def gradients(self, sfp, x, nodes, vn, slope, boundary=None):
         """``G`` and ``L`` for the three-pass path, from ``sfp``'s stored
         gradients (None where not needed)."""
         G = L = None
         if self.active:
-            G = self.sums.density_gradients(sfp, x, nodes.rho, nodes.rho0, slope,
+            rho, rho0, _ = self.diffusing(nodes, boundary)
+            xs = x
+            if len(rho) > len(x):
+                xs, _ = self.approx.with_boundary_nodes(x, nodes.mass / nodes.rho, boundary)
+            G = self.sums.density_gradients(sfp, xs, rho, rho0, slope,
                                             self.gravity, self.periods())
         if self.shift > 0:
             L = self.sums.velocity_gradients(sfp, vn, nodes.n_own)
@@ -96,8 +127,10 @@ class Regularisation:
         xs, vs = self.approx.with_boundary_nodes(x, nodes.mass / nodes.rho, boundary)
         n_d = nr if self.delta > 0 else 0
         n_c = nodes.n if self.shift > 0 else 0
+        rho, rho0, _ = self.diffusing(nodes, boundary)
         D, grad_c, grad_close, lam = self.sums.stabiliser_sums(
-            sfp, xs, vs, nodes.rho, nodes.rho0, slope, g, G, n_d, n_c, cfg.h,
+            sfp, xs, vs, rho, rho0, slope, g, self.ghost_gradients(G, boundary), n_d, n_c,
+            cfg.h,
             cfg.kernel_id, self.delta * cfg.h * cfg.c0, self.w_dx, self.w_close,
             self.close, self.periods())
         if n_d:

@@ -135,6 +135,55 @@ def test_hydrostatic_part_is_subtracted():
     assert np.abs(with_h).max() < 0.3 * np.abs(without).max()
 
 
+
+def _ghost_diffusion(x, vol, rho, src, ghosts: bool):
+    """D of the fluid rows of ``x`` (a wall y = 0 under them) by
+    :class:`gsph.regularisation.Regularisation`, the reflections of the
+    particles ``src`` as ghost nodes with their particles' densities."""
+    from types import SimpleNamespace as NS
+
+    from gsph import fluid
+    from gsph.regularisation import Regularisation
+    n = len(x)
+    xg = x[src] * [1.0, -1.0]
+    cfg = NS(h=H, dim=2, gamma=7.0, kernel_id=KID, c0=20.0, cutoff=2 * H)
+    opts = {"delta": 0.1, "delta_hydrostatic": True, "delta_ghosts": ghosts, "shift": 0.0,
+            "shift_surface": 0.75, "shift_close": 0.2, "hdx": H / DX}
+    approx = NS(periodic=None, with_boundary_nodes=lambda xx, vv, b: (
+        np.concatenate([xx, b.x]), np.concatenate([vv, b.vol])))
+    reg = Regularisation(cfg, opts, approx, NS(n=0, present=False), np.zeros(2),
+                         lambda val, op: val)
+    nodes = NS(rho=rho, rho0=np.full(n, 1000.0), kappa=np.full(n, fluid.tait_kappa(
+        1000.0, 20.0, 7.0)), mass=vol * rho, n=n, n_own=n)
+    b = NS(n=len(src), x=xg, vol=vol[src], rho=rho[src], ghost_groups=[(src, (0,))],
+           planes=[((0.0, 0.0), (0.0, 1.0), None)], plane_v=[None])
+    full, vfull = approx.with_boundary_nodes(x, vol, b)
+    sf = mls(full, vfull, xq=x)
+    slope = reg.slopes(nodes, b)
+    G, L = reg.gradients(sf, x, nodes, None, slope, b)
+    return reg.terms(sf, x, nodes, b, slope, G, L).drho
+
+
+def test_ghost_nodes_in_the_diffusion_are_the_mirrored_domain():
+    """``-gsph_delta_ghosts``: the diffusion next to a wall equals that of
+    the domain mirrored across it (the ghosts' G their particles' reflected),
+    to round-off, and conserves sum_i V_i D_i over the fluid (each pair
+    across the wall has its mirror pair of opposite sign); over the
+    truncated support (the ghosts left out) it differs."""
+    x, vol = block(10, 8, jitter=0.25, seed=4)
+    rho = 1000.0 + np.random.default_rng(6).normal(0, 2.0, len(x))
+    src = np.where(x[:, 1] < 4 * H)[0]
+    D = _ghost_diffusion(x, vol, rho, src, True)
+    full = np.concatenate([x, x[src] * [1.0, -1.0]])
+    want = _diffusion(full, np.concatenate([vol, vol[src]]),
+                      np.concatenate([rho, rho[src]]), gravity=(0.0, 0.0), nr=len(x))
+    assert np.abs(D).max() > 1.0
+    assert rel(D, want) < 1e-12
+    assert abs((vol * D).sum()) < 1e-12 * (vol * np.abs(D)).sum()
+    truncated = _ghost_diffusion(x, vol, rho, src, False)
+    assert rel(truncated, want) > 0.1
+
+
 # ---------------------------------------------------------------- shifting
 def test_concentration_gradient_and_shift_direction():
     """On a regular lattice grad C = 0 in the bulk; a particle pushed
@@ -287,7 +336,7 @@ def library(x, vol, rho, v, slope_on, g, c0, delta, A, R, surface):
     n = len(x)
     kappa = fluid.tait_kappa(1000.0, c0, 7.0)
     cfg = NS(h=H, dim=2, gamma=7.0, kernel_id=KID, c0=c0, cutoff=2 * H)
-    opts = {"delta": delta, "delta_hydrostatic": slope_on, "shift": A,
+    opts = {"delta": delta, "delta_hydrostatic": slope_on, "delta_ghosts": False, "shift": A,
             "shift_surface": surface, "shift_close": R, "hdx": H / DX}
     approx = NS(periodic=None, with_boundary_nodes=lambda xx, vv, b: (xx, vv))
     reg = Regularisation(cfg, opts, approx, NS(n=0, present=False), g, lambda val, op: val)

@@ -39,7 +39,7 @@ from .pointwise2 import (add_forces_and_mass, density_gradient, density_rate,
 @numba.njit(cache=True, fastmath=True)
 def _nodal_pass(xs, vol, indptr, indices, h, kid, shape, weight, cond_max, grad_max,
                 gradients, v, rho, rho0q, kappaq, gamma, muq, gx, gy, n_nodes,
-                zeta_per_rho, p_back, grad_rho, slope, grad_v):
+                zeta_per_rho, p_back, grad_rho, rho_d, rho0_d, slope, grad_v):
     nq = indptr.shape[0] - 1
     N, dN, S = row_buffers(indptr, indices.shape[0], gradients)
     dNx, dNy = dN[0], dN[1]
@@ -63,8 +63,9 @@ def _nodal_pass(xs, vol, indptr, indices, h, kid, shape, weight, cond_max, grad_
         (s0, s1, div, l00, l01, l10, l11) = velocity_terms(
             indices, a, b, N, dNx, dNy, o, v)                    # (75), (70), (31)/(62)
         if grad_rho:      # the delta-SPH term's G (gsph.diffusion)
-            g0, g1 = density_gradient(indices, a, b, dNx, dNy, o, xs, rho,
-                                      rho0q, slope, gx, gy, k, nq, 0.0, 0.0)
+            g0, g1 = density_gradient(indices, a, b, dNx, dNy, o, xs, rho_d,
+                                      rho0_d, slope, gx, gy, k, rho_d.shape[0],
+                                      0.0, 0.0)
             G[k, 0] = g0
             G[k, 1] = g1
         if grad_v:        # the shifting's transport term (gsph.shifting)
@@ -91,7 +92,7 @@ def _nodal_pass(xs, vol, indptr, indices, h, kid, shape, weight, cond_max, grad_
 def nodal_pass(xs, vol, indptr, indices, h, kernel_id, shape, weight, cond_max,
                v, rho, rho0q, kappaq, gamma, muq, gravity, zeta_per_rho=0.0,
                p_back=0.0, gradients=False, slope=None, grad_v=False,
-               grad_max=math.inf):
+               grad_max=math.inf, diffusing=None):
     """Shape functions, forces, row-sum mass and rates of nodal quadrature.
 
     ``xs``, ``vol``: the nodes (the ``nq = len(indptr) - 1`` particles
@@ -107,9 +108,13 @@ def nodal_pass(xs, vol, indptr, indices, h, kernel_id, shape, weight, cond_max,
     :func:`gsph.diffusion.hydrostatic_slopes` also the density gradient
     ``G`` (nq, 2) of the delta-SPH term (:mod:`gsph.diffusion`), else empty;
     with ``grad_v`` the velocity gradients ``L`` (31)/(62) at the
-    particles, rows ``(L_00, L_01, L_10, L_11)`` (else empty).
+    particles, rows ``(L_00, L_01, L_10, L_11)`` (else empty).  ``diffusing``:
+    ``(rho, rho0)`` of the columns whose densities enter ``G`` (the
+    particles, then any ghost nodes that take part; ``slope`` has their
+    length), None: the particles alone.
     """
     nq = indptr.shape[0] - 1
+    rho_d, rho0_d = (rho[:nq], rho0q) if diffusing is None else diffusing
     N, dN, fb, f, lumped, pq, vhat, drho, G, L = _nodal_pass(
         np.ascontiguousarray(xs, dtype=np.float64),
         np.ascontiguousarray(vol, dtype=np.float64), indptr, indices, float(h),
@@ -122,6 +127,8 @@ def nodal_pass(xs, vol, indptr, indices, h, kernel_id, shape, weight, cond_max,
         np.ascontiguousarray(kappaq, dtype=np.float64), float(gamma),
         np.ascontiguousarray(muq, dtype=np.float64), float(gravity[0]), float(gravity[1]),
         len(xs), float(zeta_per_rho), float(p_back), slope is not None,
+        np.ascontiguousarray(rho_d, dtype=np.float64),
+        np.ascontiguousarray(rho0_d, dtype=np.float64),
         np.zeros(0) if slope is None else np.ascontiguousarray(slope, dtype=np.float64),
         bool(grad_v))
     sf = ShapeFunctions(indptr, indices, N, tuple(dN) if gradients else None, fb)
