@@ -43,6 +43,17 @@ class Boundary:
     normal: np.ndarray      # outward unit normal (0 where grad C is 0)
     div_r: np.ndarray       # tr(B)/2 with the ghosts
     xi: np.ndarray          # the test functions' gradient correction
+    walls: "WallPoints | None" = None   # the wall flux's quadrature
+
+
+@dataclass
+class WallPoints:
+    """The points of :func:`wall_points` with the particles' functions there."""
+    x: np.ndarray           # (m, 2)
+    normal: np.ndarray      # into the fluid
+    plane: np.ndarray       # the mirror plane of each point
+    ds: float               # their spacing along the plane
+    sf: object              # the particles' shape functions at them (values)
 
 
 def ghosts(case, x, vol, reach: float):
@@ -98,10 +109,10 @@ def truncation(sf, W, n: int):
 
 def wall_points(case, x, reach: float, ds: float):
     """Points along the case's mirror planes every ``ds`` within ``reach``
-    of a particle, with the planes' unit normals into the fluid: the
-    quadrature of the wall flux (2D)."""
-    pts, nrms = [], []
-    for plane in case.mirror_planes:
+    of a particle, with the planes' unit normals into the fluid and the
+    index of each point's plane: the quadrature of the wall flux (2D)."""
+    pts, nrms, which = [], [], []
+    for index, plane in enumerate(case.mirror_planes):
         p0, nrm, ext = np.asarray(plane[0], float), np.asarray(plane[1], float), plane[2]
         nrm = nrm / np.linalg.norm(nrm)
         tau = np.array([-nrm[1], nrm[0]])
@@ -121,9 +132,10 @@ def wall_points(case, x, reach: float, ds: float):
         s = s[(s > t0) & (s < t1)]
         pts.append(p0 + s[:, None] * tau)
         nrms.append(np.tile(nrm, (len(s), 1)))
+        which.append(np.full(len(s), index))
     if not pts:
-        return np.zeros((0, 2)), np.zeros((0, 2))
-    return np.concatenate(pts), np.concatenate(nrms)
+        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=int)
+    return np.concatenate(pts), np.concatenate(nrms), np.concatenate(which)
 
 
 def wall_flux(sf_wall, nw, ds: float, n: int) -> np.ndarray:
@@ -148,6 +160,37 @@ def correction(sf, W, n: int, sf_wall=None, nw=None, ds: float = 0.0):
     if sf_wall is not None and sf_wall.n_points:
         T = wall_flux(sf_wall, nw, ds, n)
     return (T - t) / np.where(m > 0, m, 1.0)[:, None]
+
+
+def wetted(walls: WallPoints, x, case, dx: float) -> np.ndarray:
+    """The length of wetted wall each wall point stands for: ``ds``, or 0
+    for a point behind another mirror plane whose extent holds it (a tank's
+    side ends at its floor) or with no particle ``x`` within ``1.25 dx``: a
+    particle stops within dx of a wall (:func:`off_planes`) and its
+    neighbours along the wall are about dx apart, so a wetted point has one
+    within ``sqrt(1 + 1/4) dx``; past the last of them the wall is dry and
+    ``p`` there an extrapolation (at rest, the particles dx/2 off the wall,
+    the wetted wall ends 0.65 dx past the free surface, where ``p`` is
+    about ``rho0 g dx/2``).  The point next to another plane also takes the
+    piece of wall between it and that plane, ``ds/2 + e`` for its distance
+    ``e < ds`` to it, so that the widths tile the wall up to its corners."""
+    rows = point_rows(walls.sf)
+    d2 = ((x[walls.sf.indices] - walls.x[rows]) ** 2).sum(1)
+    nearest = np.full(len(walls.x), np.inf)
+    np.minimum.at(nearest, rows, d2)
+    width = np.where(nearest <= (1.25 * dx) ** 2, walls.ds, 0.0)
+    for index, plane in enumerate(case.mirror_planes):
+        p0, nrm = np.asarray(plane[0], float), np.asarray(plane[1], float)
+        nrm = nrm / np.linalg.norm(nrm)
+        r = walls.x - p0
+        e = np.where(walls.plane != index, r @ nrm, np.inf)
+        if plane[2] is not None:
+            t = r @ np.array([-nrm[1], nrm[0]])
+            e[(t < plane[2][0]) | (t > plane[2][1])] = np.inf
+        width[e < -1e-9 * dx] = 0.0
+        end = (width > 0.0) & (e < walls.ds)
+        width[end] = 0.5 * walls.ds + np.maximum(e[end], 0.0)
+    return width
 
 
 def off_planes(u, x, case, reach: float) -> np.ndarray:
@@ -178,8 +221,9 @@ def boundary(approx, case, cfg, x, vol, sf, dx: float, threshold: float,
     xg, vg, _ = ghosts(case, x, vol, cfg.cutoff)
     surface, normal, lam = surface_and_normal(x, vol, xg, vg, cfg, dx, threshold)
     ds = 0.25 * dx
-    xw, nw = wall_points(case, x, cfg.cutoff, ds)
+    xw, nw, kw = wall_points(case, x, cfg.cutoff, ds)
     sfw = approx.shape_at(xw, x, vol, None, gradients=False) if len(xw) else None
     xi = correction(sf, vol, len(x), sfw, nw, ds)
     surface = surface | (np.sqrt((xi ** 2).sum(1)) * cfg.h > correction_max)
-    return Boundary(surface, normal, lam, xi)
+    return Boundary(surface, normal, lam, xi,
+                    WallPoints(xw, nw, kw, ds, sfw) if sfw is not None else None)

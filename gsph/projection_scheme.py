@@ -29,6 +29,14 @@ values; nodal quadrature, the points are the particles):
 The time step (:func:`stable_dt`): ``C h / max|u|``, ``C_nu rho h^2/mu``
 and ``C_f sqrt(h / max|a*|)`` (``-gsph_cfl``, ``-gsph_cfl_viscous``,
 ``-gsph_cfl_force``), no sound speed.
+
+The walls' pressure (:meth:`ProjectionScheme.wall_loads`, for the sensors
+and ``forces.csv``): ``p(x_s)`` at the wall flux's points, the load
+``p(x_s) n w_s`` on the fluid along the normal into it, ``w_s`` the wetted
+wall's length each point stands for (:func:`gsph.free_surface.wetted`).
+It is what a flush transducer reads; it is not the whole of the walls'
+action on the fluid's momentum (step 3's removal of the velocity into a
+wall carries a share of it: docs/projection.md).
 """
 from __future__ import annotations
 
@@ -70,6 +78,7 @@ class ProjectionScheme:
                                      symmetric=not self.corrected)
         self.evaluations = 0
         self.values = None             # p at the particles, for the output
+        self.wall = None               # the last step's wetted wall points and p there
         self.log: list[tuple] = []     # (t, dt, iterations, residual, divergence, surface)
         # kept by id (keep, follow, carried): the pressure (the next guess), the
         # accelerations, the accumulated relative volume change
@@ -109,7 +118,9 @@ class ProjectionScheme:
                           xi=bnd.xi if self.corrected else None, penalty=self.penalty,
                           ranks=ranks)
         u = free_surface.off_planes(res.velocity, x, r.case, r.case.dx)
-        self.values = _values(sf, lay.with_ghosts(res.pressure))[:nr]
+        p_all = lay.with_ghosts(res.pressure)
+        self.values = _values(sf, p_all)[:nr]
+        self.wall = self._wall_pressure(bnd.walls, nodes.x, p_all)
         dv = self.carried("dvol", np.zeros(nr)) + dt * res.volume_rate
         self.keep(ids, p=res.pressure, acc=(u - v) / dt, dvol=dv)
         shift = ev.move_velocity - v          # -gsph_move nodal: the shift alone
@@ -119,6 +130,31 @@ class ProjectionScheme:
         self.log.append((t + dt, dt, res.iterations, res.residual, res.divergence,
                          int(lay.allreduce(float(surface.sum())))))
         ts.setTime(t + dt)
+
+    def _wall_pressure(self, walls, x, p):
+        """The wetted wall points this rank answers for (on several ranks,
+        each the one whose particles are complete within the support of it,
+        :meth:`gsph.layout.Layout.complete_here`), their normals, planes and
+        widths, and ``p`` there."""
+        if walls is None:
+            return None
+        r = self.run
+        width = free_surface.wetted(walls, x, r.case, r.case.dx)
+        mine = width > 0.0
+        here = r.layout.complete_here(walls.x, r.cfg.cutoff)
+        if here is not None:
+            mine &= here
+        return (walls.x[mine], walls.normal[mine], walls.plane[mine], width[mine],
+                _values(walls.sf, p)[mine])
+
+    def wall_loads(self, loads) -> None:
+        """The walls' pressure on the fluid in the last step as point loads
+        (:class:`gsph.wall_loads.PointLoads`): ``p(x_s) n w_s`` at each
+        wetted wall point."""
+        if self.wall is None:
+            return
+        xw, nw, plane, width, pw = self.wall
+        loads.add(xw, (pw * width)[:, None] * nw, [(int(k),) for k in plane], width)
 
     def keep(self, ids, **arrays) -> None:
         """Per-particle arrays for the next step, by particle id (the rows

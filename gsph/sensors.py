@@ -70,7 +70,10 @@ class WallSensors:
         if opts["force_every"] < 0 and opts["force_every"] != -1:
             raise OptionError(f"-gsph_force_every {opts['force_every']!r}: must be >= 0, "
                               f"or -1 (with each output)")
-        self.on = bool(walls.present or b.n) and self.nodes_ok
+        # the projection's pressure acts on the mirror planes (its natural
+        # boundary term)
+        self.projection = opts["scheme"] == "projection" and bool(case.mirror_planes)
+        self.on = bool(walls.present or b.n or self.projection) and self.nodes_ok
         out, rank, again = run.output_dir, run.layout.rank, run.restarted is not None
         axes = wall_loads.AXES[:cfg.dim]
         cols = ["t"] + [f"F{a}_{w}" for w in wall_names[:self.n_walls] for a in axes]
@@ -148,6 +151,8 @@ class WallSensors:
                                                ev.approx.wrap(x), wv, r.table.mass, loads)
             else:
                 self._plane_loads(x, wv, loads)
+        if self.projection:
+            r.stepper.ctx.wall_loads(loads)
         if r.boundary.follow:     # on every rank: the halo exchange is collective,
             # while a rank far from the walls has no ghost nodes of its own
             nodes = r.layout.extend(x, v, rho, r.table, r.n_fluid_global)

@@ -18,7 +18,10 @@ a width along it, are
   partition of unity ``sum_j N_j = 1`` over fluid and boundary nodes this is
   ``sum_i f_i`` minus the weight the fluid rows carry: the identity the tests
   check.  A contribution across a corner (two walls) is split between them
-  along their normals.
+  along their normals;
+- **the projection** (``-gsph_scheme projection``): the pressure at the
+  points of its wall flux, ``p(x_s)`` over the wetted length each stands
+  for (:meth:`gsph.projection_scheme.ProjectionScheme.wall_loads`).
 
 Walls are the case's mirror planes, named by the side of the box they
 bound (``xmin`` ... ``zmax``; ``wall<k>`` for a slanted plane); a wall

@@ -51,6 +51,45 @@ def test_tank_at_rest_keeps_the_hydrostatic_pressure(tmp_path, capfd):
     assert len(rows) == s["steps"] + 1
 
 
+def read_csv(path):
+    rows = path.read_text().splitlines()
+    return rows[0].split(","), np.array([r.split(",") for r in rows[1:]], dtype=float)
+
+
+def test_tank_at_rest_loads_its_walls_hydrostatically(tmp_path, capfd):
+    """The walls' load of the projection is its pressure's natural boundary
+    term, p(x_s) n ds at the wall flux's points: in the tank at rest (its
+    default 25 rows) a sensor on a side and one on the bottom read rho0 g
+    (y_s - y) to 1e-6, the side walls carry rho0 g H^2/2 and the bottom
+    rho0 g H times its width within 0.5 % (measured +0.11 % and -0.09 %:
+    the widths tile the wetted walls up to the corners, where the
+    pressure at the corner's points is MLS's constant fallback).  The
+    incompressible pressure is of rho0: the Tait densities of the initial
+    masses, 0.5 % above rho0 on average, are not the scheme's."""
+    out = tmp_path / "tank"
+    H, dx, g = 0.5, 0.02, 9.81
+    yb = max(0.5 * dx, 0.7 * 1.3 * dx) - 0.5 * dx        # the bottom plane
+    sensors = f"{yb},{yb + 0.1},0.04;{yb},{yb + 0.3},0.04;0.5,{yb},0.1"
+    args = [a for a in TANK if a not in ("-gsph_hydrostatic_ny", "10")]
+    code, err = run_driver_in_process(args + ["-gsph_hydrostatic_end_time", "0.05",
+                                              "-gsph_sensors", sensors,
+                                              "-gsph_output_dir", str(out)], capfd)
+    assert code == 0, err
+    head, p = read_csv(out / "sensors.csv")
+    assert head == ["t", "p_0", "p_1", "p_2"] and len(p) > 2
+    exact = 1000.0 * g * (H - np.array([0.1, 0.3, 0.0]))
+    np.testing.assert_allclose(p[1:, 1:], np.tile(exact, (len(p) - 1, 1)), rtol=1e-6)
+    head, F = read_csv(out / "forces.csv")
+    assert head == ["t", "Fx_xmin", "Fy_xmin", "Fx_ymin", "Fy_ymin", "Fx_xmax", "Fy_xmax"]
+    side = 0.5 * 1000.0 * g * H ** 2
+    assert abs(-F[-1, 1] / side - 1.0) < 5e-3
+    np.testing.assert_allclose(F[-1, 5], -F[-1, 1], rtol=1e-7)     # the mirror image
+    x, _, _ = last_frame(out)
+    width = x[:, 0].max() - x[:, 0].min() + dx
+    assert abs(-F[-1, 4] / (1000.0 * g * H * width) - 1.0) < 5e-3
+    assert np.abs(F[-1, [2, 3, 6]]).max() < 1e-9 * side            # no shear
+
+
 @pytest.mark.parametrize("args, needle", [
     (["-gsph_case", "two_fluid_dam_break"], "several fluids"),
     (["-gsph_case", "mould_filling"], "inflow or outflow"),
@@ -113,3 +152,8 @@ def test_two_ranks_equal_one_to_the_solver_tolerance(tmp_path):
     assert np.abs(x1 - x2).max() < 1e-9
     assert np.abs(p1 - p2).max() < 1e-6 * 1000.0 * 9.81 * 0.1143
     assert np.abs(v1 - v2).max() < 1e-7
+    # the walls' loads, each wall point summed on the one rank that holds
+    # its support
+    (_, F1), (_, F2) = read_csv(out[1] / "forces.csv"), read_csv(out[2] / "forces.csv")
+    assert F1.shape == F2.shape and np.abs(F1[-1, 1:]).max() > 10.0
+    assert np.abs(F1 - F2).max() < 1e-6 * np.abs(F1).max()
