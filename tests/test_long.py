@@ -169,7 +169,7 @@ def test_hydrostatic(tmp_path):
 
 
 @pytest.mark.xfail(strict=True, raises=KnownFailure,
-                   reason="docs/known-problems.md 8: a wall aslant the lattice is not at rest")
+                   reason="docs/known-problems.md 13: a wall aslant the lattice is not at rest")
 def test_sloped_tank_example(tmp_path):
     """examples/sloped_tank.py with its defaults runs to 1 s, but misses
     the at-rest targets (raw pressures 1 % RMS of rho0 g H off
@@ -190,7 +190,7 @@ def test_sloped_tank_example(tmp_path):
 
 
 @pytest.mark.xfail(strict=True, raises=KnownFailure,
-                   reason="docs/known-problems.md 9: 3D mesh walls hold no water at rest")
+                   reason="docs/known-problems.md 14: 3D mesh walls hold no water at rest")
 def test_cylinder_tank_example(tmp_path):
     """examples/cylinder_tank.py (the tank from the STL file beside it) with
     its defaults runs to 1 s, but its Lennard-Jones walls alone miss the
