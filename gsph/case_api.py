@@ -252,3 +252,103 @@ def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
                   dimension=3, wall_nodes="none")
     fields.update(more)
     return CaseSetup(**fields)
+
+
+def _column_3d(opts: dict, spacing: float, tank, column, obstacles):
+    """dx, the gap, the tank (L, W, H), the obstacles' meshes and the
+    column's lattice (before the obstacles are taken out)."""
+    from . import walls3d
+    from .geometry3d import load
+    dx = _dx(opts, spacing)
+    L, W, H = (float(v) for v in tank)
+    (x0, y0, z0), (x1, y1, z1) = (tuple(float(v) for v in c) for c in column)
+    if not (0.0 <= x0 < x1 <= L and 0.0 <= y0 < y1 <= W and 0.0 <= z0 < z1 <= H):
+        raise geometry.GeometryError(
+            f"column {column!r}: must be a box (lo, hi) inside the tank [0, {L:g}] x "
+            f"[0, {W:g}] x [0, {H:g}] m")
+    gap = wall_gap(opts, dx)
+    meshes = [load(m, "obstacle") for m in obstacles]
+    # the column's first layers a gap off the tank's walls it touches
+    lo = [max(a, gap - 0.5 * dx) for a in (x0, y0, z0)]
+    hi = [min(b, e - gap + 0.5 * dx) for b, e in zip((x1, y1, z1), (L, W, H))]
+    n = int(np.prod([max(1, int(round((b - a) / dx))) for a, b in zip(lo, hi)]))
+    _refuse_oversize(f"the column at dx = {dx:.4g} m holds", n, opts, 3)
+    return dx, gap, (L, W, H), meshes, walls3d.lattice3(lo, hi, dx)
+
+
+def dam_break_particle_count_3d(opts: dict, *, spacing, tank, column, obstacles=(),
+                                **_ignored) -> int:
+    """About the fluid and wall particles of :func:`dam_break_case_3d`."""
+    from . import walls3d
+    from .geometry3d import load
+    dx = _dx(opts, spacing)
+    L, W, H = (float(v) for v in tank)
+    (x0, y0, z0), (x1, y1, z1) = column
+    n = int(np.prod([max(1, int(round((b - a) / dx)))
+                     for a, b in zip((x0, y0, z0), (x1, y1, z1))]))
+    s = dx * opts["wall_spacing_ratio"]
+    area = sum(load(m, "obstacle").area for m in obstacles)
+    return n + walls3d.box_tank_count(L, W, H, s) + int(np.ceil(area / s ** 2))
+
+
+def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
+                      obstacles=(), rho0: float = 1000.0, mu: float = 1e-3, g: float = G,
+                      end_time: float = 1.0, output_every: float = 0.05,
+                      **more) -> CaseSetup:
+    """A water column released at t = 0 in an open box tank ``tank`` =
+    (length, width, height) from the origin, z up: the column the box
+    ``column`` = ((x0, y0, z0), (x1, y1, z1)) filled with the cubic lattice
+    of ``spacing`` (m, at -gsph_resolution 1), around the closed triangle
+    meshes ``obstacles`` (STL files' names or trimesh meshes) standing in
+    the tank.  The tank's walls and the obstacles are Lennard-Jones wall
+    particles (ghost nodes in 3D mirror across box tanks only), the tank's
+    named by its planes in ``forces.csv`` (``xmin`` ... ``zmin``), the
+    obstacles' together as ``other``.  c0 is ten times the speed of a fall
+    from the column's top, sqrt(2 g z1)."""
+    from . import walls3d
+    from .geometry3d import wall_particles, winding_number
+    from scipy.spatial import cKDTree
+    if opts["wall_model"] == "planes":
+        raise geometry.GeometryError("-gsph_wall_model planes: the obstacles are wall "
+                                     "particles, and so is the tank with them; take "
+                                     "-gsph_wall_model particles")
+    options_scheme(opts)
+    dx, gap, (L, W, H), meshes, x = _column_3d(opts, spacing, tank, column, obstacles)
+    s = dx * opts["wall_spacing_ratio"]
+    wx, wn = walls3d.box_tank(L, W, H, s)
+    for mesh in meshes:
+        if np.any(mesh.bounds[0] < -1e-9) or np.any(mesh.bounds[1] > np.array([L, W, H]) + 1e-9):
+            raise geometry.GeometryError(f"obstacle spanning {mesh.bounds.tolist()}: must "
+                                         f"stand inside the tank")
+        ox, on = wall_particles(mesh, s)
+        x = x[winding_number(mesh, x) < 0.5]
+        # the normals into the fluid, out of the obstacle
+        wx, wn = np.concatenate([wx, ox]), np.concatenate([wn, -on])
+    if meshes:
+        d, _ = cKDTree(wx).query(x)
+        x = x[d >= gap * (1.0 - 1e-9)]
+    if not len(x):
+        raise geometry.GeometryError(f"the column holds no particle at dx = {dx:.4g} m")
+    top = float(x[:, 2].max()) + 0.5 * dx
+    c0 = opts["c0"] if opts["c0"] > 0 else 10.0 * float(np.sqrt(2.0 * g * top))
+    kappa = fluid_mod.tait_kappa(rho0, c0, opts["gamma"])
+    rho = fluid_mod.hydrostatic_density(x[:, 2], top, rho0, kappa, opts["gamma"], g)
+    opts["wall_model"] = "particles"
+    fields = dict(name=name, dx=dx, rho0=rho0, c0=c0, mu=mu, gravity=(0.0, 0.0, -g),
+                  end_time=end_time, output_every=output_every, fluid_position=x,
+                  fluid_velocity=np.zeros_like(x), fluid_density=rho,
+                  fluid_mass=rho * dx ** 3, wall_position=wx, wall_normal=wn,
+                  wall_planes=walls3d.box_tank_planes(L, W, H), height_scale=top,
+                  dimension=3, wall_nodes="none")
+    fields.update(more)
+    return CaseSetup(**fields)
+
+
+def options_scheme(opts: dict) -> None:
+    """The dam breaks' scheme (given options win): the leapfrog at CFL 0.25,
+    and the 3D row sums bounded (docs/three-dimensions.md)."""
+    from . import options
+    options.case_default(opts, "scheme", "leapfrog")
+    if opts["scheme"] == "leapfrog":
+        options.case_default(opts, "cfl", 0.25)
+    options.case_default(opts, "lumped_min", 0.3)

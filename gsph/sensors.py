@@ -44,8 +44,10 @@ class WallSensors:
     def __init__(self, run):
         self.run = run
         case, cfg, opts = run.case, run.cfg, run.opts
-        # the walls: the boundary nodes' mirror planes, else the walls' own
-        self.planes = list(case.mirror_planes) or list(run.walls.planes)
+        # the walls: the boundary nodes' mirror planes, else the walls' own,
+        # else the planes the case names its wall particles by
+        self.planes = (list(case.mirror_planes) or list(run.walls.planes)
+                       or list(case.wall_planes))
         self.names = wall_names = wall_loads.wall_names(self.planes, cfg.dim)
         walls = run.walls
         spacing = case.dx * opts["wall_spacing_ratio"]

@@ -17,7 +17,8 @@ EXAMPLES = os.path.join(ROOT, "examples")
 #: examples whose end is for the long lane (tests/test_long.py): here to a
 #: first part of their run
 SHORTER = {"sloped_tank.py": ("-ts_max_time", "0.1"),
-           "cylinder_tank.py": ("-ts_max_time", "0.1")}
+           "cylinder_tank.py": ("-ts_max_time", "0.1"),
+           "obstacle_3d.py": ("-ts_max_time", "0.1", "-gsph_resolution", "0.5")}
 
 
 @pytest.mark.parametrize("name", sorted(n for n in os.listdir(EXAMPLES) if n.endswith(".py")))
@@ -63,3 +64,64 @@ def test_bad_case_file_is_refused(tmp_path, text, words):
 def test_unknown_case_names_the_file_form(tmp_path):
     proc = run_gsph("-gsph_case", "no_such_case", *QUIET, check=False)
     assert proc.returncode == 2 and "or a file name ending in .py" in proc.stderr
+
+
+def test_obstacle_3d_on_two_ranks_equals_one(tmp_path):
+    """examples/obstacle_3d.py (SPHERIC Test 2's box from the STL file beside
+    it) at half its resolution, 30 steps on one rank and on two: the same
+    particles, and the tank's walls and the box (``other``) named in
+    forces.csv."""
+    import h5py
+    import numpy as np
+    from conftest import run_mpi
+    path = os.path.join(EXAMPLES, "obstacle_3d.py")
+    args = ["-gsph_case", path, "-gsph_resolution", "0.5", "-ts_max_steps", "30", *QUIET]
+    out = {n: tmp_path / f"r{n}" for n in (1, 2)}
+    run_gsph(*args, "-gsph_output_dir", out[1])
+    run_mpi(2, *args, "-gsph_output_dir", out[2])
+
+    def frame(d):
+        name = sorted(p for p in os.listdir(d) if p.startswith("particles_"))[-1]
+        with h5py.File(d / name) as f:
+            fl = f["kind"][()].ravel() == 0
+            order = np.argsort(f["id"][()].ravel()[fl])
+            return f["position"][()][fl][order], f["density"][()].ravel()[fl][order]
+
+    (x1, r1), (x2, r2) = frame(out[1]), frame(out[2])
+    assert json.loads((out[2] / "summary.json").read_text())["ranks"] == 2
+    assert np.abs(x1 - x2).max() < 1e-10 and np.abs(r1 - r2).max() < 1e-8
+    head = (out[1] / "forces.csv").read_text().splitlines()[0].split(",")
+    assert head == ["t"] + [f"F{a}_{w}" for w in ("xmin", "xmax", "ymin", "ymax", "zmin",
+                                                  "other") for a in "xyz"]
+
+
+@pytest.mark.parametrize("change, words", [
+    ({"column": ((1.9, 0.0, 0.0), (3.5, 1.0, 0.55))}, "must be a box (lo, hi) inside the tank"),
+    ({"obstacles": ["OUTSIDE"]}, "must stand inside the tank"),
+    ({"wall_model": "planes"}, "-gsph_wall_model planes: the obstacles are wall particles"),
+])
+def test_obstacle_3d_refusals(tmp_path, change, words):
+    """A column or an obstacle outside the tank, or the tank's walls as
+    planes beside obstacle particles: exit 2, one line."""
+    import trimesh
+    src = open(os.path.join(EXAMPLES, "obstacle_3d.py")).read()
+    outside = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
+    outside.apply_translation((3.3, 0.5, 0.1))
+    outside.export(tmp_path / "outside.stl")
+    shutil.copy(os.path.join(EXAMPLES, "obstacle_box.stl"), tmp_path)
+    extra = []
+    for key, value in change.items():
+        if key == "wall_model":
+            extra = ["-gsph_wall_model", value]
+        elif value == ["OUTSIDE"]:
+            src = src.replace('obstacles=[os.path.join(HERE, "obstacle_box.stl")]',
+                              f'obstacles=[{str(tmp_path / "outside.stl")!r}]')
+        else:
+            src = src.replace("column=((1.992, 0.0, 0.0), (3.22, 1.0, 0.55))",
+                              f"column={value!r}")
+    path = tmp_path / "case.py"
+    path.write_text(src)
+    proc = run_gsph("-gsph_case", path, "-gsph_output_dir", tmp_path / "out", *QUIET, *extra,
+                    check=False)
+    assert proc.returncode == 2 and words in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1

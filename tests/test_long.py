@@ -203,6 +203,26 @@ def test_cylinder_tank_example(tmp_path):
         raise KnownFailure(f"raw pressures {rms:.2%} RMS, max speed {speed:.2%} of sqrt(gH)")
 
 
+
+def test_obstacle_3d_example(tmp_path):
+    """examples/obstacle_3d.py (SPHERIC Test 2's geometry, the box from the
+    STL beside it) with its defaults runs to 1 s with every particle in the
+    tank, and the water pushes the box towards -x once it reaches it
+    (measured 2026-12-25: first at the 0.6 s frame, -334 N; -137 to -390 N
+    at the frames from 0.7 s to 1 s; 2286 steps, 73 s)."""
+    s = run_case(os.path.join(ROOT, "examples", "obstacle_3d.py"), tmp_path)
+    ends(s, 1.0)
+    x = last_frame(tmp_path)
+    fl = x["kind"].ravel() == 0
+    pos = x["position"][fl]
+    assert np.all((pos > 0.0) & (pos < [3.22, 1.0, 1.0]))
+    head = (tmp_path / "forces.csv").read_text().splitlines()[0].split(",")
+    F = np.loadtxt(tmp_path / "forces.csv", delimiter=",", skiprows=1)
+    box = F[:, head.index("Fx_other")]
+    late = F[:, 0] >= 0.7
+    assert np.all(box[F[:, 0] < 0.4] == 0.0)             # before the water arrives
+    assert np.all(box[late] < -50.0) and np.all(box[late] > -2000.0), box[late]
+
 def test_poiseuille(tmp_path):
     s = run_case("poiseuille", tmp_path)
     ends(s, 1.0)
