@@ -205,3 +205,20 @@ def test_bench_partition_tiny():
     ideal = (18.4 ** 3 - 8 ** 3) / 8 ** 3
     assert f"| {ideal:.3f} |" in proc.stdout, proc.stdout
     assert "| 8 | 128 | 1.000 |" in proc.stdout, proc.stdout
+
+
+def test_bench_projection_tiny(tmp_path):
+    """The projection's scaling script at toy sizes: a row per size with
+    its particle count (the column nx x 2nx), two steps each, the pressure
+    solve's share and its KSP's iterations from the runs' own reports."""
+    script = os.path.join(ROOT, "benchmarks", "bench_projection.py")
+    out = tmp_path / "projection.json"
+    proc = subprocess.run([sys.executable, script, "--nx", "8,12", "--steps", "2",
+                           "--json", str(out)], capture_output=True, text=True, timeout=300,
+                          cwd=ROOT, env=clean_env())
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    recs = json.loads(out.read_text())
+    assert [r["particles"] for r in recs] == [128, 288]
+    for r in recs:
+        assert r["steps"] == 2 and r["iterations"] > 0
+        assert 0 < r["events"]["gsph.pressure.solve"] < r["seconds"]
