@@ -18,7 +18,8 @@ consistent mass); -gsph_case, -gsph_resolution, -gsph_probes and
 -gsph_restart are the set's.  The report goes to -gsph_output_dir (default
 out/validate_<level>): validation.md (the table of case, measure,
 reference, gsph's error and a peer's where known; the runs; the convergence
-orders), validation.csv, and the plots validation_front.png,
+orders), validation.csv, record.json (the figures with the commit, the
+machine, the command and the date: solvers/record.py), and the plots validation_front.png,
 validation_probes.png, validation_centerlines.png (with a cavity run),
 validation_convergence.png; one directory per run.
 
@@ -36,6 +37,7 @@ import sys
 import time
 
 from solvers.study_matrix import Run, _comma_list, _split_options
+from solvers import record
 from solvers.run import prepare_dir
 from solvers.study_runner import (COLUMNS, driver_options, execute, stop_status,
                                   gsph_command, result)
@@ -214,12 +216,14 @@ def main(argv: list[str] | None = None) -> int:
     signum = execute(todo, [], jobs, prog="gsph-validate")
     read(results)
     command = shlex.join(["gsph-validate", *argv[1:]])
-    figures = write(out_dir, level, results, skipped, command, time.time() - start,
-                    time.strftime("%Y-%m-%d"))
+    seconds, date = time.time() - start, time.strftime("%Y-%m-%d")
+    figures = write(out_dir, level, results, skipped, command, seconds, date)
+    record.write(os.path.join(out_dir, "record.json"), level, results, command, date, seconds)
     with open(os.path.join(out_dir, "validation.md")) as f:
         print(f.read().split("\nThe runs")[0].rstrip())
     print(f"gsph-validate: report in {os.path.abspath(out_dir)} (validation.md, "
-          f"validation.csv{''.join(', ' + f for f in figures)}; one directory per run)")
+          f"validation.csv, record.json{''.join(', ' + f for f in figures)}; one "
+          f"directory per run)")
     status = stop_status(runs, signum, "gsph-validate", "run")
     if status is not None:
         return status

@@ -56,6 +56,7 @@ def test_quick_level(tmp_path):
     check_convergence(md, rows)
     check_plots(tmp_path, md)
     check_options(tmp_path, rows)
+    check_record(tmp_path, rows)
     # the same command with -gsph_validate_reuse runs nothing and writes the same table
     again = run_validate("-gsph_validate_level", "quick", "-gsph_output_dir", tmp_path,
                          "-gsph_monitor_every", "-1", "-gsph_validate_reuse", "1")
@@ -63,6 +64,22 @@ def test_quick_level(tmp_path):
     n = len({(r["case"], r["resolution"]) for r in rows})
     assert f"{n} runs reused, 0 to run" in again.stdout, again.stdout
     assert results_table((tmp_path / "validation.md").read_text()) == results_table(md)
+
+
+def check_record(out, rows):
+    """record.json: the case runs' figures, the same numbers as the CSV's,
+    with the commit, the machine, the command and the date."""
+    import json
+    rec = json.loads((out / "record.json").read_text())
+    assert rec["format"] == "gsph-record-1" and rec["level"] == "quick"
+    assert re.fullmatch(r"\d{4}-\d\d-\d\d", rec["date"])
+    assert rec["command"].startswith("gsph-validate -gsph_validate_level quick")
+    assert rec["commit"] is None or re.fullmatch(r"[0-9a-f]{40}", rec["commit"])
+    assert "cores" in rec["machine"] and rec["seconds"] > 0
+    csv_case = {(r["case"], r["measure"]): float(r["error"]) for r in rows
+                if r["run"] == "case" and r["error"]}
+    got = {(e["case"], e["measure"]): e["value"] for e in rec["figures"]}
+    assert got == csv_case
 
 
 def available():
