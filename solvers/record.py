@@ -68,10 +68,14 @@ def figures(results) -> list[dict]:
     return out
 
 
-def write(path: str, level: str, results, command: str, date: str, seconds: float) -> None:
+def write(path: str, level: str, results, command: str, date: str, seconds: float,
+          tree: dict | None = None) -> None:
+    """record.json of ``results``; ``tree``: :func:`commit` as the runs
+    started (default: now)."""
     from gsph.output import _atomic_path
     rec = {"format": "gsph-record-1", "level": level, "date": date, "command": command,
-           "machine": machine(), "seconds": seconds, **commit(), "figures": figures(results)}
+           "machine": machine(), "seconds": seconds, **(tree or commit()),
+           "figures": figures(results)}
     with open(_atomic_path(path), "w") as f:
         json.dump(rec, f, indent=1)
         f.write("\n")

@@ -208,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"gsph-validate: level {level}, {len(runs)} runs of "
           f"{', '.join(r.entry.case for r in results) or 'no case'}, {jobs} at a time, "
           f"in {os.path.abspath(out_dir)}", flush=True)
-    start = time.time()
+    start, tree = time.time(), record.commit()      # the tree the runs run on
     todo = reuse(runs) if options.get("gsph_validate_reuse") else runs
     if len(todo) < len(runs):
         print(f"gsph-validate: {len(runs) - len(todo)} runs reused, {len(todo)} to run",
@@ -218,7 +218,8 @@ def main(argv: list[str] | None = None) -> int:
     command = shlex.join(["gsph-validate", *argv[1:]])
     seconds, date = time.time() - start, time.strftime("%Y-%m-%d")
     figures = write(out_dir, level, results, skipped, command, seconds, date)
-    record.write(os.path.join(out_dir, "record.json"), level, results, command, date, seconds)
+    record.write(os.path.join(out_dir, "record.json"), level, results, command, date, seconds,
+                 tree)
     with open(os.path.join(out_dir, "validation.md")) as f:
         print(f.read().split("\nThe runs")[0].rstrip())
     print(f"gsph-validate: report in {os.path.abspath(out_dir)} (validation.md, "
