@@ -19,7 +19,10 @@ the hydrostatic one, over any neighbourhood, truncated ones included.
 ``psi_ij = psi_ji`` and ``grad_i W_ij = -grad_j W_ji``, so
 ``sum_i V_i D_i = 0``.  The sums run over pairs of one fluid (never across
 an interface of two fluids, whose densities differ by their ratio) and over
-fluid particles only (no boundary nodes, no wall particles).  The sums are
+fluid particles only (no boundary nodes, no wall particles), unless
+``-gsph_delta_ghosts`` lets the ghost nodes in (their particles' densities
+and reflected G: :meth:`gsph.regularisation.Regularisation.diffusing`), so
+that next to a wall the sums are the mirrored domain's.  The sums are
 compiled with the shift's, in one pass over the pairs
 (``gsph/templates/stabilisers.py.in``).
 """
