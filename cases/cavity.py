@@ -15,9 +15,8 @@ are four rows of the lattice continued behind each side and at the corners,
 whose parameters are the antisymmetric extension ``v_d = 2 v_w - v^(x_m)``
 of the fluid's across the side (the lid's rows do not move), ``2 v_w +
 v^(x_m)`` behind a corner (``v_w = (-U, 0)`` at the lid's corners:
-:func:`box_nodes`).  Measured 2026-12-24 (docs/cases.md): the ghosts put
-the centre lines within 0.0194 U (u) and 0.0044 U (v) of Ghia et al., the
-rows within 0.0184 U and 0.0271 U.
+:func:`box_nodes`).  The measured centre lines are in docs/validation.md
+(the validation set's record) and docs/cases.md.
 
 No Lennard-Jones boundary particles: their force (113) and the shift's rule
 next to them (no shift into a wall within a support, gsph/shifting.py)
