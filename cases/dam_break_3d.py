@@ -23,6 +23,7 @@ import os
 import numpy as np
 
 from gsph import fluid, options
+from gsph.case_api import dam_break_defaults_3d
 from gsph.case import CaseSetup, wall_gap
 from gsph.output import write_csv
 from gsph.walls3d import box_tank_wall_count, box_tank_walls, lattice3, lattice3_count
@@ -101,16 +102,7 @@ def particle_count(opts: dict) -> int:
 
 
 def setup(opts: dict) -> CaseSetup:
-    options.case_default(opts, "scheme", "leapfrog")      # as the 2D dam break
-    if opts["scheme"] == "leapfrog":
-        options.case_default(opts, "cfl", 0.25)
-    # Linear-MLS row sums (56) fall near zero where the 3D flow thins (2D:
-    # 0.32 of the particle's mass at the least): unbounded they reach 0.013
-    # and the run stops at 0.227 s (nx 20; below zero with 5 layers across),
-    # a = f / M_L blowing up a corner of the left wall.  Bounded at 0.3 m_i
-    # (0.013 % of the rows at the end) the front stays within 1.5 % of the
-    # 2D case's throughout (docs/three-dimensions.md).
-    options.case_default(opts, "lumped_min", 0.3)
+    dam_break_defaults_3d(opts)
     dx, gap, a, H, (y0, y1), L, W, Ht, z0 = _geometry(opts)
     rho0 = options.get(P + "rho0")
     mu = options.get(P + "mu") if opts["viscosity"] < 0 else opts["viscosity"]

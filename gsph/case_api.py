@@ -254,11 +254,10 @@ def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
     return CaseSetup(**fields)
 
 
-def _column_3d(opts: dict, spacing: float, tank, column, obstacles):
-    """dx, the gap, the tank (L, W, H), the obstacles' meshes and the
-    column's lattice (before the obstacles are taken out)."""
-    from . import walls3d
-    from .geometry3d import load
+def _column_box(opts: dict, spacing: float, tank, column):
+    """dx, the gap, the tank (L, W, H) and the box (lo, hi) of the column's
+    lattice (:func:`gsph.walls3d.lattice3`): its first layers a gap off the
+    tank's walls it touches."""
     dx = _dx(opts, spacing)
     L, W, H = (float(v) for v in tank)
     (x0, y0, z0), (x1, y1, z1) = (tuple(float(v) for v in c) for c in column)
@@ -267,13 +266,9 @@ def _column_3d(opts: dict, spacing: float, tank, column, obstacles):
             f"column {column!r}: must be a box (lo, hi) inside the tank [0, {L:g}] x "
             f"[0, {W:g}] x [0, {H:g}] m")
     gap = wall_gap(opts, dx)
-    meshes = [load(m, "obstacle") for m in obstacles]
-    # the column's first layers a gap off the tank's walls it touches
     lo = [max(a, gap - 0.5 * dx) for a in (x0, y0, z0)]
     hi = [min(b, e - gap + 0.5 * dx) for b, e in zip((x1, y1, z1), (L, W, H))]
-    n = int(np.prod([max(1, int(round((b - a) / dx))) for a, b in zip(lo, hi)]))
-    _refuse_oversize(f"the column at dx = {dx:.4g} m holds", n, opts, 3)
-    return dx, gap, (L, W, H), meshes, walls3d.lattice3(lo, hi, dx)
+    return dx, gap, (L, W, H), (lo, hi)
 
 
 def dam_break_particle_count_3d(opts: dict, *, spacing, tank, column, obstacles=(),
@@ -281,14 +276,11 @@ def dam_break_particle_count_3d(opts: dict, *, spacing, tank, column, obstacles=
     """About the fluid and wall particles of :func:`dam_break_case_3d`."""
     from . import walls3d
     from .geometry3d import load
-    dx = _dx(opts, spacing)
-    L, W, H = (float(v) for v in tank)
-    (x0, y0, z0), (x1, y1, z1) = column
-    n = int(np.prod([max(1, int(round((b - a) / dx)))
-                     for a, b in zip((x0, y0, z0), (x1, y1, z1))]))
+    dx, _, (L, W, H), (lo, hi) = _column_box(opts, spacing, tank, column)
     s = dx * opts["wall_spacing_ratio"]
     area = sum(load(m, "obstacle").area for m in obstacles)
-    return n + walls3d.box_tank_count(L, W, H, s) + int(np.ceil(area / s ** 2))
+    return (walls3d.lattice3_count(lo, hi, dx) + walls3d.box_tank_count(L, W, H, s)
+            + int(np.ceil(area / s ** 2)))
 
 
 def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
@@ -306,14 +298,18 @@ def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
     obstacles' together as ``other``.  c0 is ten times the speed of a fall
     from the column's top, sqrt(2 g z1)."""
     from . import walls3d
-    from .geometry3d import wall_particles, winding_number
+    from .geometry3d import load, wall_particles, winding_number
     from scipy.spatial import cKDTree
     if opts["wall_model"] == "planes":
         raise geometry.GeometryError("-gsph_wall_model planes: the obstacles are wall "
                                      "particles, and so is the tank with them; take "
                                      "-gsph_wall_model particles")
-    options_scheme(opts)
-    dx, gap, (L, W, H), meshes, x = _column_3d(opts, spacing, tank, column, obstacles)
+    dam_break_defaults_3d(opts)
+    dx, gap, (L, W, H), (lo, hi) = _column_box(opts, spacing, tank, column)
+    _refuse_oversize(f"the column at dx = {dx:.4g} m holds",
+                     walls3d.lattice3_count(lo, hi, dx), opts, 3)
+    meshes = [load(m, "obstacle") for m in obstacles]
+    x = walls3d.lattice3(lo, hi, dx)
     s = dx * opts["wall_spacing_ratio"]
     wx, wn = walls3d.box_tank(L, W, H, s)
     for mesh in meshes:
@@ -344,9 +340,12 @@ def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
     return CaseSetup(**fields)
 
 
-def options_scheme(opts: dict) -> None:
-    """The dam breaks' scheme (given options win): the leapfrog at CFL 0.25,
-    and the 3D row sums bounded (docs/three-dimensions.md)."""
+def dam_break_defaults_3d(opts: dict) -> None:
+    """The 3D dam breaks' defaults (given options win): the 2D dam break's
+    scheme, the leapfrog at CFL 0.25; and the row-sum masses (56) bounded
+    below at 0.3 of the physical masses, since linear-MLS row sums fall
+    near zero where the 3D flow thins and ``a = f / M_L`` then blows up
+    (docs/three-dimensions.md, "The row-sum masses in 3D")."""
     from . import options
     options.case_default(opts, "scheme", "leapfrog")
     if opts["scheme"] == "leapfrog":
