@@ -78,7 +78,7 @@ class ProjectionScheme:
                                      symmetric=not self.corrected)
         self.evaluations = 0
         self.values = None             # p at the particles, for the output
-        self.wall = None               # the last step's wetted wall points and p there
+        self.wall = None               # the last step's wall points, particles and p
         self.log: list[tuple] = []     # (t, dt, iterations, residual, divergence, surface)
         # kept by id (keep, follow, carried): the pressure (the next guess), the
         # accelerations, the accumulated relative volume change
@@ -120,7 +120,8 @@ class ProjectionScheme:
         u = free_surface.off_planes(res.velocity, x, r.case, r.case.dx)
         p_all = lay.with_ghosts(res.pressure)
         self.values = _values(sf, p_all)[:nr]
-        self.wall = self._wall_pressure(bnd.walls, nodes.x, p_all)
+        # read only when the sensors or forces.csv sample (wall_loads)
+        self.wall = (bnd.walls, nodes.x, p_all)
         dv = self.carried("dvol", np.zeros(nr)) + dt * res.volume_rate
         self.keep(ids, p=res.pressure, acc=(u - v) / dt, dvol=dv)
         shift = ev.move_velocity - v          # -gsph_move nodal: the shift alone
@@ -131,30 +132,24 @@ class ProjectionScheme:
                          int(lay.allreduce(float(surface.sum())))))
         ts.setTime(t + dt)
 
-    def _wall_pressure(self, walls, x, p):
-        """The wetted wall points this rank answers for (on several ranks,
-        each the one whose particles are complete within the support of it,
-        :meth:`gsph.layout.Layout.complete_here`), their normals, planes and
-        widths, and ``p`` there."""
+    def wall_loads(self, loads) -> None:
+        """The walls' pressure on the fluid in the last step as point loads
+        (:class:`gsph.wall_loads.PointLoads`): ``p(x_s) n w_s`` at each
+        wetted wall point this rank answers for (on several ranks, each the
+        one whose particles are complete within the support of it,
+        :meth:`gsph.layout.Layout.complete_here`)."""
+        walls, x, p = self.wall if self.wall is not None else (None, None, None)
         if walls is None:
-            return None
+            return
         r = self.run
         width = free_surface.wetted(walls, x, r.case, r.case.dx)
         mine = width > 0.0
         here = r.layout.complete_here(walls.x, r.cfg.cutoff)
         if here is not None:
             mine &= here
-        return (walls.x[mine], walls.normal[mine], walls.plane[mine], width[mine],
-                _values(walls.sf, p)[mine])
-
-    def wall_loads(self, loads) -> None:
-        """The walls' pressure on the fluid in the last step as point loads
-        (:class:`gsph.wall_loads.PointLoads`): ``p(x_s) n w_s`` at each
-        wetted wall point."""
-        if self.wall is None:
-            return
-        xw, nw, plane, width, pw = self.wall
-        loads.add(xw, (pw * width)[:, None] * nw, [(int(k),) for k in plane], width)
+        pw = _values(walls.sf, p)[mine]
+        loads.add(walls.x[mine], (pw * width[mine])[:, None] * walls.normal[mine],
+                  [(int(k),) for k in walls.plane[mine]], width[mine])
 
     def keep(self, ids, **arrays) -> None:
         """Per-particle arrays for the next step, by particle id (the rows
