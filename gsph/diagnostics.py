@@ -58,7 +58,7 @@ def summary(run) -> dict:
     s = {
         "case": run.case.name, "dim": run.dim,
         "n_fluid": run.n_fluid_global, "n_wall": run.n_wall,
-        "wall_model": "planes" if run.walls.planes and not run.walls.n else "particles",
+        "wall_model": run.walls.model,
         # ghost nodes: how many the final state's particles give (not in the frames)
         "n_fixed": (int(lay.allreduce(run.boundary.ghost_count(
             run.evaluator.approx.wrap(np.array(run.unpack(run.Y)[0]))))) if run.boundary.follow

@@ -168,7 +168,7 @@ class Frames:
                 output.write_xdmf(os.path.join(r.output_dir, "particles.xdmf"),
                                   self.list, r.dim)
                 walls = os.path.join(r.output_dir, "walls.vtk")
-                if r.walls.planes and not r.walls.n and not os.path.exists(walls):
+                if r.walls.model == "planes" and not os.path.exists(walls):
                     r.walls.vtk(walls)        # planes at rest: once per run
             if r.case.on_output is not None:
                 r.case.on_output(r.view)

@@ -59,6 +59,8 @@ class PlaneWalls:
     """Walls that are planes: the interface of :class:`gsph.wallset.WallSet`
     with no wall particles (``n = 0``, ``present`` True)."""
 
+    model = "planes"              # -gsph_wall_model (summary.json, the walls' file)
+
     def __init__(self, case, cfg, opts: dict):
         d = cfg.dim
         if d != 3:

@@ -19,6 +19,8 @@ from .ops import for_dim
 class WallSet:
     """Wall particles: positions, normals into the fluid, velocities."""
 
+    model = "particles"           # -gsph_wall_model (gsph.wall_planes: "planes")
+
     def __init__(self, case, cfg, opts: dict, periodic):
         self.x = np.ascontiguousarray(case.wall_position, dtype=float)
         if periodic is not None and len(self.x):
