@@ -16,7 +16,8 @@ option but -gsph_validate_* and -gsph_output_dir is passed to each run,
 after the level's own (so it wins: -gsph_mass consistent validates the
 consistent mass); -gsph_case, -gsph_resolution, -gsph_probes and
 -gsph_restart are the set's.  The report goes to -gsph_output_dir (default
-out/validate_<level>): validation.md (the table of case, measure,
+out/validate_<level>; the level cases runs the README's other cases,
+solvers/validate_cases.py): validation.md (the table of case, measure,
 reference, gsph's error and a peer's where known; the runs; the convergence
 orders), validation.csv, record.json (the figures with the commit, the
 machine, the command and the date: solvers/record.py), and the plots validation_front.png,
@@ -42,7 +43,11 @@ from solvers.run import prepare_dir
 from solvers.study_runner import (COLUMNS, driver_options, execute, stop_status,
                                   gsph_command, result)
 from solvers.validate_report import CaseResult, Outcome, write
-from solvers.validate_set import LEVELS, SET, Entry, read_summary
+from solvers import validate_cases, validate_set
+from solvers.validate_set import LEVELS, Entry, read_summary
+
+#: the validation set, then the cases level's entries
+SET = validate_set.SET + validate_cases.SET
 
 #: options the set chooses per run: refused on the command line
 OWN = ("gsph_case", "gsph_resolution", "gsph_probes", "gsph_restart")
@@ -54,7 +59,8 @@ def declare() -> None:
     g = "validate"
     options.declare("gsph_validate_level", str, "quick", "quick: small sizes and short "
                     "runs (about a minute); full: each case with its defaults to its "
-                    "end, and the convergence runs", choices=LEVELS, group=g)
+                    "end, and the convergence runs; cases: the README's other cases "
+                    "with their defaults (solvers/validate_cases.py)", choices=LEVELS, group=g)
     options.declare("gsph_validate_cases", str, "", "comma list of the set's cases to "
                     "run (default all: " + ", ".join(e.case for e in SET) + ")", group=g)
     options.declare("gsph_validate_jobs", int, 1, "runs at once (separate gsph "
@@ -118,6 +124,8 @@ def plan(args: list[str], db):
 
     for entry in SET:
         if chosen and entry.case not in chosen:
+            continue
+        if level not in entry.options:
             continue
         if entry.case not in cases.CASES:
             skipped.append(f"case {entry.case} not available")

@@ -95,8 +95,10 @@ def markdown(level: str, results: list[CaseResult], skipped: list[str], command:
     out = [f"# Validation report, level {level}", "",
            f"`{command}` on {date}: {len(unique)} gsph runs"
            + (f" ({reused} of them finished before, reused)" if reused else "")
-           + f", {seconds:.0f} s of wall time. Errors against each reference (≥ 0); "
-           f"a peer's error where the docs state one for the same set-up.", "",
+           + f", {seconds:.0f} s of wall time. "
+           + ("Each case's figures, in their units (errors are ≥ 0)."
+              if level == "cases" else "Errors against each reference (≥ 0); a peer's "
+              "error where the docs state one for the same set-up."), "",
            "| case | measure | reference | gsph | peer |", "|---|---|---|---|---|"]
     for res in results:
         for m in res.entry.measures:

@@ -16,7 +16,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-LEVELS = ("quick", "full")
+LEVELS = ("quick", "full", "cases")   # cases: solvers/validate_cases.py
 DATA = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                     "cases", "data")
 KOSHIZUKA_OKA = os.path.join(DATA, "koshizuka_oka_1996_front.csv")
@@ -98,6 +98,35 @@ def read_dam_break(directory: str, summary: dict) -> dict[str, float]:
     dev = np.interp(ref[:, 0], T, Z) - ref[:, 1]
     return {"front_max": float(np.abs(dev).max()),
             "front_rms": float(np.sqrt(np.mean((dev / ref[:, 1]) ** 2)))}
+
+
+def pressure_noise(directory: str, summary: dict, h_dx: float = 1.3) -> float:
+    """Over the fluid particles with a full neighbourhood (>= 19 within 2h),
+    the RMS of p_i minus the mean p over its neighbours, in rho0 g H0, mean
+    over the frames of the run's last third (from 0.2 s of the default
+    0.3 s: the surge formed): the noise of the raw pressure field about its
+    local mean (nan without such frames)."""
+    t_from = 2.0 / 3.0 * summary["final_time"]
+    import h5py
+    from scipy.spatial import cKDTree
+    rho_g_H = 1000.0 * G * summary["height"]
+    vals = []
+    for path in _frames(directory):
+        with h5py.File(path) as f:
+            if f.attrs["time"] < t_from:
+                continue
+            fl = f["kind"][()].ravel() == 0
+            x, p = f["position"][()][fl], f["pressure"][()].ravel()[fl]
+        nb = cKDTree(x).query_ball_point(x, 2.0 * h_dx * summary["dx"])
+        full = np.array([len(n) >= 19 for n in nb])
+        dev = np.array([p[i] - p[n].mean() for i, n in enumerate(nb)])
+        vals.append(np.sqrt(np.mean(dev[full] ** 2)) / rho_g_H)
+    return float(np.mean(vals)) if vals else float("nan")
+
+
+def read_dam_break_2d(directory: str, summary: dict) -> dict[str, float]:
+    return {**read_dam_break(directory, summary),
+            "pressure_noise": pressure_noise(directory, summary)}
 
 
 def dam_break_probes(get: Getter) -> list[tuple[float, float]]:
@@ -198,8 +227,10 @@ SET: tuple[Entry, ...] = (
                    "largest \\|Z - Z_exp\\|", "Koshizuka & Oka (1996), experiment "
                    "(digitised, +-0.03)", unit="a"),
            Measure("front_rms", "surge front, RMS of (Z - Z_exp)/Z_exp at the same T",
-                   "Koshizuka & Oka (1996)")),
-          read_dam_break,
+                   "Koshizuka & Oka (1996)"),
+           Measure("pressure_noise", "raw particle pressures over the last third, RMS about "
+                   "their neighbours' mean / (rho0 g H0)", "a smooth field", unit="ρ0gH0")),
+          read_dam_break_2d,
           # quick: the default lattice (nx < 20 stops near t = 0.1 s,
           # docs/known-problems.md 2) for the first 0.08 s
           # full: the defaults, to 0.3 s; the surge reaches the right wall at

@@ -78,26 +78,6 @@ def front_error(out, a):
     return float(np.max(np.abs(np.interp(ref[m, 0], T, Z) - ref[m, 1])))
 
 
-def pressure_noise(out, a, rho0=1000.0, h_dx=1.3):
-    """The dam break's pressure noise (docs/validation.md): over the fluid
-    particles with a full neighbourhood (>= 19 within 2h), the RMS of p_i
-    minus the mean p over its neighbours, in rho0 g H0 (H0 = 2a), mean over
-    the frames from 0.2 s."""
-    from scipy.spatial import cKDTree
-    vals = []
-    for path in sorted(out.glob("particles_*.h5")):
-        with h5py.File(path) as f:
-            if f.attrs["time"] < 0.2:
-                continue
-            fl = f["kind"][()].ravel() == 0
-            x, p = f["position"][()][fl], f["pressure"][()].ravel()[fl]
-        nb = cKDTree(x).query_ball_point(x, 2 * h_dx * a / 20)
-        full = np.array([len(n) >= 19 for n in nb])
-        dev = np.array([p[i] - p[n].mean() for i, n in enumerate(nb)])
-        vals.append(np.sqrt(np.mean(dev[full] ** 2)) / (rho0 * G * 2 * a))
-    return float(np.mean(vals))
-
-
 def test_dam_break(tmp_path):
     s = run_case("dam_break", tmp_path)
     ends(s, 0.3)
@@ -110,7 +90,7 @@ def test_dam_break(tmp_path):
     assert front_error(tmp_path, s["a"]) < 0.55
     # a clean pressure field: 0.092 rho0 g H0 measured (1.6 with Shepard
     # functions, 2.1-4.0 with linear MLS before the density diffusion)
-    assert pressure_noise(tmp_path, s["a"]) < 0.12
+    assert validate_set.pressure_noise(str(tmp_path), s) < 0.12
 
 
 def test_dam_break_behind_a_gate(tmp_path):
@@ -325,7 +305,7 @@ def test_dam_break_consistent(tmp_path):
     ends(s, 0.3)
     assert s["mass_solver"] == "polynomial" and s["wall_crossings"] == 0
     assert front_error(tmp_path, s["a"]) < 0.56
-    assert pressure_noise(tmp_path, s["a"]) < 0.12
+    assert validate_set.pressure_noise(str(tmp_path), s) < 0.12
 
 
 def test_elliptical_drop_consistent(tmp_path):

@@ -25,6 +25,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 # the value measured 2026-12-24 (in brackets): every measure has one
 BOUNDS = {("dam_break", "front_max"): 0.4,           # 0.130 a
           ("dam_break", "front_rms"): 0.15,          # 5.0 %
+          ("dam_break", "pressure_noise"): 0.08,     # 0.052 rho0 g H0
           ("elliptical_drop", "semi_major_axis"): 1.1e-3,   # 0.037 %
           ("hydrostatic", "bottom_pressure"): 0.018,  # 0.59 %
           ("hydrostatic", "pressure_rms"): 0.015,    # 0.49 %
