@@ -9,7 +9,9 @@ before anything is built (the driver turns it into exit status 2).
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -106,81 +108,117 @@ def _projection(o) -> bool:
     return o["scheme"] == "projection"
 
 
+class Capability(NamedTuple):
+    """A combination that does not run: the restriction in words, naming the
+    options it restricts (the option reference's, docs/options.md), when it
+    applies (case, opts, ranks) and the one-line refusal then."""
+    restriction: str
+    applies: Callable[[CaseSetup, dict, int], bool]
+    message: Callable[[CaseSetup, dict, int], str]
+
+    @property
+    def options(self) -> tuple[str, ...]:
+        """The options the restriction names."""
+        return tuple(dict.fromkeys(re.findall(r"-(gsph_\w+)", self.restriction)))
+
+
 _P = "-gsph_scheme projection: "
 # what -gsph_scheme projection (gsph/projection_scheme.py) does not run
 PROJECTION_REFUSALS = [
-    (lambda c, o, r: o["scheme"] not in for_dim(c.dim).schemes,
-     lambda c, o, r: f"-gsph_scheme {o['scheme']}: case {c.name} is {c.dim}D, and "
-                     f"{c.dim}D runs have the schemes {', '.join(for_dim(c.dim).schemes)} "
-                     f"(the projection is 2D only)"),
-    (lambda c, o, r: _projection(o) and len(c.materials or [1]) > 1,
-     lambda c, o, r: f"{_P}case {c.name} has several fluids; the pressure equation "
-                     f"has one density"),
-    (lambda c, o, r: _projection(o) and bool(c.open),
-     lambda c, o, r: f"{_P}case {c.name} has inflow or outflow; the projection has no "
-                     f"inlet condition"),
-    (lambda c, o, r: _projection(o) and o["quadrature"] != "nodal",
-     lambda c, o, r: f"{_P}-gsph_quadrature {o['quadrature']}: the projection corrects "
-                     f"the particles' own velocities; valid: nodal"),
-    (lambda c, o, r: _projection(o) and o["mass"] == "consistent",
-     lambda c, o, r: f"{_P}-gsph_mass consistent: valid: lumped, physical"),
-    (lambda c, o, r: _projection(o) and _wall_nodes(c, o) != "none",
-     lambda c, o, r: f"{_P}case {c.name} uses boundary nodes ({_wall_nodes(c, o)}); the "
-                     f"projection takes the Lennard-Jones walls: add -gsph_wall_nodes none"),
-    (lambda c, o, r: _projection(o) and any(b is not None for b in c.periodic),
-     lambda c, o, r: f"{_P}case {c.name} is periodic; the pressure equation has no "
-                     f"periodic images"),
-    (lambda c, o, r: _projection(o) and c.wall_velocity is not None,
-     lambda c, o, r: f"{_P}case {c.name} has moving walls; the wall flux of the pressure "
-                     f"equation is for walls at rest"),
-    (lambda c, o, r: _projection(o) and len(c.wall_position) > 0 and not c.mirror_planes,
-     lambda c, o, r: f"{_P}case {c.name} gives no mirror planes for its walls, which the "
-                     f"free-surface detection needs next to a wall"),
-    (lambda c, o, r: _projection(o) and o["wall_model"] == "planes",
-     lambda c, o, r: f"{_P}-gsph_wall_model planes: the free-surface detection next to "
-                     f"a wall needs the wall particles; add -gsph_wall_model particles"),
-    (lambda c, o, r: _projection(o) and o["move"] == "xsph",
-     lambda c, o, r: f"{_P}-gsph_move xsph: the particles move with their projected "
-                     f"velocities; valid: nodal"),
+    Capability("-gsph_scheme projection: 2D cases only",
+               lambda c, o, r: o["scheme"] not in for_dim(c.dim).schemes,
+               lambda c, o, r: f"-gsph_scheme {o['scheme']}: case {c.name} is {c.dim}D, and "
+               f"{c.dim}D runs have the schemes {', '.join(for_dim(c.dim).schemes)} "
+               f"(the projection is 2D only)"),
+    Capability("-gsph_scheme projection: not with several fluids",
+               lambda c, o, r: _projection(o) and len(c.materials or [1]) > 1,
+               lambda c, o, r: f"{_P}case {c.name} has several fluids; the pressure "
+               f"equation has one density"),
+    Capability("-gsph_scheme projection: not with inflow or outflow",
+               lambda c, o, r: _projection(o) and bool(c.open),
+               lambda c, o, r: f"{_P}case {c.name} has inflow or outflow; the projection "
+               f"has no inlet condition"),
+    Capability("-gsph_scheme projection takes -gsph_quadrature nodal only",
+               lambda c, o, r: _projection(o) and o["quadrature"] != "nodal",
+               lambda c, o, r: f"{_P}-gsph_quadrature {o['quadrature']}: the projection "
+               f"corrects the particles' own velocities; valid: nodal"),
+    Capability("-gsph_scheme projection takes -gsph_mass lumped or physical",
+               lambda c, o, r: _projection(o) and o["mass"] == "consistent",
+               lambda c, o, r: f"{_P}-gsph_mass consistent: valid: lumped, physical"),
+    Capability("-gsph_scheme projection takes -gsph_wall_nodes none",
+               lambda c, o, r: _projection(o) and _wall_nodes(c, o) != "none",
+               lambda c, o, r: f"{_P}case {c.name} uses boundary nodes "
+               f"({_wall_nodes(c, o)}); the projection takes the Lennard-Jones walls: add "
+               f"-gsph_wall_nodes none"),
+    Capability("-gsph_scheme projection: not in a periodic case",
+               lambda c, o, r: _projection(o) and any(b is not None for b in c.periodic),
+               lambda c, o, r: f"{_P}case {c.name} is periodic; the pressure equation has "
+               f"no periodic images"),
+    Capability("-gsph_scheme projection: walls at rest only",
+               lambda c, o, r: _projection(o) and c.wall_velocity is not None,
+               lambda c, o, r: f"{_P}case {c.name} has moving walls; the wall flux of the "
+               f"pressure equation is for walls at rest"),
+    Capability("-gsph_scheme projection: walls need the case's mirror planes",
+               lambda c, o, r: _projection(o) and len(c.wall_position) > 0
+               and not c.mirror_planes,
+               lambda c, o, r: f"{_P}case {c.name} gives no mirror planes for its walls, "
+               f"which the free-surface detection needs next to a wall"),
+    Capability("-gsph_scheme projection takes -gsph_wall_model particles",
+               lambda c, o, r: _projection(o) and o["wall_model"] == "planes",
+               lambda c, o, r: f"{_P}-gsph_wall_model planes: the free-surface detection "
+               f"next to a wall needs the wall particles; add -gsph_wall_model particles"),
+    Capability("-gsph_scheme projection takes -gsph_move nodal",
+               lambda c, o, r: _projection(o) and o["move"] == "xsph",
+               lambda c, o, r: f"{_P}-gsph_move xsph: the particles move with their "
+               f"projected velocities; valid: nodal"),
 ]
 
-# (applies(case, opts, ranks), message(case, opts, ranks)): what does not run.
 CAPABILITIES = [
-    (lambda c, o, r: len(c.materials or [1]) > 1 and o["quadrature"] != "nodal",
-     lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: a case with several fluids "
-                     f"needs nodal quadrature (the other variants interpolate densities "
-                     f"(49) across the interfaces)"),
-    (lambda c, o, r: o["mass"] == "consistent" and o["mass_solver"] == "factored"
-     and o["quadrature"] != "nodal",
-     lambda c, o, r: f"-gsph_mass_solver factored: needs -gsph_quadrature nodal (the "
-                     f"quadrature points must be the nodes for a square N); with "
-                     f"-gsph_quadrature {o['quadrature']} use -gsph_mass_solver "
-                     f"assembled or auto"),
-    (lambda c, o, r: bool(c.open) and o["quadrature"] != "nodal",
-     lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: a case with inflow or outflow "
-                     f"(case {c.name}) needs nodal quadrature (the other variants keep "
-                     f"quadrature points of their own that do not follow entering and "
-                     f"leaving particles)"),
+    Capability("several fluids: -gsph_quadrature nodal only",
+               lambda c, o, r: len(c.materials or [1]) > 1 and o["quadrature"] != "nodal",
+               lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: a case with several "
+               f"fluids needs nodal quadrature (the other variants interpolate densities "
+               f"(49) across the interfaces)"),
+    Capability("-gsph_mass_solver factored needs -gsph_quadrature nodal",
+               lambda c, o, r: o["mass"] == "consistent" and o["mass_solver"] == "factored"
+               and o["quadrature"] != "nodal",
+               lambda c, o, r: f"-gsph_mass_solver factored: needs -gsph_quadrature nodal "
+               f"(the quadrature points must be the nodes for a square N); with "
+               f"-gsph_quadrature {o['quadrature']} use -gsph_mass_solver assembled or auto"),
+    Capability("inflow or outflow: -gsph_quadrature nodal only",
+               lambda c, o, r: bool(c.open) and o["quadrature"] != "nodal",
+               lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: a case with inflow or "
+               f"outflow (case {c.name}) needs nodal quadrature (the other variants keep "
+               f"quadrature points of their own that do not follow entering and leaving "
+               f"particles)"),
     # several ranks (gsph/layout.py): what is not distributed yet
-    (lambda c, o, r: r > 1 and bool(c.open),
-     lambda c, o, r: f"mpiexec -n {r}: case {c.name} has inflow or outflow; the swarm "
-                     f"grows and shrinks on one rank only, or run on one rank"),
-    (lambda c, o, r: r > 1 and o["quadrature"] != "nodal",
-     lambda c, o, r: f"mpiexec -n {r}: -gsph_quadrature {o['quadrature']} keeps "
-                     f"quadrature points of their own that do not migrate yet; use "
-                     f"-gsph_quadrature nodal, or run on one rank"),
-    (lambda c, o, r: r > 1 and bool(o.get("probes", "").strip()),
-     lambda c, o, r: f"mpiexec -n {r}: -gsph_probes are not distributed yet (a "
-                     f"point's support may cross ranks), or run on one rank"),
-    (lambda c, o, r: o["wall_model"] == "planes" and _planes_refusal(c, o) is not None,
-     lambda c, o, r: f"-gsph_wall_model planes: case {c.name}: {_planes_refusal(c, o)}; "
-                     f"valid: particles"),
+    Capability("-gsph_case with inflow or outflow: one rank only",
+               lambda c, o, r: r > 1 and bool(c.open),
+               lambda c, o, r: f"mpiexec -n {r}: case {c.name} has inflow or outflow; the "
+               f"swarm grows and shrinks on one rank only, or run on one rank"),
+    Capability("several ranks: -gsph_quadrature nodal only",
+               lambda c, o, r: r > 1 and o["quadrature"] != "nodal",
+               lambda c, o, r: f"mpiexec -n {r}: -gsph_quadrature {o['quadrature']} keeps "
+               f"quadrature points of their own that do not migrate yet; use "
+               f"-gsph_quadrature nodal, or run on one rank"),
+    Capability("-gsph_probes: one rank only",
+               lambda c, o, r: r > 1 and bool(o.get("probes", "").strip()),
+               lambda c, o, r: f"mpiexec -n {r}: -gsph_probes are not distributed yet (a "
+               f"point's support may cross ranks), or run on one rank"),
+    Capability("-gsph_wall_model planes: 3D walls of planes at rest, without "
+               "-gsph_wall_friction or periodic sides",
+               lambda c, o, r: o["wall_model"] == "planes"
+               and _planes_refusal(c, o) is not None,
+               lambda c, o, r: f"-gsph_wall_model planes: case {c.name}: "
+               f"{_planes_refusal(c, o)}; valid: particles"),
     # what a dimension has (gsph.ops; docs/three-dimensions.md)
-    (lambda c, o, r: o["quadrature"] not in for_dim(c.dim).quadratures,
-     lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: case {c.name} is {c.dim}D, "
-                     f"and {c.dim}D runs use "
-                     f"{' or '.join(for_dim(c.dim).quadratures)} quadrature only; "
-                     f"valid: {', '.join(for_dim(c.dim).quadratures)}"),
+    Capability("3D: -gsph_quadrature " + ", ".join(for_dim(3).quadratures)
+               + " only",
+               lambda c, o, r: o["quadrature"] not in for_dim(c.dim).quadratures,
+               lambda c, o, r: f"-gsph_quadrature {o['quadrature']}: case {c.name} is "
+               f"{c.dim}D, and {c.dim}D runs use "
+               f"{' or '.join(for_dim(c.dim).quadratures)} quadrature only; "
+               f"valid: {', '.join(for_dim(c.dim).quadratures)}"),
 ] + PROJECTION_REFUSALS
 
 
@@ -191,9 +229,9 @@ def _planes_refusal(case: CaseSetup, opts: dict) -> str | None:
 
 def refusal(case: CaseSetup, opts: dict, ranks: int) -> str | None:
     """The reason this combination does not run, or None."""
-    for applies, message in CAPABILITIES:
-        if applies(case, opts, ranks):
-            return message(case, opts, ranks)
+    for cap in CAPABILITIES:
+        if cap.applies(case, opts, ranks):
+            return cap.message(case, opts, ranks)
     return None
 
 

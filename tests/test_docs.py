@@ -115,3 +115,30 @@ def test_the_option_reference_does_not_depend_on_the_cases_load_order():
     for name in reversed(cases.CASES):
         cases.load(name)
     assert read(os.path.join(ROOT, "docs", "options.md")) == reference()
+
+
+def test_help_and_the_option_reference_agree():
+    """``gsph -help`` and docs/options.md list the same options with the
+    same defaults."""
+    from conftest import run_gsph
+    out = run_gsph("-help").stdout
+    helped = dict(re.findall(r"^  -(gsph_\w+) <([^>]*)>", out, flags=re.M))
+    page = read(os.path.join(ROOT, "docs", "options.md"))
+    entries = dict(re.findall(r"^`-(gsph_\w+) <[^>]*>` · \w+ · default (\S+)", page,
+                              flags=re.M))
+    rows = dict(re.findall(r"^\| `-(gsph_\w+)` \| \w+ \| (\S+) \|", page, flags=re.M))
+    listed = {**entries, **rows}
+    assert set(listed) == set(helped)
+    for name, default in listed.items():
+        assert default.strip("`") == (helped[name] or "—"), (name, default, helped[name])
+
+
+def test_each_restriction_names_declared_options_and_is_in_the_reference():
+    from gsph import options
+    from gsph.config import CAPABILITIES
+    page = read(os.path.join(ROOT, "docs", "options.md"))
+    for cap in CAPABILITIES:
+        assert cap.options and all(n in options.table() for n in cap.options), cap.restriction
+        for name in cap.options:
+            entry = page.split(f"### `-{name}`\n", 1)[1].split("\n### ", 1)[0]
+            assert f"- {cap.restriction}\n" in entry, (name, cap.restriction)
