@@ -13,7 +13,7 @@ is kept.  Printed per rank count:
   of ``summary.json``: the time-stepping loop only);
 - peak RSS MiB: the largest process's "Maximum resident set size";
 - parallel efficiency: T1 / (P TP);
-- the fraction of the loop in ghost exchange (``gsph.ghosts``) and in
+- the fraction of the loop in halo exchange (``gsph.halo``) and in
   migration (``gsph.migrate``, which includes the TS rebuild), from the
   ``-log_view`` event table (maximum over ranks);
 - migrations and rebalances (``summary.json``).
@@ -45,7 +45,7 @@ from reports import event_seconds, peak_rss_mb
 HERE = os.path.dirname(os.path.abspath(__file__))
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
 TIME = "/usr/bin/time"
-EVENTS = ("gsph.ghosts", "gsph.migrate", "gsph.neighbors", "gsph.shape",
+EVENTS = ("gsph.halo", "gsph.migrate", "gsph.neighbors", "gsph.shape",
           "gsph.forces", "gsph.rates", "gsph.walls", "gsph.output")
 
 
@@ -122,11 +122,11 @@ def table(title: str, best: dict[int, dict]) -> None:
     one = best[1]
     print(title)
     print(f"{'ranks':>5} {'particles':>9} {'steps':>6} {'loop s':>8} {'p-steps/s':>10} "
-          f"{'eff.':>6} {'ghosts %':>8} {'migr. %':>8} {'migr.':>6} {'peak RSS MiB':>12}")
+          f"{'eff.':>6} {'halo %':>8} {'migr. %':>8} {'migr.':>6} {'peak RSS MiB':>12}")
     for r in sorted(best):
         b = best[r]
         eff = one["seconds"] / (r * b["seconds"])
-        g = 100 * b["events"].get("gsph.ghosts", 0.0) / b["seconds"]
+        g = 100 * b["events"].get("gsph.halo", 0.0) / b["seconds"]
         m = 100 * b["events"].get("gsph.migrate", 0.0) / b["seconds"]
         print(f"{r:>5} {b['particles']:>9} {b['steps']:>6} {b['seconds']:>8.2f} "
               f"{b['pss']:>10.3g} {eff:>6.1%} {g:>8.1f} {m:>8.1f} {b['migrations']:>6} "

@@ -6,7 +6,7 @@ bisection (gsph/bisection.py) and, beside it, with slabs along x (the
 quantiles of x, the one-dimensional bisection).  For each part it counts
 the other parts' particles within the halo of its bounding box, along
 every axis (two kernel supports, 2 x 2 x 1.3 dx with the defaults: the
-ghosts a rank receives, gsph/parallel.py), and prints
+halo particles a rank receives, gsph/parallel.py), and prints
 
 - the imbalance: the largest part over the mean;
 - halo/owned: the largest ratio over the parts and their mean;

@@ -78,7 +78,7 @@ FAST_DROP = ["-gsph_scheme", "leapfrog", "-gsph_cfl", "0.5"]
 FAST_DAM = ["-gsph_shape", "shepard", "-gsph_delta", "0", "-gsph_shift", "0",
                "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.7"]
 #: gsph's log events shown per phase (the stabilisers' pair passes included)
-EVENTS = PHASES + ("gsph.regularisation", "gsph.ghosts", "gsph.migrate")
+EVENTS = PHASES + ("gsph.regularisation", "gsph.halo", "gsph.migrate")
 #: PySPH's example modules and application classes
 PYSPH_APPS = {"dam_break_2d": "DamBreak2D", "elliptical_drop": "EllipticalDrop"}
 LINE = "time-to-solution speed-up (PySPH wall s / gsph wall s), {}: {}"

@@ -1,7 +1,7 @@
 """One evaluation of the discrete equations: the method's terms in order.
 
 At a state (x, v^, rho) of a :class:`gsph.layout.NodeSet` (this rank's
-particles, then their ghosts), :meth:`Evaluator.evaluate` computes, in the
+particles, then their halo), :meth:`Evaluator.evaluate` computes, in the
 order of method.md sections 1-8:
 
 1. shape functions N, grad N at the particles and at the quadrature points
@@ -64,7 +64,7 @@ STAGES = ("prepare", "interior", "walls", "boundary_nodes", "mass", "stabilisers
 class Record:
     """What the stages of one evaluation hand on: the state they start from
     (``nodes``, ``t``) and the terms and rates as they are computed (this
-    rank's rows first, then its ghosts', until the owned rows are kept)."""
+    rank's rows first, then its halo's, until the owned rows are kept)."""
     nodes: object
     t: float
     x: np.ndarray | None = None          # positions in the periodic box
@@ -227,7 +227,7 @@ class Evaluator:
 
     def _mass(self, s: "Record") -> None:
         """4: ``M a = F``, consistent (35)/(42) or lumped (56)/(58); the rates
-        keep the owned rows from here (the ghosts' were means to them)."""
+        keep the owned rows from here (the halo's were means to them)."""
         nr = s.nodes.n_own
         s.acc = self.solve_mass(s.q, s.f, s.lumped, s.nodes)
         if nr < s.nodes.n:
@@ -324,7 +324,7 @@ class Evaluator:
         """Motion velocity and density rate for the node set's velocity
         parameters with the shape functions and the stabilisers' terms of
         the evaluation ``last`` (at the same positions; built anew, and kept
-        in ``last``, if they were values only or the ghosts are ``fresh``).
+        in ``last``, if they were values only or the halo is ``fresh``).
         Returns the owned rows."""
         sf, b = last.shape_particles, self.boundary
         if fresh:     # the mirror points' functions over the new node set too
@@ -363,7 +363,7 @@ def _planted_fault(rank: int) -> None:
 def _boundary_share(q, nr: int, n: int) -> float:
     """The boundary nodes' part of the row sums (56), ``sum_k rho_k W_k
     sum_d N_d(x_k)``, over this rank's own quadrature points (the first
-    ``nr``, nodal quadrature): on several ranks, where the ghost points'
+    ``nr``, nodal quadrature): on several ranks, where the halo points'
     share is another rank's, the ranks' parts add up to the serial sum."""
     sf = q.shape
     ip = sf.indptr

@@ -17,7 +17,7 @@ from .mass import MassSolveError, reason_name, shape_matrix
 def initial_velocity_parameters(vhat0, nodes, evaluator, layout, init_solve: bool,
                                 zero_guess: bool = False):
     """Solve (99) for this rank's rows; ``nodes``: the particles (and
-    ghosts) at the initial state; the guess is v^0 itself unless
+    halo) at the initial state; the guess is v^0 itself unless
     ``zero_guess``.  Returns the parameters and the iteration counts."""
     vhat0 = np.asarray(vhat0, dtype=float)
     if not layout.allreduce(int(np.any(vhat0)), "max"):
@@ -30,10 +30,10 @@ def initial_velocity_parameters(vhat0, nodes, evaluator, layout, init_solve: boo
     b = evaluator.boundary
     if b.n:     # prescribed parameters of the boundary nodes to the RHS
         # (mirror nodes: the mirror of v^0 itself stands in for the mirror
-        # of the unknown parameters; on several ranks with the ghosts' v^0,
+        # of the unknown parameters; on several ranks with the halo's v^0,
         # which the mirror points and the owned rows' functions see); first,
         # as ghost nodes are made here from the particles
-        v_all = layout.with_ghosts(vhat0)
+        v_all = layout.with_halo(vhat0)
         b.update_mirror(evaluator.approx, nodes.x, nodes.mass / nodes.rho, nodes.rho,
                         nodes.rho0, nodes.kappa, v_all)
     sf = evaluator.particle_shape(nodes.x, nodes, gradients=False)

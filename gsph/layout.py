@@ -1,9 +1,9 @@
-"""Where the rows live: this rank's particles first, their ghosts after.
+"""Where the rows live: this rank's particles first, their halo after.
 
 One code path for one rank and several: on one rank the layout is the one
-with zero ghosts, and every collective below is the value itself.  On
+with an empty halo, and every collective below is the value itself.  On
 several ranks (``mpiexec -n P``) a :class:`gsph.parallel.Decomposition`
-bisects the fluid into near-cubic parts and brings the ghosts within two
+bisects the fluid into near-cubic parts and brings the halo particles within two
 kernel supports (see gsph/parallel.py for why two).  This is the only module that asks how
 many ranks there are.
 """
@@ -21,7 +21,7 @@ from .parallel import Decomposition
 @dataclass
 class NodeSet:
     """The particles an evaluation sees: this rank's ``n_own`` rows, then
-    the ghosts.  Per-particle arrays of all of them; ``columns`` are the
+    the halo particles.  Per-particle arrays of all of them; ``columns`` are the
     global rows of the consistent-mass Mat (None on one rank: local = global)."""
     x: np.ndarray
     v: np.ndarray
@@ -49,7 +49,7 @@ class Layout:
                    if self.size > 1 else None)
         self.mpi = self.dd.mpi if self.dd is not None else None
         self.rows = None             # the owned particles' global rows
-        self.plan_valid = False      # the ghosts of the last exchange still apply
+        self.plan_valid = False      # the halo of the last exchange still applies
         self.n_migrations = 0
 
     def set_periodic(self, periodic) -> None:
@@ -143,26 +143,26 @@ class Layout:
         N = n_global
         return np.array([N * (N - 1) // 2, (N - 1) * N * (2 * N - 1) // 6], dtype=np.int64)
 
-    # --------------------------------------------------------------- ghosts
+    # ----------------------------------------------------------------- halo
     def extend(self, x, v, rho, table, n_global: int) -> NodeSet:
-        """This rank's particles and their ghosts (a new exchange)."""
+        """This rank's particles and their halo (a new exchange)."""
         if self.dd is None:
             return NodeSet(x, v, rho, table.mass, table.rho0_p, table.kappa_p,
                            table.mu_p, len(rho), None, n_global)
-        with timed("gsph.ghosts"):
+        with timed("gsph.halo"):
             gx, gv, gr, gm, gf, gg = self.dd.exchange(
                 x, [x, v, rho, table.mass, table.fluid_id, self.rows])
-        self._ghost = (gm, gf.astype(int), gg.astype(np.int64))
+        self._halo = (gm, gf.astype(int), gg.astype(np.int64))
         self._ext_state = (np.ascontiguousarray(np.concatenate([x, gx])),
                            np.ascontiguousarray(np.concatenate([rho, gr])))
         self.plan_valid = True
-        return self._with_ghosts(v, gv, table, n_global)
+        return self._with_halo(v, gv, table, n_global)
 
-    def _with_ghosts(self, v, gv, table, n_global: int) -> NodeSet:
+    def _with_halo(self, v, gv, table, n_global: int) -> NodeSet:
         """The node set of the last exchange, velocity parameters ``v`` and
-        the ghosts' ``gv``."""
+        the halo's ``gv``."""
         xe, re = self._ext_state
-        gm, gf, gg = self._ghost
+        gm, gf, gg = self._halo
         r0, kap, mu = table.materials.lookup(np.concatenate([table.fluid_id, gf]))
         return NodeSet(xe, np.ascontiguousarray(np.concatenate([v, gv])), re,
                        np.concatenate([table.mass, gm]), r0, kap, mu, len(v),
@@ -170,26 +170,26 @@ class Layout:
 
     def with_velocity(self, x, v, rho, table, n_global: int) -> tuple[NodeSet, bool]:
         """The node set of the last exchange with new velocity parameters
-        ``v`` (the leapfrog's drift: the ghosts' new v along the same plan);
+        ``v`` (the leapfrog's drift: the halo's new v along the same plan);
         a new exchange if the plan no longer applies.  Returns it and
-        whether the ghosts are new (their shape functions then too)."""
+        whether the halo is new (its shape functions then too)."""
         if self.dd is None:
             return self.extend(x, v, rho, table, n_global), False
         if not self.plan_valid:
             return self.extend(x, v, rho, table, n_global), True
         (gv,) = self.dd.refresh([v])
-        return self._with_ghosts(v, gv, table, n_global), False
+        return self._with_halo(v, gv, table, n_global), False
 
-    def with_ghosts(self, a: np.ndarray) -> np.ndarray:
+    def with_halo(self, a: np.ndarray) -> np.ndarray:
         """One row per owned particle -> the rows of the last exchange's
-        node set (the owned, then the ghosts' along the same plan)."""
+        node set (the owned, then the halo's along the same plan)."""
         if self.dd is None:
             return a
         (ga,) = self.dd.refresh([a])
         return np.ascontiguousarray(np.concatenate([a, ga]))
 
     def invalidate(self) -> None:
-        """The ghosts of the last exchange no longer serve the drift."""
+        """The halo of the last exchange no longer serves the drift."""
         self.plan_valid = False
 
     # ------------------------------------------------------------ migration

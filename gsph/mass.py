@@ -185,7 +185,7 @@ class ConsistentMass:
         """The operator from the quadrature points' shape functions over
         ``n`` nodes: M (assembled) or N (factored, whose points must be the
         nodes).  On several ranks: the ``rows`` first nodes are this rank's
-        (complete rows, the ghost quadrature points included), ``columns``
+        (complete rows, the halo's quadrature points included), ``columns``
         maps the ``n`` nodes to PETSc global rows, ``n_global`` the global
         size."""
         if self.mat is not None:

@@ -12,34 +12,34 @@ Decisions (documented in docs/mpi.md):
   imbalance the last tree left itself (on a lattice).  A fluid
   particle belongs to the rank whose part holds it; after every step the
   particles that left their rank's part are moved with ``DMSwarm.migrate``.
-- **Ghosts**: every evaluation, each rank receives copies (position,
+- **Halo particles**: every evaluation, each rank receives copies (position,
   velocity parameters, density, mass, fluid id, PETSc global row) of the
   other ranks' fluid particles within ``halo`` = two kernel supports, along
   every axis, of the bounding box of its own particles.  One support is
   what a node's quadrature points reach, the second what those points'
   shape functions reach, so every quantity of an owned row (force, row-sum
   mass, consistent-mass row, continuity, interpolated velocity) is computed
-  on one rank from complete neighbourhoods: the ghost quadrature points are
+  on one rank from complete neighbourhoods: the halo's quadrature points are
   evaluated redundantly and no partial sums travel back (one exchange per
   evaluation, not two).
 - **Walls**: the wall particles are few (O(N^(1/2)) in 2D) and move only
   by prescription; every rank keeps all of them for the boundary forces,
   and rank 0 owns them in the swarm (and the output).
 - **Periodic sides**: the positions are wrapped into the periodic box after
-  every step, and the ghost test measures the distance across the periodic
+  every step, and the halo test measures the distance across the periodic
   sides of every periodic axis too (a part at one end of the box
   neighbours the one at the other end); each rank's image points
-  (gsph/periodic.py) are made from its particles and ghosts together, as on
+  (gsph/periodic.py) are made from its particles and halo together, as on
   one rank from all particles.
 - **Boundary nodes** (``-gsph_wall_nodes noslip|freeslip``): ghost nodes
-  (the default layout) are made on each rank from its particles and ghosts,
+  (the default layout) are made on each rank from its particles and halo,
   as on one rank from all particles: the images within one support of an
   owned point come from particles within one support of it.  Fixed rows
   (``-gsph_wall_nodes_layout rows``) are, like the walls, all on every rank
   (O(N^(1/2)) too; rank 0 owns them in the swarm).  A row node's parameters
   come from the fluid around its mirror point, which may lie farther from a
-  rank's particles than its ghosts reach (a node two supports away from
-  them still enters its ghost quadrature points); so each mirror point is
+  rank's particles than its halo reaches (a node two supports away from
+  them still enters its halo's quadrature points); so each mirror point is
   evaluated on the one rank whose fluid is complete around it
   (:meth:`Decomposition.complete_here`) and the values reach every rank by
   one sum per evaluation, each node's value plus zeros (exact).
@@ -55,7 +55,7 @@ from .bisection import bisect, near_box, owners
 
 
 class Decomposition:
-    """Bisection decomposition with ghost exchange (see module doc)."""
+    """Bisection decomposition with halo exchange (see module doc)."""
 
     def __init__(self, comm, halo: float, imbalance: float = 1.1):
         self.mpi = comm.tompi4py() if hasattr(comm, "tompi4py") else comm
@@ -95,9 +95,9 @@ class Decomposition:
         mean = counts.mean() if counts.size else 0.0
         return bool(mean > 0 and counts.max() > self.imbalance * self.best * mean)
 
-    # ---------------------------------------------------------------- ghosts
+    # ------------------------------------------------------------------ halo
     def exchange(self, x: np.ndarray, columns: list[np.ndarray]) -> list[np.ndarray]:
-        """Ghosts for this rank: the other ranks' rows of ``columns`` (arrays
+        """The halo of this rank: the other ranks' rows of ``columns`` (arrays
         with one row per local particle) whose positions ``x`` lie within
         ``halo`` of the bounding box of this rank's particles.  Stores the
         plan for :meth:`refresh`.  Returns the received arrays (source rank
@@ -146,7 +146,7 @@ class Decomposition:
         """Which of the points ``xp`` this rank evaluates: each point goes
         to the lowest rank whose particles' bounding box, widened by ``halo
         - reach``, holds it.  That rank has every fluid particle within
-        ``reach`` of the point (its own and its ghosts reach ``halo`` past
+        ``reach`` of the point (its own and its halo reach ``halo`` past
         its box), so its sums there are the serial ones.  A point no rank
         takes has no fluid within ``reach`` at all: rank 0 takes it (an
         empty sum anywhere).  Uses the boxes of the last :meth:`exchange`."""

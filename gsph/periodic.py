@@ -7,7 +7,7 @@ of the nodes within ``reach`` of a periodic side, shifted by ``+-L_d``
 images and the image columns are then mapped back to their nodes
 (:meth:`Periodic.remap`), so N_j(x) and grad N_j(x) are those of the periodic
 cloud and every later sum (forces, mass matrix, continuity) is unchanged.
-The same mechanism serves ghost particles of a parallel decomposition.
+The same mechanism serves the halo particles of a parallel decomposition.
 
 A node and its own image are never both within the support of one point as
 long as ``L_d > 2 reach``, which :class:`Periodic` checks.

@@ -48,7 +48,7 @@ class Ranks:
     """The rows of one rank among several: the first ``n_own`` nodes and
     points are its own, ``columns`` the nodes' global numbers (of
     ``n_global``); ``exchange`` takes one value per owned row to the rows
-    with the ghosts', ``reduce_max`` a number to its maximum over the ranks."""
+    with the halo's, ``reduce_max`` a number to its maximum over the ranks."""
     n_own: int
     columns: np.ndarray
     n_global: int
@@ -66,7 +66,7 @@ def project(sf, W, rho, u_star, dt: float, fixed, p_fixed, solver: PressureSolve
     test functions' gradient correction (None: the symmetric K);
     ``penalty``: beta of the parameters' value penalty
     (:func:`gsph.pressure.value_weights`).  On several ranks (``ranks``)
-    the arrays hold the owned rows and the ghosts', and the result the
+    the arrays hold the owned rows and the halo's, and the result the
     owned rows'."""
     n = sf.n_points
     nr = n if ranks is None else ranks.n_own

@@ -98,7 +98,7 @@ class ProjectionScheme:
         self.evaluations += 1
         sf, nr = ev.shape_particles, nodes.n_own
         vol = nodes.mass / nodes.rho
-        u_star = lay.with_ghosts(v + dt * ev.acceleration)
+        u_star = lay.with_halo(v + dt * ev.acceleration)
         with timed("gsph.pressure.boundary"):
             bnd = free_surface.boundary(r.evaluator.approx, r.case, r.cfg, nodes.x, vol, sf,
                                         r.case.dx, self.threshold,
@@ -108,17 +108,17 @@ class ProjectionScheme:
         p_s = surface_pressure(r.table.rho0_p, a, r.evaluator.gravity, bnd.normal[:nr],
                                r.case.dx)
         surface = bnd.surface[:nr]
-        fixed = lay.with_ghosts(surface.astype(float)) > 0.5
+        fixed = lay.with_halo(surface.astype(float)) > 0.5
         ranks = None if nodes.columns is None else Ranks(
-            nr, nodes.columns, nodes.n_global, lay.with_ghosts,
+            nr, nodes.columns, nodes.n_global, lay.with_halo,
             lambda e: lay.allreduce(e, "max"))
         with timed("gsph.pressure.solve"):
-            res = project(sf, vol, nodes.rho0, u_star, dt, fixed, lay.with_ghosts(p_s),
+            res = project(sf, vol, nodes.rho0, u_star, dt, fixed, lay.with_halo(p_s),
                           self.solver, guess=self.carried("p", np.zeros(nr)),
                           xi=bnd.xi if self.corrected else None, penalty=self.penalty,
                           ranks=ranks)
         u = free_surface.off_planes(res.velocity, x, r.case, r.case.dx)
-        p_all = lay.with_ghosts(res.pressure)
+        p_all = lay.with_halo(res.pressure)
         self.values = _values(sf, p_all)[:nr]
         # read only when the sensors or forces.csv sample (wall_loads)
         self.wall = (bnd.walls, nodes.x, p_all)

@@ -3,7 +3,7 @@
 One time step, in the order the parts run (each module has one job):
 
 - :mod:`gsph.config`: the resolved constants and the refusals, once;
-- :mod:`gsph.layout`: this rank's rows, then ghosts (none on one rank);
+- :mod:`gsph.layout`: this rank's rows, then its halo (none on one rank);
 - :mod:`gsph.table`: the fluid particles' own arrays and materials;
 - :mod:`gsph.approximation`, :mod:`gsph.boundary`, :mod:`gsph.wallset`:
   shape functions (with periodic images and boundary-node columns), the
@@ -243,7 +243,7 @@ class Simulation:
 
     def evaluate(self, x, v, rho, t: float | None = None) -> Evaluation:
         """One evaluation at state (x, v, rho) and time ``t`` (moving walls;
-        default: the TS time), of this rank's particles with their ghosts."""
+        default: the TS time), of this rank's particles with their halo."""
         nodes = self.layout.extend(x, v, rho, self.table, self.n_fluid_global)
         if self.opts["scheme"] == "projection":      # a* without the Tait pressure
             nodes = dataclasses.replace(nodes, kappa=np.zeros_like(nodes.kappa))

@@ -231,8 +231,7 @@ SET: tuple[Entry, ...] = (
            Measure("pressure_noise", "raw particle pressures over the last third, RMS about "
                    "their neighbours' mean / (rho0 g H0)", "a smooth field", unit="ρ0gH0")),
           read_dam_break_2d,
-          # quick: the default lattice (nx < 20 stops near t = 0.1 s,
-          # docs/known-problems.md 2) for the first 0.08 s
+          # quick: the default lattice for the first 0.08 s
           # full: the defaults, to 0.3 s; the surge reaches the right wall at
           # 0.29 s, and the run stops at 0.316 s if run on (docs/validation.md)
           {"quick": ("-gsph_dam_break_end_time", "0.08"), "full": ()},

@@ -170,7 +170,7 @@ def test_bench_mpi_script_runs_tiny(tmp_path):
     assert sorted(recs) == ["1", "2"]
     for r in recs.values():
         assert r["steps"] == 3 and r["pss"] > 0 and r["particles"] == 2 * 64 + 48 * 8 + 1
-    assert recs["2"]["events"]["gsph.ghosts"] > 0
+    assert recs["2"]["events"]["gsph.halo"] > 0
 
 
 def test_bench_memory_tiny():
