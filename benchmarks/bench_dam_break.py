@@ -82,7 +82,6 @@ Python interpreter running this script.
 from __future__ import annotations
 
 import argparse
-import datetime
 import json
 import math
 import os
@@ -93,7 +92,7 @@ import sys
 import tempfile
 import time
 
-from reports import PHASES, elapsed_seconds, event_seconds, failure, peak_rss_mb
+from reports import PHASES, elapsed_seconds, event_seconds, failure, peak_rss_mb, provenance
 
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
 TIME = "/usr/bin/time"
@@ -453,9 +452,7 @@ def main(argv: list[str] | None = None) -> int:
 
     failed = [r["config"] for r in records if r["status"] != "ok"]
     if args.json:
-        doc = {"benchmark": case,
-               "date": datetime.datetime.now().isoformat(timespec="seconds"),
-               "host": platform.node(), "cpus": os.cpu_count(),
+        doc = {"benchmark": case, **provenance(), "cpus": os.cpu_count(),
                "python": platform.python_version(), "gsph": GSPH,
                "extra_options": extra,
                "steps_lumped": args.steps_lumped,

@@ -40,7 +40,7 @@ import subprocess
 import sys
 import tempfile
 
-from reports import event_seconds, peak_rss_mb
+from reports import event_seconds, peak_rss_mb, provenance
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
@@ -114,7 +114,7 @@ def main(argv=None) -> int:
         table("with migrations, dam_break-10k-lumped-to-0.05s (nx 60, Shepard, to t = 0.05 s)", mig)
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"scaling": best, "migration": mig}, f, indent=2)
+            json.dump({**provenance(), "scaling": best, "migration": mig}, f, indent=2)
     return 0
 
 

@@ -34,7 +34,7 @@ import subprocess
 import sys
 import tempfile
 
-from reports import event_seconds
+from reports import event_seconds, provenance
 
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
 EVENTS = ("gsph.pressure.solve", "gsph.pressure.boundary", "gsph.nodal", "gsph.neighbors",
@@ -78,7 +78,7 @@ def main(argv=None) -> int:
               f"{r['iterations']:>8.1f}")
     if a.json:
         with open(a.json, "w") as f:
-            json.dump(recs, f, indent=2)
+            json.dump({**provenance(), "results": recs}, f, indent=2)
     return 0
 
 

@@ -63,7 +63,8 @@ import time
 
 import numpy as np
 
-from reports import PHASES, cpu_seconds, event_seconds, failure, peak_rss_mb
+from reports import (PHASES, cpu_seconds, event_seconds, failure, peak_rss_mb,
+                     provenance)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GSPH = os.path.join(os.path.dirname(sys.executable), "gsph")
@@ -309,7 +310,7 @@ def write_results(recs: list[dict], json_path: str | None) -> int:
     every run ended ok (both comparisons end so)."""
     if json_path:
         with open(json_path, "w") as f:
-            json.dump({"results": recs}, f, indent=2, default=str)
+            json.dump({**provenance(), "results": recs}, f, indent=2, default=str)
     return 0 if all(r["status"] == "ok" for r in recs) else 1
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import re
 
+from solvers.record import provenance   # noqa: F401 (the scripts' JSON records)
+
 #: gsph's PETSc log events, one per phase of an evaluation (the stresses are
 #: computed inside the force kernel, so ``gsph.forces`` holds both; with nodal
 #: quadrature ``gsph.nodal`` is shape functions, stresses, forces and rates in

@@ -1,8 +1,9 @@
 """The record of the validation set's figures: what ``gsph-validate``
 measured, with the commit, the machine, the command and the date, as JSON
-(``record.json`` beside its report).  ``docs/record.json`` is the record
-the docs cite: ``docs/validation.md`` holds its table between the markers
-``<!-- record -->`` and ``<!-- /record -->``, which ``python -m
+(``record.json`` beside its report).  ``docs/record.json`` (level full) and
+``docs/record-cases.json`` (level cases) are the records the docs cite:
+``docs/validation.md`` holds their tables between the markers ``<!-- record
+-->`` and ``<!-- /record -->`` (``<!-- record cases -->`` ...), which ``python -m
 solvers.record docs/record.json --write docs/validation.md`` rewrites and
 ``tests/test_record.py`` compares, so a figure cannot drift from what was
 measured.
@@ -22,7 +23,8 @@ import sys
 from solvers.validate_report import fmt
 from solvers.validate_set import Measure
 
-BEGIN, END = "<!-- record -->", "<!-- /record -->"
+#: the record the docs cite for each level
+DOC_RECORDS = {"full": "docs/record.json", "cases": "docs/record-cases.json"}
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -49,6 +51,18 @@ def machine() -> str:
     except OSError:
         pass
     return f"{model}, {len(os.sched_getaffinity(0))} cores, {platform.system()}"
+
+
+def provenance(argv: list[str] | None = None) -> dict:
+    """Where a benchmark's JSON comes from: the date, the command (the script
+    relative to the tree), the machine and the commit."""
+    import shlex
+    import time
+    argv = list(sys.argv if argv is None else argv)
+    if argv and os.path.isabs(argv[0]) and argv[0].startswith(ROOT + os.sep):
+        argv[0] = os.path.relpath(argv[0], ROOT)
+    return {"date": time.strftime("%Y-%m-%d"), "command": shlex.join(["python", *argv]),
+            "machine": machine(), **commit()}
 
 
 def figures(results) -> list[dict]:
@@ -85,8 +99,8 @@ def write(path: str, level: str, results, command: str, date: str, seconds: floa
 def table(rec: dict) -> str:
     """The record's figures as the docs show them, with where they come from."""
     rev = (rec.get("commit") or "unknown")[:10] + (" (with changes)" if rec.get("dirty") else "")
-    out = [f"`{rec['command']}` on {rec['date']}, commit {rev}, on {rec['machine']} "
-           f"({rec['seconds']:.0f} s; `docs/record.json`):", "",
+    out = [f"Measured on {rec['date']} with `{rec['command']}`, commit {rev}, on "
+           f"{rec['machine']} ({rec['seconds']:.0f} s; `{DOC_RECORDS[rec['level']]}`):", "",
            "| case | measure | reference | gsph | fluid particles | steps |",
            "|---|---|---|---|---|---|"]
     for e in rec["figures"]:
@@ -98,16 +112,24 @@ def table(rec: dict) -> str:
     return "\n".join(out) + "\n"
 
 
-def block(text: str) -> str:
-    """The part of a page between the record's markers."""
-    if BEGIN not in text or END not in text:
-        raise ValueError(f"the page has no {BEGIN} ... {END} block")
-    return text.split(BEGIN, 1)[1].split(END, 1)[0].strip("\n") + "\n"
+def markers(level: str) -> tuple[str, str]:
+    """A page's markers around the table of a level's record."""
+    name = "record" if level == "full" else f"record {level}"
+    return f"<!-- {name} -->", f"<!-- /{name} -->"
+
+
+def block(text: str, level: str = "full") -> str:
+    """The part of a page between the markers of a level's record."""
+    begin, end = markers(level)
+    if begin not in text or end not in text:
+        raise ValueError(f"the page has no {begin} ... {end} block")
+    return text.split(begin, 1)[1].split(end, 1)[0].strip("\n") + "\n"
 
 
 def rewrite(page: str, rec: dict) -> None:
     text = open(page, encoding="utf-8").read()
-    block(text)
+    block(text, rec["level"])
+    BEGIN, END = markers(rec["level"])
     head, rest = text.split(BEGIN, 1)
     tail = rest.split(END, 1)[1]
     with open(page, "w", encoding="utf-8") as f:

@@ -15,6 +15,14 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPT = os.path.join(ROOT, "benchmarks", "bench_dam_break.py")
 
 
+def says_where_it_comes_from(doc, script):
+    """A benchmark's JSON record names its date, command, machine and commit."""
+    import re
+    assert re.fullmatch(r"\d{4}-\d\d-\d\d", doc["date"]) and "cores" in doc["machine"]
+    assert doc["command"].startswith(f"python {script} ")
+    assert doc["commit"] is None or re.fullmatch(r"[0-9a-f]{40}", doc["commit"])
+
+
 def test_bench_dam_break_tiny(tmp_path):
     out = tmp_path / "bench.json"
     proc = subprocess.run(
@@ -25,6 +33,7 @@ def test_bench_dam_break_tiny(tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "warm-up" in proc.stdout
     doc = json.loads(out.read_text())
+    says_where_it_comes_from(doc, "benchmarks/bench_dam_break.py")
     recs = doc["results"]
     assert sorted((r["nx"], r["mass"]) for r in recs) == [
         (6, "consistent"), (6, "consistent:wendland2"), (6, "lumped")]
@@ -93,6 +102,7 @@ def test_compare_pysph_script_runs_gsph_side_tiny(tmp_path):
     # the phases by time: at this toy size their order is noise
     assert re.search(r"dam_break serial time per step by phase \(-log_view\): .*nodal \d",
                      proc.stdout), proc.stdout
+    says_where_it_comes_from(json.loads(out.read_text()), "benchmarks/compare_pysph.py")
     recs = json.loads(out.read_text())["results"]
     assert [(r["case"], r["serial"]) for r in recs] == [
         ("dam_break", True), ("elliptical_drop", True),
@@ -166,6 +176,7 @@ def test_bench_mpi_script_runs_tiny(tmp_path):
                           env=clean_env())
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "strong scaling, dam_break-" in proc.stdout
+    says_where_it_comes_from(json.loads(out.read_text()), "benchmarks/bench_mpi.py")
     recs = json.loads(out.read_text())["scaling"]
     assert sorted(recs) == ["1", "2"]
     for r in recs.values():
@@ -217,7 +228,9 @@ def test_bench_projection_tiny(tmp_path):
                            "--json", str(out)], capture_output=True, text=True, timeout=300,
                           cwd=ROOT, env=clean_env())
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    recs = json.loads(out.read_text())
+    doc = json.loads(out.read_text())
+    says_where_it_comes_from(doc, "benchmarks/bench_projection.py")
+    recs = doc["results"]
     assert [r["particles"] for r in recs] == [128, 288]
     for r in recs:
         assert r["steps"] == 2 and r["iterations"] > 0
