@@ -194,7 +194,8 @@ declare("gsph_wall_nodes", str, "case", "boundary nodes behind the walls in "
         "noslip (parameters 2 v_wall - v^(mirror)), freeslip (normal component "
         "reflected), none (walls by (111)-(113) alone); case: the case's choice "
         "(poiseuille, poiseuille_3d and cavity noslip; hydrostatic, hydrostatic_3d, "
-        "drop_impact and standing_wave freeslip; the others none)",
+        "drop_impact, standing_wave, lobovsky and jet_impact freeslip; the others "
+        "none)",
         choices=("case", "none", "noslip", "freeslip"), group=G)
 declare("gsph_wall_nodes_layout", str, "ghosts", "mirror boundary nodes (noslip, "
         "freeslip): ghosts, the reflections of the particles within twice the support "

@@ -2,16 +2,12 @@
 
 :class:`ShapeFunctions` holds ``N_j(x_q)`` and ``grad N_j(x_q)`` along a
 CSR structure (rows: points ``q``, columns: nodes ``j``); the gradient is
-a tuple of its ``dim`` components, each an (nnz,) array, which the
-compiled kernels take as ``*sf.grads``.  :mod:`gsph.shape` evaluates
-them; :func:`column_filter` and
-:func:`by_node`, :func:`pair_pattern` and :func:`csr_rows` are the CSR
-operations the mass and pressure matrices and the wall loads share.
-
-Why components in arrays of their own rather than one (dim, nnz) block:
-the MLS rows write them side by side, and with the block the compiler
-treats the rows as one array and schedules the 2D row's arithmetic
-otherwise (slower, and different in the last bits; docs/benchmarks.md).
+a tuple of its ``dim`` components, each an (nnz,) array (with MLS the rows
+of the one (dim, nnz) block the MLS row writes, :attr:`ShapeFunctions.dN`),
+which the compiled kernels take as ``*sf.grads``.  :mod:`gsph.shape`
+evaluates them; :func:`column_filter` and :func:`by_node`,
+:func:`pair_pattern` and :func:`csr_rows` are the CSR operations the mass
+and pressure matrices and the wall loads share.
 """
 from __future__ import annotations
 

@@ -20,7 +20,8 @@ import platform
 import subprocess
 import sys
 
-from solvers.validate_report import fmt
+from solvers.validate_tables import (CONVERGENCE_TEXT, RUNS_TEXT, convergence_rows,
+                                     convergence_table, fmt, run_rows, runs_table)
 from solvers.validate_set import Measure
 
 #: the record the docs cite for each level
@@ -89,7 +90,8 @@ def write(path: str, level: str, results, command: str, date: str, seconds: floa
     from gsph.output import _atomic_path
     rec = {"format": "gsph-record-1", "level": level, "date": date, "command": command,
            "machine": machine(), "seconds": seconds, **(tree or commit()),
-           "figures": figures(results)}
+           "figures": figures(results), "runs": run_rows(results),
+           "convergence": convergence_rows(results)}
     with open(_atomic_path(path), "w") as f:
         json.dump(rec, f, indent=1)
         f.write("\n")
@@ -109,6 +111,10 @@ def table(rec: dict) -> str:
         out.append(f"| `{e['case']}` | {e['what']} | {e['reference']} | {gsph} | "
                    f"{e['n_fluid'] if e['n_fluid'] is not None else '—'} | "
                    f"{e['steps'] if e['steps'] is not None else '—'} |")
+    if rec.get("runs"):
+        out += ["", RUNS_TEXT, ""] + runs_table(rec["runs"])
+    if rec.get("convergence"):
+        out += ["", CONVERGENCE_TEXT, ""] + convergence_table(rec["convergence"])
     return "\n".join(out) + "\n"
 
 

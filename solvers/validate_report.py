@@ -14,8 +14,9 @@ from typing import Any
 import numpy as np
 
 from solvers.study_matrix import Run
-from solvers.study_runner import result
-from solvers.validate_set import Entry, Measure, front_curve, koshizuka_oka, read_csv
+from solvers.validate_set import Entry, front_curve, koshizuka_oka, read_csv
+from solvers.validate_tables import (CONVERGENCE_TEXT, RUNS_TEXT, cell, convergence_rows,
+                                     convergence_table, fmt, run_rows, runs_table)
 
 FRONT, PROBES, CENTERLINES, CONVERGENCE = ("validation_front.png", "validation_probes.png",
                                            "validation_centerlines.png",
@@ -44,41 +45,6 @@ class CaseResult:
     convergence: list[Outcome] = field(default_factory=list)
 
 
-def orders(h, e) -> tuple[list[float], float]:
-    """Observed orders of errors ``e`` at spacings ``h``: p = log(e_i/e_j) /
-    log(h_i/h_j) between neighbours, and the least-squares slope of log e
-    against log h over all (NaN where an error is not > 0)."""
-    h, e = np.asarray(h, dtype=float), np.asarray(e, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        le, lh = np.where(e > 0, np.log(e), np.nan), np.log(h)
-        pair = [float((le[i] - le[i + 1]) / (lh[i] - lh[i + 1])) for i in range(len(h) - 1)]
-    fit = float(np.polyfit(lh, le, 1)[0]) if len(h) > 1 and np.isfinite(le).all() else math.nan
-    return pair, fit
-
-
-def fmt(value: float, measure: Measure) -> str:
-    if not isinstance(value, (int, float)) or not math.isfinite(value):
-        return "—"
-    if measure.unit == "%":
-        return f"{100.0 * value:.3g} %"
-    return f"{value:.3g} {measure.unit}"
-
-
-def _num(value: Any, spec: str) -> str:
-    ok = isinstance(value, (int, float)) and math.isfinite(value)
-    return format(value, spec) if ok else "—"
-
-
-def _outcome(o: Outcome) -> str:
-    if not o.run.row:
-        return o.problem
-    return result(o.run.row) + (" (an earlier run's)" if o.run.row.get("reused") else "")
-
-
-def _cell(text: str) -> str:
-    return str(text).replace("|", "\\|").replace("\n", " ")
-
-
 def _conv_rows(res: CaseResult):
     """The convergence runs with values, coarse to fine."""
     ok = sorted((o for o in res.convergence if o.ok), key=lambda o: -o.summary["dx"])
@@ -87,13 +53,10 @@ def _conv_rows(res: CaseResult):
 
 def markdown(level: str, results: list[CaseResult], skipped: list[str], command: str,
              seconds: float, date: str, figures: list[str]) -> str:
-    unique: dict[int, tuple[CaseResult, Outcome]] = {}
-    for res in results:
-        for o in [res.main, *res.convergence]:
-            unique.setdefault(id(o.run), (res, o))
-    reused = sum(1 for _, o in unique.values() if o.run.row.get("reused"))
+    runs = run_rows(results)
+    reused = sum(1 for r in runs if r["result"].endswith("(an earlier run's)"))
     out = [f"# Validation report, level {level}", "",
-           f"`{command}` on {date}: {len(unique)} gsph runs"
+           f"`{command}` on {date}: {len(runs)} gsph runs"
            + (f" ({reused} of them finished before, reused)" if reused else "")
            + f", {seconds:.0f} s of wall time. "
            + ("Each case's figures, in their units (errors are ≥ 0)."
@@ -106,40 +69,12 @@ def markdown(level: str, results: list[CaseResult], skipped: list[str], command:
                     else res.main.problem)
             peer = m.peer if m.peer and level == m.peer_level else "—"
             out.append(f"| `{res.entry.case}` | {m.what} | {m.reference} | "
-                       f"{_cell(gsph)} | {peer} |")
+                       f"{cell(gsph)} | {peer} |")
     out += [""] + [f"{line}." for line in skipped] + ([""] if skipped else [])
-    out += ["The runs (their commands are in each run's `summary.json`; solver s: "
-            "its `wall_seconds`, the time-step loop):", "",
-            "| case | run | fluid particles | dx | end time | steps | solver s | result |",
-            "|---|---|---|---|---|---|---|---|"]
-    for res, o in unique.values():
-        s = o.summary
-        what = "the case" if o is res.main else f"-gsph_resolution {o.resolution:g}"
-        out.append(f"| `{res.entry.case}` | {what} | {s.get('n_fluid', '—')} | "
-                   f"{_num(s.get('dx'), '.4g')} | {_num(s.get('final_time'), '.4g')} | "
-                   f"{s.get('steps', '—')} | {_num(s.get('wall_seconds'), '.1f')} | "
-                   f"{_cell(_outcome(o))} |")
-    conv = [r for r in results if r.convergence]
+    out += [RUNS_TEXT, ""] + runs_table(runs)
+    conv = convergence_rows(results)
     if conv:
-        out += ["", "## Convergence", "",
-                "Each measure at three resolutions (`-gsph_resolution`, coarse to fine), "
-                "h = dx; the observed order between neighbours, p = log(e1/e2) / "
-                "log(h1/h2), and the least-squares slope of log e against log h.", "",
-                "| case | measure | dx | error | order | fit |", "|---|---|---|---|---|---|"]
-        for res in conv:
-            ok, h = _conv_rows(res)
-            failed = [o for o in res.convergence if not o.ok]
-            for m in res.entry.measures:
-                e = [o.values.get(m.key, math.nan) for o in ok]
-                pair, fit = orders(h, e) if len(ok) > 1 else ([], math.nan)
-                out.append(f"| `{res.entry.case}` | {m.what} | "
-                           f"{', '.join(f'{x:.3g}' for x in h) or '—'} | "
-                           f"{', '.join(fmt(x, m) for x in e) or '—'} | "
-                           f"{', '.join(_num(p, '.2f') for p in pair) or '—'} | "
-                           f"{_num(fit, '.2f')} |")
-            for o in failed:
-                out.append(f"| `{res.entry.case}` | -gsph_resolution {o.resolution:g} | "
-                           f"— | {_cell(o.problem)} | — | — |")
+        out += ["", "## Convergence", "", CONVERGENCE_TEXT, ""] + convergence_table(conv)
     if figures:
         out += ["", "## Figures", ""] + [f"![{f[:-4]}]({f})\n" for f in figures]
     return "\n".join(out).rstrip() + "\n"

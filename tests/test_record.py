@@ -38,7 +38,7 @@ README_FIGURES = [("dam_break", "front_max"), ("hydrostatic", "pressure_rms"),
 def test_the_readme_states_the_record_figures():
     """Each validation-set figure of the README's case table is the
     record's, as its table formats it."""
-    from solvers.validate_report import fmt
+    from solvers.validate_tables import fmt
     from solvers.validate_set import Measure
     rec = {(e["case"], e["measure"]): e for e in json.load(open(REC))["figures"]}
     readme = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()

@@ -125,7 +125,7 @@ def check_convergence(md, rows):
     conv = sorted((r for r in rows if (r["case"], r["measure"], r["run"])
                    == ("poiseuille", "profile", "convergence")), key=lambda r: -float(r["dx"]))
     assert len(conv) == 3
-    from solvers.validate_report import orders
+    from solvers.validate_tables import orders
     pair, fit = orders([float(r["dx"]) for r in conv], [float(r["error"]) for r in conv])
     assert 1.5 < fit < 2.5 and all(p > 1.2 for p in pair), (pair, fit)
     conv_md = md.split("## Convergence", 1)[1]
@@ -176,7 +176,7 @@ def test_bad_input(tmp_path, args, named):
 @pytest.mark.parametrize("h", [[0.1, 0.05, 0.025], [0.3, 0.2, 0.07]])
 @pytest.mark.parametrize("p", [1.0, 2.0, 2.7])
 def test_orders_exact_on_power_laws(h, p):
-    from solvers.validate_report import orders
+    from solvers.validate_tables import orders
     e = 3.7 * np.asarray(h) ** p
     pair, fit = orders(h, e)
     assert len(pair) == 2
@@ -184,6 +184,6 @@ def test_orders_exact_on_power_laws(h, p):
 
 
 def test_orders_without_an_error():
-    from solvers.validate_report import orders
+    from solvers.validate_tables import orders
     pair, fit = orders([0.1, 0.05, 0.025], [1e-2, 0.0, 1e-4])
     assert all(math.isnan(q) for q in pair) and math.isnan(fit)
