@@ -142,3 +142,20 @@ def test_each_restriction_names_declared_options_and_is_in_the_reference():
         for name in cap.options:
             entry = page.split(f"### `-{name}`\n", 1)[1].split("\n### ", 1)[0]
             assert f"- {cap.restriction}\n" in entry, (name, cap.restriction)
+
+
+DATE = re.compile(r"\d{4}-\d\d-\d\d")
+HISTORY = re.compile(r"previous stop|this branch|the issue|the stop before|on or before")
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: os.path.relpath(p, ROOT))
+def test_pages_say_what_is(page):
+    """A date stands only in a figure's "Measured on DATE with ..." line,
+    and no page tells the story of how it got there."""
+    bad = []
+    for n, line in enumerate(read(page).splitlines(), 1):
+        dated = len(DATE.findall(line))
+        if dated != len(re.findall(r"[Mm]easured on \d{4}-\d\d-\d\d", line)) \
+                or HISTORY.search(line):
+            bad.append(f"{n}: {line[:80]}")
+    assert not bad, f"{os.path.relpath(page, ROOT)}: {bad}"

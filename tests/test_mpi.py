@@ -76,7 +76,7 @@ CONFIGS = {
     "drop_consistent": ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.05",
                         "-gsph_mass", "consistent", "-ts_max_steps", "40"),
     # free-slip ghost nodes (the tank's default): each rank's from its own
-    # particles and its ghosts
+    # particles and its halo
     "hydrostatic_lumped": ("-gsph_case", "hydrostatic", "-ts_max_time", "0.02"),
     # fixed rows of nodes: their mirror points evaluated on one rank each
     # and shared (measured 2026-12-15: 6.7e-13, consistent 9.0e-13)
@@ -103,7 +103,7 @@ CONFIGS = {
     "cavity_leapfrog_consistent": ("-gsph_case", "cavity", "-gsph_cavity_nx", "16",
                                    "-gsph_scheme", "leapfrog", "-gsph_mass", "consistent",
                                    "-ts_max_time", "0.25"),
-    # periodic in x (the slabs' direction): ghosts across the periodic
+    # periodic in x (the slabs' direction): halo particles across the periodic
     # sides, the first and last slab neighbours; free-slip ghost nodes under
     # the bottom, reflected from particles on either side of the cut
     "standing_wave": ("-gsph_case", "standing_wave", "-ts_max_time", "0.05"),
