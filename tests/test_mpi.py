@@ -155,7 +155,7 @@ def test_two_ranks_equal_one_rank(tmp_path, name):
 @pytest.mark.parametrize("ranks", [3, 4])
 def test_more_ranks_equal_one_rank(tmp_path, ranks):
     """3 and 4 ranks (oversubscribed on a 2-core machine): parts cut along
-    both axes, ghosts from several neighbours, particles crossing."""
+    both axes, halo particles from several neighbours, particles crossing."""
     args = ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20", "-gsph_shape",
             "shepard", "-ts_max_time", "0.03") + QUIET
     run_gsph(*args, "-gsph_output_dir", tmp_path / "serial")
