@@ -193,6 +193,10 @@ def _case(db, opts):
     if not isinstance(case, CaseSetup):
         raise OptionError(f"-gsph_case {opts['case']!r}: setup(opts) returned "
                           f"{type(case).__name__}, not a CaseSetup")
+    if opts["viscosity"] >= 0:
+        # the user's viscosity over any case's own: the built-in cases whose
+        # references depend on it read it themselves, a case file need not
+        case.mu = opts["viscosity"]
     if module.particle_count is None:
         limits.check_memory(len(case.fluid_position) + len(case.wall_position)
                             + len(case.fixed_position), opts, label, PETSc.COMM_WORLD,

@@ -44,6 +44,15 @@ def test_case_file_restarts(tmp_path):
     assert s["case"] == "my_dam_break" and s["final_time"] == pytest.approx(0.08)
 
 
+@pytest.mark.parametrize("case", [os.path.join(EXAMPLES, "dam_break.py"), "jet_impact"])
+def test_the_viscosity_option_reaches_every_case(tmp_path, case):
+    """-gsph_viscosity is the run's mu for a case file and for a built-in
+    case that does not read it itself."""
+    run_gsph("-gsph_case", case, "-gsph_viscosity", "0.25", "-ts_max_steps", "1",
+             "-gsph_output_dir", tmp_path, *QUIET)
+    assert json.loads((tmp_path / "summary.json").read_text())["mu"] == 0.25
+
+
 @pytest.mark.parametrize("text, words", [
     (None, "no such file"),
     ("x = 1\n", "defines no setup(opts)"),
