@@ -27,9 +27,10 @@ $(STAMP): setup.py constraints.txt Makefile
 run: install
 	$(VENV)/bin/gsph -gsph_case dam_break -gsph_output_dir out/dam_break
 
-# two workers: the machine's two cores (the MPI tests start 2-3 ranks each)
+# two workers: the machine's two cores (the MPI tests start 2-3 ranks each);
+# loadgroup: the tests of a module-scoped fixture share a worker (tests/conftest.py)
 test: install
-	$(VENV)/bin/python -m pytest -q -n 2 --maxschedchunk 2 tests
+	$(VENV)/bin/python -m pytest -q -n 2 --maxschedchunk 2 --dist loadgroup tests
 
 # Every case with its defaults to its own end (docs/validation.md: how long),
 # and the long budget of random options.

@@ -255,6 +255,14 @@ def pytest_collection_modifyitems(config, items):
         return next((i for i, p in enumerate(LONGEST_FIRST) if name.startswith(p)),
                     len(LONGEST_FIRST))
     items.sort(key=rank)            # stable: the rest keep their order
+    # the tests of a module-scoped fixture on one worker (make test's
+    # --dist loadgroup), which then computes it once instead of on each
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        shared = [name for name in (info.names_closure if info else ())
+                  if any(d.scope == "module" for d in info.name2fixturedefs.get(name, ()))]
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(f"{item.module.__name__}.{shared[0]}"))
     if config.getoption("--long"):
         return
     skip = pytest.mark.skip(reason="the long lane: make test-long (pytest --long)")
