@@ -114,7 +114,6 @@ def entry(o, restricted: list[str], related: list[str], solver: set) -> str:
 
 
 def reference() -> str:
-
     """The page's text."""
     import cases
     from gsph import options

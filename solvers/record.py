@@ -102,7 +102,8 @@ def table(rec: dict) -> str:
     """The record's figures as the docs show them, with where they come from."""
     rev = (rec.get("commit") or "unknown")[:10] + (" (with changes)" if rec.get("dirty") else "")
     out = [f"Measured on {rec['date']} with `{rec['command']}`, commit {rev}, on "
-           f"{rec['machine']} ({rec['seconds']:.0f} s; `{DOC_RECORDS[rec['level']]}`):", "",
+           f"{rec['machine']} ({rec['seconds']:.0f} s; "
+           f"`{DOC_RECORDS.get(rec['level'], 'record.json')}`):", "",
            "| case | measure | reference | gsph | fluid particles | steps |",
            "|---|---|---|---|---|---|"]
     for e in rec["figures"]:
