@@ -91,6 +91,22 @@ def run_mpi(n, *args, check=True, timeout=600):
     return proc
 
 
+def warm_kernels(directory, *args, ranks=1):
+    """A few steps of a run and its restart, before a test compares two
+    runs bit for bit: then both take every kernel as this process (or, on
+    several ranks, the cache) already has it.  A kernel this process
+    compiles differs at round-off from one it loads (docs/known-problems.md
+    17), and under ``-n 2`` the other worker may write the cache between the
+    two compared runs."""
+    import glob
+    quiet = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
+    run = run_gsph if ranks == 1 else (lambda *a: run_mpi(ranks, *a))
+    run(*args, *quiet, "-ts_max_steps", "2", "-ts_max_time", "1e9",
+        "-gsph_output_dir", directory)
+    frame = sorted(glob.glob(os.path.join(str(directory), "particles_*.h5")))[-1]
+    run("-gsph_restart", frame, *quiet, "-ts_max_steps", "3")
+
+
 @contextlib.contextmanager
 def _captured_fds():
     """stdout and stderr of this process, the C level's too (PETSc

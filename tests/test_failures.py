@@ -319,12 +319,13 @@ def test_a_write_failure_loses_nothing(tmp_path, capfd, monkeypatch):
     import h5py
     import numpy as np
 
-    from conftest import run_driver_in_process
+    from conftest import run_driver_in_process, warm_kernels
     from gsph import output
 
     common = ["-gsph_case", "dam_break", "-gsph_dam_break_nx", "6", "-ts_max_time", "0.06",
               "-gsph_output_every", "0.02", "-gsph_monitor_every", "-1", "-gsph_png", "0"]
     whole, cut = tmp_path / "whole", tmp_path / "cut"
+    warm_kernels(tmp_path / "warm", *common)
     code, err = run_driver_in_process([*common, "-gsph_output_dir", str(whole)], capfd)
     assert code == 0, err
     real, calls = output.write_particles, []

@@ -14,7 +14,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import GSPH, ROOT, clean_env, run_gsph
+from conftest import GSPH, ROOT, clean_env, run_gsph, warm_kernels
 from gsph.output import OUTPUT_FIELDS
 
 QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
@@ -51,13 +51,7 @@ def read(path):
         "drop-attached-interpolated", "drop-stress-points", "poiseuille"])
 def test_restart_is_bit_identical(tmp_path, case_args):
     full, half = tmp_path / "full", tmp_path / "half"
-    # a run and its restart first, so that every kernel the compared runs
-    # call is this process's already: one that this process compiles
-    # differs at round-off from one it loads (docs/known-problems.md 17),
-    # and on a fresh clone the other worker may write it in between
-    warm = tmp_path / "warm"
-    run_gsph(*case_args, *QUIET, "-ts_max_steps", "2", "-gsph_output_dir", warm)
-    run_gsph("-gsph_restart", last_frame(warm), "-ts_max_steps", "3")
+    warm_kernels(tmp_path / "warm", *case_args)
     run_gsph(*case_args, *QUIET, "-ts_max_steps", "40", "-gsph_output_dir", full)
     run_gsph(*case_args, *QUIET, "-ts_max_steps", "23", "-gsph_output_dir", half)
     first = last_frame(half)

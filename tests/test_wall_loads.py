@@ -15,7 +15,7 @@ import csv
 import numpy as np
 import pytest
 
-from conftest import make_sim, run_gsph, run_mpi
+from conftest import make_sim, run_gsph, run_mpi, warm_kernels
 
 QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
 G = 9.81
@@ -250,6 +250,7 @@ def test_sampling_changes_nothing_of_the_run(tmp_path, ranks):
               "freeslip", "-ts_max_time", "0.03", "-gsph_output_every", "0.01", *QUIET]
     runs = {"quiet": [], "sampled": ["-gsph_sensors", "0.03,0.0,0.01", "-gsph_force_every",
                                      "0"]}
+    warm_kernels(tmp_path / "warm", *common, ranks=ranks)
     for name, extra in runs.items():
         args = [*common, *extra, "-gsph_output_dir", tmp_path / name]
         run_gsph(*args) if ranks == 1 else run_mpi(ranks, *args)
