@@ -72,7 +72,7 @@ def setup(opts: dict) -> CaseSetup:
                            options.get(P + "output_every"), 1000.0, 1e-3)
     case.info.update({"tank_length": L})
     # free-slip ghost nodes: a wall model that carries the pressure to the
-    # wall (docs/validation.md, "Wall loads": with the Lennard-Jones walls
+    # wall (docs/measurements.md, "Wall loads": with the Lennard-Jones walls
     # alone the sensors' run-up means do not converge)
     case.wall_nodes = "freeslip"
     return case

@@ -235,7 +235,7 @@ class PolynomialMass(IteratedMass):
     most 5/4 (at ``l = 1/2``) on (0, 1]: rough forces get the lumped
     mass's response, and the highest frequency rises by at most
     ``sqrt(5/4)``, inside the CFL number's margin, so the time step is the
-    lumped one (:data:`dt_factor` 1; the runs are in docs/validation.md,
+    lumped one (:data:`dt_factor` 1; the runs are in docs/measurements.md,
     "Consistent mass")."""
 
     solver = "polynomial"

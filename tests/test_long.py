@@ -9,7 +9,7 @@ exit status 3 with the documented cause inside a time window, as
 its target); any other failure (a traceback, a
 refusal, another cause, another time) fails the test, and a fix turns the
 xfail into an XPASS, which fails too: update the docs and the mark then.
-How long the lane takes is in docs/validation.md.
+How long the lane takes is in docs/measurements.md.
 """
 import json
 import math
@@ -84,7 +84,7 @@ def test_dam_break(tmp_path):
     assert s["wall_crossings"] == 0
     assert s["shape"] == "mls" and s["mls_fallback_fraction"] < 0.02   # 0-0.7 %
     assert s["scheme"] == "leapfrog"
-    # the front leads the experiment (docs/validation.md: neither a gate
+    # the front leads the experiment (docs/measurements.md: neither a gate
     # nor the floor's shear explains it): by at most 0.532 a with the
     # defaults (measured 2026-12-24; Shepard functions 0.51 a)
     assert front_error(tmp_path, s["a"]) < 0.55
@@ -96,7 +96,7 @@ def test_dam_break(tmp_path):
 def test_dam_break_behind_a_gate(tmp_path):
     """The column held by a gate lifted at sqrt(g H/2) = 0.749 m/s, the
     slowest lift the instantaneous-release criterion admits
-    (docs/validation.md, "The front behind a gate and on a no-slip floor"):
+    (docs/measurements.md, "The front behind a gate and on a no-slip floor"):
     the lead at the data's last times shrinks, the jet under the gate puts
     the front ahead early, and the RMS grows (measured 2026-12-24: largest
     |Z - Z_exp| 0.319 a, RMS 11.8 %; released at once 0.480 a, 9.91 %)."""

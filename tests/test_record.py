@@ -76,3 +76,13 @@ def test_the_readme_states_the_record_figures():
             status = status.replace(shown, "")
         stray = re.findall(r"(?<![\w.])\d+(?:\.\d+)?\s*(?:%|ρ|s\b|a\b|U\b)", status)
         assert not stray, (case, stray)
+
+
+def test_the_validation_page_dates_only_the_records():
+    """The validation page's measured figures are the records': every dated
+    measurement besides them is in docs/measurements.md."""
+    page = open(os.path.join(ROOT, "docs", "validation.md"), encoding="utf-8").read()
+    for level in LEVELS:
+        begin, end = record.markers(level)
+        page = page.split(begin, 1)[0] + page.split(end, 1)[1]
+    assert not re.findall(r"[Mm]easured on", page)
