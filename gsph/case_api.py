@@ -326,7 +326,7 @@ def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
     if not len(x):
         raise geometry.GeometryError(f"the column holds no particle at dx = {dx:.4g} m")
     top = float(x[:, 2].max()) + 0.5 * dx
-    c0 = opts["c0"] if opts["c0"] > 0 else 10.0 * float(np.sqrt(2.0 * g * top))
+    c0 = sound_speed(opts, float(np.sqrt(2.0 * g * top)), top, g)
     kappa = fluid_mod.tait_kappa(rho0, c0, opts["gamma"])
     rho = fluid_mod.hydrostatic_density(x[:, 2], top, rho0, kappa, opts["gamma"], g)
     opts["wall_model"] = "particles"

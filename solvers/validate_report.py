@@ -16,7 +16,8 @@ import numpy as np
 from solvers.study_matrix import Run
 from solvers.validate_set import Entry, front_curve, koshizuka_oka, read_csv
 from solvers.validate_tables import (CONVERGENCE_TEXT, RUNS_TEXT, cell, convergence_rows,
-                                     convergence_table, fmt, run_rows, runs_table)
+                                     convergence_runs, convergence_table, fmt, run_rows,
+                                     runs_table)
 
 FRONT, PROBES, CENTERLINES, CONVERGENCE = ("validation_front.png", "validation_probes.png",
                                            "validation_centerlines.png",
@@ -43,12 +44,6 @@ class CaseResult:
     entry: Entry
     main: Outcome
     convergence: list[Outcome] = field(default_factory=list)
-
-
-def _conv_rows(res: CaseResult):
-    """The convergence runs with values, coarse to fine."""
-    ok = sorted((o for o in res.convergence if o.ok), key=lambda o: -o.summary["dx"])
-    return ok, [o.summary["dx"] for o in ok]
 
 
 def markdown(level: str, results: list[CaseResult], skipped: list[str], command: str,
@@ -212,7 +207,7 @@ def plot_centerlines(path: str, results: list[CaseResult]) -> bool:
 def plot_convergence(path: str, results: list[CaseResult]) -> bool:
     series = []
     for res in results:
-        ok, h = _conv_rows(res)
+        ok, h = convergence_runs(res)
         for m in res.entry.measures:
             e = np.array([o.values.get(m.key, math.nan) for o in ok])
             good = np.isfinite(e) & (e > 0)

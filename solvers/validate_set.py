@@ -117,10 +117,13 @@ def pressure_noise(directory: str, summary: dict, h_dx: float = 1.3) -> float:
                 continue
             fl = f["kind"][()].ravel() == 0
             x, p = f["position"][()][fl], f["pressure"][()].ravel()[fl]
-        nb = cKDTree(x).query_ball_point(x, 2.0 * h_dx * summary["dx"])
-        full = np.array([len(n) >= 19 for n in nb])
-        dev = np.array([p[i] - p[n].mean() for i, n in enumerate(nb)])
-        vals.append(np.sqrt(np.mean(dev[full] ** 2)) / rho_g_H)
+        i, j = cKDTree(x).query_pairs(2.0 * h_dx * summary["dx"], output_type="ndarray").T
+        n = len(p)
+        count = 1 + np.bincount(i, minlength=n) + np.bincount(j, minlength=n)   # self too
+        total = (p + np.bincount(i, weights=p[j], minlength=n)
+                 + np.bincount(j, weights=p[i], minlength=n))
+        dev = p - total / count
+        vals.append(np.sqrt(np.mean(dev[count >= 19] ** 2)) / rho_g_H)
     return float(np.mean(vals)) if vals else float("nan")
 
 

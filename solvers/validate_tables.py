@@ -89,6 +89,13 @@ def runs_table(rows: list[dict]) -> list[str]:
     return out
 
 
+def convergence_runs(res) -> tuple[list, list[float]]:
+    """A case result's convergence runs with values, coarse to fine, and
+    their spacings."""
+    ok = sorted((o for o in res.convergence if o.ok), key=lambda o: -o.summary["dx"])
+    return ok, [o.summary["dx"] for o in ok]
+
+
 def convergence_rows(results) -> list[dict]:
     """Per measure of each case with convergence runs: the spacings coarse to
     fine and the errors there; and the runs without values."""
@@ -96,10 +103,10 @@ def convergence_rows(results) -> list[dict]:
     for res in results:
         if not res.convergence:
             continue
-        ok = sorted((o for o in res.convergence if o.ok), key=lambda o: -o.summary["dx"])
+        ok, h = convergence_runs(res)
         for m in res.entry.measures:
             out.append({"case": res.entry.case, "measure": m.key, "what": m.what,
-                        "unit": m.unit, "dx": [o.summary["dx"] for o in ok],
+                        "unit": m.unit, "dx": h,
                         "values": [_finite(o.values.get(m.key, math.nan)) for o in ok]})
         out += [{"case": res.entry.case, "failed": f"-gsph_resolution {o.resolution:g}",
                  "problem": o.problem} for o in res.convergence if not o.ok]
