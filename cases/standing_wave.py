@@ -13,9 +13,10 @@ Design (each choice with its reason):
   walls of a closed tank at those two antinodes are symmetry lines of this
   wave, so the flow is the closed tank's second mode, without the walls'
   corners.  Those corners are where a tank at rest with linear MLS starts to
-  move over fixed rows of boundary nodes (docs/guide.md, "Boundaries"): measured
-  here before the ghost nodes, a closed tank of water at rest reached a max speed of 0.016 m/s (a quarter of the wave's A omega)
-  within 1.2 s at 32 particles per wavelength, the periodic one at most 0.001 m/s
+  move over fixed rows of boundary nodes (``-gsph_wall_nodes_layout rows``;
+  docs/guide.md, "Boundaries"): there a closed tank of water at rest
+  reaches a max speed of 0.016 m/s (a quarter of the wave's A omega) within
+  1.2 s at 32 particles per wavelength, the periodic one at most 0.001 m/s
   at 2.4 s.  ``closed`` runs the closed tank: walls at both antinodes, the
   water filling exactly lambda between the fluid's integration boundaries
   (the edges of the particles' cells, ``gap - dx/2`` inside each wall, as

@@ -187,9 +187,8 @@ def test_cylinder_tank_example(tmp_path):
 def test_obstacle_3d_example(tmp_path):
     """examples/obstacle_3d.py (SPHERIC Test 2's geometry, the box from the
     STL beside it) with its defaults runs to 1 s with every particle in the
-    tank, and the water pushes the box towards -x once it reaches it
-    (measured 2026-12-25: first at the 0.6 s frame, -334 N; -137 to -390 N
-    at the frames from 0.7 s to 1 s; 2286 steps, 73 s)."""
+    tank, and the water pushes the box towards -x once it reaches it (from
+    the 0.6 s frame on, -137 to -390 N at the frames; docs/cases.md)."""
     s = run_case(os.path.join(ROOT, "examples", "obstacle_3d.py"), tmp_path)
     ends(s, 1.0)
     x = last_frame(tmp_path)
