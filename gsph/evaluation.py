@@ -7,7 +7,8 @@ order of method.md sections 1-8:
 1. shape functions N, grad N at the particles and at the quadrature points
    (1)/(14)/(15), the quadrature of the variant (41)-(54);
 2. grad v, the Cauchy stress (60)-(64) at the quadrature points and the
-   internal and body forces (67)-(68), the row-sum masses (56);
+   internal and body forces (67)-(68), the row-sum masses (56); with
+   ``-gsph_riemann``, the pair dissipation of :mod:`gsph.dissipation`;
 3. the wall forces (111)-(113) spread by (94); with boundary nodes, the
    quadrature of the extended domain (the wall traction of (44));
 4. the mass solve: consistent (35)/(42) with KSP, or lumped (56)/(58);
@@ -17,8 +18,8 @@ order of method.md sections 1-8:
    particle shifting), if any.
 
 Each step is a stage of :data:`STAGES` (``prepare`` the state, then
-``interior`` 1, 2 and 5, ``walls`` and ``boundary_nodes`` 3, ``mass`` 4,
-``stabilisers`` 6), a method that reads and fills one :class:`Record`; a new
+``interior`` 1, 2 and 5, ``dissipation`` 2's pair term, ``walls`` and
+``boundary_nodes`` 3, ``mass`` 4, ``stabilisers`` 6), a method that reads and fills one :class:`Record`; a new
 term goes into the stage of its step.  Steps 1-2 and the rates of 5 run in
 one compiled pass with nodal quadrature (:mod:`gsph.generated.nodal2`,
 ``-gsph_fused``).  Only the owned rows leave; the observers (the run's
@@ -30,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import dissipation
 from .checks import check_finite
 from .monitor import timed
 from .neighbors import neighbor_lists
@@ -57,7 +59,8 @@ class Evaluation:
 
 #: the stages of :meth:`Evaluator.evaluate`, in the order of the module doc:
 #: each a method ``_<name>`` of the evaluator that reads and fills the record
-STAGES = ("prepare", "interior", "walls", "boundary_nodes", "mass", "stabilisers")
+STAGES = ("prepare", "interior", "dissipation", "walls", "boundary_nodes", "mass",
+          "stabilisers")
 
 
 @dataclass
@@ -203,6 +206,17 @@ class Evaluator:
                 n + b.n, cfg.zeta_per_rho, cfg.p_back)
         s.vhat, s.vmove, s.drho = self.motion(s.sfp, x, v, rho, nodes, s.vn)
         s.G, s.L = reg.gradients(s.sfp, x, nodes, s.vn, s.slope, b)
+
+    def _dissipation(self, s: "Record") -> None:
+        """2: the Riemann pair dissipation between the particles
+        (:mod:`gsph.dissipation`), added to the owned rows' forces."""
+        eta = self.opts["riemann"]
+        if eta <= 0:
+            return
+        nodes, cfg = s.nodes, self.cfg
+        s.f[:nodes.n_own] += dissipation.forces(
+            s.sfp, s.x, s.vn, nodes.mass / nodes.rho, nodes.rho, nodes.n_own, nodes.n,
+            cfg.h, cfg.kernel_id, eta, cfg.c0, self.regularisation.periods())
 
     def _walls(self, s: "Record") -> None:
         """3: the wall particles' forces (111)-(113), spread by (94)."""

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-from .generated import (forces2, forces3, kernels2, kernels3, mls2, mls3, nodal2, nodal3,
-                        stabilisers2, stabilisers3)
+from .generated import (dissipation2, dissipation3, forces2, forces3, kernels2, kernels3,
+                        mls2, mls3, nodal2, nodal3, stabilisers2, stabilisers3)
 
 
-def _ops(dim, kernels, forces, nodal, mls, stabilisers, quadratures, schemes, wall_cells):
+def _ops(dim, kernels, forces, nodal, mls, stabilisers, dissipation, quadratures, schemes,
+         wall_cells):
     return SimpleNamespace(
         dim=dim,
         quadratures=quadratures,                    # the -gsph_quadrature variants
@@ -30,16 +31,17 @@ def _ops(dim, kernels, forces, nodal, mls, stabilisers, quadratures, schemes, wa
         nodal_pass=nodal.nodal_pass,                # all of the above, one pass
         shape_functions=mls.shape_functions,        # (1), Shepard, (8)-(15)
         stabilisers=stabilisers,                    # delta-SPH and the shift's sums
+        dissipation=dissipation,                    # the Riemann pair dissipation
         # the nearest wall particle of the shift's wall rule by a cell search
         # (3D walls are many) rather than from pair lists
         wall_cells=wall_cells)
 
 
-OPS = {2: _ops(2, kernels2, forces2, nodal2, mls2, stabilisers2,
+OPS = {2: _ops(2, kernels2, forces2, nodal2, mls2, stabilisers2, dissipation2,
                ("nodal", "background", "attached", "stress_points", "nodal_stress"),
                ("pc", "leapfrog", "projection"), False),
        # the background cells, stress points and the projection are 2D only
-       3: _ops(3, kernels3, forces3, nodal3, mls3, stabilisers3, ("nodal",),
+       3: _ops(3, kernels3, forces3, nodal3, mls3, stabilisers3, dissipation3, ("nodal",),
                ("pc", "leapfrog"), True)}
 
 

@@ -162,6 +162,10 @@ declare("gsph_c0", float, -1.0, "numerical sound speed c0 in m/s (<=0: the "
 declare("gsph_viscosity", float, -1.0, "dynamic viscosity mu in kg/(m s) "
         "(<0: the case's default)", group=G)
 
+declare("gsph_riemann", float, 0.0, "eta of a pair dissipation between the "
+        "particles: the dissipative part of Zhang, Hu & Adams (2017)'s low-dissipation "
+        "Riemann solver, beta = min(eta max(U_L - U_R, 0), c0), as an antisymmetric "
+        "force (gsph/dissipation.py); 0: none", group=G, nonnegative=True)
 declare("gsph_bulk_viscosity", float, 0.0, "alpha of a bulk viscosity "
         "zeta = alpha rho c0 h added to the stress (60), sigma += zeta div(v) I: "
         "damps acoustic noise, leaves isochoric flow untouched", group=G,

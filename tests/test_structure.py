@@ -82,7 +82,7 @@ def test_an_observer_sees_each_evaluation_as_its_stages_left_it():
     from conftest import make_sim
     from gsph.evaluation import STAGES
 
-    assert STAGES == ("prepare", "interior", "walls", "boundary_nodes", "mass",
+    assert STAGES == ("prepare", "interior", "dissipation", "walls", "boundary_nodes", "mass",
                       "stabilisers")
     seen = []
 
