@@ -21,7 +21,10 @@ def _pair_forces(indptr, indices, xs, vs, vol, rho, n_rows, n_cols, h, kid, eta,
         mi = vol[i] * rho[i]
         for p in range(indptr[i], indptr[i + 1]):
             j = indices[p]
-            if j == i or j >= n_cols:
+            # each pair once, from its lower row: the lists are symmetric
+            # (one support radius), and a halo column (j >= n_rows) is
+            # always above its row
+            if j <= i or j >= n_cols:
                 continue
             d0 = xs[i, 0] - xs[j, 0]
             d1 = xs[i, 1] - xs[j, 1]
@@ -43,6 +46,9 @@ def _pair_forces(indptr, indices, xs, vs, vol, rho, n_rows, n_cols, h, kid, eta,
             s = -2.0 * mi * vol[j] * rho[j] / (rho[i] + rho[j]) * beta * du
             f[i, 0] += s * gx
             f[i, 1] += s * gy
+            if j < n_rows:
+                f[j, 0] -= s * gx
+                f[j, 1] -= s * gy
     return f
 
 
@@ -50,8 +56,10 @@ def pair_forces(indptr, indices, xs, vs, vol, rho, n_rows, n_cols, h, kernel_id,
                 periods):
     """The force on each of the first ``n_rows`` rows of the CSR pairs
     ``indptr, indices`` from its columns below ``n_cols`` (see
-    :func:`gsph.dissipation.forces`); ``periods``: the periodic lengths
-    (0: none), pairs across them by the nearest image."""
+    :func:`gsph.dissipation.forces`): each pair of two rows is taken once
+    and its force added to both, so the lists must be symmetric among the
+    rows (a neighbour search of one radius is); ``periods``: the periodic
+    lengths (0: none), pairs across them by the nearest image."""
     return _pair_forces(indptr, indices, np.ascontiguousarray(xs), np.ascontiguousarray(vs),
                         np.ascontiguousarray(vol), np.ascontiguousarray(rho), int(n_rows),
                         int(n_cols), float(h), int(kernel_id), float(eta), float(c0),
