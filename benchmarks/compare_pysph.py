@@ -31,14 +31,13 @@ What it does
    gsph's dam-break time per phase (``-log_view``).
 
 gsph runs its defaults (linear MLS with delta-SPH and shifting; the dam
-break with the leapfrog at CFL 0.25, the drop with the predictor-corrector
-at 0.125).  ``--fast-sets`` runs, beside them, the named faster sets, the
-fastest runs with an error under PySPH's (docs/benchmarks.md, "Beside
-PySPH"): the drop with ``FAST_DROP`` (``-gsph_scheme leapfrog -gsph_cfl
-0.5``), the dam break with ``FAST_DAM`` (``-gsph_shape shepard -gsph_delta 0
--gsph_shift 0 -gsph_scheme leapfrog -gsph_cfl 0.7``), as the cases
-``dam_break_fast`` and ``elliptical_drop_fast``; ``--gsph-drop-options`` and
-``--gsph-dam-options`` add options to the default runs.
+break with the leapfrog at CFL 0.25, the drop with the leapfrog at 0.5).
+``--fast-sets`` runs, beside them, the named faster set of the dam break,
+the fastest run with an error under PySPH's (docs/benchmarks.md, "Beside
+PySPH"): ``FAST_DAM`` (``-gsph_shape shepard -gsph_delta 0 -gsph_shift 0
+-gsph_scheme leapfrog -gsph_cfl 0.7``), as the case ``dam_break_fast``;
+``--gsph-drop-options`` and ``--gsph-dam-options`` add options to the
+default runs.
 
 ``--tiny`` runs both codes at a toy size and short time (a smoke test);
 ``--no-pysph`` runs gsph alone (no network, no PySPH; the speed-up lines say
@@ -75,7 +74,6 @@ G = 9.81
 #: PySPH's dam_break_2d: the 1 m x 2 m column in a 4 m x 4 m tank (the
 #: experiment's 4a tank; gsph's own default is 8a)
 DAM_GEOMETRY = ["-gsph_dam_break_a", "1.0", "-gsph_dam_break_tank_length", "4.0"]
-FAST_DROP = ["-gsph_scheme", "leapfrog", "-gsph_cfl", "0.5"]
 FAST_DAM = ["-gsph_shape", "shepard", "-gsph_delta", "0", "-gsph_shift", "0",
                "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.7"]
 #: gsph's log events shown per phase (the stabilisers' pair passes included)
@@ -329,8 +327,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="gsph options of the drop beyond its size and end "
                          "(default: none, gsph's defaults)")
     ap.add_argument("--fast-sets", action="store_true",
-                    help="also run the named faster sets: the dam break with "
-                         f"{' '.join(FAST_DAM)}, the drop with {' '.join(FAST_DROP)}")
+                    help="also run the dam break's named faster set: "
+                         f"{' '.join(FAST_DAM)}")
     ap.add_argument("--serial-only", action="store_true", help="skip the all-cores pair")
     ap.add_argument("--tiny", action="store_true", help="toy sizes and times (smoke test)")
     ap.add_argument("--no-pysph", action="store_true", help="run gsph only")
@@ -347,7 +345,7 @@ def main(argv: list[str] | None = None) -> int:
             "-ts_max_time", repr(tf_drop), *a.gsph_drop_options.split()]
     gsph_runs = {"dam_break": dam, "elliptical_drop": drop}
     if a.fast_sets:
-        gsph_runs.update(dam_break_fast=dam + FAST_DAM, elliptical_drop_fast=drop + FAST_DROP)
+        gsph_runs.update(dam_break_fast=dam + FAST_DAM)
     pairs = [(g, "dam_break_2d" if g.startswith("dam") else "elliptical_drop")
              for g in gsph_runs]
     py = None

@@ -7,6 +7,8 @@ y) is ``1/a``.
 summary.json: ``semi_major_axis`` (the largest |y| of the particles over its
 initial value, times the radius) and ``semi_major_axis_exact``.
 The drop is unbounded; its domain box for the blow-up check is 10 radii.
+This case's defaults are ``-gsph_scheme leapfrog -gsph_cfl 0.5`` (given
+options win).
 """
 from __future__ import annotations
 
@@ -52,6 +54,13 @@ def exact_semi_major_axis(t: float, A0: float = 100.0, n: int = 20000) -> float:
 
 
 def setup(opts: dict) -> CaseSetup:
+    # The leapfrog at CFL 0.5 (given options win): a quarter of the
+    # predictor-corrector's steps at its 0.125, with a semi-axis error no
+    # larger at -gsph_resolution 1 and 2 and less energy drift; it runs to
+    # 0.8 (docs/benchmarks.md, "The drop's scheme").
+    options.case_default(opts, "scheme", "leapfrog")
+    if opts["scheme"] == "leapfrog":
+        options.case_default(opts, "cfl", 0.5)
     dx = options.get(P + "dx") / opts["resolution"]
     R = 1.0
     x = lattice(-R, R, -R, R, dx)

@@ -46,15 +46,16 @@ def test_elliptical_drop_consistent_wendland_within_one_percent(tmp_path):
 
 def test_elliptical_drop_consistent_within_one_percent(tmp_path):
     """The default consistent configuration: -gsph_mass consistent alone
-    (cubic spline, the polynomial solve at the lumped time step).  The
-    target is 1 %; the check is 3x the measured error at dx = 0.1."""
+    (cubic spline, the polynomial solve at the lumped time step, the drop's
+    leapfrog at CFL 0.5).  The target is 1 %; the check is 3x the measured
+    error at dx = 0.1 (-0.28 %; -0.22 % with -gsph_scheme pc in 713 steps)."""
     run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
              "-gsph_mass", "consistent", "-gsph_output_dir", tmp_path, "-gsph_png", "0",
              *QUIET)
     s = summary(tmp_path)
     assert (s["mass"], s["mass_solver"], s["kernel"]) == ("consistent", "polynomial", "cubic")
-    assert s["mass_ksp_iterations_mean"] == 1 and 650 < s["steps"] < 780
-    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.0037 * s["semi_major_axis_exact"]
+    assert s["mass_ksp_iterations_mean"] == 1 and 160 < s["steps"] < 200
+    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.0085 * s["semi_major_axis_exact"]
 
 
 def test_factored_and_assembled_mass_solves_give_the_same_run(tmp_path):
@@ -193,8 +194,9 @@ def test_help_lists_every_option():
             assert "|".join(opt.choices) in out
 
 
+# the general default scheme, the predictor-corrector (the drop's own is the leapfrog)
 DROP20 = ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
-          "-ts_max_steps", "20", "-gsph_png", "0", *QUIET)
+          "-gsph_scheme", "pc", "-ts_max_steps", "20", "-gsph_png", "0", *QUIET)
 
 
 def final_frame(d):
@@ -205,9 +207,9 @@ def final_frame(d):
 
 @pytest.fixture(scope="module")
 def drop_default(tmp_path_factory):
-    """20 steps of the drop with the defaults (MLS, RKPM weights, cubic
-    spline, lumped mass, interpolated motion, predictor-corrector): what
-    each variant must differ from."""
+    """20 steps of the drop with the general defaults (MLS, RKPM weights,
+    cubic spline, lumped mass, interpolated motion, predictor-corrector):
+    what each variant must differ from (a later -gsph_scheme wins)."""
     d = tmp_path_factory.mktemp("drop_default")
     run_gsph(*DROP20, "-gsph_output_dir", d)
     s = summary(d)

@@ -21,7 +21,8 @@ from gsph.options import OptionError
 from solvers import limits
 
 QUIET = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
-DROP = ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1")
+# on the predictor-corrector, whose divergence at a fixed step the tests know
+DROP = ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1", "-gsph_scheme", "pc")
 
 
 @pytest.fixture(scope="module")

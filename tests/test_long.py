@@ -112,8 +112,8 @@ def test_dam_break_behind_a_gate(tmp_path):
 def test_elliptical_drop(tmp_path):
     s = run_case("elliptical_drop", tmp_path)
     ends(s, 0.0076)
-    assert s["error"] < 1e-3            # 3.25e-4 measured (2026-12-15)
-    assert abs(s["energy_drift"]) < 4.7e-3   # 1.55e-3 measured (7.1e-4 without the shift)
+    assert s["error"] < 1e-3            # 1.6e-4 measured, the leapfrog at CFL 0.5
+    assert abs(s["energy_drift"]) < 4.7e-3   # 1.13e-3 measured
 
 
 def test_taylor_green(tmp_path):
@@ -308,8 +308,8 @@ def test_dam_break_consistent(tmp_path):
 
 
 def test_elliptical_drop_consistent(tmp_path):
-    """Below 0.1 % with either mass (measured: 3.9e-4 with the polynomial
-    solve, 2.3e-4 iterated at half the time step, 3.3e-4 lumped)."""
+    """Below 0.1 % with either mass (measured on the drop's leapfrog at CFL
+    0.5: 2.4e-4 with the polynomial solve, 1.6e-4 lumped)."""
     s = run_case("elliptical_drop", tmp_path, extra=CONSISTENT)
     ends(s, 0.0076)
     assert s["error"] < 1e-3

@@ -245,6 +245,7 @@ def test_elliptical_drop(variant, extra, tol, tmp_path):
     within ``tol`` of the exact one (the target: 1 %).  Run by the driver (a
     failed run ends its own process)."""
     args = ["-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+            "-gsph_scheme", "pc",      # the scheme the tolerances were measured on
             "-gsph_quadrature", variant, "-gsph_output_dir", tmp_path,
             "-gsph_png", "0", "-gsph_monitor_every", "-1"]
     for k, v in extra.items():

@@ -211,6 +211,7 @@ def test_second_signal_exits_with_a_documented_status(second_signal):
 
 def test_checkpoint_every_wall_clock_minutes(tmp_path):
     run_gsph("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+             "-gsph_scheme", "pc",         # whose rates the checkpoint keeps
              "-ts_max_steps", "30", "-gsph_checkpoint_every", "1e-6",
              "-gsph_output_dir", tmp_path, *QUIET)
     _, attrs = read(tmp_path / "checkpoint.h5")

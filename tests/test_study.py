@@ -18,7 +18,8 @@ from solvers.study_matrix import Run
 from solvers.study_report import resolution_warnings
 
 STUDY = os.path.join(os.path.dirname(sys.executable), "gsph-study")
-DROP = ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.2",
+# the predictor-corrector, whose figures and divergence the tests know
+DROP = ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.2", "-gsph_scheme", "pc",
         "-ts_max_steps", "20", "-gsph_monitor_every", "-1")
 PLOTS = ("study_error.png", "study_energy_drift.png", "study_wall_seconds.png",
          "study_ksp_iterations.png", "study_error_cost.png")
