@@ -43,9 +43,9 @@ The dam-break case has 2 nx^2 fluid particles and 48 nx + 1 wall particles
 (default tank 8a x 4a), so these give 10,081 and 40,041 particles (about 10k
 and 40k).  Both mass treatments run 100 steps by default
 (``--steps-lumped``, ``--steps-consistent``); the consistent mass uses
-gsph's default solver (``-gsph_mass_solver iterated``: two iterations
-preconditioned by the row sums, at half the lumped time step, so the ratio
-per simulated second is printed beside the ratio per step).
+gsph's default solver (``-gsph_mass_solver polynomial``, at the lumped time
+step; the ratio per simulated second is printed beside the ratio per step,
+which differ for a solver with a step of its own, such as ``iterated``).
 
 ``--case elliptical_drop`` runs the elliptical drop instead (no walls: every
 particle is a fluid particle, so the slope against all particles measures

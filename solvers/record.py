@@ -51,7 +51,8 @@ def machine() -> str:
                     break
     except OSError:
         pass
-    return f"{model}, {len(os.sched_getaffinity(0))} cores, {platform.system()}"
+    n = len(os.sched_getaffinity(0))
+    return f"{model}, {n} core{'s' if n != 1 else ''}, {platform.system()}"
 
 
 def provenance(argv: list[str] | None = None) -> dict:

@@ -232,7 +232,7 @@ def _drop_case(variant, extra, tol=None):
 
 
 @pytest.mark.parametrize("variant,extra,tol", [
-    _drop_case("background", {}, 0.0101),             # measured +0.34 %
+    _drop_case("background", {}, 0.0101),   # the 1 % target; measured +0.82 %
     # tolerances: 3x the measured error of the semi-major axis (2026-12-15)
     _drop_case("attached", {}, 0.001),                 # measured -0.032 %
     _drop_case("attached", {"gsph_quadrature_attached_motion": "interpolated"},
