@@ -57,7 +57,7 @@ def setup(opts: dict) -> CaseSetup:
     # The leapfrog at CFL 0.5 (given options win): a quarter of the
     # predictor-corrector's steps at its 0.125, with a semi-axis error no
     # larger at -gsph_resolution 1 and 2 and less energy drift; it runs to
-    # 0.8 (docs/benchmarks.md, "The drop's scheme").
+    # 0.8 (docs/benchmarks.md, "Choosing gsph's options").
     options.case_default(opts, "scheme", "leapfrog")
     if opts["scheme"] == "leapfrog":
         options.case_default(opts, "cfl", 0.5)

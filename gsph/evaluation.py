@@ -19,11 +19,11 @@ order of method.md sections 1-8:
 
 Each step is a stage of :data:`STAGES` (``prepare`` the state, then
 ``interior`` 1, 2 and 5, ``dissipation`` 2's pair term, ``walls`` and
-``boundary_nodes`` 3, ``mass`` 4, ``stabilisers`` 6), a method that reads and fills one :class:`Record`; a new
-term goes into the stage of its step.  Steps 1-2 and the rates of 5 run in
-one compiled pass with nodal quadrature (:mod:`gsph.generated.nodal2`,
-``-gsph_fused``).  Only the owned rows leave; the observers (the run's
-:class:`Statistics`) see each finished record.
+``boundary_nodes`` 3, ``mass`` 4, ``stabilisers`` 6), a method that reads
+and fills one :class:`Record`; a new term goes into the stage of its step.
+Steps 1-2 and the rates of 5 run in one compiled pass with nodal quadrature
+(:mod:`gsph.generated.nodal2`, ``-gsph_fused``).  Only the owned rows leave;
+the observers (the run's :class:`Statistics`) see each finished record.
 """
 from __future__ import annotations
 

@@ -55,7 +55,8 @@ def test_elliptical_drop_consistent_within_one_percent(tmp_path):
     s = summary(tmp_path)
     assert (s["mass"], s["mass_solver"], s["kernel"]) == ("consistent", "polynomial", "cubic")
     assert s["mass_ksp_iterations_mean"] == 1 and 160 < s["steps"] < 200
-    assert abs(s["semi_major_axis"] - s["semi_major_axis_exact"]) < 0.0085 * s["semi_major_axis_exact"]
+    err = abs(s["semi_major_axis"] / s["semi_major_axis_exact"] - 1.0)
+    assert err < 0.0085, err
 
 
 def test_factored_and_assembled_mass_solves_give_the_same_run(tmp_path):

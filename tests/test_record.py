@@ -28,7 +28,8 @@ def test_the_record_says_where_it_comes_from(level):
     assert rec["format"] == "gsph-record-1" and rec["level"] == level
     assert rec["command"].startswith(f"gsph-validate -gsph_validate_level {level}")
     assert re.fullmatch(r"[0-9a-f]{40}", rec["commit"]) and rec["dirty"] is False
-    assert re.fullmatch(r"\d{4}-\d\d-\d\d", rec["date"]) and re.search(r"\d+ cores?,", rec["machine"])
+    assert re.fullmatch(r"\d{4}-\d\d-\d\d", rec["date"])
+    assert re.search(r"\d+ cores?,", rec["machine"]), rec["machine"]
     assert len(rec["figures"]) >= LEVELS[level]
     assert all(e["status"] == "ok" and e["value"] is not None for e in rec["figures"])
     assert {r["case"] for r in rec["runs"]} == {e["case"] for e in rec["figures"]}
