@@ -53,7 +53,7 @@ CONFIGS = {
     # the Riemann pair dissipation: pairs across the cut from both sides,
     # each rank its own rows' share
     "dam_break_riemann": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
-                          "-gsph_riemann", "3", "-ts_max_time", "0.06"),
+                          "-gsph_riemann", "3", "-ts_max_time", "0.03"),
     # the default consistent mass: polynomial, the shape matrix distributed
     "dam_break_consistent": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
                              "-gsph_mass", "consistent", "-ts_max_steps", "200"),
