@@ -1,7 +1,7 @@
 """The Riemann pair dissipation (gsph/dissipation.py): the pair term of
 Zhang, Hu & Adams (2017) against a sum written out here, and the identities
 that make it a dissipation: momentum kept, power <= 0, nothing on a rigid
-motion, in 2D and 3D."""
+motion, in 2D and 3D, and across a periodic side."""
 from types import SimpleNamespace
 
 import numpy as np
@@ -127,3 +127,44 @@ def test_the_stage_adds_the_pair_term_to_the_forces():
     assert np.abs(ref).max() > 1e-3 * np.abs(f0).max()
     assert np.abs((f1 - f0) - ref).max() < 1e-9 * np.abs(f0).max()
     assert np.abs((a1 - a0) - ref / lumped[:, None]).max() < 1e-9 * np.abs(a0).max()
+
+
+def test_pairs_across_a_periodic_side_take_the_nearest_image():
+    """A jittered lattice filling a periodic box in x: pairs found across
+    the side by the nearest image give the forces of the same pairs
+    written out with the image positions; they still add up to zero."""
+    rng = np.random.default_rng(11)
+    dx = H / 1.3
+    n = 8
+    L = n * dx
+    axes = np.meshgrid(np.arange(n) * dx, np.arange(5) * dx, indexing="ij")
+    x = np.stack([a.ravel() for a in axes], 1) + 0.2 * dx * rng.uniform(-1, 1, (5 * n, 2))
+    x[:, 0] %= L
+    v = rng.normal(0.0, 2.0, x.shape)
+    rho = 1000.0 * (1.0 + 0.01 * rng.normal(size=len(x)))
+    vol = np.full(len(x), dx * dx)
+    d = x[:, None, :] - x[None, :, :]
+    d[..., 0] -= L * np.round(d[..., 0] / L)
+    near = (d ** 2).sum(2) < (2.0 * H) ** 2
+    ip = np.concatenate([[0], np.cumsum(near.sum(1))])
+    ind = np.nonzero(near)[1].astype(np.int64)
+    sf = SimpleNamespace(indptr=ip, indices=ind)
+    f = dissipation.forces(sf, x, v, vol, rho, len(x), len(x), H, WENDLAND2, ETA, C0,
+                           (L, 0.0))
+    crossing = np.abs(x[ind, 0] - x[np.repeat(np.arange(len(x)), np.diff(ip)), 0]) > 2 * H
+    assert crossing.any()
+    ref = np.zeros_like(x)
+    kernel_values = for_dim(2).kernel_values
+    for i in range(len(x)):
+        for j in ind[ip[i]:ip[i + 1]]:
+            if j == i:
+                continue
+            dij = d[i, j]
+            r = np.linalg.norm(dij)
+            du = -(v[i] - v[j]) @ dij / r
+            beta = min(ETA * max(du, 0.0), C0)
+            _, gx, gy = kernel_values(WENDLAND2, np.array([dij[0]]), np.array([dij[1]]), H)
+            ref[i] -= (2 * vol[i] * rho[i] * vol[j] * rho[j] * beta * du / (rho[i] + rho[j])
+                       * np.array([gx[0], gy[0]]))
+    assert np.abs(f - ref).max() < 1e-12 * np.abs(ref).max()
+    assert np.abs(f.sum(0)).max() < 1e-12 * np.abs(f).max() * len(x)
