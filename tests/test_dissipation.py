@@ -31,14 +31,17 @@ def cloud(dim, seed=3, n_side=7):
     return x, v, rho, vol, SimpleNamespace(indptr=ip, indices=ind)   # the pairs alone
 
 
-def written_out(x, v, rho, vol, sf, kid, eta=ETA):
-    """sum_j -2 m_i m_j beta (U_L - U_R)/(rho_i + rho_j) grad_i W_ij, pair by pair."""
+def written_out(x, v, rho, vol, sf, kid, eta=ETA, period=0.0):
+    """sum_j -2 m_i m_j beta (U_L - U_R)/(rho_i + rho_j) grad_i W_ij, pair by
+    pair; ``period`` > 0: x periodic with it, pairs by the nearest image."""
     dim = x.shape[1]
     kernel_values = for_dim(dim).kernel_values
     f = np.zeros_like(x)
     for i in range(len(x)):
         for j in sf.indices[sf.indptr[i]:sf.indptr[i + 1]]:
             d = x[i] - x[j]
+            if period > 0.0:
+                d[0] -= period * np.round(d[0] / period)
             r = np.linalg.norm(d)
             if j == i:
                 continue
@@ -153,18 +156,6 @@ def test_pairs_across_a_periodic_side_take_the_nearest_image():
                            (L, 0.0))
     crossing = np.abs(x[ind, 0] - x[np.repeat(np.arange(len(x)), np.diff(ip)), 0]) > 2 * H
     assert crossing.any()
-    ref = np.zeros_like(x)
-    kernel_values = for_dim(2).kernel_values
-    for i in range(len(x)):
-        for j in ind[ip[i]:ip[i + 1]]:
-            if j == i:
-                continue
-            dij = d[i, j]
-            r = np.linalg.norm(dij)
-            du = -(v[i] - v[j]) @ dij / r
-            beta = min(ETA * max(du, 0.0), C0)
-            _, gx, gy = kernel_values(WENDLAND2, np.array([dij[0]]), np.array([dij[1]]), H)
-            ref[i] -= (2 * vol[i] * rho[i] * vol[j] * rho[j] * beta * du / (rho[i] + rho[j])
-                       * np.array([gx[0], gy[0]]))
+    ref = written_out(x, v, rho, vol, sf, WENDLAND2, period=L)
     assert np.abs(f - ref).max() < 1e-12 * np.abs(ref).max()
     assert np.abs(f.sum(0)).max() < 1e-12 * np.abs(f).max() * len(x)

@@ -11,6 +11,7 @@ import numba
 import numpy as np
 
 from .kernels2 import kernel
+from .pointwise2 import separation
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -26,12 +27,8 @@ def _pair_forces(indptr, indices, xs, vs, vol, rho, n_rows, n_cols, h, kid, eta,
             # always above its row
             if j <= i or j >= n_cols:
                 continue
-            d0 = xs[i, 0] - xs[j, 0]
-            d1 = xs[i, 1] - xs[j, 1]
-            if L0 > 0.0:        # the nearest periodic image
-                d0 -= L0 * round(d0 / L0)
-            if L1 > 0.0:        # the nearest periodic image
-                d1 -= L1 * round(d1 / L1)
+            # x_i - x_j, by the nearest periodic image
+            d0, d1 = separation(xs, j, i, L0, L1)
             r = math.sqrt(d0 * d0 + d1 * d1)
             if r <= 1e-12 * h:
                 continue

@@ -11,6 +11,7 @@ import numba
 import numpy as np
 
 from .kernels3 import kernel
+from .pointwise3 import separation
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -26,15 +27,8 @@ def _pair_forces(indptr, indices, xs, vs, vol, rho, n_rows, n_cols, h, kid, eta,
             # always above its row
             if j <= i or j >= n_cols:
                 continue
-            d0 = xs[i, 0] - xs[j, 0]
-            d1 = xs[i, 1] - xs[j, 1]
-            d2 = xs[i, 2] - xs[j, 2]
-            if L0 > 0.0:        # the nearest periodic image
-                d0 -= L0 * round(d0 / L0)
-            if L1 > 0.0:        # the nearest periodic image
-                d1 -= L1 * round(d1 / L1)
-            if L2 > 0.0:        # the nearest periodic image
-                d2 -= L2 * round(d2 / L2)
+            # x_i - x_j, by the nearest periodic image
+            d0, d1, d2 = separation(xs, j, i, L0, L1, L2)
             r = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
             if r <= 1e-12 * h:
                 continue
