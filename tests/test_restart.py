@@ -30,8 +30,9 @@ def read(path):
 
 
 @pytest.mark.parametrize("case_args", [
-    # predictor-corrector history (rates), lumped mass, the drop
-    ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+    # predictor-corrector history (rates), lumped mass, the drop (whose own
+    # default is the leapfrog)
+    ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1", "-gsph_scheme", "pc",
      "-gsph_elliptical_drop_output_every", "0.00005"),
     # leapfrog, consistent mass (KSP warm start from the stored guess)
     ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
@@ -40,9 +41,10 @@ def read(path):
     ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "6",
      "-gsph_dam_break_output_every", "0.005"),
     # quadrature points that move by (48): their positions are restart state
-    ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+    # (on the predictor-corrector, as the quadratures' measurements)
+    ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1", "-gsph_scheme", "pc",
      "-gsph_quadrature", "attached", "-gsph_quadrature_attached_motion", "interpolated"),
-    ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+    ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1", "-gsph_scheme", "pc",
      "-gsph_quadrature", "stress_points"),
     # periodic images, wrapped positions, mirror nodes of no-slip walls
     ("-gsph_case", "poiseuille", "-gsph_poiseuille_ny", "10",
