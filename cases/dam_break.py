@@ -31,7 +31,7 @@ from gsph import fluid, options
 from gsph.case import (CaseSetup, lattice, lattice_count, polyline_count, tank_count,
                        tank_nodes_count, wall_gap)
 from gsph.output import write_csv
-from gsph.walls import tank, tank_boundary_nodes, wall_polyline
+from gsph.walls import tank, tank_boundary_nodes, tank_facets, wall_polyline
 
 P = "gsph_dam_break_"
 GRP = "case dam_break"
@@ -182,7 +182,8 @@ def build(opts: dict, name: str, prefix: str, a: float, H: float, L: float, Ht: 
                      gravity=(0.0, -G), end_time=end_time, output_every=output_every,
                      fluid_position=x, fluid_velocity=np.zeros_like(x),
                      fluid_density=rho, fluid_mass=mass, wall_position=wx,
-                     wall_normal=wn, wall_velocity=wv, height_scale=H, on_step=on_step,
+                     wall_normal=wn, wall_velocity=wv, wall_facets=tank_facets(L, Ht),
+                     height_scale=H, on_step=on_step,
                      # boundary nodes and mirror lines for -gsph_wall_nodes
                      **tank_boundary_nodes(L, Ht, dx, gap, opts["hdx"]),
                      on_output=on_output, summary=summary, info={"a": a, "height": H},

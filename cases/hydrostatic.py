@@ -15,7 +15,7 @@ import numpy as np
 from gsph import fluid, options
 from gsph.case import (CaseSetup, lattice, lattice_count, tank_count, tank_nodes_count,
                        wall_gap)
-from gsph.walls import tank, tank_boundary_nodes
+from gsph.walls import tank, tank_boundary_nodes, tank_facets
 
 P = "gsph_hydrostatic_"
 options.declare(P + "width", float, 1.0, "tank width [m]", group="case hydrostatic", positive=True)
@@ -110,7 +110,8 @@ def setup(opts: dict) -> CaseSetup:
                      output_every=options.get(P + "output_every"),
                      fluid_position=x, fluid_velocity=np.zeros_like(x),
                      fluid_density=rho, fluid_mass=mass, wall_position=wx,
-                     wall_normal=wn, height_scale=H, on_step=on_step,
+                     wall_normal=wn, wall_facets=tank_facets(W, 1.2 * H),
+                     height_scale=H, on_step=on_step,
                      **tank_boundary_nodes(W, 1.2 * H, dx, gap, opts["hdx"]),
                      wall_nodes="freeslip",
                      summary=summary)

@@ -89,7 +89,7 @@ from gsph import fluid, options
 from gsph.case import (CaseSetup, lattice, lattice_count, polyline_count, tank_count,
                        tank_nodes_count, wall_gap)
 from gsph.output import write_csv
-from gsph.walls import tank, tank_boundary_nodes, wall_polyline
+from gsph.walls import tank, tank_boundary_nodes, tank_facets, wall_polyline
 
 P = "gsph_standing_wave_"
 GRP = "case standing_wave"
@@ -257,6 +257,7 @@ def setup(opts: dict) -> CaseSetup:
         tank_length = lam + 2.0 * inset
         wx, wn = tank(tank_length, TANK_HEIGHT * H, ws)
         walls = tank_boundary_nodes(tank_length, TANK_HEIGHT * H, dx, gap, opts["hdx"])
+        walls["wall_facets"] = tank_facets(tank_length, TANK_HEIGHT * H)
     every = options.get(P + "output_every")
     a_seen = A * np.sinh(k * (H - 0.5 * dx)) / np.sinh(k * H)
 

@@ -52,6 +52,10 @@ class CaseSetup:
     #: gsph.wall_planes): (point, normal into the fluid (a coordinate
     #: axis), the (lo, hi) ranges of the two other coordinates, in order)
     wall_planes: list = field(default_factory=list)
+    #: the walls as flat facets for ``-gsph_wall_model facets``
+    #: (gsph.wall_facets): (vertices (m, dim, dim): triangles in 3D, segments
+    #: in 2D; their unit normals into the fluid (m, dim)), or None
+    wall_facets: tuple | None = None
     #: walls of any angle: ``keep(g, chain) -> weights`` in [0, 1] of the
     #: reflections ``g`` across the planes ``chain`` (each point behind the
     #: walls mirrored across its nearest facet; gsph.facets); None: all 1

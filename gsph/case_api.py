@@ -38,6 +38,8 @@ from .case import CaseSetup, wall_gap
 from .kernels import SUPPORT
 
 G = 9.81
+#: the wall model of the cases of triangle meshes (-gsph_wall_model case)
+MESH_WALLS = "particles"
 
 
 def sound_speed(opts: dict, speed: float, height: float, g: float = G) -> float:
@@ -211,8 +213,11 @@ def _mesh_count(opts: dict, mesh, spacing: float, level: float) -> tuple:
 def tank_particle_count_3d(opts: dict, *, spacing, tank, level, **_ignored) -> int:
     """About the fluid and wall particles of :func:`tank_case_3d` (nothing allocated)."""
     from . import geometry3d
+    from .walls3d import wall_model
     mesh = geometry3d.load(tank, "tank")
     dx, n = _mesh_count(opts, mesh, spacing, level)
+    if wall_model(opts, MESH_WALLS) != "particles":
+        return n
     return n + int(np.ceil(mesh.area / (dx * opts["wall_spacing_ratio"]) ** 2))
 
 
@@ -222,10 +227,12 @@ def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
                  wall_nodes: str = "none", **more) -> CaseSetup:
     """A 3D case of water at rest in the closed triangle mesh ``tank`` (an
     STL file's name or a trimesh mesh: :mod:`gsph.geometry3d`) up to the
-    height ``level`` (z, m), its walls the mesh's Lennard-Jones particles;
-    the rest as :func:`tank_case`.  Ghost nodes mirror across the planes of
-    box tanks only (:mod:`gsph.walls3d`): refused here."""
+    height ``level`` (z, m), its walls the mesh's Lennard-Jones facets
+    (``-gsph_wall_model facets``, :data:`MESH_WALLS`) or particles; the rest
+    as :func:`tank_case`.  Ghost nodes mirror across the planes of box tanks
+    only (:mod:`gsph.walls3d`): refused here."""
     from . import geometry3d
+    from .walls3d import wall_model
     mesh = geometry3d.load(tank, "tank")
     dx, n = _mesh_count(opts, mesh, spacing, level)
     _refuse_oversize(f"the tank below z = {level:.4g} m at dx = {dx:.4g} m holds", n, opts, 3)
@@ -237,8 +244,12 @@ def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
             f"box tanks only (gsph.walls3d); a mesh's walls take -gsph_wall_nodes none "
             f"(the Lennard-Jones walls serve any mesh)")
     gap = wall_gap(opts, dx)
+    model = opts["wall_model"] = wall_model(opts, MESH_WALLS)
     wx, wn = geometry3d.wall_particles(mesh, dx * opts["wall_spacing_ratio"])
     x = geometry3d.fill(mesh, dx, gap, level, wx)
+    facets = geometry3d.facets(mesh, inward=True)
+    if model != "particles":        # the particles kept the fill off the walls only
+        wx, wn = np.zeros((0, 3)), np.zeros((0, 3))
     surface = float(x[:, 2].max()) + 0.5 * dx
     depth = surface - float(mesh.bounds[0][2])
     c0 = sound_speed(opts, speed, depth, g)
@@ -248,6 +259,7 @@ def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
                   end_time=end_time, output_every=output_every, fluid_position=x,
                   fluid_velocity=np.zeros_like(x), fluid_density=rho,
                   fluid_mass=rho * dx ** 3, wall_position=wx, wall_normal=wn,
+                  wall_facets=facets,
                   height_scale=depth, summary=_at_rest_summary(rho0, g, surface, depth),
                   dimension=3, wall_nodes="none")
     fields.update(more)
@@ -279,6 +291,8 @@ def dam_break_particle_count_3d(opts: dict, *, spacing, tank, column, obstacles=
     dx, _, (L, W, H), (lo, hi) = _column_box(opts, spacing, tank, column)
     s = dx * opts["wall_spacing_ratio"]
     area = sum(load(m, "obstacle").area for m in obstacles)
+    if walls3d.wall_model(opts, MESH_WALLS) != "particles":
+        return walls3d.lattice3_count(lo, hi, dx)
     return (walls3d.lattice3_count(lo, hi, dx) + walls3d.box_tank_count(L, W, H, s)
             + int(np.ceil(area / s ** 2)))
 
@@ -292,18 +306,20 @@ def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
     ``column`` = ((x0, y0, z0), (x1, y1, z1)) filled with the cubic lattice
     of ``spacing`` (m, at -gsph_resolution 1), around the closed triangle
     meshes ``obstacles`` (STL files' names or trimesh meshes) standing in
-    the tank.  The tank's walls and the obstacles are Lennard-Jones wall
-    particles (ghost nodes in 3D mirror across box tanks only), the tank's
+    the tank.  The tank's walls and the obstacles are Lennard-Jones facets
+    (``-gsph_wall_model facets``, :data:`MESH_WALLS`) or wall particles
+    (ghost nodes in 3D mirror across box tanks only), the tank's
     named by its planes in ``forces.csv`` (``xmin`` ... ``zmin``), the
     obstacles' together as ``other``.  c0 is ten times the speed of a fall
     from the column's top, sqrt(2 g z1)."""
     from . import walls3d
-    from .geometry3d import load, wall_particles, winding_number
+    from .geometry3d import facets, load, wall_particles, winding_number
     from scipy.spatial import cKDTree
     if opts["wall_model"] == "planes":
-        raise geometry.GeometryError("-gsph_wall_model planes: the obstacles are wall "
-                                     "particles, and so is the tank with them; take "
-                                     "-gsph_wall_model particles")
+        raise geometry.GeometryError("-gsph_wall_model planes: the obstacles are not "
+                                     "planes of the tank; take -gsph_wall_model facets "
+                                     "or particles")
+    model = opts["wall_model"] = walls3d.wall_model(opts, MESH_WALLS)
     dam_break_defaults_3d(opts)
     dx, gap, (L, W, H), (lo, hi) = _column_box(opts, spacing, tank, column)
     _refuse_oversize(f"the column at dx = {dx:.4g} m holds",
@@ -312,6 +328,7 @@ def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
     x = walls3d.lattice3(lo, hi, dx)
     s = dx * opts["wall_spacing_ratio"]
     wx, wn = walls3d.box_tank(L, W, H, s)
+    ft, fn = walls3d.box_tank_facets(L, W, H)
     for mesh in meshes:
         if np.any(mesh.bounds[0] < -1e-9) or np.any(mesh.bounds[1] > np.array([L, W, H]) + 1e-9):
             raise geometry.GeometryError(f"obstacle spanning {mesh.bounds.tolist()}: must "
@@ -320,6 +337,8 @@ def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
         x = x[winding_number(mesh, x) < 0.5]
         # the normals into the fluid, out of the obstacle
         wx, wn = np.concatenate([wx, ox]), np.concatenate([wn, -on])
+        ot, onr = facets(mesh, inward=False)
+        ft, fn = np.concatenate([ft, ot]), np.concatenate([fn, onr])
     if meshes:
         d, _ = cKDTree(wx).query(x)
         x = x[d >= gap * (1.0 - 1e-9)]
@@ -329,12 +348,14 @@ def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
     c0 = sound_speed(opts, float(np.sqrt(2.0 * g * top)), top, g)
     kappa = fluid_mod.tait_kappa(rho0, c0, opts["gamma"])
     rho = fluid_mod.hydrostatic_density(x[:, 2], top, rho0, kappa, opts["gamma"], g)
-    opts["wall_model"] = "particles"
+    if model != "particles":        # the particles kept the fill off the walls only
+        wx, wn = np.zeros((0, 3)), np.zeros((0, 3))
     fields = dict(name=name, dx=dx, rho0=rho0, c0=c0, mu=mu, gravity=(0.0, 0.0, -g),
                   end_time=end_time, output_every=output_every, fluid_position=x,
                   fluid_velocity=np.zeros_like(x), fluid_density=rho,
                   fluid_mass=rho * dx ** 3, wall_position=wx, wall_normal=wn,
-                  wall_planes=walls3d.box_tank_planes(L, W, H), height_scale=top,
+                  wall_planes=walls3d.box_tank_planes(L, W, H), wall_facets=(ft, fn),
+                  height_scale=top,
                   dimension=3, wall_nodes="none")
     fields.update(more)
     return CaseSetup(**fields)

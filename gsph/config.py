@@ -164,8 +164,8 @@ PROJECTION_REFUSALS = [
                lambda c, o, r: f"{_P}case {c.name} gives no mirror planes for its walls, "
                f"which the free-surface detection needs next to a wall"),
     Capability("-gsph_scheme projection takes -gsph_wall_model particles",
-               lambda c, o, r: _projection(o) and o["wall_model"] == "planes",
-               lambda c, o, r: f"{_P}-gsph_wall_model planes: the free-surface detection "
+               lambda c, o, r: _projection(o) and o["wall_model"] in ("planes", "facets"),
+               lambda c, o, r: f"{_P}-gsph_wall_model {o['wall_model']}: the free-surface detection "
                f"next to a wall needs the wall particles; add -gsph_wall_model particles"),
     Capability("-gsph_scheme projection takes -gsph_move nodal",
                lambda c, o, r: _projection(o) and o["move"] == "xsph",
@@ -211,6 +211,12 @@ CAPABILITIES = [
                and _planes_refusal(c, o) is not None,
                lambda c, o, r: f"-gsph_wall_model planes: case {c.name}: "
                f"{_planes_refusal(c, o)}; valid: particles"),
+    Capability("-gsph_wall_model facets: walls of flat facets at rest, without "
+               "-gsph_wall_friction or periodic sides",
+               lambda c, o, r: o["wall_model"] == "facets"
+               and _facets_refusal(c, o) is not None,
+               lambda c, o, r: f"-gsph_wall_model facets: case {c.name}: "
+               f"{_facets_refusal(c, o)}; valid: particles"),
     # what a dimension has (gsph.ops; docs/three-dimensions.md)
     Capability("3D: -gsph_quadrature " + ", ".join(for_dim(3).quadratures)
                + " only",
@@ -224,6 +230,11 @@ CAPABILITIES = [
 
 def _planes_refusal(case: CaseSetup, opts: dict) -> str | None:
     from .wall_planes import check
+    return check(case, opts)
+
+
+def _facets_refusal(case: CaseSetup, opts: dict) -> str | None:
+    from .wall_facets import check
     return check(case, opts)
 
 

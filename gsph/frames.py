@@ -168,8 +168,8 @@ class Frames:
                 output.write_xdmf(os.path.join(r.output_dir, "particles.xdmf"),
                                   self.list, r.dim)
                 walls = os.path.join(r.output_dir, "walls.vtk")
-                if r.walls.model == "planes" and not os.path.exists(walls):
-                    r.walls.vtk(walls)        # planes at rest: once per run
+                if r.walls.model != "particles" and not os.path.exists(walls):
+                    r.walls.vtk(walls)        # planes or facets at rest: once per run
             if r.case.on_output is not None:
                 r.case.on_output(r.view)
             self.advance(t)
@@ -180,4 +180,5 @@ class Frames:
         if fields is None:
             return
         kw = {} if color_by is None else {"color_by": color_by}
-        output.write_png(path, fields, t, self.run.case.name, **kw)
+        output.write_png(path, fields, t, self.run.case.name,
+                         facets=getattr(self.run.walls, "vertices", None), **kw)

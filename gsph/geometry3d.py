@@ -118,6 +118,14 @@ def wall_particles(mesh: trimesh.Trimesh, spacing: float):
     return x[first[order]], total[order]
 
 
+def facets(mesh: trimesh.Trimesh, inward: bool):
+    """The mesh's triangles (m, 3, 3) and their unit normals (m, 3) into
+    the mesh (a tank holding the fluid, ``inward``) or out of it (an
+    obstacle in the fluid), for the Lennard-Jones facets (gsph.wall_facets)."""
+    nrm = np.asarray(mesh.face_normals, dtype=float)
+    return np.array(mesh.triangles, dtype=float), (-nrm if inward else nrm)
+
+
 def fill(mesh: trimesh.Trimesh, dx: float, gap: float, level: float, walls) -> np.ndarray:
     """The cubic lattice of spacing dx inside the closed mesh, up to the
     still-water height ``level`` (z), ``gap`` or more from every wall

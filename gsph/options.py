@@ -211,9 +211,11 @@ declare("gsph_wall_model", str, "case", "the Lennard-Jones walls (111)-(113): "
         "particles, the paper's rows of wall particles (-gsph_wall_spacing_ratio); "
         "planes, the same force summed over a continuum of them at that spacing, "
         "from each particle's distance to the walls' planes: no wall particles "
-        "(3D box tanks; gsph/wall_planes.py); case: the case's choice (planes in "
+        "(3D box tanks; gsph/wall_planes.py); facets, that sum over the facets "
+        "of a mesh in closed form (triangles of STL tanks and obstacles, "
+        "segments in 2D; gsph/wall_facets.py); case: the case's choice (planes in "
         "dam_break_3d, particles in the others)",
-        choices=("case", "particles", "planes"), group=G)
+        choices=("case", "particles", "planes", "facets"), group=G)
 declare("gsph_wall_switch", bool, True, "apply the boundary force only while "
         "the particle approaches the wall, f1 of (112)", group=G)
 

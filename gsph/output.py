@@ -204,11 +204,26 @@ def _middle_slice(x, fl, kind, title):
 _VIEWS = {2: _plane, 3: _middle_slice}
 
 
+def slice_segments(tris, y: float) -> np.ndarray:
+    """The segments (k, 2, 2) in (x, z) where the plane of height ``y``
+    cuts the triangles ``tris`` (m, 3, 3)."""
+    out = []
+    for t in np.asarray(tris, dtype=float):
+        d = t[:, 1] - y
+        pts = [t[a] + d[a] / (d[a] - d[b]) * (t[b] - t[a])
+               for a, b in ((0, 1), (1, 2), (2, 0)) if (d[a] < 0.0) != (d[b] < 0.0)]
+        if len(pts) == 2:
+            out.append([pts[0][[0, 2]], pts[1][[0, 2]]])
+    return np.array(out).reshape(-1, 2, 2)
+
+
 def write_png(path: str, fields: dict[str, np.ndarray], time: float,
-              title: str = "", color_by: str = "pressure") -> None:
+              title: str = "", color_by: str = "pressure", facets=None) -> None:
     """Scatter plot of the fluid coloured by pressure (or by fluid id),
-    walls in black; in 3D the slice through the middle of the fluid in y,
-    a tenth of its width thick, seen along y (x right, z up)."""
+    walls in black (wall particles, or the wall ``facets`` (m, dim, dim) as
+    lines); in 3D the slice through the middle of the fluid in y, a tenth
+    of its width thick, seen along y (x right, z up), the facets cut by its
+    middle plane."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -216,6 +231,10 @@ def write_png(path: str, fields: dict[str, np.ndarray], time: float,
     x = fields["position"]
     kind = fields["kind"]
     fl = kind == 0
+    if facets is not None and x.shape[1] == 3:
+        xf = x[fl]
+        mid = 0.5 * (xf[:, 1].min() + xf[:, 1].max()) if len(xf) else 0.0
+        facets = slice_segments(facets, mid)
     x, fl, kind, vertical, title = _VIEWS[x.shape[1]](x, fl, kind, title)
     fig, ax = plt.subplots(figsize=(8, 5), dpi=100)
     n = max(1, int(fl.sum()))
@@ -231,6 +250,11 @@ def write_png(path: str, fields: dict[str, np.ndarray], time: float,
                         cmap="viridis", linewidths=0)
         label = "pressure [Pa]"
     ax.scatter(x[walls, 0], x[walls, 1], c="k", s=max(0.2, size / 4), linewidths=0)
+    if facets is not None and len(facets):
+        from matplotlib.collections import LineCollection
+        ax.add_collection(LineCollection(np.asarray(facets)[:, :, :2], colors="k",
+                                         linewidths=1.0))
+        ax.autoscale_view()
     fig.colorbar(sc, ax=ax, label=label)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")

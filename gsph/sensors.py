@@ -57,7 +57,11 @@ class WallSensors:
         self.tol = wall_gap(opts, case.dx) + spacing
         self.wall_chains = wall_loads.planes_through(self.planes, walls.x, self.tol,
                                                      walls.normal)
-        with_other = any(len(c) == 0 for c in self.wall_chains)
+        # facets: each one's wall, by its centroid (its contacts' loads go there)
+        self.facet_chains = (wall_loads.planes_through(self.planes, walls.centroids,
+                                                       self.tol, walls.nrm)
+                             if walls.model == "facets" else [])
+        with_other = any(len(c) == 0 for c in self.wall_chains + self.facet_chains)
         self.n_walls = len(wall_names) if with_other else len(wall_names) - 1
         b = run.boundary
         # the boundary nodes' loads are the shares of the particles as
@@ -166,13 +170,13 @@ class WallSensors:
         return loads
 
     def _plane_loads(self, x, wv, loads) -> None:
-        """The wall planes' contacts as point loads at their feet, a spacing
-        of the fluid wide (gsph.wall_planes)."""
+        """The wall planes' or facets' contacts as point loads at their feet,
+        a spacing of the fluid wide (gsph.wall_planes, gsph.wall_facets)."""
         r = self.run
         foot, force, k = r.walls.contact_loads(x, wv, r.table.mass)
         if len(foot):
-            chains = wall_loads.planes_through(self.planes, foot, self.tol,
-                                               r.walls.nrm[k])
+            chains = ([self.facet_chains[i] for i in k] if self.facet_chains else
+                      wall_loads.planes_through(self.planes, foot, self.tol, r.walls.nrm[k]))
             loads.add(foot, force, chains, r.case.dx)
 
     def sample(self, t: float, sensors: bool, forces: bool) -> None:

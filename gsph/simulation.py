@@ -48,6 +48,7 @@ from .relayout import Ledger, Relayout
 from .stepping import RunInterrupted, Stepper
 from .table import FluidTable, Materials, initial_fluid
 from .view import RunView
+from .wall_facets import FacetWalls
 from .wall_planes import PlaneWalls
 from .wallset import WallSet
 
@@ -116,6 +117,7 @@ class Simulation:
         self.layout.set_periodic(periodic)
         self.boundary = make_boundary_nodes(case, cfg, case.gravity, periodic, self.layout)
         self.walls = (PlaneWalls(case, cfg, opts) if opts["wall_model"] == "planes"
+                      else FacetWalls(case, cfg, opts) if opts["wall_model"] == "facets"
                       else WallSet(case, cfg, opts, periodic))
         # every rank keeps all walls and boundary nodes for the forces; rank 0
         # has them in the swarm (ghost nodes, rebuilt at each evaluation from

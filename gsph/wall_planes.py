@@ -80,6 +80,9 @@ class PlaneWalls:
         self.G0 = 2.0 * math.pi * self.A * self.r0 / self.ds ** (d - 1)
         self.switch, self.friction = opts["wall_switch"], 0.0
         self.distribute = opts["wall_distribute"]
+        #: the rectangles as two triangles each (the picture's outline)
+        self.vertices = np.array([corners(p)[list(t)] for p in self.planes
+                                  for t in ((0, 1, 2), (0, 2, 3))])
         self.x = np.zeros((0, d))
         self.normal = np.zeros((0, d))
         self.v = np.zeros((0, d))

@@ -38,6 +38,22 @@ def wall_polyline(points, spacing: float, normals_side: float = 1.0):
     return np.concatenate(xs), np.concatenate(ns)
 
 
+def polyline_facets(points, normals_side: float = 1.0):
+    """The segments of a polyline ``points`` (k x 2) as wall facets
+    (gsph.wall_facets): (vertices (k - 1, 2, 2), normals (k - 1, 2)), the
+    normals as :func:`wall_polyline`'s."""
+    pts = np.asarray(points, dtype=float)
+    d = pts[1:] - pts[:-1]
+    t = d / np.linalg.norm(d, axis=1)[:, None]
+    return (np.stack([pts[:-1], pts[1:]], axis=1),
+            normals_side * np.column_stack([-t[:, 1], t[:, 0]]))
+
+
+def tank_facets(length: float, height: float):
+    """The three walls of :func:`tank` as facets."""
+    return polyline_facets([(0.0, height), (0.0, 0.0), (length, 0.0), (length, height)])
+
+
 def tank(length: float, height: float, spacing: float):
     """Open-top rectangular tank: left wall x=0, bottom y=0, right wall
     x=length, each up to ``height``; normals point inwards."""

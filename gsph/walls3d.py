@@ -56,6 +56,18 @@ def box_tank_planes(length: float, width: float, height: float) -> list:
             ((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), ((0.0, L), (0.0, W)))]
 
 
+def box_tank_facets(length: float, width: float, height: float):
+    """The five walls of :func:`box_tank` as triangles (gsph.wall_facets):
+    (vertices (10, 3, 3), normals into the box (10, 3)), two per wall."""
+    from .wall_planes import corners
+    tris, normals = [], []
+    for plane in box_tank_planes(length, width, height):
+        c, nrm = corners(plane), plane[1]
+        tris += [c[[0, 1, 2]], c[[0, 2, 3]]]
+        normals += [nrm, nrm]
+    return np.array(tris), np.array(normals, dtype=float)
+
+
 def wall_model(opts: dict, default: str) -> str:
     """``-gsph_wall_model``, or with ``case`` the case's ``default``."""
     return default if opts["wall_model"] == "case" else opts["wall_model"]
@@ -72,10 +84,11 @@ def box_tank_walls(opts: dict, length: float, width: float, height: float,
                    spacing: float, default: str) -> dict:
     """The walls a box tank case hands to :class:`gsph.case.CaseSetup`:
     its planes, and its wall particles (:func:`box_tank`) unless
-    :func:`wall_model` is ``planes``; ``opts["wall_model"]`` is set to the
-    model used."""
+    :func:`wall_model` is ``planes`` or ``facets``; ``opts["wall_model"]``
+    is set to the model used."""
     model = opts["wall_model"] = wall_model(opts, default)
-    out = {"wall_planes": box_tank_planes(length, width, height)}
+    out = {"wall_planes": box_tank_planes(length, width, height),
+           "wall_facets": box_tank_facets(length, width, height)}
     if model == "particles":
         out["wall_position"], out["wall_normal"] = box_tank(length, width, height, spacing)
     else:

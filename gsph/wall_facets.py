@@ -1,0 +1,356 @@
+"""Lennard-Jones walls computed from a mesh of flat facets (``-gsph_wall_model facets``).
+
+The paper's walls are rows of particles at a spacing ``ds``, each pushing
+a fluid particle within ``r0`` by (111)-(113) along its normal.  Here the
+walls are the facets themselves, triangles of a closed mesh in 3D (an STL
+tank, an obstacle) or segments in 2D, and each facet pushes by the sum of
+(113) over a continuum of its particles, in closed form
+(:mod:`gsph.facet_integrals`): the walls need no particles, the force has no
+corrugation, and facets that share an edge add up exactly to their union.
+The switch (112) is each facet's.
+
+A cell list of the facets finds the facets within reach of a particle:
+cells of the larger of ``r0`` and the support, each facet listed in every
+cell within that reach of its plane and box, the cells kept sorted by key
+(no grid over the whole domain).  Each contact's reaction lies at the
+particle's nearest point of the facet (the wall loads,
+:mod:`gsph.wall_loads`).  The facets do not move, have no friction and are
+not periodic (:func:`check`).
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .facet_integrals import segment_integral, triangle_integral
+from .lennard_jones import distribute
+from .monitor import timed
+
+
+def check(case, opts: dict) -> str | None:
+    """Why the facets cannot serve this case, or None."""
+    if case.wall_facets is None or not len(case.wall_facets[0]):
+        return "it gives no wall facets (tanks and obstacles of triangle meshes do)"
+    if opts["wall_friction"] > 0.0:
+        return f"-gsph_wall_friction {opts['wall_friction']:g} needs wall particles"
+    if any(b is not None for b in case.periodic):
+        return "periodic sides need wall particles (their images)"
+    if case.wall_velocity is not None and np.any(case.wall_velocity):
+        return "moving walls need wall particles"
+    return None
+
+
+def frames(vertices, normals):
+    """Per facet its origin, unit normal into the fluid, in-plane axes and
+    extent: 3D triangles (m, 3, 3) give the vertices in the axes ``(e1,
+    e2 = n x e1)``, counter-clockwise (m, 3, 2); 2D segments (m, 2, 2) their
+    lengths (m, 1, 1)."""
+    v = np.asarray(vertices, dtype=float)
+    n = np.asarray(normals, dtype=float)
+    n = n / np.linalg.norm(n, axis=1)[:, None]
+    m, d = len(v), v.shape[-1]
+    o = v[:, 0].copy()
+    if d == 2:
+        t = v[:, 1] - v[:, 0]
+        L = np.linalg.norm(t, axis=1)
+        e = (t / L[:, None])[:, None, :]
+        return o, n, e, L.reshape(m, 1, 1)
+    e1 = v[:, 1] - v[:, 0]
+    e1 = e1 - (e1 * n).sum(1)[:, None] * n
+    e1 /= np.linalg.norm(e1, axis=1)[:, None]
+    e2 = np.cross(n, e1)
+    q = np.stack([np.einsum("mkc,mc->mk", v - o[:, None], e) for e in (e1, e2)], axis=2)
+    area = ((q[:, 1, 0] - q[:, 0, 0]) * (q[:, 2, 1] - q[:, 0, 1])
+            - (q[:, 1, 1] - q[:, 0, 1]) * (q[:, 2, 0] - q[:, 0, 0]))
+    cw = area < 0.0
+    q[cw] = q[cw][:, [0, 2, 1]]
+    return o, n, np.stack([e1, e2], axis=1), q
+
+
+def cell_list(vertices, normals, reach: float):
+    """The facets by cell: cells of side ``reach``, each facet in every cell
+    whose box comes within ``reach`` of the facet's box and of its plane.
+    Returns (origin, cell, dims, sorted cell keys, starts, facet indices)."""
+    v = np.asarray(vertices, dtype=float)
+    n = np.asarray(normals, dtype=float)
+    n = n / np.linalg.norm(n, axis=1)[:, None]
+    d = v.shape[-1]
+    cell = float(reach)
+    lo = v.reshape(-1, d).min(0) - 2.0 * cell
+    dims = np.floor((v.reshape(-1, d).max(0) + 2.0 * cell - lo) / cell).astype(np.int64) + 1
+    half = 0.5 * cell * math.sqrt(d)
+    keys, ids = [], []
+    for k in range(len(v)):
+        a = np.floor((v[k].min(0) - reach - lo) / cell).astype(np.int64)
+        b = np.floor((v[k].max(0) + reach - lo) / cell).astype(np.int64)
+        axes = [np.arange(a[c], b[c] + 1) for c in range(d)]
+        idx = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
+        centre = lo + (idx + 0.5) * cell
+        near = np.abs((centre - v[k, 0]) @ n[k]) <= reach + half
+        key = np.ravel_multi_index(tuple(idx[near].T), tuple(dims))
+        keys.append(key)
+        ids.append(np.full(len(key), k, dtype=np.int64))
+    keys, ids = np.concatenate(keys), np.concatenate(ids)
+    order = np.lexsort((ids, keys))
+    keys, ids = keys[order], ids[order]
+    ukeys, start = np.unique(keys, return_index=True)
+    return (lo, cell, dims.astype(np.int64), ukeys.astype(np.int64),
+            np.append(start, len(keys)).astype(np.int64), ids)
+
+
+@numba.njit(cache=True)
+def _cell_of(x, lo, cell, dims, ukeys):
+    """The position in ``ukeys`` of the cell of ``x``, or -1 (no facet near)."""
+    d = x.shape[0]
+    key = 0
+    for c in range(d):
+        i = int(math.floor((x[c] - lo[c]) / cell))
+        if i < 0 or i >= dims[c]:
+            return -1
+        key = key * dims[c] + i
+    p = np.searchsorted(ukeys, key)
+    if p < ukeys.shape[0] and ukeys[p] == key:
+        return p
+    return -1
+
+
+@numba.njit(cache=True)
+def _foot(x, o, e, k):
+    """The in-plane coordinates of the foot of ``x`` on facet ``k``'s plane
+    (in 2D the second is 0)."""
+    d = x.shape[0]
+    u = 0.0
+    w = 0.0
+    for c in range(d):
+        u += (x[c] - o[k, c]) * e[k, 0, c]
+        if d == 3:
+            w += (x[c] - o[k, c]) * e[k, 1, c]
+    return u, w
+
+
+@numba.njit(cache=True)
+def facet_forces(xf, vf, mass, lo, cell, dims, ukeys, start, ids, o, nrm, e, ext,
+                 r0, A, inv_ds, switch, contacts):
+    """The forces (111)-(113) of the facets on the particles ``xf``: each
+    facet within ``r0`` above which a particle approaches (112) pushes it
+    along the facet's normal by ``M_j A inv_ds * int g dA`` (module doc).
+    Returns ``F`` (n, d), the number of contacts and, with ``contacts``,
+    the (particle, facet, magnitude) of each (else empty arrays)."""
+    n = xf.shape[0]
+    d = xf.shape[1]
+    F = np.zeros((n, d))
+    count = 0
+    cap = n if contacts else 0
+    cj = np.empty(cap, dtype=np.int64)
+    ck = np.empty(cap, dtype=np.int64)
+    cm = np.empty(cap)
+    for j in range(n):
+        p = _cell_of(xf[j], lo, cell, dims, ukeys)
+        if p < 0:
+            continue
+        for s in range(start[p], start[p + 1]):
+            k = ids[s]
+            z = 0.0
+            vn = 0.0
+            for c in range(d):
+                z += (xf[j, c] - o[k, c]) * nrm[k, c]
+                vn += vf[j, c] * nrm[k, c]
+            if z >= r0 or z <= 0.0:
+                continue
+            if switch and vn >= 0.0:                                      # (112)
+                continue
+            u, w = _foot(xf[j], o, e, k)
+            if d == 3:
+                I = triangle_integral(u, w, ext[k], z, r0)
+            else:
+                I = segment_integral(u, ext[k, 0, 0], z, r0)
+            if I <= 0.0:
+                continue
+            mag = mass[j] * A * inv_ds * I
+            for c in range(d):
+                F[j, c] += mag * nrm[k, c]
+            if contacts:
+                if count == cap:
+                    cap = 2 * cap + 16
+                    cj2 = np.empty(cap, dtype=np.int64)
+                    ck2 = np.empty(cap, dtype=np.int64)
+                    cm2 = np.empty(cap)
+                    cj2[:count] = cj[:count]
+                    ck2[:count] = ck[:count]
+                    cm2[:count] = cm[:count]
+                    cj, ck, cm = cj2, ck2, cm2
+                cj[count] = j
+                ck[count] = k
+                cm[count] = mag
+            count += 1
+    if contacts:
+        return F, count, cj[:count], ck[:count], cm[:count]
+    return F, count, cj[:0], ck[:0], cm[:0]
+
+
+@numba.njit(cache=True)
+def _inside(u, w, q, k, tol):
+    """Whether the in-plane point (u, w) lies in triangle ``q[k]``
+    (counter-clockwise), within ``tol``."""
+    for a in range(3):
+        b = (a + 1) % 3
+        if ((q[k, b, 0] - q[k, a, 0]) * (w - q[k, a, 1])
+                - (q[k, b, 1] - q[k, a, 1]) * (u - q[k, a, 0])) < -tol:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def nearest_facets(xf, lo, cell, dims, ukeys, start, ids, o, nrm, e, ext, reach, tol):
+    """Per particle the nearest facet closer than ``reach`` above which it
+    stands (its foot on the facet), or -1."""
+    n = xf.shape[0]
+    d = xf.shape[1]
+    out = np.full(n, -1, dtype=np.int64)
+    for j in range(n):
+        p = _cell_of(xf[j], lo, cell, dims, ukeys)
+        if p < 0:
+            continue
+        best = reach
+        for s in range(start[p], start[p + 1]):
+            k = ids[s]
+            z = 0.0
+            for c in range(d):
+                z += (xf[j, c] - o[k, c]) * nrm[k, c]
+            if z <= 0.0 or z >= best:
+                continue
+            u, w = _foot(xf[j], o, e, k)
+            if d == 3:
+                ok = _inside(u, w, ext, k, tol)
+            else:
+                ok = -tol <= u <= ext[k, 0, 0] + tol
+            if ok:
+                best = z
+                out[j] = k
+    return out
+
+
+def closest_points(x, vertices):
+    """The point of each facet ``vertices[k]`` nearest to ``x[k]`` (rows
+    paired): a segment's clamped foot in 2D, a triangle's (Ericson 2005,
+    5.1.5) in 3D."""
+    x, v = np.asarray(x, float), np.asarray(vertices, float)
+    if x.shape[1] == 2:
+        a, b = v[:, 0], v[:, 1]
+        t = np.clip(((x - a) * (b - a)).sum(1) / ((b - a) ** 2).sum(1), 0.0, 1.0)
+        return a + t[:, None] * (b - a)
+    return np.array([_closest_on_triangle(p, *tri) for p, tri in zip(x, v)]).reshape(x.shape)
+
+
+def _closest_on_triangle(p, a, b, c):
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = ab @ ap, ac @ ap
+    if d1 <= 0 and d2 <= 0:
+        return a
+    bp = p - b
+    d3, d4 = ab @ bp, ac @ bp
+    if d3 >= 0 and d4 <= d3:
+        return b
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0 and d1 >= 0 and d3 <= 0:
+        return a + d1 / (d1 - d3) * ab
+    cp = p - c
+    d5, d6 = ab @ cp, ac @ cp
+    if d6 >= 0 and d5 <= d6:
+        return c
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0 and d2 >= 0 and d6 <= 0:
+        return a + d2 / (d2 - d6) * ac
+    va = d3 * d6 - d5 * d4
+    if va <= 0 and (d4 - d3) >= 0 and (d5 - d6) >= 0:
+        return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b)
+    den = 1.0 / (va + vb + vc)
+    return a + ab * (vb * den) + ac * (vc * den)
+
+
+class FacetWalls:
+    """Walls that are facets: the interface of :class:`gsph.wallset.WallSet`
+    with no wall particles (``n = 0``, ``present`` True)."""
+
+    model = "facets"              # -gsph_wall_model (summary.json, the walls' file)
+    present = True
+
+    def __init__(self, case, cfg, opts: dict):
+        d = cfg.dim
+        verts, normals = case.wall_facets
+        self.vertices = np.ascontiguousarray(verts, dtype=float).reshape(-1, d, d)
+        self.dim = d
+        self.o, self.nrm, self.e, self.ext = (np.ascontiguousarray(a) for a in
+                                              frames(self.vertices, normals))
+        self.r0, self.A = cfg.r0, cfg.wall_A
+        self.reach = max(cfg.r0, cfg.cutoff)
+        self.grid = cell_list(self.vertices, self.nrm, self.reach)
+        self.ds = case.dx * opts["wall_spacing_ratio"]
+        self.inv_ds = 1.0 / self.ds ** (d - 1)
+        self.switch, self.friction = opts["wall_switch"], 0.0
+        self.distribute = opts["wall_distribute"]
+        self.x = np.zeros((0, d))
+        self.normal = np.zeros((0, d))
+        self.v = np.zeros((0, d))
+        self.x0 = self.x
+        self.n, self.moving, self.periodic = 0, False, None
+        #: no planes of their own: the loads take the case's (gsph.sensors)
+        self.planes: list = []
+        self.centroids = self.vertices.mean(axis=1)
+
+    def at(self, t: float) -> None:
+        """Facets at rest."""
+
+    def reset_pairs(self) -> None:
+        """No pair lists to drop."""
+
+    def _forces(self, x, v, mass, contacts: bool):
+        return facet_forces(np.ascontiguousarray(x, dtype=float),
+                            np.ascontiguousarray(v, dtype=float),
+                            np.ascontiguousarray(mass, dtype=float), *self.grid,
+                            self.o, self.nrm, self.e, self.ext, self.r0, self.A,
+                            self.inv_ds, self.switch, contacts)
+
+    def add_forces(self, x, vmove, mass, n_own: int, sfp, f) -> int:
+        """As :meth:`gsph.wallset.WallSet.add_forces`, from the facets."""
+        with timed("gsph.walls"):
+            Fb, contacts = self._forces(x, vmove, mass, False)[:2]
+            if self.distribute:                                                   # (94)
+                distribute(sfp.indptr, sfp.indices, sfp.N, Fb, f, len(x))
+            else:
+                f[:len(x)] += Fb
+        return contacts
+
+    def nearest_within(self, x, reach: float):
+        """The facets' normals and, per point of ``x``, the nearest facet
+        closer than ``reach`` above which it stands (-1: none)."""
+        idx = nearest_facets(np.ascontiguousarray(x, dtype=float), *self.grid, self.o,
+                             self.nrm, self.e, self.ext, min(reach, self.reach),
+                             1e-9 * self.reach)
+        return self.nrm, idx
+
+    def contact_loads(self, x, vmove, mass):
+        """The contacts' loads on the fluid: the particles' nearest points
+        of their facets, the forces and the facets' indices."""
+        _, _, j, k, mag = self._forces(x, vmove, mass, True)
+        foot = closest_points(np.asarray(x)[j], self.vertices[k])
+        return foot, mag[:, None] * self.nrm[k], k
+
+    def vtk(self, path: str) -> None:
+        """The facets as a legacy VTK polydata file (triangles, or lines in
+        2D; for ParaView, beside ``particles.xdmf``)."""
+        m, d = len(self.vertices), self.dim
+        pts = self.vertices.reshape(-1, d)
+        if d == 2:
+            pts = np.column_stack([pts, np.zeros(len(pts))])
+        kind = "POLYGONS" if d == 3 else "LINES"
+        with open(path, "w") as f:
+            f.write("# vtk DataFile Version 3.0\ngsph wall facets\nASCII\n"
+                    "DATASET POLYDATA\n")
+            f.write(f"POINTS {d * m} double\n")
+            f.writelines(f"{p[0]:.17g} {p[1]:.17g} {p[2]:.17g}\n" for p in pts)
+            f.write(f"{kind} {m} {(d + 1) * m}\n")
+            f.writelines(f"{d} " + " ".join(str(d * k + i) for i in range(d)) + "\n"
+                         for k in range(m))
