@@ -38,8 +38,12 @@ from .case import CaseSetup, wall_gap
 from .kernels import SUPPORT
 
 G = 9.81
-#: the wall model of the cases of triangle meshes (-gsph_wall_model case)
-MESH_WALLS = "particles"
+#: the wall models of the cases of triangle meshes (-gsph_wall_model case):
+#: a dam break's tank and obstacles are facets (no wall particles); a tank
+#: at rest keeps the particles, on which the cylinder tank runs to its end
+#: (docs/known-problems.md 14)
+TANK_WALLS = "particles"
+DAM_BREAK_WALLS = "facets"
 
 
 def sound_speed(opts: dict, speed: float, height: float, g: float = G) -> float:
@@ -216,7 +220,7 @@ def tank_particle_count_3d(opts: dict, *, spacing, tank, level, **_ignored) -> i
     from .walls3d import wall_model
     mesh = geometry3d.load(tank, "tank")
     dx, n = _mesh_count(opts, mesh, spacing, level)
-    if wall_model(opts, MESH_WALLS) != "particles":
+    if wall_model(opts, TANK_WALLS) != "particles":
         return n
     return n + int(np.ceil(mesh.area / (dx * opts["wall_spacing_ratio"]) ** 2))
 
@@ -228,7 +232,7 @@ def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
     """A 3D case of water at rest in the closed triangle mesh ``tank`` (an
     STL file's name or a trimesh mesh: :mod:`gsph.geometry3d`) up to the
     height ``level`` (z, m), its walls the mesh's Lennard-Jones facets
-    (``-gsph_wall_model facets``, :data:`MESH_WALLS`) or particles; the rest
+    (``-gsph_wall_model facets``, :data:`TANK_WALLS`) or particles; the rest
     as :func:`tank_case`.  Ghost nodes mirror across the planes of box tanks
     only (:mod:`gsph.walls3d`): refused here."""
     from . import geometry3d
@@ -244,7 +248,7 @@ def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
             f"box tanks only (gsph.walls3d); a mesh's walls take -gsph_wall_nodes none "
             f"(the Lennard-Jones walls serve any mesh)")
     gap = wall_gap(opts, dx)
-    model = opts["wall_model"] = wall_model(opts, MESH_WALLS)
+    model = opts["wall_model"] = wall_model(opts, TANK_WALLS)
     wx, wn = geometry3d.wall_particles(mesh, dx * opts["wall_spacing_ratio"])
     x = geometry3d.fill(mesh, dx, gap, level, wx)
     facets = geometry3d.facets(mesh, inward=True)
@@ -291,7 +295,7 @@ def dam_break_particle_count_3d(opts: dict, *, spacing, tank, column, obstacles=
     dx, _, (L, W, H), (lo, hi) = _column_box(opts, spacing, tank, column)
     s = dx * opts["wall_spacing_ratio"]
     area = sum(load(m, "obstacle").area for m in obstacles)
-    if walls3d.wall_model(opts, MESH_WALLS) != "particles":
+    if walls3d.wall_model(opts, DAM_BREAK_WALLS) != "particles":
         return walls3d.lattice3_count(lo, hi, dx)
     return (walls3d.lattice3_count(lo, hi, dx) + walls3d.box_tank_count(L, W, H, s)
             + int(np.ceil(area / s ** 2)))
@@ -307,7 +311,7 @@ def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
     of ``spacing`` (m, at -gsph_resolution 1), around the closed triangle
     meshes ``obstacles`` (STL files' names or trimesh meshes) standing in
     the tank.  The tank's walls and the obstacles are Lennard-Jones facets
-    (``-gsph_wall_model facets``, :data:`MESH_WALLS`) or wall particles
+    (``-gsph_wall_model facets``, :data:`DAM_BREAK_WALLS`) or wall particles
     (ghost nodes in 3D mirror across box tanks only), the tank's
     named by its planes in ``forces.csv`` (``xmin`` ... ``zmin``), the
     obstacles' together as ``other``.  c0 is ten times the speed of a fall
@@ -319,7 +323,7 @@ def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
         raise geometry.GeometryError("-gsph_wall_model planes: the obstacles are not "
                                      "planes of the tank; take -gsph_wall_model facets "
                                      "or particles")
-    model = opts["wall_model"] = walls3d.wall_model(opts, MESH_WALLS)
+    model = opts["wall_model"] = walls3d.wall_model(opts, DAM_BREAK_WALLS)
     dam_break_defaults_3d(opts)
     dx, gap, (L, W, H), (lo, hi) = _column_box(opts, spacing, tank, column)
     _refuse_oversize(f"the column at dx = {dx:.4g} m holds",

@@ -249,7 +249,7 @@ def refusal(case: CaseSetup, opts: dict, ranks: int) -> str | None:
 def domain_box(case: CaseSetup) -> np.ndarray:
     """The domain bounding box (xmin, xmax, ymin, ymax[, zmin, zmax]) of the
     check "particle outside the domain": the case's, or the box of the
-    initial fluid, the wall particles and the wall planes enlarged by its
+    initial fluid, the wall particles, planes and facets enlarged by its
     own size on every side
     (a splash above an open tank stays inside; a blow-up leaves it)."""
     if case.domain is not None:
@@ -257,6 +257,8 @@ def domain_box(case: CaseSetup) -> np.ndarray:
     d = case.dim
     from .wall_planes import corners
     rects = [np.zeros((0, d))] + [corners(p) for p in case.wall_planes]
+    if case.wall_facets is not None:
+        rects.append(np.reshape(case.wall_facets[0], (-1, d)))
     pts = np.concatenate([np.reshape(case.fluid_position, (-1, d)),
                           np.reshape(case.wall_position, (-1, d))] + rects)
     lo, hi = pts.min(0), pts.max(0)

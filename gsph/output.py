@@ -186,19 +186,21 @@ def write_csv(path: str, header: list[str], rows) -> None:
     os.replace(tmp, path)
 
 
-def _plane(x, fl, kind, title):
-    """A 2D run's positions as they are (x right, y up)."""
-    return x, fl, kind, "y", title
+def _plane(x, fl, kind, title, facets):
+    """A 2D run's positions and wall segments as they are (x right, y up)."""
+    return x, fl, kind, "y", title, facets
 
 
-def _middle_slice(x, fl, kind, title):
+def _middle_slice(x, fl, kind, title, facets):
     """A 3D run's slice through the middle of the fluid in y, a tenth of
-    its width thick, seen along y (x right, z up)."""
+    its width thick, seen along y (x right, z up), and the wall triangles
+    cut by its middle plane."""
     xf = x[fl]
     lo, hi = (xf[:, 1].min(), xf[:, 1].max()) if len(xf) else (0.0, 0.0)
     near = np.abs(x[:, 1] - 0.5 * (lo + hi)) <= 0.05 * (hi - lo) + 1e-12 * (1 + abs(hi))
+    cut = None if facets is None else slice_segments(facets, 0.5 * (lo + hi))
     return (x[:, [0, 2]], fl & near, np.where(near, kind, -1), "z",
-            f"{title}  slice y = {0.5 * (lo + hi):.4g} m")
+            f"{title}  slice y = {0.5 * (lo + hi):.4g} m", cut)
 
 
 _VIEWS = {2: _plane, 3: _middle_slice}
@@ -231,11 +233,7 @@ def write_png(path: str, fields: dict[str, np.ndarray], time: float,
     x = fields["position"]
     kind = fields["kind"]
     fl = kind == 0
-    if facets is not None and x.shape[1] == 3:
-        xf = x[fl]
-        mid = 0.5 * (xf[:, 1].min() + xf[:, 1].max()) if len(xf) else 0.0
-        facets = slice_segments(facets, mid)
-    x, fl, kind, vertical, title = _VIEWS[x.shape[1]](x, fl, kind, title)
+    x, fl, kind, vertical, title, facets = _VIEWS[x.shape[1]](x, fl, kind, title, facets)
     fig, ax = plt.subplots(figsize=(8, 5), dpi=100)
     n = max(1, int(fl.sum()))
     size = max(0.5, min(20.0, 2.0e4 / n))

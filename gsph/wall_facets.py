@@ -32,7 +32,9 @@ from .monitor import timed
 def check(case, opts: dict) -> str | None:
     """Why the facets cannot serve this case, or None."""
     if case.wall_facets is None or not len(case.wall_facets[0]):
-        return "it gives no wall facets (tanks and obstacles of triangle meshes do)"
+        return ("it gives no wall facets (the tanks of dam_break, lobovsky, hydrostatic, "
+                "standing_wave and hydrostatic_3d, dam_break_3d and the meshes of "
+                "gsph.case_api do)")
     if opts["wall_friction"] > 0.0:
         return f"-gsph_wall_friction {opts['wall_friction']:g} needs wall particles"
     if any(b is not None for b in case.periodic):

@@ -79,7 +79,8 @@ def test_obstacle_3d_on_two_ranks_equals_one(tmp_path):
     """examples/obstacle_3d.py (SPHERIC Test 2's box from the STL file beside
     it) at half its resolution, 30 steps on one rank and on two: the same
     particles, and the tank's walls and the box (``other``) named in
-    forces.csv."""
+    forces.csv; its walls the meshes' facets by default, and the wall
+    particles with -gsph_wall_model particles."""
     import h5py
     import numpy as np
     from conftest import run_mpi
@@ -97,21 +98,26 @@ def test_obstacle_3d_on_two_ranks_equals_one(tmp_path):
             return f["position"][()][fl][order], f["density"][()].ravel()[fl][order]
 
     (x1, r1), (x2, r2) = frame(out[1]), frame(out[2])
-    assert json.loads((out[2] / "summary.json").read_text())["ranks"] == 2
+    s = json.loads((out[2] / "summary.json").read_text())
+    assert s["ranks"] == 2 and s["wall_model"] == "facets" and s["n_wall"] == 0
     assert np.abs(x1 - x2).max() < 1e-10 and np.abs(r1 - r2).max() < 1e-8
-    head = (out[1] / "forces.csv").read_text().splitlines()[0].split(",")
-    assert head == ["t"] + [f"F{a}_{w}" for w in ("xmin", "xmax", "ymin", "ymax", "zmin",
-                                                  "other") for a in "xyz"]
+    head = ["t"] + [f"F{a}_{w}" for w in ("xmin", "xmax", "ymin", "ymax", "zmin", "other")
+                    for a in "xyz"]
+    assert (out[1] / "forces.csv").read_text().splitlines()[0].split(",") == head
+    run_gsph(*args, "-gsph_wall_model", "particles", "-gsph_output_dir", tmp_path / "p")
+    s = json.loads((tmp_path / "p" / "summary.json").read_text())
+    assert s["wall_model"] == "particles" and s["n_wall"] > 0
+    assert (tmp_path / "p" / "forces.csv").read_text().splitlines()[0].split(",") == head
 
 
 @pytest.mark.parametrize("change, words", [
     ({"column": ((1.9, 0.0, 0.0), (3.5, 1.0, 0.55))}, "must be a box (lo, hi) inside the tank"),
     ({"obstacles": ["OUTSIDE"]}, "must stand inside the tank"),
-    ({"wall_model": "planes"}, "-gsph_wall_model planes: the obstacles are wall particles"),
+    ({"wall_model": "planes"}, "-gsph_wall_model planes: the obstacles are not planes"),
 ])
 def test_obstacle_3d_refusals(tmp_path, change, words):
-    """A column or an obstacle outside the tank, or the tank's walls as
-    planes beside obstacle particles: exit 2, one line."""
+    """A column or an obstacle outside the tank, or the walls as the tank's
+    planes: exit 2, one line."""
     import trimesh
     src = open(os.path.join(EXAMPLES, "obstacle_3d.py")).read()
     outside = trimesh.creation.box(extents=(0.2, 0.2, 0.2))

@@ -72,6 +72,9 @@ CONFIGS = {
                                        "-gsph_mass_solver", "assembled",
                                        "-gsph_scheme", "leapfrog", "-gsph_cfl", "0.05",
                                        "-mass_ksp_rtol", "1e-13", "-ts_max_steps", "40"),
+    # the tank's walls as facets: each rank's particles against every facet
+    "dam_break_facets": ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "20",
+                         "-gsph_wall_model", "facets", "-ts_max_time", "0.03"),
     # the leapfrog (the paper cases' default) with the stabilisers across
     # migrations: the drift's shift terms follow the new owned rows
     "gate_leapfrog": ("-gsph_case", "gate", "-ts_max_time", "0.03"),

@@ -231,3 +231,14 @@ def test_facets_are_refused_where_the_case_has_none(tmp_path):
     assert len(lines) == 1 and "-gsph_wall_model facets" in lines[0], p.stderr
     assert "valid: particles" in lines[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_the_picture_cuts_the_facets_at_its_slice():
+    """The open box's triangles cut at mid-width: the outline of the tank
+    in the slice, its walls' height twice and its length once."""
+    from gsph.output import slice_segments
+    from gsph.walls3d import box_tank_facets
+    L, W, H = 1.5, 0.4, 0.7
+    seg = slice_segments(box_tank_facets(L, W, H)[0], 0.5 * W)
+    assert np.linalg.norm(seg[:, 1] - seg[:, 0], axis=1).sum() == pytest.approx(2 * H + L)
+    assert np.abs(seg[:, :, 0]).max() == pytest.approx(L) and seg[:, :, 1].min() == 0.0
