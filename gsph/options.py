@@ -214,7 +214,8 @@ declare("gsph_wall_model", str, "case", "the Lennard-Jones walls (111)-(113): "
         "(3D box tanks; gsph/wall_planes.py); facets, that sum over the facets "
         "of a mesh in closed form (triangles of STL tanks and obstacles, "
         "segments in 2D; gsph/wall_facets.py); case: the case's choice (planes in "
-        "dam_break_3d, particles in the others)",
+        "dam_break_3d, facets in the dam breaks of gsph.case_api, particles in the "
+        "others)",
         choices=("case", "particles", "planes", "facets"), group=G)
 declare("gsph_wall_switch", bool, True, "apply the boundary force only while "
         "the particle approaches the wall, f1 of (112)", group=G)
