@@ -195,13 +195,15 @@ def tank_case(opts: dict, *, name: str, spacing: float, fluid, walls=(), obstacl
                 else (x, {"wall_nodes": wall_nodes}))
     rho = fluid_mod.hydrostatic_density(x[:, 1], surface, rho0, kappa, opts["gamma"], g)
     wx, wn = geometry.wall_particles(geo, dx * opts["wall_spacing_ratio"])
+    facets = geometry.wall_facets(geo, dx * opts["wall_spacing_ratio"])
     vol = (geometry.cell_areas(x, nodes.pop("bounding"), surface, dx)
            if "bounding" in nodes else np.full(len(x), dx * dx))
     fields = dict(name=name, dx=dx, rho0=rho0, c0=c0, mu=mu, gravity=(0.0, -g),
                   end_time=end_time, output_every=output_every, fluid_position=x,
                   fluid_velocity=np.zeros_like(x), fluid_density=rho,
                   fluid_mass=rho * vol, wall_position=wx, wall_normal=wn,
-                  height_scale=depth, summary=_at_rest_summary(rho0, g, surface, depth))
+                  wall_facets=facets, height_scale=depth,
+                  summary=_at_rest_summary(rho0, g, surface, depth))
     fields.update(nodes)
     fields.update(more)
     return CaseSetup(**fields)

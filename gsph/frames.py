@@ -17,6 +17,7 @@ import numpy as np
 from . import checkpoint, fluid, output
 from .interpolation import interpolate
 from .monitor import timed
+from .wall_facets import write_vtk
 
 
 class Frames:
@@ -168,8 +169,11 @@ class Frames:
                 output.write_xdmf(os.path.join(r.output_dir, "particles.xdmf"),
                                   self.list, r.dim)
                 walls = os.path.join(r.output_dir, "walls.vtk")
-                if r.walls.model != "particles" and not os.path.exists(walls):
-                    r.walls.vtk(walls)        # planes or facets at rest: once per run
+                if not os.path.exists(walls):     # walls at rest: once per run
+                    if r.walls.model != "particles":
+                        r.walls.vtk(walls)
+                    elif r.case.wall_facets is not None and not r.walls.moving:
+                        write_vtk(walls, r.case.wall_facets[0])   # the geometry
             if r.case.on_output is not None:
                 r.case.on_output(r.view)
             self.advance(t)

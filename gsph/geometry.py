@@ -26,10 +26,10 @@ from shapely.ops import unary_union
 from shapely.validation import explain_validity
 
 from .case import GeometryError
-from .walls import wall_polyline
+from .walls import polyline_facets, wall_polyline
 
 __all__ = ["GeometryError", "Geometry2D", "build", "fill", "fill_count", "wall_particles",
-           "wall_count", "cell_areas", "large_domain_warning", "polygon", "polyline"]
+           "wall_facets", "wall_count", "cell_areas", "large_domain_warning", "polygon", "polyline"]
 
 #: a domain larger than this (m) is likely in the wrong unit (mm for m)
 LARGE_DOMAIN = 100.0
@@ -228,6 +228,41 @@ def wall_particles(geo: Geometry2D, spacing: float):
     probe = wx + 0.5 * spacing * wn
     faces = shapely.contains_xy(free, probe[:, 0], probe[:, 1])
     return wx[faces], wn[faces]
+
+
+def wall_facets(geo: Geometry2D, spacing: float):
+    """The walls and the obstacles' outlines as segments (gsph.wall_facets),
+    normals into the fluid as :func:`wall_particles`' (the walls split where
+    an obstacle stands on them, the parts facing solid left out): (vertices
+    (m, 2, 2), normals (m, 2))."""
+    solid = unary_union(geo.obstacles)
+    segs, nrms = [], []
+
+    def add(coords, side):
+        pts = np.asarray(coords, dtype=float)
+        if len(pts) >= 2:
+            v, n = polyline_facets(pts, side)
+            segs.append(v)
+            nrms.append(n)
+
+    for wall in geo.walls:
+        pts = np.asarray(wall.coords)
+        side = 1.0 if len(pts) < 3 or LinearRing(pts).is_ccw else -1.0
+        free_part = wall.difference(solid) if geo.obstacles else wall
+        for piece in getattr(free_part, "geoms", [free_part]):
+            if not piece.is_empty:
+                add(piece.coords, side)
+    for obs in geo.obstacles:
+        add(shapely.geometry.polygon.orient(obs, 1.0).exterior.coords, -1.0)
+    if not segs:
+        return np.zeros((0, 2, 2)), np.zeros((0, 2))
+    v, n = np.concatenate(segs), np.concatenate(nrms)
+    free = (unary_union(geo.containers) if geo.containers
+            else unary_union(geo.fluid).buffer(spacing))
+    free = free.difference(solid).buffer(1e-6 * spacing)
+    probe = v.mean(axis=1) + 0.5 * spacing * n
+    faces = shapely.contains_xy(free, probe[:, 0], probe[:, 1])
+    return v[faces], n[faces]
 
 
 def wall_count(geo: Geometry2D, spacing: float) -> int:

@@ -234,6 +234,24 @@ def nearest_facets(xf, lo, cell, dims, ukeys, start, ids, o, nrm, e, ext, reach,
     return out
 
 
+def write_vtk(path: str, vertices) -> None:
+    """Facets (m, dim, dim) as a legacy VTK polydata file: triangles, or
+    lines in 2D (for ParaView, beside ``particles.xdmf``)."""
+    v = np.asarray(vertices, dtype=float)
+    m, d = len(v), v.shape[-1]
+    pts = v.reshape(-1, d)
+    if d == 2:
+        pts = np.column_stack([pts, np.zeros(len(pts))])
+    kind = "POLYGONS" if d == 3 else "LINES"
+    with open(path, "w") as f:
+        f.write("# vtk DataFile Version 3.0\ngsph wall facets\nASCII\nDATASET POLYDATA\n")
+        f.write(f"POINTS {d * m} double\n")
+        f.writelines(f"{p[0]:.17g} {p[1]:.17g} {p[2]:.17g}\n" for p in pts)
+        f.write(f"{kind} {m} {(d + 1) * m}\n")
+        f.writelines(f"{d} " + " ".join(str(d * k + i) for i in range(d)) + "\n"
+                     for k in range(m))
+
+
 def closest_points(x, vertices):
     """The point of each facet ``vertices[k]`` nearest to ``x[k]`` (rows
     paired): a segment's clamped foot in 2D, a triangle's (Ericson 2005,
@@ -341,18 +359,5 @@ class FacetWalls:
         return foot, mag[:, None] * self.nrm[k], k
 
     def vtk(self, path: str) -> None:
-        """The facets as a legacy VTK polydata file (triangles, or lines in
-        2D; for ParaView, beside ``particles.xdmf``)."""
-        m, d = len(self.vertices), self.dim
-        pts = self.vertices.reshape(-1, d)
-        if d == 2:
-            pts = np.column_stack([pts, np.zeros(len(pts))])
-        kind = "POLYGONS" if d == 3 else "LINES"
-        with open(path, "w") as f:
-            f.write("# vtk DataFile Version 3.0\ngsph wall facets\nASCII\n"
-                    "DATASET POLYDATA\n")
-            f.write(f"POINTS {d * m} double\n")
-            f.writelines(f"{p[0]:.17g} {p[1]:.17g} {p[2]:.17g}\n" for p in pts)
-            f.write(f"{kind} {m} {(d + 1) * m}\n")
-            f.writelines(f"{d} " + " ".join(str(d * k + i) for i in range(d)) + "\n"
-                         for k in range(m))
+        """The facets for ParaView (:func:`write_vtk`)."""
+        write_vtk(path, self.vertices)

@@ -242,3 +242,33 @@ def test_the_picture_cuts_the_facets_at_its_slice():
     seg = slice_segments(box_tank_facets(L, W, H)[0], 0.5 * W)
     assert np.linalg.norm(seg[:, 1] - seg[:, 0], axis=1).sum() == pytest.approx(2 * H + L)
     assert np.abs(seg[:, :, 0]).max() == pytest.approx(L) and seg[:, :, 1].min() == 0.0
+
+
+def test_a_2d_geometry_gives_its_facets():
+    """The sloped tank with a block on its floor: the floor split where the
+    block stands, the block's foot left out, every normal into the fluid
+    (a point a little along it lies in the water), the facets' length the
+    walls' and the block's sides', and walls.vtk written beside the frames
+    of a run on the wall particles."""
+    from gsph import geometry
+    water = [(0.0, 0.0), (1.0, 0.0), (1.0 + 0.5 * np.tan(np.pi / 6), 0.5), (0.0, 0.5)]
+    slope = [(0.0, 0.6), (0.0, 0.0), (1.0, 0.0), (1.0 + 0.6 * np.tan(np.pi / 6), 0.6)]
+    block = [(0.3, 0.0), (0.5, 0.0), (0.5, 0.15), (0.3, 0.15)]
+    geo = geometry.build([water], [slope], [block])
+    v, n = geometry.wall_facets(geo, 0.01)
+    assert len(v) == 7
+    length = np.linalg.norm(v[:, 1] - v[:, 0], axis=1).sum()
+    assert length == pytest.approx(0.6 + 0.8 + 0.6 / np.cos(np.pi / 6) + 0.15 * 2 + 0.2)
+    probe = v.mean(axis=1) + 0.01 * n
+    import shapely
+    assert shapely.contains_xy(geo.region.buffer(1e-9), probe[:, 0], probe[:, 1])[
+        probe[:, 1] < 0.5].all()
+    assert np.allclose(np.linalg.norm(n, axis=1), 1.0)
+
+
+def test_walls_vtk_beside_particle_walls(tmp_path):
+    out = tmp_path / "o"
+    run_gsph("-gsph_case", os.path.join(ROOT, "examples", "sloped_tank.py"), "-ts_max_steps", 2,
+             "-gsph_png", "0", "-gsph_output_dir", out)
+    assert json.loads((out / "summary.json").read_text())["wall_model"] == "particles"
+    assert "\nLINES 7 21\n" in (out / "walls.vtk").read_text()
