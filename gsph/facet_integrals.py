@@ -58,9 +58,10 @@ def edge_antiderivative(s, h, z, r0):
 
 @numba.njit(cache=True, fastmath=False)
 def edge_integral(px, py, ax, ay, bx, by, z, r0):
-    """The signed integral ``int_{(P, a, b), rho < R} [Phi(r) - Phi(z)] dA /
-    (rho drho)``, i.e. the force of the triangle (P, a, b) clipped to the
-    disc, per unit ``A``: positive where (P, a, b) turns counter-clockwise."""
+    """The force per unit ``A`` of the triangle (P, a, b) clipped to the
+    disc ``rho < R``: ``int dpsi [Phi(r(min(rho_e, R))) - Phi(z)]`` over the
+    angle the edge subtends at P, ``rho_e(psi)`` the distance to the edge's
+    line; positive where (P, a, b) turns counter-clockwise."""
     dx = bx - ax
     dy = by - ay
     L = math.sqrt(dx * dx + dy * dy)
