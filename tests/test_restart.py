@@ -197,7 +197,7 @@ def test_second_signal_stops_at_once(second_signal):
     # by rename only
     names = sorted(n for n in os.listdir(out) if not n.startswith("."))
     assert names == ["forces.csv", "front.csv", "particles.xdmf", "particles_0000.h5",
-                     "particles_0001.h5"]
+                     "particles_0001.h5", "walls.vtk"]
     assert "interrupted by SIGINT" not in err
 
 
