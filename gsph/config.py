@@ -165,8 +165,9 @@ PROJECTION_REFUSALS = [
                f"which the free-surface detection needs next to a wall"),
     Capability("-gsph_scheme projection takes -gsph_wall_model particles",
                lambda c, o, r: _projection(o) and o["wall_model"] in ("planes", "facets"),
-               lambda c, o, r: f"{_P}-gsph_wall_model {o['wall_model']}: the free-surface detection "
-               f"next to a wall needs the wall particles; add -gsph_wall_model particles"),
+               lambda c, o, r: f"{_P}-gsph_wall_model {o['wall_model']}: the free-surface "
+               f"detection next to a wall needs the wall particles; add -gsph_wall_model "
+               f"particles"),
     Capability("-gsph_scheme projection takes -gsph_move nodal",
                lambda c, o, r: _projection(o) and o["move"] == "xsph",
                lambda c, o, r: f"{_P}-gsph_move xsph: the particles move with their "

@@ -18,17 +18,24 @@ dtheta`` and ``int_0^rho g r dr`` is ``A [Phi(r) - Phi(z)]``, ``Phi(r) =
 r0^2/r - r0^4/(3 r^3)``, ``r^2 = z^2 + rho^2``.  A triangle is the signed
 sum of the triangles ``(P, a, b)`` over its edges; on each, the polar
 integral runs to the edge's line (distance ``h`` from ``P``) or to the
-disc ``rho = R = sqrt(r0^2 - z^2)``, whichever is nearer.  Along the edge
-at arc coordinate ``s`` (from the foot of ``P`` on its line), ``int
-Phi(r) dpsi`` has the antiderivative (:func:`edge_antiderivative`)
+disc ``rho = R = sqrt(r0^2 - z^2)``, whichever is nearer.  The ``Phi(z)``
+part is ``Phi(z)`` times the angle the triangle winds round ``P`` (2 pi
+inside, 0 outside), taken apart: summed over the edges it would cancel to
+round-off of size ``r0^4/z^3`` where the foot is outside.  Along the edge,
+at arc coordinate ``s`` from the foot of ``P`` on its line, ``int Phi(r)
+dpsi`` has the antiderivative (:func:`edge_antiderivative`)
 
-    r0^2 I1 - (r0^4 / (3 z^2)) (I1 - h s / (a^2 r)),   I1 = atan2(z s, h r) / z,
+    r0^2 I1 - (r0^4 / 3) I3,   I1 = atan(u) / z,   I3 = (atan(u) - u) / z^3 + u / (z a^2),
 
-``a^2 = z^2 + h^2``, ``r^2 = a^2 + s^2`` (differentiate to check), and
-beyond the disc the integrand is the constant ``A [Phi(r0) - Phi(z)]``.
+``u = z s / (h r)``, ``a^2 = z^2 + h^2``, ``r^2 = a^2 + s^2`` (differentiate
+to check), evaluated without the ``1/z`` (``(atan(u) - u)/u^3`` by its
+series at small ``u``); beyond the disc the integrand is ``Phi(r0)``.
 
-**2D.** Along a segment, ``int g(sqrt(z^2 + s^2)) ds`` has the
-antiderivative ``A [r0^4 s (2 s^2 + 3 z^2) / (3 z^4 r^3) - r0^2 s / (z^2 r)]``.
+**2D.** Along a segment, ``int g(sqrt(z^2 + s^2)) ds`` from ``s1`` to
+``s2`` is ``A (t2 - t1) [r0^4/(3 z^4) (3 - t1^2 - t1 t2 - t2^2) - r0^2/z^2]``,
+``t = s/r``; where the foot lies beyond the segment's end (``s1 s2 > 0``)
+both factors are taken in forms free of the cancellation ``t2 - t1 =
+O(z^2)`` (:func:`segment_integral`).
 """
 from __future__ import annotations
 
@@ -45,28 +52,41 @@ def phi(r, r0):
 
 
 @numba.njit(cache=True, fastmath=False)
+def _atan_ratio(u):
+    """``atan(u)/u`` and ``(atan(u) - u)/u^3``, by their series at small ``u``."""
+    u2 = u * u
+    if u2 < 1e-4:
+        return (1.0 - u2 / 3.0 + u2 * u2 / 5.0 - u2 * u2 * u2 / 7.0,
+                -1.0 / 3.0 + u2 / 5.0 - u2 * u2 / 7.0 + u2 * u2 * u2 / 9.0)
+    at = math.atan(u)
+    return at / u, (at - u) / (u2 * u)
+
+
+@numba.njit(cache=True, fastmath=False)
 def edge_antiderivative(s, h, z, r0):
     """``int Phi(r) dpsi`` along an edge at distance ``h > 0`` from the
-    foot, at arc coordinate ``s`` (``psi = atan(s/h)``), less ``Phi(z) psi``:
-    the polar integral out to the edge, per unit ``A`` (module doc)."""
+    foot, at arc coordinate ``s`` (``psi = atan(s/h)``; module doc)."""
     a2 = z * z + h * h
     r = math.sqrt(a2 + s * s)
-    i1 = math.atan2(z * s, h * r) / z
-    i3 = (i1 - h * s / (a2 * r)) / (z * z)
-    return r0 * r0 * i1 - r0 ** 4 * i3 / 3.0 - phi(z, r0) * math.atan2(s, h)
+    w = s / (h * r)
+    q1, q3 = _atan_ratio(z * w)
+    i1 = w * q1
+    i3 = q3 * w * w * w + w / a2
+    return r0 * r0 * i1 - r0 ** 4 * i3 / 3.0
 
 
 @numba.njit(cache=True, fastmath=False)
 def edge_integral(px, py, ax, ay, bx, by, z, r0):
-    """The force per unit ``A`` of the triangle (P, a, b) clipped to the
-    disc ``rho < R``: ``int dpsi [Phi(r(min(rho_e, R))) - Phi(z)]`` over the
-    angle the edge subtends at P, ``rho_e(psi)`` the distance to the edge's
-    line; positive where (P, a, b) turns counter-clockwise."""
+    """The edge (a, b)'s share of a triangle's force per unit ``A`` about
+    the foot P, without its ``Phi(z)`` part: ``int dpsi Phi(r(min(rho_e,
+    R)))`` over the angle the edge subtends at P (``rho_e(psi)`` the
+    distance to the edge's line), and that signed angle; both positive
+    where (P, a, b) turns counter-clockwise."""
     dx = bx - ax
     dy = by - ay
     L = math.sqrt(dx * dx + dy * dy)
     if L <= 0.0:
-        return 0.0
+        return 0.0, 0.0
     tx = dx / L
     ty = dy / L
     rx = ax - px
@@ -77,49 +97,87 @@ def edge_integral(px, py, ax, ay, bx, by, z, r0):
     cross = mx * ty - my * tx            # the orientation of (P, a, b)
     h = math.sqrt(mx * mx + my * my)
     if h <= 1e-14 * r0:
-        return 0.0                       # P on the edge's line: no area
+        return 0.0, 0.0                  # P on the edge's line: no area
     sb = sa + L
     R2 = r0 * r0 - z * z
-    full = phi(r0, r0) - phi(z, r0)      # the integrand beyond the disc
-    total = full * (math.atan2(sb, h) - math.atan2(sa, h))
+    angle = math.atan2(sb, h) - math.atan2(sa, h)
+    total = phi(r0, r0) * angle          # the integrand beyond the disc
     if h * h < R2:
         sc = math.sqrt(R2 - h * h)
         s1 = max(sa, -sc)
         s2 = min(sb, sc)
         if s2 > s1:
             total += (edge_antiderivative(s2, h, z, r0) - edge_antiderivative(s1, h, z, r0)
-                      - full * (math.atan2(s2, h) - math.atan2(s1, h)))
-    return total if cross > 0.0 else -total
+                      - phi(r0, r0) * (math.atan2(s2, h) - math.atan2(s1, h)))
+    if cross > 0.0:
+        return total, angle
+    return -total, -angle
+
+
+@numba.njit(cache=True, fastmath=False)
+def _disc_misses(px, py, q, R2):
+    """Whether the disc of radius ``sqrt(R2)`` about (px, py) misses the
+    counter-clockwise triangle ``q``."""
+    inside = True
+    best = math.inf
+    for e in range(3):
+        f = (e + 1) % 3
+        ex = q[f, 0] - q[e, 0]
+        ey = q[f, 1] - q[e, 1]
+        wx = px - q[e, 0]
+        wy = py - q[e, 1]
+        if ex * wy - ey * wx < 0.0:
+            inside = False
+        L2 = ex * ex + ey * ey
+        t = 0.0 if L2 <= 0.0 else min(1.0, max(0.0, (wx * ex + wy * ey) / L2))
+        cx = wx - t * ex
+        cy = wy - t * ey
+        best = min(best, cx * cx + cy * cy)
+    return not inside and best >= R2
 
 
 @numba.njit(cache=True, fastmath=False)
 def triangle_integral(px, py, q, z, r0):
     """``int_{triangle, r < r0} g(r) dA / A`` for the foot ``(px, py)`` at
     height ``0 < z < r0`` over the triangle ``q`` (3, 2) in its plane's
-    coordinates, counter-clockwise."""
+    coordinates, counter-clockwise; exactly 0 where the cut-off disc
+    misses the triangle."""
+    if _disc_misses(px, py, q, r0 * r0 - z * z):
+        return 0.0
     out = 0.0
+    winding = 0.0
     for e in range(3):
         f = (e + 1) % 3
-        out += edge_integral(px, py, q[e, 0], q[e, 1], q[f, 0], q[f, 1], z, r0)
-    return out
-
-
-@numba.njit(cache=True, fastmath=False)
-def _segment_antiderivative(s, z, r0):
-    r = math.sqrt(z * z + s * s)
-    z2 = z * z
-    return (r0 ** 4 * s * (2.0 * s * s + 3.0 * z2) / (3.0 * z2 * z2 * r * r * r)
-            - r0 * r0 * s / (z2 * r))
+        part, angle = edge_integral(px, py, q[e, 0], q[e, 1], q[f, 0], q[f, 1], z, r0)
+        out += part
+        winding += angle
+    # 2 pi inside, 0 outside (to round-off); on an edge or a vertex its angle
+    if abs(winding) < 1e-9:
+        winding = 0.0
+    elif abs(winding - 2.0 * math.pi) < 1e-9:
+        winding = 2.0 * math.pi
+    return out - phi(z, r0) * winding
 
 
 @numba.njit(cache=True, fastmath=False)
 def segment_integral(s, length, z, r0):
     """``int_{segment, r < r0} g(r) ds' / A`` for the foot at arc
     coordinate ``s`` and height ``0 < z < r0`` over the segment ``[0,
-    length]``."""
+    length]`` (module doc)."""
     R = math.sqrt(r0 * r0 - z * z)
-    lo = max(-s, -R)
-    hi = min(length - s, R)
-    if hi <= lo:
+    s1 = max(-s, -R)
+    s2 = min(length - s, R)
+    if s2 <= s1:
         return 0.0
-    return _segment_antiderivative(hi, z, r0) - _segment_antiderivative(lo, z, r0)
+    z2 = z * z
+    r1 = math.sqrt(z2 + s1 * s1)
+    r2 = math.sqrt(z2 + s2 * s2)
+    if s1 * s2 > 0.0:       # the foot beyond an end: t2 - t1 and 1 - t1 t2 are O(z^2)
+        dt_z2 = (s2 - s1) * (s2 + s1) / (r1 * r2 * (s2 * r1 + s1 * r2))
+        c_z2 = (s1 * s1 + s2 * s2 + z2) / (r1 * r2 * (r1 * r2 + s1 * s2))
+        return dt_z2 * (r0 ** 4 / 3.0 * (1.0 / (r1 * r1) + 1.0 / (r2 * r2) + c_z2)
+                        - r0 * r0)
+    t1 = s1 / r1
+    t2 = s2 / r2
+    return (t2 - t1) * (r0 ** 4 / (3.0 * z2 * z2) * (3.0 - t1 * t1 - t1 * t2 - t2 * t2)
+                        - r0 * r0 / z2)

@@ -17,7 +17,6 @@ import numpy as np
 from . import checkpoint, fluid, output
 from .interpolation import interpolate
 from .monitor import timed
-from .wall_facets import write_vtk
 
 
 class Frames:
@@ -173,7 +172,7 @@ class Frames:
                     if r.walls.model != "particles":
                         r.walls.vtk(walls)
                     elif r.case.wall_facets is not None and not r.walls.moving:
-                        write_vtk(walls, r.case.wall_facets[0])   # the geometry
+                        output.write_facets_vtk(walls, r.case.wall_facets[0])   # the geometry
             if r.case.on_output is not None:
                 r.case.on_output(r.view)
             self.advance(t)

@@ -29,7 +29,8 @@ from .case import GeometryError
 from .walls import polyline_facets, wall_polyline
 
 __all__ = ["GeometryError", "Geometry2D", "build", "fill", "fill_count", "wall_particles",
-           "wall_facets", "wall_count", "cell_areas", "large_domain_warning", "polygon", "polyline"]
+           "wall_facets", "wall_count", "cell_areas", "large_domain_warning", "polygon",
+           "polyline"]
 
 #: a domain larger than this (m) is likely in the wrong unit (mm for m)
 LARGE_DOMAIN = 100.0

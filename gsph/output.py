@@ -263,3 +263,21 @@ def write_png(path: str, fields: dict[str, np.ndarray], time: float,
     fig.savefig(tmp)
     plt.close(fig)
     os.replace(tmp, path)
+
+
+def write_facets_vtk(path: str, vertices) -> None:
+    """Facets (m, dim, dim) as a legacy VTK polydata file: triangles, or
+    lines in 2D (for ParaView, beside ``particles.xdmf``)."""
+    v = np.asarray(vertices, dtype=float)
+    m, d = len(v), v.shape[-1]
+    pts = v.reshape(-1, d)
+    if d == 2:
+        pts = np.column_stack([pts, np.zeros(len(pts))])
+    kind = "LINES" if d == 2 else "POLYGONS"
+    with open(path, "w") as f:
+        f.write("# vtk DataFile Version 3.0\ngsph wall facets\nASCII\nDATASET POLYDATA\n")
+        f.write(f"POINTS {d * m} double\n")
+        f.writelines(f"{p[0]:.17g} {p[1]:.17g} {p[2]:.17g}\n" for p in pts)
+        f.write(f"{kind} {m} {(d + 1) * m}\n")
+        f.writelines(f"{d} " + " ".join(str(d * k + i) for i in range(d)) + "\n"
+                     for k in range(m))

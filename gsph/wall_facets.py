@@ -27,11 +27,12 @@ import numpy as np
 from .facet_integrals import segment_integral, triangle_integral
 from .lennard_jones import distribute
 from .monitor import timed
+from .output import write_facets_vtk
 
 
 def check(case, opts: dict) -> str | None:
     """Why the facets cannot serve this case, or None."""
-    if case.wall_facets is None or not len(case.wall_facets[0]):
+    if case.wall_facets is None or not len(usable(*case.wall_facets, case.dim)[0]):
         return ("it gives no wall facets (the tanks of dam_break, lobovsky, hydrostatic, "
                 "standing_wave and hydrostatic_3d, dam_break_3d and the meshes of "
                 "gsph.case_api do)")
@@ -42,6 +43,19 @@ def check(case, opts: dict) -> str | None:
     if case.wall_velocity is not None and np.any(case.wall_velocity):
         return "moving walls need wall particles"
     return None
+
+
+def usable(vertices, normals, dim: int):
+    """The facets with a length (2D) or an area (3D) and a normal: a
+    mesh's degenerate triangles (zero normals in trimesh) push nothing."""
+    v = np.asarray(vertices, dtype=float).reshape(-1, dim, dim)
+    n = np.asarray(normals, dtype=float).reshape(-1, dim)
+    size = np.ptp(v.reshape(-1, dim), axis=0).max() if len(v) else 0.0
+    edge = v[:, 1] - v[:, 0]
+    measure = (np.linalg.norm(edge, axis=1) if dim == 2 else
+               np.linalg.norm(np.cross(edge, v[:, 2] - v[:, 0]), axis=1))
+    keep = (np.linalg.norm(n, axis=1) > 0.0) & (measure > 1e-12 * size ** (dim - 1))
+    return v[keep], n[keep]
 
 
 def frames(vertices, normals):
@@ -71,10 +85,42 @@ def frames(vertices, normals):
     return o, n, np.stack([e1, e2], axis=1), q
 
 
+def _cells_near(v, n, reach, lo, cell, dims):
+    """The cells (k, dim) within ``reach`` of the plane of facet ``v``
+    (normal ``n``) and of its box: by columns along the normal's largest
+    axis, each column's range along it where the plane passes within
+    ``reach`` (a tilted facet lists its slab of cells, not its box)."""
+    d = len(n)
+    k = int(np.argmax(np.abs(n)))
+    rest = [c for c in range(d) if c != k]
+    a = np.maximum(np.floor((v.min(0) - reach - lo) / cell).astype(np.int64), 0)
+    b = np.minimum(np.floor((v.max(0) + reach - lo) / cell).astype(np.int64), dims - 1)
+    cols = np.stack(np.meshgrid(*[np.arange(a[c], b[c] + 1) for c in rest], indexing="ij"),
+                    axis=-1).reshape(-1, d - 1)
+    # the plane's height along k at each column's corners,
+    # x_k = v0_k - sum_c n_c (x_c - v0_c) / n_k
+    heights = []
+    for corner in np.ndindex(*([2] * (d - 1))):
+        xc = lo[rest] + (cols + np.array(corner)) * cell
+        heights.append(v[0, k] - ((xc - v[0, rest]) * n[rest]).sum(1) / n[k])
+    heights = np.array(heights)
+    slack = reach / abs(n[k])
+    k0 = np.maximum(np.floor((heights.min(0) - slack - lo[k]) / cell).astype(np.int64), a[k])
+    k1 = np.minimum(np.floor((heights.max(0) + slack - lo[k]) / cell).astype(np.int64), b[k])
+    count = np.maximum(k1 - k0 + 1, 0)
+    which = np.repeat(np.arange(len(cols)), count)
+    start = np.cumsum(count) - count
+    out = np.empty((len(which), d), dtype=np.int64)
+    out[:, rest] = cols[which]
+    out[:, k] = k0[which] + (np.arange(len(which)) - start[which])
+    return out
+
+
 def cell_list(vertices, normals, reach: float):
     """The facets by cell: cells of side ``reach``, each facet in every cell
-    whose box comes within ``reach`` of the facet's box and of its plane.
-    Returns (origin, cell, dims, sorted cell keys, starts, facet indices)."""
+    that comes within ``reach`` of the facet's box and of its plane
+    (:func:`_cells_near`).  Returns (origin, cell, dims, sorted cell keys,
+    starts, facet indices)."""
     v = np.asarray(vertices, dtype=float)
     n = np.asarray(normals, dtype=float)
     n = n / np.linalg.norm(n, axis=1)[:, None]
@@ -82,16 +128,10 @@ def cell_list(vertices, normals, reach: float):
     cell = float(reach)
     lo = v.reshape(-1, d).min(0) - 2.0 * cell
     dims = np.floor((v.reshape(-1, d).max(0) + 2.0 * cell - lo) / cell).astype(np.int64) + 1
-    half = 0.5 * cell * math.sqrt(d)
     keys, ids = [], []
     for k in range(len(v)):
-        a = np.floor((v[k].min(0) - reach - lo) / cell).astype(np.int64)
-        b = np.floor((v[k].max(0) + reach - lo) / cell).astype(np.int64)
-        axes = [np.arange(a[c], b[c] + 1) for c in range(d)]
-        idx = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
-        centre = lo + (idx + 0.5) * cell
-        near = np.abs((centre - v[k, 0]) @ n[k]) <= reach + half
-        key = np.ravel_multi_index(tuple(idx[near].T), tuple(dims))
+        idx = _cells_near(v[k], n[k], reach, lo, cell, dims)
+        key = np.ravel_multi_index(tuple(idx.T), tuple(dims))
         keys.append(key)
         ids.append(np.full(len(key), k, dtype=np.int64))
     keys, ids = np.concatenate(keys), np.concatenate(ids)
@@ -198,8 +238,10 @@ def _inside(u, w, q, k, tol):
     (counter-clockwise), within ``tol``."""
     for a in range(3):
         b = (a + 1) % 3
-        if ((q[k, b, 0] - q[k, a, 0]) * (w - q[k, a, 1])
-                - (q[k, b, 1] - q[k, a, 1]) * (u - q[k, a, 0])) < -tol:
+        ex = q[k, b, 0] - q[k, a, 0]
+        ey = q[k, b, 1] - q[k, a, 1]
+        # the signed distance to the edge's line, inside positive
+        if (ex * (w - q[k, a, 1]) - ey * (u - q[k, a, 0])) < -tol * math.sqrt(ex * ex + ey * ey):
             return False
     return True
 
@@ -232,24 +274,6 @@ def nearest_facets(xf, lo, cell, dims, ukeys, start, ids, o, nrm, e, ext, reach,
                 best = z
                 out[j] = k
     return out
-
-
-def write_vtk(path: str, vertices) -> None:
-    """Facets (m, dim, dim) as a legacy VTK polydata file: triangles, or
-    lines in 2D (for ParaView, beside ``particles.xdmf``)."""
-    v = np.asarray(vertices, dtype=float)
-    m, d = len(v), v.shape[-1]
-    pts = v.reshape(-1, d)
-    if d == 2:
-        pts = np.column_stack([pts, np.zeros(len(pts))])
-    kind = "POLYGONS" if d == 3 else "LINES"
-    with open(path, "w") as f:
-        f.write("# vtk DataFile Version 3.0\ngsph wall facets\nASCII\nDATASET POLYDATA\n")
-        f.write(f"POINTS {d * m} double\n")
-        f.writelines(f"{p[0]:.17g} {p[1]:.17g} {p[2]:.17g}\n" for p in pts)
-        f.write(f"{kind} {m} {(d + 1) * m}\n")
-        f.writelines(f"{d} " + " ".join(str(d * k + i) for i in range(d)) + "\n"
-                     for k in range(m))
 
 
 def closest_points(x, vertices):
@@ -299,8 +323,8 @@ class FacetWalls:
 
     def __init__(self, case, cfg, opts: dict):
         d = cfg.dim
-        verts, normals = case.wall_facets
-        self.vertices = np.ascontiguousarray(verts, dtype=float).reshape(-1, d, d)
+        verts, normals = usable(*case.wall_facets, d)
+        self.vertices = np.ascontiguousarray(verts)
         self.dim = d
         self.o, self.nrm, self.e, self.ext = (np.ascontiguousarray(a) for a in
                                               frames(self.vertices, normals))
@@ -359,5 +383,5 @@ class FacetWalls:
         return foot, mag[:, None] * self.nrm[k], k
 
     def vtk(self, path: str) -> None:
-        """The facets for ParaView (:func:`write_vtk`)."""
-        write_vtk(path, self.vertices)
+        """The facets for ParaView (:func:`gsph.output.write_facets_vtk`)."""
+        write_facets_vtk(path, self.vertices)

@@ -272,3 +272,84 @@ def test_walls_vtk_beside_particle_walls(tmp_path):
              "-gsph_png", "0", "-gsph_output_dir", out)
     assert json.loads((out / "summary.json").read_text())["wall_model"] == "particles"
     assert "\nLINES 7 21\n" in (out / "walls.vtk").read_text()
+
+
+def _polar_reference(p, tri, z):
+    """The triangle integral by adaptive quadrature in polar coordinates
+    about the foot (scipy), for feet outside the triangle."""
+    from scipy import integrate
+    R = math.sqrt(R0 ** 2 - z ** 2)
+
+    def radial(th):
+        d = np.array([math.cos(th), math.sin(th)])
+        hits = []
+        for a, b in zip(tri, np.roll(tri, -1, axis=0)):
+            M = np.column_stack([d, a - b])
+            if abs(np.linalg.det(M)) > 1e-15:
+                t, u = np.linalg.solve(M, a - np.asarray(p))
+                if 0.0 <= u <= 1.0 and t > 0.0:
+                    hits.append(t)
+        if len(hits) < 2:
+            return 0.0
+        lo, hi = min(min(hits), R), min(max(hits), R)
+        f = lambda rho: float(g(math.sqrt(z * z + rho * rho))) * rho     # noqa: E731
+        return integrate.quad(f, lo, hi, epsabs=1e-14, epsrel=1e-12)[0] if hi > lo else 0.0
+
+    return integrate.quad(radial, 0.0, 2.0 * math.pi, limit=400, epsabs=1e-12,
+                          epsrel=1e-10)[0]
+
+
+@pytest.mark.parametrize("p, z", [((0.5, -0.3), 1e-6), ((-0.5, -0.5), 1e-5),
+                                  ((0.5, -0.3), 1e-3)])
+def test_a_foot_beside_a_facet_near_its_plane(p, z):
+    """A particle just above the plane of a triangle it is beside (an
+    obstacle's top seen from its side): the force is the far part of the
+    disc's, O(1), not the round-off of terms of size r0^4/z^3."""
+    assert triangle_integral(p[0], p[1], TRI, z, R0) == pytest.approx(
+        _polar_reference(p, TRI, z), rel=1e-8)
+    # 2D: a foot 0.3 before a segment, the same
+    from scipy import integrate
+    ref = integrate.quad(lambda s: float(g(math.sqrt(z * z + s * s))), 0.3,
+                         math.sqrt(1.0 - z * z), epsrel=1e-13, epsabs=0.0)[0]
+    assert segment_integral(-0.3, 1.0, z, R0) == pytest.approx(ref, rel=1e-10)
+
+
+def test_no_contact_where_the_disc_misses_the_facet():
+    """Beside a facet, within r0 of its plane but farther than the cut-off
+    from the facet itself: exactly nothing (no round-off contacts)."""
+    assert triangle_integral(2.5, 0.3, TRI, 0.5, R0) == 0.0
+    assert triangle_integral(-1.0, 2.5, TRI, 0.2, R0) == 0.0
+
+
+def test_tilted_facets_in_the_cell_list():
+    """Randomly tilted triangles, some far larger than the reach, and
+    points about them: the cell list's forces are every facet's, and its
+    size is the facets' slabs, not their boxes."""
+    rng = np.random.default_rng(5)
+    c = rng.uniform(0.0, 1.0, (40, 1, 3))
+    tris = c + rng.normal(scale=0.3, size=(40, 3, 3))
+    nrm = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    r0 = 0.05
+    x = rng.uniform(-0.5, 1.5, (20000, 3))
+    v = -np.einsum("kc->kc", np.ones_like(x))          # approaching every +z facet half
+    o, n, e, q = (np.ascontiguousarray(a) for a in frames(tris, nrm))
+    grid = cell_list(tris, n, r0)
+    F = facet_forces(x, v, np.ones(len(x)), *grid, o, n, e, q, r0, 1.0, 1.0, False, False)[0]
+    ref = _brute_forces(x, v, tris, nrm, r0, switch=False)
+    assert np.abs(ref).sum() > 0.0
+    np.testing.assert_allclose(F, ref, rtol=1e-12, atol=1e-14 * np.abs(ref).max())
+    # the listed cells are those near the facets' planes
+    boxes = np.prod(np.floor((tris.max(1) - tris.min(1)) / r0) + 3, axis=1).sum()
+    assert len(grid[5]) < 0.5 * boxes
+
+
+def test_degenerate_facets_push_nothing():
+    from gsph.wall_facets import usable
+    tris = np.array([TRI_3D, [[0, 0, 0], [0, 0, 0], [1, 0, 0]], TRI_3D])
+    nrm = np.array([[0, 0, 1.0], [0, 0, 1.0], [0, 0, 0.0]])
+    v, n = usable(tris, nrm, 3)
+    assert len(v) == 1 and np.array_equal(v[0], TRI_3D)
+
+
+TRI_3D = np.array([[0.0, 0.0, 0.0], [1.3, 0.2, 0.0], [0.4, 0.9, 0.0]])
