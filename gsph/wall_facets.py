@@ -25,9 +25,8 @@ import numba
 import numpy as np
 
 from .facet_integrals import segment_integral, triangle_integral
-from .lennard_jones import distribute
-from .monitor import timed
 from .output import write_facets_vtk
+from .wallset import SurfaceWalls
 
 
 def check(case, opts: dict) -> str | None:
@@ -314,41 +313,24 @@ def _closest_on_triangle(p, a, b, c):
     return a + ab * (vb * den) + ac * (vc * den)
 
 
-class FacetWalls:
-    """Walls that are facets: the interface of :class:`gsph.wallset.WallSet`
-    with no wall particles (``n = 0``, ``present`` True)."""
+class FacetWalls(SurfaceWalls):
+    """Walls that are facets (:class:`gsph.wallset.SurfaceWalls`)."""
 
     model = "facets"              # -gsph_wall_model (summary.json, the walls' file)
-    present = True
 
     def __init__(self, case, cfg, opts: dict):
-        d = cfg.dim
+        super().__init__(case, cfg, opts)
+        d = self.dim
         verts, normals = usable(*case.wall_facets, d)
         self.vertices = np.ascontiguousarray(verts)
-        self.dim = d
         self.o, self.nrm, self.e, self.ext = (np.ascontiguousarray(a) for a in
                                               frames(self.vertices, normals))
-        self.r0, self.A = cfg.r0, cfg.wall_A
         self.reach = max(cfg.r0, cfg.cutoff)
         self.grid = cell_list(self.vertices, self.nrm, self.reach)
-        self.ds = case.dx * opts["wall_spacing_ratio"]
         self.inv_ds = 1.0 / self.ds ** (d - 1)
-        self.switch, self.friction = opts["wall_switch"], 0.0
-        self.distribute = opts["wall_distribute"]
-        self.x = np.zeros((0, d))
-        self.normal = np.zeros((0, d))
-        self.v = np.zeros((0, d))
-        self.x0 = self.x
-        self.n, self.moving, self.periodic = 0, False, None
         #: no planes of their own: the loads take the case's (gsph.sensors)
         self.planes: list = []
         self.centroids = self.vertices.mean(axis=1)
-
-    def at(self, t: float) -> None:
-        """Facets at rest."""
-
-    def reset_pairs(self) -> None:
-        """No pair lists to drop."""
 
     def _forces(self, x, v, mass, contacts: bool):
         return facet_forces(np.ascontiguousarray(x, dtype=float),
@@ -357,15 +339,8 @@ class FacetWalls:
                             self.o, self.nrm, self.e, self.ext, self.r0, self.A,
                             self.inv_ds, self.switch, contacts)
 
-    def add_forces(self, x, vmove, mass, n_own: int, sfp, f) -> int:
-        """As :meth:`gsph.wallset.WallSet.add_forces`, from the facets."""
-        with timed("gsph.walls"):
-            Fb, contacts = self._forces(x, vmove, mass, False)[:2]
-            if self.distribute:                                                   # (94)
-                distribute(sfp.indptr, sfp.indices, sfp.N, Fb, f, len(x))
-            else:
-                f[:len(x)] += Fb
-        return contacts
+    def _pushes(self, x, v, mass):
+        return self._forces(x, v, mass, False)[:2]
 
     def nearest_within(self, x, reach: float):
         """The facets' normals and, per point of ``x``, the nearest facet

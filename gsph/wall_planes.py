@@ -26,8 +26,8 @@ import math
 
 import numpy as np
 
-from .lennard_jones import distribute, plane_forces
-from .monitor import timed
+from .lennard_jones import plane_forces
+from .wallset import SurfaceWalls
 
 
 def corners(plane) -> np.ndarray:
@@ -55,9 +55,13 @@ def check(case, opts: dict) -> str | None:
     return None
 
 
-class PlaneWalls:
-    """Walls that are planes: the interface of :class:`gsph.wallset.WallSet`
-    with no wall particles (``n = 0``, ``present`` True)."""
+def triangles(planes) -> np.ndarray:
+    """The rectangles of wall planes as two triangles each (m, 3, 3)."""
+    return np.array([corners(p)[list(t)] for p in planes for t in ((0, 1, 2), (0, 2, 3))])
+
+
+class PlaneWalls(SurfaceWalls):
+    """Walls that are planes (:class:`gsph.wallset.SurfaceWalls`)."""
 
     model = "planes"              # -gsph_wall_model (summary.json, the walls' file)
 
@@ -65,7 +69,7 @@ class PlaneWalls:
         d = cfg.dim
         if d != 3:
             raise ValueError("wall planes: 3D only (2D walls keep the paper's particles)")
-        self.dim = d
+        super().__init__(case, cfg, opts)
         self.planes = list(case.wall_planes)
         self.p0 = np.array([p[0] for p in self.planes], dtype=float).reshape(-1, d)
         self.nrm = np.array([p[1] for p in self.planes], dtype=float).reshape(-1, d)
@@ -75,42 +79,17 @@ class PlaneWalls:
         self.axes = np.array([[a for a in range(d) if a != k] for k in axis], dtype=np.int64)
         ext = np.array([p[2] for p in self.planes], dtype=float).reshape(-1, d - 1, 2)
         self.lo, self.hi = np.ascontiguousarray(ext[:, :, 0]), np.ascontiguousarray(ext[:, :, 1])
-        self.ds = case.dx * opts["wall_spacing_ratio"]
-        self.r0, self.A = cfg.r0, cfg.wall_A
         self.G0 = 2.0 * math.pi * self.A * self.r0 / self.ds ** (d - 1)
-        self.switch, self.friction = opts["wall_switch"], 0.0
-        self.distribute = opts["wall_distribute"]
-        #: the rectangles as two triangles each (the picture's outline)
-        self.vertices = np.array([corners(p)[list(t)] for p in self.planes
-                                  for t in ((0, 1, 2), (0, 2, 3))])
-        self.x = np.zeros((0, d))
-        self.normal = np.zeros((0, d))
-        self.v = np.zeros((0, d))
-        self.x0 = self.x
-        self.n, self.moving, self.periodic = 0, False, None
-
-    present = True
-
-    def at(self, t: float) -> None:
-        """Planes at rest."""
-
-    def reset_pairs(self) -> None:
-        """No pair lists to drop."""
+        #: the rectangles as triangles (the picture's outline)
+        self.vertices = triangles(self.planes)
 
     def _forces(self, x, v, mass):
         return plane_forces(np.ascontiguousarray(x), np.ascontiguousarray(v),
                             np.ascontiguousarray(mass, dtype=float), self.p0, self.nrm,
                             self.lo, self.hi, self.axes, self.r0, self.G0, self.switch)
 
-    def add_forces(self, x, vmove, mass, n_own: int, sfp, f) -> int:
-        """As :meth:`gsph.wallset.WallSet.add_forces`, from the planes."""
-        with timed("gsph.walls"):
-            Fb, contacts, _ = self._forces(x, vmove, mass)
-            if self.distribute:                                                   # (94)
-                distribute(sfp.indptr, sfp.indices, sfp.N, Fb, f, len(x))
-            else:
-                f[:len(x)] += Fb
-        return contacts
+    def _pushes(self, x, v, mass):
+        return self._forces(x, v, mass)[:2]
 
     def nearest_within(self, x, reach: float):
         """The planes' normals and, per point of ``x``, the nearest plane

@@ -59,13 +59,9 @@ def box_tank_planes(length: float, width: float, height: float) -> list:
 def box_tank_facets(length: float, width: float, height: float):
     """The five walls of :func:`box_tank` as triangles (gsph.wall_facets):
     (vertices (10, 3, 3), normals into the box (10, 3)), two per wall."""
-    from .wall_planes import corners
-    tris, normals = [], []
-    for plane in box_tank_planes(length, width, height):
-        c, nrm = corners(plane), plane[1]
-        tris += [c[[0, 1, 2]], c[[0, 2, 3]]]
-        normals += [nrm, nrm]
-    return np.array(tris), np.array(normals, dtype=float)
+    from .wall_planes import triangles
+    planes = box_tank_planes(length, width, height)
+    return triangles(planes), np.repeat([p[1] for p in planes], 2, axis=0).astype(float)
 
 
 def wall_model(opts: dict, default: str) -> str:

@@ -16,6 +16,44 @@ from .nearest3d import NearestNode3
 from .ops import for_dim
 
 
+class SurfaceWalls:
+    """Walls computed from their surfaces (:mod:`gsph.wall_planes`,
+    :mod:`gsph.wall_facets`): the interface of :class:`WallSet` with no wall
+    particles (``n = 0``, ``present`` True), at rest, without friction or
+    periodic images.  A subclass gives ``_pushes(x, v, mass)``, the forces
+    (111)-(113) on the particles and the number of contacts."""
+
+    present = True
+
+    def __init__(self, case, cfg, opts: dict):
+        d = self.dim = cfg.dim
+        self.r0, self.A = cfg.r0, cfg.wall_A
+        self.ds = case.dx * opts["wall_spacing_ratio"]
+        self.switch, self.friction = opts["wall_switch"], 0.0
+        self.distribute = opts["wall_distribute"]
+        self.x = np.zeros((0, d))
+        self.normal = np.zeros((0, d))
+        self.v = np.zeros((0, d))
+        self.x0 = self.x
+        self.n, self.moving, self.periodic = 0, False, None
+
+    def at(self, t: float) -> None:
+        """Walls at rest."""
+
+    def reset_pairs(self) -> None:
+        """No pair lists to drop."""
+
+    def add_forces(self, x, vmove, mass, n_own: int, sfp, f) -> int:
+        """As :meth:`WallSet.add_forces`, from the surfaces."""
+        with timed("gsph.walls"):
+            Fb, contacts = self._pushes(x, vmove, mass)
+            if self.distribute:                                                   # (94)
+                distribute(sfp.indptr, sfp.indices, sfp.N, Fb, f, len(x))
+            else:
+                f[:len(x)] += Fb
+        return contacts
+
+
 class WallSet:
     """Wall particles: positions, normals into the fluid, velocities."""
 

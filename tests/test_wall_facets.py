@@ -2,12 +2,12 @@
 gsph/facet_integrals.py): a facet's force is the integral of (113) over
 its wall particles' continuum, facets sharing edges add up to their union
 to round-off, the cell list finds every facet in reach, the loads are the
-forces' reactions, and the mesh cases run on them without wall particles."""
+forces' reactions, and the mesh cases run on them without wall particles
+(the 3D box tank on facets: tests/test_wall_planes.py)."""
 import json
 import math
 import os
 
-import h5py
 import numpy as np
 import pytest
 import trimesh
@@ -185,24 +185,6 @@ def test_a_facet_is_the_continuum_of_its_wall_particles():
     # the lattice's rows on the triangle's two legs carry half a row's weight each
     assert Ff[0, 2] == pytest.approx(F[0, 2], rel=3e-2)
     assert Ff[0, 0] == Ff[0, 1] == 0.0
-
-
-def test_the_3d_tank_on_facets_carries_its_weight(tmp_path):
-    """hydrostatic_3d with -gsph_wall_model facets, 10 steps: no wall
-    particles, its ten triangles in walls.vtk, the bottom carrying the
-    water's weight within 1 % and the water at rest."""
-    out = tmp_path / "o"
-    run_gsph("-gsph_case", "hydrostatic_3d", "-gsph_wall_model", "facets",
-             "-gsph_hydrostatic_3d_nz", "6", "-ts_max_steps", "10", "-gsph_png", "0",
-             "-gsph_output_dir", out)
-    s = json.loads((out / "summary.json").read_text())
-    assert s["n_wall"] == 0 and s["wall_model"] == "facets"
-    assert "\nPOLYGONS 10 40\n" in (out / "walls.vtk").read_text()
-    with h5py.File(sorted(out.glob("particles_*.h5"))[-1]) as f:
-        assert not (f["kind"][()] == 1).any()
-        weight = float(f["mass"][()][f["kind"][()] == 0].sum()) * 9.81
-    assert s["max_speed"] < 1e-3 * s["sqrt_gH"], s["max_speed"]
-    assert -s["wall_forces_final"]["zmin"][2] == pytest.approx(weight, rel=1e-2)
 
 
 def test_the_mesh_cases_run_on_their_facets(tmp_path):

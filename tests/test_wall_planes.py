@@ -63,18 +63,22 @@ def test_the_switch_the_cutoff_and_the_rectangle():
     assert contacts == 2 and F[1, 2] == F[0, 2]
 
 
-def test_the_3d_tank_on_planes_carries_its_weight(tmp_path):
-    """hydrostatic_3d with -gsph_wall_model planes, 10 steps: no wall
-    particles in the frames, the five planes in walls.vtk, the bottom
-    carrying the water's weight within 1 % (as over the wall particles,
+@pytest.mark.parametrize("model, walls", [("planes", "\nPOLYGONS 5 25\n"),
+                                          ("facets", "\nPOLYGONS 10 40\n")])
+def test_the_3d_tank_on_its_surfaces_carries_its_weight(tmp_path, model, walls):
+    """hydrostatic_3d with -gsph_wall_model planes (the five rectangles) or
+    facets (their ten triangles, gsph/wall_facets.py), 10 steps: no wall
+    particles in the frames, the walls in walls.vtk, the bottom carrying the
+    water's weight within 1 % (as over the wall particles,
     tests/test_wall_loads.py) and the water at rest."""
     out = tmp_path / "o"
-    run_gsph("-gsph_case", "hydrostatic_3d", "-gsph_wall_model", "planes",
+    run_gsph("-gsph_case", "hydrostatic_3d", "-gsph_wall_model", model,
              "-gsph_hydrostatic_3d_nz", "6", "-ts_max_steps", "10", "-gsph_png", "0",
              "-gsph_output_dir", out)
     s = json.loads((out / "summary.json").read_text())
-    assert s["n_wall"] == 0 and s["wall_model"] == "planes"
-    assert (out / "walls.vtk").read_text().count("\n4 ") == 5
+    assert s["n_wall"] == 0 and s["wall_model"] == model
+    vtk = (out / "walls.vtk").read_text()
+    assert walls in vtk and (model != "planes" or vtk.count("\n4 ") == 5)
     with h5py.File(sorted(out.glob("particles_*.h5"))[-1]) as f:
         assert not (f["kind"][()] == 1).any()
         weight = float(f["mass"][()][f["kind"][()] == 0].sum()) * 9.81
