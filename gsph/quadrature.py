@@ -56,6 +56,7 @@ import numpy as np
 from .cells import lattice_origin, occupied_cells
 from .interpolation import interpolate
 from .shape_functions import ShapeFunctions
+from .view import writeable
 
 
 @dataclass
@@ -88,7 +89,7 @@ def _nodal(sf: ShapeFunctions, u, which: int) -> np.ndarray:
     if sf.fixed is not None:
         u = np.concatenate([u, np.asarray(sf.fixed[which], dtype=float).reshape(
             (-1,) + u.shape[1:])])
-    return np.ascontiguousarray(u)
+    return np.ascontiguousarray(writeable(u))
 
 
 def interpolated_density(sf: ShapeFunctions, rho) -> np.ndarray:

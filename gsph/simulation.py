@@ -196,7 +196,10 @@ class Simulation:
         return ts.getTime() if ts is not None else 0.0
 
     def unpack(self, Y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        a = Y.getArray(readonly=True) if isinstance(Y, PETSc.Vec) else Y
+        # writeable views, as the TS hands its stages to the right-hand side:
+        # numba compiles a kernel once per writeable flag of its arguments, and
+        # two variants of one kernel may round differently
+        a = Y.getArray() if isinstance(Y, PETSc.Vec) else Y
         return state.split(a, self.dim, self.n_fluid)
 
     @property
@@ -271,7 +274,7 @@ class Simulation:
         """Stop on a non-finite state, a particle outside the domain box or
         a density outside [0.5, 2] rho0 (every rank, the first rank's finding)."""
         x, v, rho = self.unpack(self.Y)
-        msg = state_problem(self.Y.getArray(readonly=True), x, v, rho, self.domain,
+        msg = state_problem(self.Y.getArray(), x, v, rho, self.domain,
                             self.table.rho0_p, self.table.ids)
         msg = self.layout.first_message(msg)
         if msg:

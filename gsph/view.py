@@ -18,6 +18,15 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return v
 
 
+def writeable(a) -> np.ndarray:
+    """``a`` where it is writeable, else a copy: the arrays a kernel takes.
+    Numba compiles a kernel once per writeable flag of its arguments, and the
+    two variants may round differently, so a run that passed both (a read-only
+    view here, the TS's stage there) would not repeat to the bit."""
+    a = np.asarray(a)
+    return a if a.flags.writeable else a.copy()
+
+
 class RunView:
     """What a case or a quadrature may read of the run ``run``."""
 
@@ -107,4 +116,4 @@ class RunView:
         """Shape functions of the particles (positions ``x``, densities
         ``rho``) and the boundary nodes at the points ``xq``, periodic images
         included (14)/(15)."""
-        return self._run.shape_at(xq, x, rho)
+        return self._run.shape_at(writeable(xq), writeable(x), writeable(rho))

@@ -53,3 +53,62 @@ def test_the_cache_goes_under_numba_cache_dir_and_old_versions_are_pruned(
     assert len(kept) == kernel_cache.KEEP
     # this version and the seven newest old ones
     assert kept == {os.path.basename(path)} | {f"old{i:02d}" for i in range(5, 12)}
+
+
+#: runs, each with a restart, that go through every path into the kernels a
+#: bit-for-bit comparison relies on: the TS's stages, the state's own views,
+#: the observers' read-only views (quadrature set-up), walls of each model
+_VARIANT_RUNS = [
+    ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1",
+     "-gsph_mass", "consistent", "-gsph_kernel", "wendland2", "-gsph_scheme", "leapfrog"),
+    ("-gsph_case", "elliptical_drop", "-gsph_elliptical_drop_dx", "0.1", "-gsph_scheme", "pc",
+     "-gsph_quadrature", "attached", "-gsph_quadrature_attached_motion", "interpolated"),
+    ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "6"),
+    ("-gsph_case", "dam_break", "-gsph_dam_break_nx", "6", "-gsph_wall_model", "facets"),
+    ("-gsph_case", "dam_break_3d", "-gsph_resolution", "0.25", "-gsph_wall_model", "planes"),
+]
+
+_VARIANTS_SCRIPT = """
+import glob, json, sys
+sys.path.insert(0, "tests")
+from conftest import run_gsph
+from numba.core.registry import CPUDispatcher
+quiet = ("-gsph_monitor_every", "-1", "-gsph_png", "0")
+for i, args in enumerate(json.loads(sys.argv[1])):
+    out = f"{sys.argv[2]}/run{i}"
+    run_gsph(*args, *quiet, "-ts_max_steps", "6", "-gsph_output_dir", out)
+    run_gsph("-gsph_restart", sorted(glob.glob(out + "/particles_*.h5"))[-1], *quiet,
+             "-ts_max_steps", "10")
+found = []
+for name, mod in sorted(sys.modules.items()):
+    if not name.startswith("gsph") or mod is None:
+        continue
+    for k, f in vars(mod).items():
+        if isinstance(f, CPUDispatcher) and f.__module__ == name:
+            flags = {tuple(getattr(t, "mutable", None) for t in sig) for sig in f.signatures}
+            shapes = {tuple(str(t).replace("readonly ", "") for t in sig)
+                      for sig in f.signatures}
+            if len(flags) > len(shapes):
+                found.append(f"{name}.{k}: {[str(s) for s in f.signatures]}")
+print(json.dumps(found))
+"""
+
+
+def test_each_kernel_is_compiled_for_one_writeable_flag(tmp_path):
+    """Numba compiles a kernel once per writeable flag of its array
+    arguments, and the two variants may round differently (one compiled in
+    this process, the other loaded from the cache another process wrote).
+    A run that called both, from the TS's stages and from a read-only view
+    of the state, would not restart to the bit. Runs of each wall model and
+    path, in a process of their own: no kernel has a read-only and a
+    writeable variant of the same types."""
+    import json
+    import subprocess
+    import sys
+
+    from conftest import ROOT, clean_env
+    proc = subprocess.run([sys.executable, "-c", _VARIANTS_SCRIPT, json.dumps(_VARIANT_RUNS),
+                           str(tmp_path)], capture_output=True, text=True, cwd=ROOT,
+                          env=clean_env(), timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert json.loads(proc.stdout.strip().splitlines()[-1]) == []
