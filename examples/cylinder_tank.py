@@ -6,7 +6,8 @@ with the geometry API (3D, z up):
 The tank is the closed mesh ``cylinder_tank.stl`` beside this file (radius
 0.1 m, 0.3 m high, 32 sides, its floor at z = 0); the water stands 0.2 m
 deep.  The framework fills the mesh with the cubic lattice, samples the
-Lennard-Jones wall particles on its triangles and derives the rest
+Lennard-Jones wall particles on its triangles, mirrors the fluid across its
+facets for the ghost nodes and derives the rest
 (gsph/case_api.py); summary.json reports the particle pressures' RMS
 deviation from rho0 g (H - z) (``error``) and the largest speed.
 """

@@ -122,21 +122,28 @@ def ghost_nodes(geo, x, dx: float, gap: float, opts: dict, mode: str) -> tuple:
                 f"polygon round the fluid, and ghost nodes mirror across the walls "
                 f"that do only: use -gsph_wall_nodes none (the Lennard-Jones walls "
                 f"serve any wall)")
-    fc = facets_mod.Facets(geo, x, dx, gap)
-    x = fc.pushed_out(x, 0.25 * dx)
+    return mirror_fields(facets_mod.Facets(geo, x, dx, gap), x, dx, opts, mode)
+
+
+def mirror_fields(fc, x, dx: float, opts: dict, mode: str) -> tuple:
+    """:func:`ghost_nodes` of the mirror facets ``fc`` (2D
+    :class:`gsph.facets.Facets`, 3D :class:`gsph.facets3d.MeshFacets`):
+    refused where they meet at an angle the ghosts cannot fill."""
     if fc.unsupported:
-        (cx, cy), angle = fc.unsupported[0]
+        where, angle = fc.unsupported[0]
+        at = ", ".join(f"{c:.4g}" for c in where)
         raise geometry.GeometryError(
             f"-gsph_wall_nodes {mode}: the walls meet at {angle:.4g} degrees in the fluid at "
-            f"({cx:.4g}, {cy:.4g}) m, and ghost nodes mirror across walls meeting at 90 "
-            f"degrees or at {np.degrees(facets_mod.MIN_CORNER):.0f} or more only: use "
-            f"-gsph_wall_nodes none there (the Lennard-Jones walls serve any angle)")
+            f"({at}) m, and ghost nodes mirror across walls meeting {fc.served} "
+            f"only: use -gsph_wall_nodes none there (the Lennard-Jones walls serve any angle)")
+    x = fc.pushed_out(x, 0.25 * dx)
     planes = fc.planes
     reach = 2.0 * SUPPORT * opts["hdx"] * dx
     w = []
     groups = mirror.groups(planes, fc.corners, x, reach, fc.keep, w)
     nodes = mirror.reflect_points(planes, groups, x)
-    normals = np.zeros((len(nodes), 2, 2))
+    d = x.shape[1]
+    normals = np.zeros((len(nodes), d, d))
     at = 0
     for idx, chain in groups:
         for c, k in enumerate(chain):
@@ -230,13 +237,14 @@ def tank_particle_count_3d(opts: dict, *, spacing, tank, level, **_ignored) -> i
 def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
                  rho0: float = 1000.0, mu: float = 1e-3, g: float = G, speed: float = 0.0,
                  end_time: float = 1.0, output_every: float = 0.1,
-                 wall_nodes: str = "none", **more) -> CaseSetup:
+                 wall_nodes: str = "freeslip", **more) -> CaseSetup:
     """A 3D case of water at rest in the closed triangle mesh ``tank`` (an
     STL file's name or a trimesh mesh: :mod:`gsph.geometry3d`) up to the
     height ``level`` (z, m), its walls the mesh's Lennard-Jones facets
     (``-gsph_wall_model facets``, :data:`TANK_WALLS`) or particles; the rest
-    as :func:`tank_case`.  Ghost nodes mirror across the planes of box tanks
-    only (:mod:`gsph.walls3d`): refused here."""
+    as :func:`tank_case`.  With ``-gsph_wall_nodes`` other than none the
+    ghost nodes mirror across the mesh's facets
+    (:class:`gsph.facets3d.MeshFacets`)."""
     from . import geometry3d
     from .walls3d import wall_model
     mesh = geometry3d.load(tank, "tank")
@@ -244,16 +252,16 @@ def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
     _refuse_oversize(f"the tank below z = {level:.4g} m at dx = {dx:.4g} m holds", n, opts, 3)
     _warn(geometry3d.large_domain_warning(mesh))
     mode = _wall_mode(opts, wall_nodes)
-    if mode != "none":
-        raise geometry.GeometryError(
-            f"-gsph_wall_nodes {mode}: ghost nodes in 3D mirror across the planes of "
-            f"box tanks only (gsph.walls3d); a mesh's walls take -gsph_wall_nodes none "
-            f"(the Lennard-Jones walls serve any mesh)")
     gap = wall_gap(opts, dx)
     model = opts["wall_model"] = wall_model(opts, TANK_WALLS)
     wx, wn = geometry3d.wall_particles(mesh, dx * opts["wall_spacing_ratio"])
     x = geometry3d.fill(mesh, dx, gap, level, wx)
     facets = geometry3d.facets(mesh, inward=True)
+    nodes = {"wall_nodes": "none"}
+    if mode != "none":
+        from .facets3d import MeshFacets
+        x, nodes = mirror_fields(MeshFacets(mesh, x, dx, gap), x, dx, opts, mode)
+        nodes.pop("bounding")         # the volumes stay dx^3
     if model != "particles":        # the particles kept the fill off the walls only
         wx, wn = np.zeros((0, 3)), np.zeros((0, 3))
     surface = float(x[:, 2].max()) + 0.5 * dx
@@ -267,7 +275,7 @@ def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
                   fluid_mass=rho * dx ** 3, wall_position=wx, wall_normal=wn,
                   wall_facets=facets,
                   height_scale=depth, summary=_at_rest_summary(rho0, g, surface, depth),
-                  dimension=3, wall_nodes="none")
+                  dimension=3, **nodes)
     fields.update(more)
     return CaseSetup(**fields)
 

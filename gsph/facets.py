@@ -83,6 +83,9 @@ class Facets:
     for fluid particles ``x`` of spacing ``dx`` at ``gap`` or more from the
     walls (module doc)."""
 
+    #: the corners served, for the refusal of the others
+    served = f"at 90 degrees or at {np.degrees(MIN_CORNER):.0f} or more"
+
     def __init__(self, geo, x, dx: float, gap: float):
         scale = max(np.ptp(np.reshape(geo.bounds(), (2, 2)), axis=0))
         self.tol = 1e-9 * dx

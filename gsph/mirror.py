@@ -38,9 +38,10 @@ def groups(planes, corners, x, reach: float, keep=None, weights=None) -> list:
             m = m & near[k]
         out.append((np.where(m)[0], tuple(corner)))
     if keep is not None:
-        kept = []
+        kept, g, at = [], reflect_points(planes, out, x), 0
         for idx, chain in out:
-            w = np.asarray(keep(reflect_points(planes, [(idx, chain)], x), chain), dtype=float)
+            w = np.asarray(keep(g[at:at + len(idx)], chain), dtype=float)
+            at += len(idx)
             kept.append((idx[w > 0.0], chain))
             if weights is not None:
                 weights.append(w[w > 0.0])

@@ -25,6 +25,7 @@ import numba
 import numpy as np
 
 from .facet_integrals import segment_integral, triangle_integral
+from .facets3d import closest_points as closest_on_triangles
 from .output import write_facets_vtk
 from .wallset import SurfaceWalls
 
@@ -284,33 +285,7 @@ def closest_points(x, vertices):
         a, b = v[:, 0], v[:, 1]
         t = np.clip(((x - a) * (b - a)).sum(1) / ((b - a) ** 2).sum(1), 0.0, 1.0)
         return a + t[:, None] * (b - a)
-    return np.array([_closest_on_triangle(p, *tri) for p, tri in zip(x, v)]).reshape(x.shape)
-
-
-def _closest_on_triangle(p, a, b, c):
-    ab, ac, ap = b - a, c - a, p - a
-    d1, d2 = ab @ ap, ac @ ap
-    if d1 <= 0 and d2 <= 0:
-        return a
-    bp = p - b
-    d3, d4 = ab @ bp, ac @ bp
-    if d3 >= 0 and d4 <= d3:
-        return b
-    vc = d1 * d4 - d3 * d2
-    if vc <= 0 and d1 >= 0 and d3 <= 0:
-        return a + d1 / (d1 - d3) * ab
-    cp = p - c
-    d5, d6 = ab @ cp, ac @ cp
-    if d6 >= 0 and d5 <= d6:
-        return c
-    vb = d5 * d2 - d1 * d6
-    if vb <= 0 and d2 >= 0 and d6 <= 0:
-        return a + d2 / (d2 - d6) * ac
-    va = d3 * d6 - d5 * d4
-    if va <= 0 and (d4 - d3) >= 0 and (d5 - d6) >= 0:
-        return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b)
-    den = 1.0 / (va + vb + vc)
-    return a + ab * (vb * den) + ac * (vc * den)
+    return closest_on_triangles(np.ascontiguousarray(x), np.ascontiguousarray(v))
 
 
 class FacetWalls(SurfaceWalls):

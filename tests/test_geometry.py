@@ -247,6 +247,15 @@ def _cylinder_stl(path, open_side=False):
     return path
 
 
+def _ell_stl(path):
+    """An L-shaped prism: a concave vertical edge, which ghost nodes do not serve."""
+    import trimesh
+    ell = np.array([(0, 0), (0.3, 0), (0.3, 0.1), (0.1, 0.1), (0.1, 0.3), (0, 0.3)])
+    trimesh.creation.extrude_triangulation(ell, [(0, 1, 2), (0, 2, 3), (0, 3, 4), (0, 4, 5)],
+                                           0.3).export(path)
+    return path
+
+
 def test_mesh_fill_and_walls(tmp_path, opts):
     from gsph import geometry3d
     mesh = geometry3d.load(_cylinder_stl(tmp_path / "c.stl"), "tank")
@@ -270,8 +279,8 @@ def test_mesh_fill_and_walls(tmp_path, opts):
     (lambda p: _cylinder_stl(p, open_side=True), (),
      "an open mesh (3 edges on one triangle only): a fluid region or tank must be closed"),
     (lambda p: p.write_text("solid nothing\nendsolid nothing\n") and p, (), "has no triangles"),
-    (lambda p: _cylinder_stl(p), ("-gsph_wall_nodes", "freeslip"),
-     "-gsph_wall_nodes freeslip: ghost nodes in 3D mirror across the planes of box tanks"),
+    (lambda p: _ell_stl(p), ("-gsph_wall_nodes", "freeslip"),
+     "-gsph_wall_nodes freeslip: the walls meet at 270 degrees in the fluid at (0.1, 0.1, "),
 ])
 def test_bad_mesh_is_refused(tmp_path, make, extra, words):
     stl = make(tmp_path / "tank.stl")

@@ -170,16 +170,18 @@ def test_sloped_tank_example(tmp_path):
 
 
 @pytest.mark.xfail(strict=True, raises=KnownFailure,
-                   reason="docs/known-problems.md 14: 3D mesh walls hold no water at rest")
+                   reason="docs/known-problems.md 14: a mesh tank aslant the lattice is "
+                          "not at rest")
 def test_cylinder_tank_example(tmp_path):
     """examples/cylinder_tank.py (the tank from the STL file beside it) with
-    its defaults runs to 1 s, but its Lennard-Jones walls alone miss the
-    at-rest targets: measured 67 % RMS raw pressures, max speed 32 %."""
+    its defaults (ghost nodes across the mesh's facets) runs to 1 s, but its
+    walls aslant the lattice miss the at-rest targets: measured 33 % RMS
+    raw pressures, max speed 23 %."""
     s = run_case(os.path.join(ROOT, "examples", "cylinder_tank.py"), tmp_path)
     ends(s, 1.0)
     rms, speed = s["error"], s["max_speed_over_sqrt_gH"]
     if rms > 0.01 or speed > 0.001:
-        assert rms < 1.0 and speed < 0.6, (rms, speed)      # as measured, not worse
+        assert rms < 0.5 and speed < 0.35, (rms, speed)     # as measured, not worse
         raise KnownFailure(f"raw pressures {rms:.2%} RMS, max speed {speed:.2%} of sqrt(gH)")
 
 
