@@ -300,11 +300,8 @@ class BoundaryNodes(NoBoundaryNodes):
             return 1.0
         if self._weighed is not None and self._weighed[0] is groups:
             return self._weighed[1]
-        out, at = [], 0
-        for idx, chain in groups:
-            out.append(np.asarray(self.keep(xg[at:at + len(idx)], chain), dtype=float))
-            at += len(idx)
-        return np.concatenate(out) if out else np.zeros(0)
+        return np.asarray(self.keep(xg, [(chain, len(idx)) for idx, chain in groups]),
+                          dtype=float)
 
     def _reflected_density(self, xg, x, rho, src, rho0_p, kappa_p) -> np.ndarray:
         """The density at ``xg`` of the pressure of particle ``src`` plus

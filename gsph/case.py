@@ -56,9 +56,10 @@ class CaseSetup:
     #: (gsph.wall_facets): (vertices (m, dim, dim): triangles in 3D, segments
     #: in 2D; their unit normals into the fluid (m, dim)), or None
     wall_facets: tuple | None = None
-    #: walls of any angle: ``keep(g, chain) -> weights`` in [0, 1] of the
-    #: reflections ``g`` across the planes ``chain`` (each point behind the
-    #: walls mirrored across its nearest facet; gsph.facets); None: all 1
+    #: walls of any angle: ``keep(g, chains) -> weights`` in [0, 1] of the
+    #: reflections ``g``, stacked, across the planes of each ``(chain,
+    #: count)`` of ``chains`` in turn (each point behind the walls mirrored
+    #: once; gsph.facets, gsph.facets3d); None: all 1
     mirror_keep: Callable | None = None
     #: the case's treatment of its boundary nodes: none, noslip, freeslip
     wall_nodes: str = "none"

@@ -170,7 +170,16 @@ class Facets:
         return [(tuple(a), tuple(n), (-float(L), 0.0))
                 for a, n, L in zip(self.a, self.n, self.length)]
 
-    def keep(self, g, chain) -> np.ndarray:
+    def keep(self, g, chains) -> np.ndarray:
+        """:meth:`keep_group` of the reflections ``g`` of each ``(chain,
+        count)`` of ``chains`` in turn (:data:`gsph.case.CaseSetup.mirror_keep`)."""
+        out, at = [], 0
+        for chain, count in chains:
+            out.append(self.keep_group(g[at:at + count], chain))
+            at += count
+        return np.concatenate(out) if out else np.zeros(0)
+
+    def keep_group(self, g, chain) -> np.ndarray:
         """The weights in [0, 1] of the reflections ``g`` across the facets
         ``chain`` (0: not kept; :func:`gsph.mirror.groups`): a pair corner
         keeps the points whose nearest wall point is its vertex, behind

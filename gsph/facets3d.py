@@ -223,15 +223,16 @@ class MeshFacets:
                                                    for j in axes)))
         return out
 
-    def keep(self, g, chain) -> np.ndarray:
-        """1 where the reflection ``g`` across the facets ``chain`` is the one
-        kept there, else 0 (:func:`gsph.mirror.groups`; module doc)."""
-        g = np.asarray(g, dtype=float)
+    def keep(self, g, chains) -> np.ndarray:
+        """1 where a reflection of ``g`` (those of each ``(chain, count)`` of
+        ``chains`` in turn) is the one kept there, else 0 (module doc;
+        :data:`gsph.case.CaseSetup.mirror_keep`)."""
         if not len(g):
             return np.zeros(0)
-        chain = tuple(chain)
-        own = chain[0] if len(chain) == 1 else len(self.n) + self.corners.index(chain)
-        return (self.owner(g) == own).astype(float)
+        ids = [c[0] if len(c) == 1 else len(self.n) + self.corners.index(tuple(c))
+               for c, _ in chains]
+        want = np.repeat(np.array(ids, dtype=np.int64), [n for _, n in chains])
+        return (self.owner(g) == want).astype(float)
 
     def owner(self, g) -> np.ndarray:
         """The facet (or ``len(facets) + c``, corner chain ``c``) that mirrors

@@ -16,11 +16,12 @@ def groups(planes, corners, x, reach: float, keep=None, weights=None) -> list:
     corner, as (rows, planes) pairs: each group is reflected across its
     planes in turn.  A plane's extent bounds it along the tangent
     ``(-n_y, n_x)`` in 2D, along the two coordinates other than its
-    normal's largest component in 3D (:func:`along`).  ``keep(g, chain)``,
-    given, weighs the reflections ``g`` of a group (walls of any angle:
-    each point behind them mirrored across its nearest facet,
-    :meth:`gsph.facets.Facets.keep`); those of weight 0 are left out, the
-    others' weights appended to the list ``weights`` (one array a group)."""
+    normal's largest component in 3D (:func:`along`).  ``keep(g, chains)``,
+    given, weighs the reflections ``g`` of all groups, stacked, whose
+    ``(chain, count)`` pairs ``chains`` lists in order (walls of any angle:
+    each point behind them mirrored once, :meth:`gsph.facets.Facets.keep`);
+    those of weight 0 are left out, the others' weights appended to the
+    list ``weights`` (one array a group)."""
     near = []
     for plane in planes:
         p0, nrm, ext = plane[:3]
@@ -38,9 +39,11 @@ def groups(planes, corners, x, reach: float, keep=None, weights=None) -> list:
             m = m & near[k]
         out.append((np.where(m)[0], tuple(corner)))
     if keep is not None:
-        kept, g, at = [], reflect_points(planes, out, x), 0
+        w_all = np.asarray(keep(reflect_points(planes, out, x),
+                                [(chain, len(idx)) for idx, chain in out]), dtype=float)
+        kept, at = [], 0
         for idx, chain in out:
-            w = np.asarray(keep(g[at:at + len(idx)], chain), dtype=float)
+            w = w_all[at:at + len(idx)]
             at += len(idx)
             kept.append((idx[w > 0.0], chain))
             if weights is not None:

@@ -65,8 +65,7 @@ def _ghosts(geo, dx, gap, reach):
     x = fc.pushed_out(x, 0.25 * dx)
     groups = mirror.groups(fc.planes, fc.corners, x, reach, fc.keep)
     g = mirror.reflect_points(fc.planes, groups, x)
-    w = np.concatenate([fc.keep(g[a:a + len(i)], c) for (i, c), a in
-                        zip(groups, np.cumsum([0] + [len(i) for i, _ in groups])[:-1])])
+    w = fc.keep(g, [(c, len(i)) for i, c in groups])
     return x, fc, g, w
 
 
