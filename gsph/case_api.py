@@ -322,7 +322,7 @@ def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
     meshes ``obstacles`` (STL files' names or trimesh meshes) standing in
     the tank.  The tank's walls and the obstacles are Lennard-Jones facets
     (``-gsph_wall_model facets``, :data:`DAM_BREAK_WALLS`) or wall particles
-    (ghost nodes in 3D mirror across box tanks only), the tank's
+    (no ghost nodes: an obstacle's edges are concave from the fluid), the tank's
     named by its planes in ``forces.csv`` (``xmin`` ... ``zmin``), the
     obstacles' together as ``other``.  c0 is ten times the speed of a fall
     from the column's top, sqrt(2 g z1)."""
