@@ -94,6 +94,8 @@ CONFIGS = {
     # ghost nodes behind walls at any angle (a case file of the geometry
     # API): each rank's ghosts weighed by the facets they stand behind
     "sloped_tank": ("-gsph_case", "examples/sloped_tank.py", "-ts_max_time", "0.02"),
+    # the same behind a 3D mesh's facets (gsph.facets3d)
+    "cylinder_tank": ("-gsph_case", "examples/cylinder_tank.py", "-ts_max_time", "0.005"),
     # the drop's (99) with boundary nodes and v^0 != 0, through the impact
     "drop_impact_lumped": ("-gsph_case", "drop_impact", "-gsph_resolution", "0.5",
                            "-ts_max_time", "0.002"),
@@ -144,7 +146,8 @@ def test_two_ranks_equal_one_rank(tmp_path, name):
         assert s["migrations"] > 0, s["migrations"]
     if name == "gate_leapfrog" or name.startswith("cavity"):
         assert s["scheme"] == "leapfrog" and s["migrations"] > 0, s["migrations"]
-    if name.startswith(("hydrostatic", "drop_impact", "cavity", "standing_wave", "sloped")):
+    if name.startswith(("hydrostatic", "drop_impact", "cavity", "standing_wave", "sloped",
+                        "cylinder")):
         assert s["n_fixed"] == s1["n_fixed"] > 0
         rows = name.endswith("_rows")
         assert s["wall_nodes_layout"] == s1["wall_nodes_layout"] == ("rows" if rows
