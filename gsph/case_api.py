@@ -136,6 +136,14 @@ def mirror_fields(fc, x, dx: float, opts: dict, mode: str) -> tuple:
             f"-gsph_wall_nodes {mode}: the walls meet at {angle:.4g} degrees in the fluid at "
             f"({at}) m, and ghost nodes mirror across walls meeting {fc.served} "
             f"only: use -gsph_wall_nodes none there (the Lennard-Jones walls serve any angle)")
+    behind = getattr(fc, "behind", None)
+    if behind is not None:
+        at = ", ".join(f"{c:.4g}" for c in behind)
+        raise geometry.GeometryError(
+            f"-gsph_wall_nodes {mode}: the fluid at ({at}) m lies behind the plane of a "
+            f"wall facet, and ghost nodes mirror across walls convex where the water "
+            f"touches them only: use -gsph_wall_nodes none there (the Lennard-Jones walls "
+            f"serve any mesh)")
     x = fc.pushed_out(x, 0.25 * dx)
     planes = fc.planes
     reach = 2.0 * SUPPORT * opts["hdx"] * dx

@@ -169,6 +169,11 @@ class MeshFacets:
         self.point = np.array([self.triangles[self.facet_of == k].reshape(-1, 3).mean(0)
                                for k in range(len(self.n))])
         self.corners, self.unsupported = self._edges(mesh, face_facet, renumber)
+        # the rule needs the fluid in front of every facet's plane (a tank
+        # convex where the water touches it): the first particle behind one
+        depth = -((x[:, None, :] - self.point[None]) * self.n[None]).sum(2)
+        behind = np.where(depth.max(1, initial=-np.inf) > 0.5 * dx)[0]
+        self.behind = x[behind[0]] if len(behind) else None
 
     def _edges(self, mesh, face_facet, renumber):
         """The pairs of used facets meeting at 90 degrees and the triples of
@@ -206,7 +211,7 @@ class MeshFacets:
         for _ in range(2):                # a second pass for the pushes of neighbours
             for p, n in zip(self.point, self.n):
                 d = (x - p) @ n
-                near = d < least
+                near = (d < least) & (d > -least)
                 x[near] += (least - d[near])[:, None] * n
         return x
 

@@ -91,6 +91,13 @@ def test_a_concave_edge_is_refused(opts):
                                                      (0, 4, 5)], 0.3)
     with pytest.raises(GeometryError, match="the walls meet at 270 degrees in the fluid at"):
         case_api.tank_case_3d(opts, name="ell", spacing=0.02, tank=m, level=0.2)
+    # and the fluid of one leg lies behind the other leg's inner wall, which the
+    # rule also tells (a concave edge between facets no particle is near)
+    from gsph import geometry3d
+    from gsph.facets3d import MeshFacets
+    x = geometry3d.fill(m, 0.02, 0.02, 0.2, np.zeros((0, 3)))
+    fc = MeshFacets(m, x, 0.02, 0.02)
+    assert fc.behind is not None and fc.unsupported
 
 
 def test_a_box_mesh_tank_is_at_rest_with_its_ghosts(tmp_path):
