@@ -40,7 +40,7 @@ from .kernels import SUPPORT
 G = 9.81
 #: the wall models of the cases of triangle meshes (-gsph_wall_model case):
 #: a dam break's tank and obstacles are facets (no wall particles); a tank
-#: at rest keeps the particles, on which the cylinder tank runs to its end
+#: at rest keeps the particles, on which the cylinder tank stays nearer rest
 #: (docs/known-problems.md 14)
 TANK_WALLS = "particles"
 DAM_BREAK_WALLS = "facets"
@@ -140,18 +140,16 @@ def mirror_fields(fc, x, dx: float, opts: dict, mode: str) -> tuple:
     if behind is not None:
         at = ", ".join(f"{c:.4g}" for c in behind)
         raise geometry.GeometryError(
-            f"-gsph_wall_nodes {mode}: the fluid at ({at}) m lies behind the plane of a "
-            f"wall facet, and ghost nodes mirror across walls convex where the water "
-            f"touches them only: use -gsph_wall_nodes none there (the Lennard-Jones walls "
-            f"serve any mesh)")
+            f"-gsph_wall_nodes {mode}: the fluid at ({at}) m lies behind the plane of a wall "
+            f"facet, and ghost nodes mirror across walls convex where the water touches "
+            f"them only: use -gsph_wall_nodes none (the Lennard-Jones walls serve any mesh)")
     x = fc.pushed_out(x, 0.25 * dx)
     planes = fc.planes
     reach = 2.0 * SUPPORT * opts["hdx"] * dx
     w = []
     groups = mirror.groups(planes, fc.corners, x, reach, fc.keep, w)
     nodes = mirror.reflect_points(planes, groups, x)
-    d = x.shape[1]
-    normals = np.zeros((len(nodes), d, d))
+    normals = np.zeros((len(nodes),) + 2 * x.shape[1:])
     at = 0
     for idx, chain in groups:
         for c, k in enumerate(chain):
@@ -225,18 +223,24 @@ def tank_case(opts: dict, *, name: str, spacing: float, fluid, walls=(), obstacl
 
 
 def _mesh_count(opts: dict, mesh, spacing: float, level: float) -> tuple:
+    """dx, the particles below ``level``, and the share of the height below it."""
     dx = _dx(opts, spacing)
     lo, hi = mesh.bounds
     share = min(1.0, max(0.0, (level - lo[2]) / (hi[2] - lo[2])))
-    return dx, int(np.ceil(mesh.volume * share / dx ** 3))
+    return dx, int(np.ceil(mesh.volume * share / dx ** 3)), share
 
 
-def tank_particle_count_3d(opts: dict, *, spacing, tank, level, **_ignored) -> int:
-    """About the fluid and wall particles of :func:`tank_case_3d` (nothing allocated)."""
+def tank_particle_count_3d(opts: dict, *, spacing, tank, level, wall_nodes="freeslip",
+                           **_ignored) -> int:
+    """About the fluid and wall particles and ghost nodes of
+    :func:`tank_case_3d` (nothing allocated; the ghosts from the area below
+    the level, twice a support deep)."""
     from . import geometry3d
     from .walls3d import wall_model
     mesh = geometry3d.load(tank, "tank")
-    dx, n = _mesh_count(opts, mesh, spacing, level)
+    dx, n, share = _mesh_count(opts, mesh, spacing, level)
+    if _wall_mode(opts, wall_nodes) != "none":
+        n += int(np.ceil(mesh.area * share * 2.0 * SUPPORT * opts["hdx"] / dx ** 2))
     if wall_model(opts, TANK_WALLS) != "particles":
         return n
     return n + int(np.ceil(mesh.area / (dx * opts["wall_spacing_ratio"]) ** 2))
@@ -256,7 +260,7 @@ def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
     from . import geometry3d
     from .walls3d import wall_model
     mesh = geometry3d.load(tank, "tank")
-    dx, n = _mesh_count(opts, mesh, spacing, level)
+    dx, n, _ = _mesh_count(opts, mesh, spacing, level)
     _refuse_oversize(f"the tank below z = {level:.4g} m at dx = {dx:.4g} m holds", n, opts, 3)
     _warn(geometry3d.large_domain_warning(mesh))
     mode = _wall_mode(opts, wall_nodes)

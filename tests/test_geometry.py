@@ -271,7 +271,7 @@ def test_mesh_fill_and_walls(tmp_path, opts):
     assert case.dim == 3 and x[:, 2].max() < 0.2 and np.hypot(x[:, 0], x[:, 1]).max() < 0.1
     assert case.c0 == pytest.approx(10 * np.sqrt(9.81 * case.height_scale))
     n = case_api.tank_particle_count_3d(opts, spacing=0.02, tank=tmp_path / "c.stl", level=0.2)
-    assert 0.7 < n / (len(x) + len(case.wall_position)) < 1.5
+    assert 0.7 < n / (len(x) + len(case.wall_position) + len(case.fixed_position)) < 1.5
 
 
 @pytest.mark.parametrize("make, extra, words", [
