@@ -147,7 +147,7 @@ def mirror_fields(fc, x, dx: float, opts: dict, mode: str) -> tuple:
     planes = fc.planes
     reach = 2.0 * SUPPORT * opts["hdx"] * dx
     w = []
-    groups = mirror.groups(planes, fc.corners, x, reach, fc.keep, w)
+    groups = mirror.groups(planes, fc.corners, x, reach, fc, w)
     nodes = mirror.reflect_points(planes, groups, x)
     normals = np.zeros((len(nodes),) + 2 * x.shape[1:])
     at = 0
@@ -160,7 +160,7 @@ def mirror_fields(fc, x, dx: float, opts: dict, mode: str) -> tuple:
     bounding = nodes[np.concatenate(w) >= 0.5]
     return x, {"fixed_position": nodes, "bounding": bounding, "fixed_mirror": x[src],
                "fixed_normals": normals, "mirror_planes": planes,
-               "mirror_corners": list(fc.corners), "mirror_keep": fc.keep, "wall_nodes": mode}
+               "mirror_corners": list(fc.corners), "mirror_keep": fc, "wall_nodes": mode}
 
 
 def _at_rest_summary(rho0: float, g: float, surface: float, depth: float):

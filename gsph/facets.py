@@ -170,6 +170,10 @@ class Facets:
         return [(tuple(a), tuple(n), (-float(L), 0.0))
                 for a, n, L in zip(self.a, self.n, self.length)]
 
+    def __call__(self, g, chains) -> np.ndarray:
+        """:meth:`keep`: the object is the case's ``mirror_keep``."""
+        return self.keep(g, chains)
+
     def keep(self, g, chains) -> np.ndarray:
         """:meth:`keep_group` of the reflections ``g`` of each ``(chain,
         count)`` of ``chains`` in turn (:data:`gsph.case.CaseSetup.mirror_keep`)."""

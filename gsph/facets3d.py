@@ -220,13 +220,42 @@ class MeshFacets:
         """As :class:`gsph.case.CaseSetup` ``mirror_planes``: (point, normal
         into the fluid, the (t0, t1) ranges of the two coordinates other
         than the normal's largest, relative to the point)."""
-        out = []
-        for k, (p, n) in enumerate(zip(self.point, self.n)):
-            v = self.triangles[self.facet_of == k].reshape(-1, 3) - p
-            axes = [j for j in range(len(n)) if j != int(np.argmax(np.abs(n)))]
-            out.append((tuple(p), tuple(n), tuple((float(v[:, j].min()), float(v[:, j].max()))
-                                                   for j in axes)))
+        if not hasattr(self, "_planes"):
+            self._planes = []
+            for k, (p, n) in enumerate(zip(self.point, self.n)):
+                v = self.triangles[self.facet_of == k].reshape(-1, 3) - p
+                axes = [j for j in range(len(n)) if j != int(np.argmax(np.abs(n)))]
+                self._planes.append((tuple(p), tuple(n), tuple(
+                    (float(v[:, j].min()), float(v[:, j].max())) for j in axes)))
+        return list(self._planes)
+
+    def groups(self, x, reach: float, weights=None) -> list:
+        """:func:`gsph.mirror.groups` of these facets' planes and corners under
+        this rule (the same groups, in one compiled pass): the particles
+        ``x`` whose reflection across each chain is the one kept there."""
+        nf = len(self.n)
+        if not hasattr(self, "_frames"):
+            planes = self.planes
+            axes = np.array([[j for j in range(3) if j != int(np.argmax(np.abs(n)))]
+                             for n in self.n], dtype=np.int64).reshape(-1, 2)
+            ext = np.array([p[2] for p in planes], dtype=float).reshape(-1, 2, 2)
+            every = [(k,) for k in range(nf)] + list(self.corners)
+            links = np.array([list(c) + [-1] * (3 - len(c)) for c in every],
+                             dtype=np.int64).reshape(-1, 3)
+            self._frames = (axes, np.ascontiguousarray(ext), links, every)
+        axes, ext, links, every = self._frames
+        rows, chain = _kept_reflections(np.ascontiguousarray(x, dtype=float), self.point,
+                                        self.n, axes, ext, links, self._chain_table(), reach,
+                                        self.tol)
+        cut = np.searchsorted(chain, np.arange(len(every) + 1))
+        out = [(rows[cut[c]:cut[c + 1]], every[c]) for c in range(len(every))]
+        if weights is not None:
+            weights.extend(np.ones(len(idx)) for idx, _ in out)
         return out
+
+    def __call__(self, g, chains) -> np.ndarray:
+        """:meth:`keep`: the object is the case's ``mirror_keep``."""
+        return self.keep(g, chains)
 
     def keep(self, g, chains) -> np.ndarray:
         """1 where a reflection of ``g`` (those of each ``(chain, count)`` of
@@ -242,11 +271,40 @@ class MeshFacets:
     def owner(self, g) -> np.ndarray:
         """The facet (or ``len(facets) + c``, corner chain ``c``) that mirrors
         each point ``g`` behind the walls (-1: in front of every plane)."""
+        return _owner(np.ascontiguousarray(g, dtype=float), self.point, self.n,
+                      self._chain_table(), self.tol)
+
+    def _chain_table(self) -> np.ndarray:
+        """The corners' chains as rows of up to three planes, -1 padded."""
         if not hasattr(self, "_chains"):
             self._chains = np.array([list(c) + [-1] * (3 - len(c)) for c in self.corners],
                                     dtype=np.int64).reshape(-1, 3)
-        return _owner(np.ascontiguousarray(g, dtype=float), self.point, self.n, self._chains,
-                      self.tol)
+        return self._chains
+
+
+@numba.njit(cache=True, inline="always")
+def _owner_of(gx, gy, gz, point, n, chains, tol, depth):
+    """The owner (:meth:`MeshFacets.owner`) of one point, ``depth`` scratch."""
+    nf = point.shape[0]
+    best, own = 0.0, -1
+    for k in range(nf):
+        depth[k] = -((gx - point[k, 0]) * n[k, 0] + (gy - point[k, 1]) * n[k, 1]
+                     + (gz - point[k, 2]) * n[k, 2])
+        if depth[k] > best:
+            best, own = depth[k], k
+    top = 0.0
+    for c in range(chains.shape[0]):
+        score = 0.0
+        behind = True
+        for m in range(3):
+            k = chains[c, m]
+            if k >= 0:
+                if depth[k] <= 0.0:
+                    behind = False
+                score += depth[k]
+        if behind and score > top + tol:
+            top, own = score, nf + c
+    return own
 
 
 @numba.njit(cache=True)
@@ -254,27 +312,54 @@ def _owner(g, point, n, chains, tol):
     """:meth:`MeshFacets.owner`: the plane each point lies deepest behind,
     or the chain (up to three planes, -1 padded) it lies behind in all,
     deepest in their sum."""
-    nf = point.shape[0]
     out = np.empty(g.shape[0], dtype=np.int64)
-    depth = np.empty(nf)
+    depth = np.empty(point.shape[0])
     for i in range(g.shape[0]):
-        best, own = 0.0, -1
-        for k in range(nf):
-            depth[k] = -((g[i, 0] - point[k, 0]) * n[k, 0] + (g[i, 1] - point[k, 1]) * n[k, 1]
-                         + (g[i, 2] - point[k, 2]) * n[k, 2])
-            if depth[k] > best:
-                best, own = depth[k], k
-        top = 0.0
-        for c in range(chains.shape[0]):
-            score = 0.0
-            behind = True
-            for m in range(3):
-                k = chains[c, m]
-                if k >= 0:
-                    if depth[k] <= 0.0:
-                        behind = False
-                    score += depth[k]
-            if behind and score > top + tol:
-                top, own = score, nf + c
-        out[i] = own
+        out[i] = _owner_of(g[i, 0], g[i, 1], g[i, 2], point, n, chains, tol, depth)
     return out
+
+
+@numba.njit(cache=True)
+def _kept_reflections(x, point, n, axes, ext, links, chains, reach, tol):
+    """:meth:`MeshFacets.groups`: for each chain ``links[c]`` (a plane, then
+    the corners), the particles within ``reach`` of each of its planes and of
+    their extents (as :func:`gsph.mirror.groups`) whose reflection through
+    the chain its owner is; (rows, chain) pairs, chain-major."""
+    nf = point.shape[0]
+    near = np.zeros((x.shape[0], nf), dtype=np.bool_)
+    for i in range(x.shape[0]):
+        for k in range(nf):
+            d = ((x[i, 0] - point[k, 0]) * n[k, 0] + (x[i, 1] - point[k, 1]) * n[k, 1]
+                 + (x[i, 2] - point[k, 2]) * n[k, 2])
+            ok = -reach < d < reach
+            for a in range(2):
+                t = x[i, axes[k, a]] - point[k, axes[k, a]]
+                ok = ok and ext[k, a, 0] - reach < t < ext[k, a, 1] + reach
+            near[i, k] = ok
+    rows = np.empty(x.shape[0] * links.shape[0], dtype=np.int64)
+    chain = np.empty(x.shape[0] * links.shape[0], dtype=np.int64)
+    depth = np.empty(nf)
+    m = 0
+    for c in range(links.shape[0]):
+        want = c               # the owner's numbering: the planes, then the corners
+        for i in range(x.shape[0]):
+            ok = True
+            for j in range(3):
+                if links[c, j] >= 0 and not near[i, links[c, j]]:
+                    ok = False
+            if not ok:
+                continue
+            gx, gy, gz = x[i, 0], x[i, 1], x[i, 2]
+            for j in range(3):
+                k = links[c, j]
+                if k >= 0:
+                    d = 2.0 * ((x[i, 0] - point[k, 0]) * n[k, 0] + (x[i, 1] - point[k, 1])
+                               * n[k, 1] + (x[i, 2] - point[k, 2]) * n[k, 2])
+                    gx -= d * n[k, 0]
+                    gy -= d * n[k, 1]
+                    gz -= d * n[k, 2]
+            if _owner_of(gx, gy, gz, point, n, chains, tol, depth) == want:
+                rows[m] = i
+                chain[m] = c
+                m += 1
+    return rows[:m], chain[:m]

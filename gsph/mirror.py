@@ -21,7 +21,12 @@ def groups(planes, corners, x, reach: float, keep=None, weights=None) -> list:
     ``(chain, count)`` pairs ``chains`` lists in order (walls of any angle:
     each point behind them mirrored once, :meth:`gsph.facets.Facets.keep`);
     those of weight 0 are left out, the others' weights appended to the
-    list ``weights`` (one array a group)."""
+    list ``weights`` (one array a group).  A rule with a ``groups(x, reach,
+    weights)`` method of its own (:meth:`gsph.facets3d.MeshFacets.groups`)
+    gives the same groups itself."""
+    fast = getattr(keep, "groups", None)      # a rule that groups in one pass of its own
+    if fast is not None:
+        return fast(x, reach, weights)
     near = []
     for plane in planes:
         p0, nrm, ext = plane[:3]

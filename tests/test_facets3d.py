@@ -66,7 +66,7 @@ def test_a_cylinder_mesh_fills_its_band_once_and_keeps_the_fluid_in_front(opts):
     m.apply_translation([0.0, 0.0, 0.15])
     case = case_api.tank_case_3d(opts, name="cyl", spacing=0.02, tank=m, level=0.2)
     x, g, dx = case.fluid_position, case.fixed_position, case.dx
-    fc = case.mirror_keep.__self__
+    fc = case.mirror_keep
     depth = -((x[:, None, :] - fc.point[None]) * fc.n).sum(2)
     assert depth.max() <= -0.25 * dx + 1e-12            # every particle a quarter dx in front
     assert (fc.owner(g) >= 0).all()                     # every ghost behind the walls
@@ -118,3 +118,20 @@ def test_a_box_mesh_tank_is_at_rest_with_its_ghosts(tmp_path):
     s = json.load(open(tmp_path / "out" / "summary.json"))
     assert s["final_time"] == pytest.approx(0.05)
     assert s["error"] < 0.01 and s["max_speed_over_sqrt_gH"] < 0.001, s
+
+
+def test_the_compiled_grouping_is_the_generic_one(opts):
+    """MeshFacets.groups (one compiled pass) gives gsph.mirror.groups' groups
+    with the rule applied to each reflection, chain by chain."""
+    from gsph import mirror
+    m = trimesh.creation.cylinder(radius=0.1, height=0.3, sections=16)
+    m.apply_translation([0.0, 0.0, 0.15])
+    case = case_api.tank_case_3d(opts, name="cyl", spacing=0.02, tank=m, level=0.2)
+    fc, x = case.mirror_keep, case.fluid_position
+    x = x + 0.003 * np.random.default_rng(2).standard_normal(x.shape)   # off the lattice
+    reach = 4.0 * opts["hdx"] * case.dx
+    fast = fc.groups(x, reach)
+    slow = mirror.groups(fc.planes, fc.corners, x, reach, lambda g, c: fc.keep(g, c))
+    assert [c for _, c in fast] == [c for _, c in slow]
+    assert all(np.array_equal(a, b) for (a, _), (b, _) in zip(fast, slow))
+    assert sum(len(a) for a, _ in fast) > len(x)
