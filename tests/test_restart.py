@@ -49,8 +49,10 @@ def read(path):
     # periodic images, wrapped positions, mirror nodes of no-slip walls
     ("-gsph_case", "poiseuille", "-gsph_poiseuille_ny", "10",
      "-gsph_poiseuille_output_every", "0.004"),
+    # ghost nodes behind a 3D mesh's facets, their groups rebuilt on restart
+    ("-gsph_case", "examples/cylinder_tank.py", "-gsph_output_every", "0.002"),
 ], ids=["drop-pc-lumped", "drop-leapfrog-consistent", "dam_break-pc",
-        "drop-attached-interpolated", "drop-stress-points", "poiseuille"])
+        "drop-attached-interpolated", "drop-stress-points", "poiseuille", "cylinder_tank"])
 def test_restart_is_bit_identical(tmp_path, case_args):
     full, half = tmp_path / "full", tmp_path / "half"
     warm_kernels(tmp_path / "warm", *case_args)
