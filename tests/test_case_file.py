@@ -17,7 +17,7 @@ EXAMPLES = os.path.join(ROOT, "examples")
 #: examples whose end is for the long lane (tests/test_long.py): here to a
 #: first part of their run
 SHORTER = {"sloped_tank.py": ("-ts_max_time", "0.1"),
-           "cylinder_tank.py": ("-ts_max_time", "0.1"),
+           "cylinder_tank.py": ("-ts_max_time", "0.03"),
            "obstacle_3d.py": ("-ts_max_time", "0.1", "-gsph_resolution", "0.5")}
 
 
