@@ -169,6 +169,22 @@ class MeshFacets:
         self.point = np.array([self.triangles[self.facet_of == k].reshape(-1, 3).mean(0)
                                for k in range(len(self.n))])
         self.corners, self.unsupported = self._edges(mesh, face_facet, renumber)
+        nf = len(self.n)
+        #: every chain, each plane and then the corners, numbered as the owner
+        #: numbers them, and as rows of up to three planes, -1 padded
+        self.chains = [(k,) for k in range(nf)] + list(self.corners)
+        self._id = {c: i for i, c in enumerate(self.chains)}
+        self._links = np.array([list(c) + [-1] * (3 - len(c)) for c in self.chains],
+                               dtype=np.int64).reshape(-1, 3)
+        self._corner_links = np.ascontiguousarray(self._links[nf:])
+        # per plane the two coordinates other than its normal's largest, and
+        # the facet's ranges along them, relative to its point
+        self._axes = np.array([[j for j in range(3) if j != int(np.argmax(np.abs(n)))]
+                               for n in self.n], dtype=np.int64).reshape(-1, 2)
+        self._ext = np.zeros((nf, 2, 2))
+        for k in range(nf):
+            v = self.triangles[self.facet_of == k].reshape(-1, 3) - self.point[k]
+            self._ext[k] = [(v[:, j].min(), v[:, j].max()) for j in self._axes[k]]
         # the rule needs the fluid in front of every facet's plane (a tank
         # convex where the water touches it): the first particle behind one
         depth = -((x[:, None, :] - self.point[None]) * self.n[None]).sum(2)
@@ -220,35 +236,18 @@ class MeshFacets:
         """As :class:`gsph.case.CaseSetup` ``mirror_planes``: (point, normal
         into the fluid, the (t0, t1) ranges of the two coordinates other
         than the normal's largest, relative to the point)."""
-        if not hasattr(self, "_planes"):
-            self._planes = []
-            for k, (p, n) in enumerate(zip(self.point, self.n)):
-                v = self.triangles[self.facet_of == k].reshape(-1, 3) - p
-                axes = [j for j in range(len(n)) if j != int(np.argmax(np.abs(n)))]
-                self._planes.append((tuple(p), tuple(n), tuple(
-                    (float(v[:, j].min()), float(v[:, j].max())) for j in axes)))
-        return list(self._planes)
+        return [(tuple(p), tuple(n), tuple((float(t0), float(t1)) for t0, t1 in e))
+                for p, n, e in zip(self.point, self.n, self._ext)]
 
     def groups(self, x, reach: float, weights=None) -> list:
         """:func:`gsph.mirror.groups` of these facets' planes and corners under
         this rule (the same groups, in one compiled pass): the particles
         ``x`` whose reflection across each chain is the one kept there."""
-        nf = len(self.n)
-        if not hasattr(self, "_frames"):
-            planes = self.planes
-            axes = np.array([[j for j in range(3) if j != int(np.argmax(np.abs(n)))]
-                             for n in self.n], dtype=np.int64).reshape(-1, 2)
-            ext = np.array([p[2] for p in planes], dtype=float).reshape(-1, 2, 2)
-            every = [(k,) for k in range(nf)] + list(self.corners)
-            links = np.array([list(c) + [-1] * (3 - len(c)) for c in every],
-                             dtype=np.int64).reshape(-1, 3)
-            self._frames = (axes, np.ascontiguousarray(ext), links, every)
-        axes, ext, links, every = self._frames
         rows, chain = _kept_reflections(np.ascontiguousarray(x, dtype=float), self.point,
-                                        self.n, axes, ext, links, self._chain_table(), reach,
-                                        self.tol)
-        cut = np.searchsorted(chain, np.arange(len(every) + 1))
-        out = [(rows[cut[c]:cut[c + 1]], every[c]) for c in range(len(every))]
+                                        self.n, self._axes, self._ext, self._links,
+                                        self._corner_links, reach, self.tol)
+        cut = np.searchsorted(chain, np.arange(len(self.chains) + 1))
+        out = [(rows[cut[c]:cut[c + 1]], self.chains[c]) for c in range(len(self.chains))]
         if weights is not None:
             weights.extend(np.ones(len(idx)) for idx, _ in out)
         return out
@@ -263,23 +262,15 @@ class MeshFacets:
         :data:`gsph.case.CaseSetup.mirror_keep`)."""
         if not len(g):
             return np.zeros(0)
-        ids = [c[0] if len(c) == 1 else len(self.n) + self.corners.index(tuple(c))
-               for c, _ in chains]
-        want = np.repeat(np.array(ids, dtype=np.int64), [n for _, n in chains])
+        want = np.repeat(np.array([self._id[tuple(c)] for c, _ in chains], dtype=np.int64),
+                         [n for _, n in chains])
         return (self.owner(g) == want).astype(float)
 
     def owner(self, g) -> np.ndarray:
         """The facet (or ``len(facets) + c``, corner chain ``c``) that mirrors
         each point ``g`` behind the walls (-1: in front of every plane)."""
         return _owner(np.ascontiguousarray(g, dtype=float), self.point, self.n,
-                      self._chain_table(), self.tol)
-
-    def _chain_table(self) -> np.ndarray:
-        """The corners' chains as rows of up to three planes, -1 padded."""
-        if not hasattr(self, "_chains"):
-            self._chains = np.array([list(c) + [-1] * (3 - len(c)) for c in self.corners],
-                                    dtype=np.int64).reshape(-1, 3)
-        return self._chains
+                      self._corner_links, self.tol)
 
 
 @numba.njit(cache=True, inline="always")
