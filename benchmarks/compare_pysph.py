@@ -31,7 +31,7 @@ What it does
    gsph's dam-break time per phase (``-log_view``).
 
 gsph runs its defaults (linear MLS with delta-SPH and shifting; the dam
-break with the leapfrog at CFL 0.25, the drop with the leapfrog at 0.5).
+break with the leapfrog at CFL 0.5 and ``-gsph_mls_cond_max 8``, the drop with the leapfrog at 0.5).
 ``--fast-sets`` runs, beside them, the named faster set of the dam break,
 the fastest run with an error under PySPH's (docs/benchmarks.md, "Beside
 PySPH"): ``FAST_DAM`` (``-gsph_shape shepard -gsph_delta 0 -gsph_shift 0

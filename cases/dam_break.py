@@ -18,8 +18,10 @@ from t = 0 instead (:func:`gate`; summary.json adds ``gate_speed``,
 its lower end counts as a wall crossing); 0, the default, releases the
 column at once.
 
-This case's defaults are ``-gsph_scheme leapfrog -gsph_cfl 0.25`` (given
-options win; ``-gsph_scheme pc`` alone keeps the general CFL 0.125).
+This case's defaults are ``-gsph_scheme leapfrog -gsph_cfl 0.5
+-gsph_mls_cond_max 8`` (:func:`gsph.case_api.dam_break_defaults`; given
+options win; ``-gsph_scheme pc`` alone keeps the general CFL 0.125 and
+switch 20).
 """
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ import os
 import numpy as np
 
 from gsph import fluid, options
+from gsph.case_api import dam_break_defaults
 from gsph.case import (CaseSetup, lattice, lattice_count, polyline_count, tank_count,
                        tank_nodes_count, wall_gap)
 from gsph.output import write_csv
@@ -102,13 +105,10 @@ def build(opts: dict, name: str, prefix: str, a: float, H: float, L: float, Ht: 
     ``-gsph_resolution``); ``prefix``: the case's options, for messages;
     ``gate_speed`` > 0: held by a gate lifted at that speed (:func:`gate`)."""
     P = prefix
-    # The leapfrog at CFL 0.25 (given options win): the same front and
-    # pressure noise as the predictor-corrector at its 0.125 in half the
-    # steps, and it runs nx 30 and 2 ranks to the end, where the
-    # predictor-corrector stops (docs/benchmarks.md, "The dam break's scheme").
-    options.case_default(opts, "scheme", "leapfrog")
-    if opts["scheme"] == "leapfrog":
-        options.case_default(opts, "cfl", 0.25)
+    # The leapfrog (given options win): it runs nx 30 and 2 ranks to the
+    # end, where the predictor-corrector stops (docs/benchmarks.md, "The dam
+    # break's scheme"); at CFL 0.5 with the tighter Shepard switch.
+    dam_break_defaults(opts)
     if L < a or Ht < H:
         raise options.OptionError(f"-{P}tank_length/-{P}tank_height: the tank "
                                   f"({L} x {Ht} m) must hold the {a} x {H} m column "

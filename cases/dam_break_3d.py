@@ -12,8 +12,8 @@ Outputs ``front.csv`` (``t, x_front, h_wall`` as in 2D: the largest x of
 any fluid particle, and the water height at the left wall x = 0, the
 largest z of the particles within 2 dx of it plus dx/2) and, in
 summary.json, the geometry, the final front and ``wall_crossings``.
-The defaults of the 2D case hold: ``-gsph_scheme leapfrog -gsph_cfl 0.25``;
-and this case bounds the row-sum masses, ``-gsph_lumped_min 0.3`` (given
+The defaults of the 2D case hold: ``-gsph_scheme leapfrog -gsph_cfl 0.5
+-gsph_mls_cond_max 8``; and this case bounds the row-sum masses, ``-gsph_lumped_min 0.3`` (given
 options win; docs/three-dimensions.md, "The row-sum masses in 3D").
 """
 from __future__ import annotations
@@ -23,7 +23,7 @@ import os
 import numpy as np
 
 from gsph import fluid, options
-from gsph.case_api import dam_break_defaults_3d
+from gsph.case_api import dam_break_defaults
 from gsph.case import CaseSetup, wall_gap
 from gsph.output import write_csv
 from gsph.walls3d import box_tank_wall_count, box_tank_walls, lattice3, lattice3_count
@@ -102,7 +102,7 @@ def particle_count(opts: dict) -> int:
 
 
 def setup(opts: dict) -> CaseSetup:
-    dam_break_defaults_3d(opts)
+    dam_break_defaults(opts, 3)
     dx, gap, a, H, (y0, y1), L, W, Ht, z0 = _geometry(opts)
     rho0 = options.get(P + "rho0")
     mu = options.get(P + "mu") if opts["viscosity"] < 0 else opts["viscosity"]

@@ -8,7 +8,7 @@ at t = 0.  A case file defines ``setup(opts)`` returning a CaseSetup;
 """
 import numpy as np
 
-from gsph import fluid, options
+from gsph import case_api, fluid
 from gsph.case import CaseSetup, lattice, wall_gap
 from gsph.walls import tank, tank_boundary_nodes
 
@@ -17,10 +17,7 @@ A = 0.05                                   # column width [m]
 
 
 def setup(opts):
-    # the built-in dam break's scheme (given options win): the left wall's
-    # foot stops the predictor-corrector (docs/known-problems.md)
-    options.case_default(opts, "scheme", "leapfrog")
-    options.case_default(opts, "cfl", 0.25)
+    case_api.dam_break_defaults(opts)       # the built-in dam break's scheme
     dx = A / round(10 * opts["resolution"])
     c0 = 10.0 * np.sqrt(2.0 * G * 2 * A)    # ten times the fastest free-fall speed
     kappa = fluid.tait_kappa(RHO0, c0, opts["gamma"])

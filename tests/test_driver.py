@@ -283,7 +283,7 @@ def test_dam_break_full_run_never_crosses_a_wall(tmp_path):
 
 def test_dam_break_defaults_at_half_resolution_run_to_the_end(tmp_path):
     """Linear MLS at nx 10 (5 particles per support width) with the case's
-    leapfrog at CFL 0.25: to the end, the front at the far wall.  With the
+    leapfrog at CFL 0.5: to the end, the front at the far wall.  With the
     predictor-corrector at CFL 0.125 it stopped at t = 0.128 s at the foot
     of the left wall (a strict xfail here until 2026-12-15)."""
     run_gsph("-gsph_case", "dam_break", "-gsph_dam_break_nx", "10",
