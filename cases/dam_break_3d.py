@@ -23,7 +23,7 @@ import os
 import numpy as np
 
 from gsph import fluid, options
-from gsph.case_api import dam_break_defaults
+from gsph.case_api import dam_break_defaults_3d
 from gsph.case import CaseSetup, wall_gap
 from gsph.output import write_csv
 from gsph.walls3d import box_tank_wall_count, box_tank_walls, lattice3, lattice3_count
@@ -102,7 +102,7 @@ def particle_count(opts: dict) -> int:
 
 
 def setup(opts: dict) -> CaseSetup:
-    dam_break_defaults(opts, 3)
+    dam_break_defaults_3d(opts)
     dx, gap, a, H, (y0, y1), L, W, Ht, z0 = _geometry(opts)
     rho0 = options.get(P + "rho0")
     mu = options.get(P + "mu") if opts["viscosity"] < 0 else opts["viscosity"]

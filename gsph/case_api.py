@@ -37,28 +37,8 @@ from . import geometry, mirror
 from .case import CaseSetup, wall_gap
 from .kernels import SUPPORT
 
-G = 9.81
-#: the wall models of the cases of triangle meshes (-gsph_wall_model case):
-#: a dam break's tank and obstacles are facets (no wall particles); a tank
-#: at rest keeps the particles, on which the cylinder tank stays nearer rest
-#: (docs/known-problems.md 14)
-TANK_WALLS = "particles"
-DAM_BREAK_WALLS = "facets"
-
-
-def sound_speed(opts: dict, speed: float, height: float, g: float = G) -> float:
-    """c0: ``-gsph_c0`` where given, else ten times the larger of the
-    expected flow speed and the shallow-water wave speed sqrt(g H), so the
-    density varies by about 1 % (the Mach number 0.1 squared)."""
-    if opts["c0"] > 0:
-        return float(opts["c0"])
-    return 10.0 * max(float(speed), float(np.sqrt(g * height)))
-
-
-def _dx(opts: dict, spacing: float) -> float:
-    if not spacing > 0:
-        raise geometry.GeometryError(f"spacing {spacing!r}: must be > 0 (m)")
-    return float(spacing) / opts["resolution"]
+from .case_rules import (DAM_BREAK_WALLS, G, TANK_WALLS,  # noqa: F401 (the API's names)
+                         refuse_oversize, sound_speed, spacing_dx)
 
 
 def _wall_mode(opts: dict, wall_nodes: str) -> str:
@@ -70,7 +50,7 @@ def particle_count(opts: dict, *, spacing, fluid, walls=(), obstacles=(),
     """About the fluid and wall particles and boundary nodes of
     :func:`tank_case` (from areas and lengths: nothing allocated)."""
     geo = geometry.build(fluid, walls, obstacles)
-    dx = _dx(opts, spacing)
+    dx = spacing_dx(opts, spacing)
     reach = 2.0 * SUPPORT * opts["hdx"] * dx
     length = sum(w.length for w in geo.walls) + sum(o.length for o in geo.obstacles)
     walls = geometry.wall_count(geo, dx * opts["wall_spacing_ratio"])
@@ -81,20 +61,8 @@ def _check_memory(opts: dict, geo, dx: float) -> None:
     """Refuse fluid regions whose particles would not fit in memory, before
     any is made (the likely cause: coordinates or spacing in another unit)."""
     n = geometry.fill_count(geo, dx)
-    _refuse_oversize(f"the fluid regions ({geo.region.area:.4g} m^2) at dx = {dx:.4g} m "
+    refuse_oversize(f"the fluid regions ({geo.region.area:.4g} m^2) at dx = {dx:.4g} m "
                      f"give", n, opts, 2)
-
-
-def _refuse_oversize(what: str, n: int, opts: dict, dim: int) -> None:
-    """A GeometryError where ``n`` particles would not fit in the memory
-    available (the driver's estimate, one figure for both)."""
-    from solvers import limits
-    need, avail = limits.memory_estimate(n, opts, dim=dim), limits.mem_available()
-    if avail is not None and need > avail:
-        raise geometry.GeometryError(
-            f"{what} about {n:.3g} particles, an estimated {need / 2**30:.3g} GiB, more "
-            f"than the {avail / 2**30:.3g} GiB of memory available: are the coordinates "
-            f"in metres and the spacing what you meant?")
 
 
 def _warn(text: str | None) -> None:
@@ -194,7 +162,7 @@ def tank_case(opts: dict, *, name: str, spacing: float, fluid, walls=(), obstacl
     under gravity ``g`` downwards; ``speed`` the flow speed expected (for
     c0); ``more``: further :class:`gsph.case.CaseSetup` fields."""
     geo = geometry.build(fluid, walls, obstacles)
-    dx = _dx(opts, spacing)
+    dx = spacing_dx(opts, spacing)
     _check_memory(opts, geo, dx)
     _warn(geometry.large_domain_warning(geo))
     gap = wall_gap(opts, dx)
@@ -224,7 +192,7 @@ def tank_case(opts: dict, *, name: str, spacing: float, fluid, walls=(), obstacl
 
 def _mesh_count(opts: dict, mesh, spacing: float, level: float) -> tuple:
     """dx, the particles below ``level``, and the share of the height below it."""
-    dx = _dx(opts, spacing)
+    dx = spacing_dx(opts, spacing)
     lo, hi = mesh.bounds
     share = min(1.0, max(0.0, (level - lo[2]) / (hi[2] - lo[2])))
     return dx, int(np.ceil(mesh.volume * share / dx ** 3)), share
@@ -261,7 +229,7 @@ def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
     from .walls3d import wall_model
     mesh = geometry3d.load(tank, "tank")
     dx, n, _ = _mesh_count(opts, mesh, spacing, level)
-    _refuse_oversize(f"the tank below z = {level:.4g} m at dx = {dx:.4g} m holds", n, opts, 3)
+    refuse_oversize(f"the tank below z = {level:.4g} m at dx = {dx:.4g} m holds", n, opts, 3)
     _warn(geometry3d.large_domain_warning(mesh))
     mode = _wall_mode(opts, wall_nodes)
     gap = wall_gap(opts, dx)
@@ -294,4 +262,4 @@ def tank_case_3d(opts: dict, *, name: str, spacing: float, tank, level: float,
 
 # the 3D dam breaks (their own module, the public names here)
 from .case_dam_break import (dam_break_case_3d, dam_break_defaults,  # noqa: E402,F401
-                             dam_break_particle_count_3d)
+                             dam_break_defaults_3d, dam_break_particle_count_3d)

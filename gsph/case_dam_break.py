@@ -8,14 +8,14 @@ import numpy as np
 from . import fluid as fluid_mod
 from . import geometry
 from .case import CaseSetup, wall_gap
-from .case_api import DAM_BREAK_WALLS, G, _dx, _refuse_oversize, sound_speed
+from .case_rules import DAM_BREAK_WALLS, G, refuse_oversize, sound_speed, spacing_dx
 
 
 def _column_box(opts: dict, spacing: float, tank, column):
     """dx, the gap, the tank (L, W, H) and the box (lo, hi) of the column's
     lattice (:func:`gsph.walls3d.lattice3`): its first layers a gap off the
     tank's walls it touches."""
-    dx = _dx(opts, spacing)
+    dx = spacing_dx(opts, spacing)
     L, W, H = (float(v) for v in tank)
     (x0, y0, z0), (x1, y1, z1) = (tuple(float(v) for v in c) for c in column)
     if not (0.0 <= x0 < x1 <= L and 0.0 <= y0 < y1 <= W and 0.0 <= z0 < z1 <= H):
@@ -65,9 +65,9 @@ def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
                                      "planes of the tank; take -gsph_wall_model facets "
                                      "or particles")
     model = opts["wall_model"] = walls3d.wall_model(opts, DAM_BREAK_WALLS)
-    dam_break_defaults(opts, 3)
+    dam_break_defaults_3d(opts)
     dx, gap, (L, W, H), (lo, hi) = _column_box(opts, spacing, tank, column)
-    _refuse_oversize(f"the column at dx = {dx:.4g} m holds",
+    refuse_oversize(f"the column at dx = {dx:.4g} m holds",
                      walls3d.lattice3_count(lo, hi, dx), opts, 3)
     meshes = [load(m, "obstacle") for m in obstacles]
     x = walls3d.lattice3(lo, hi, dx)
@@ -106,20 +106,24 @@ def dam_break_case_3d(opts: dict, *, name: str, spacing: float, tank, column,
     return CaseSetup(**fields)
 
 
-def dam_break_defaults(opts: dict, dim: int = 2) -> None:
+def dam_break_defaults(opts: dict) -> None:
     """The dam breaks' defaults (given options win): the leapfrog at CFL
     0.5, with linear MLS falling back to Shepard functions where the moment
     matrix's condition number passes 8 (20 in general), since at larger
     steps the layer draining down the left wall stops the run on the wider
-    switch (docs/benchmarks.md, "Larger steps for linear MLS"); in 3D the
-    row-sum masses (56) bounded below at 0.3 of the physical masses, since
-    linear-MLS row sums fall near zero where the 3D flow thins and
-    ``a = f / M_L`` then blows up (docs/three-dimensions.md, "The row-sum
-    masses in 3D")."""
+    switch (docs/benchmarks.md, "Larger steps for linear MLS")."""
     from . import options
     options.case_default(opts, "scheme", "leapfrog")
     if opts["scheme"] == "leapfrog":
         options.case_default(opts, "cfl", 0.5)
         options.case_default(opts, "mls_cond_max", 8.0)
-    if dim == 3:
-        options.case_default(opts, "lumped_min", 0.3)
+
+
+def dam_break_defaults_3d(opts: dict) -> None:
+    """:func:`dam_break_defaults`, and the row-sum masses (56) bounded below
+    at 0.3 of the physical masses, since linear-MLS row sums fall near zero
+    where the 3D flow thins and ``a = f / M_L`` then blows up
+    (docs/three-dimensions.md, "The row-sum masses in 3D")."""
+    from . import options
+    dam_break_defaults(opts)
+    options.case_default(opts, "lumped_min", 0.3)

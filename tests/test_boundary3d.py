@@ -170,7 +170,9 @@ def test_2d_mirror_points_unchanged():
     xg, wg, rg, src = b.mirror_points(x, rho, rho * 0.04, np.full(6, 1000.0),
                                       np.full(6, KAPPA), 0.52)
     assert xg.tolist() == XG2
-    assert rg.tolist() == RG2
+    # to round-off: the compiled density rounds by an ulp differently on
+    # other processors
+    np.testing.assert_allclose(rg, RG2, rtol=1e-15, atol=0)
     assert src.tolist() == SRC2
     assert wg.tolist() == [0.04] * 16
 

@@ -18,7 +18,7 @@ EXAMPLES = os.path.join(ROOT, "examples")
 #: first part of their run
 SHORTER = {"sloped_tank.py": ("-ts_max_time", "0.1"),
            "cylinder_tank.py": ("-ts_max_time", "0.03"),
-           "obstacle_3d.py": ("-ts_max_time", "0.1", "-gsph_resolution", "0.5")}
+           "obstacle_3d.py": ("-ts_max_time", "0.25", "-gsph_resolution", "0.5")}
 
 
 @pytest.mark.parametrize("name", sorted(n for n in os.listdir(EXAMPLES) if n.endswith(".py")))
