@@ -127,7 +127,9 @@ def test_both_solvers_give_the_exact_acceleration(drop, solver, guess):
 
 def test_factored_operator_is_the_shape_matrix(drop):
     """The factored solver's Mat holds N_kj = N_j(x_k) of an independent
-    dense N, rows sorted, so N^T diag(rho W) N is (42)'s M."""
+    dense N, rows sorted, so N^T diag(rho W) N is (42)'s M.  To round-off:
+    the dense N comes from another compiled kernel, which a fresh build can
+    round differently (docs/known-problems.md 17)."""
     sim, x, rho, ev = drop
     sf = ev.shape_particles
     n = sim.n_fluid
@@ -139,7 +141,7 @@ def test_factored_operator_is_the_shape_matrix(drop):
     for k in range(n):
         assert np.all(np.diff(ind[ip[k]:ip[k + 1]]) > 0)
         got[k, ind[ip[k]:ip[k + 1]]] = val[ip[k]:ip[k + 1]]
-    np.testing.assert_array_equal(got, Nd)
+    np.testing.assert_allclose(got, Nd, rtol=0, atol=1e-15)
     cm.destroy()
 
 
