@@ -13,8 +13,9 @@ any fluid particle, and the water height at the left wall x = 0, the
 largest z of the particles within 2 dx of it plus dx/2) and, in
 summary.json, the geometry, the final front and ``wall_crossings``.
 The defaults of the 2D case hold: ``-gsph_scheme leapfrog -gsph_cfl 0.5
--gsph_mls_cond_max 8``; and this case bounds the row-sum masses, ``-gsph_lumped_min 0.3`` (given
-options win; docs/three-dimensions.md, "The row-sum masses in 3D").
+-gsph_mls_cond_max 8``; and this case bounds the row-sum masses,
+``-gsph_lumped_min 0.3`` (given options win; docs/three-dimensions.md,
+"The row-sum masses in 3D").
 """
 from __future__ import annotations
 
