@@ -187,8 +187,10 @@ class MeshFacets:
             self._ext[k] = [(v[:, j].min(), v[:, j].max()) for j in self._axes[k]]
         # the rule needs the fluid in front of every facet's plane (a tank
         # convex where the water touches it): the first particle behind one
-        depth = -((x[:, None, :] - self.point[None]) * self.n[None]).sum(2)
-        behind = np.where(depth.max(1, initial=-np.inf) > 0.5 * dx)[0]
+        depth = np.full(len(x), -np.inf)     # the deepest behind any plane, plane by plane
+        for p, nrm in zip(self.point, self.n):
+            np.maximum(depth, (p - x) @ nrm, out=depth)
+        behind = np.where(depth > 0.5 * dx)[0]
         self.behind = x[behind[0]] if len(behind) else None
 
     def _edges(self, mesh, face_facet, renumber):
@@ -310,6 +312,15 @@ def _owner(g, point, n, chains, tol):
     return out
 
 
+@numba.njit(cache=True, inline="always")
+def _near_chain(near, links, c, i) -> bool:
+    """Whether particle ``i`` is near every plane of chain ``links[c]``."""
+    for j in range(3):
+        if links[c, j] >= 0 and not near[i, links[c, j]]:
+            return False
+    return True
+
+
 @numba.njit(cache=True)
 def _kept_reflections(x, point, n, axes, ext, links, chains, reach, tol):
     """:meth:`MeshFacets.groups`: for each chain ``links[c]`` (a plane, then
@@ -327,18 +338,20 @@ def _kept_reflections(x, point, n, axes, ext, links, chains, reach, tol):
                 t = x[i, axes[k, a]] - point[k, axes[k, a]]
                 ok = ok and ext[k, a, 0] - reach < t < ext[k, a, 1] + reach
             near[i, k] = ok
-    rows = np.empty(x.shape[0] * links.shape[0], dtype=np.int64)
-    chain = np.empty(x.shape[0] * links.shape[0], dtype=np.int64)
+    # the candidates first (near every plane of the chain), so the rows are
+    # as many as the particles next to the walls, not particles x chains
+    total = 0
+    for c in range(links.shape[0]):
+        for i in range(x.shape[0]):
+            total += _near_chain(near, links, c, i)
+    rows = np.empty(total, dtype=np.int64)
+    chain = np.empty(total, dtype=np.int64)
     depth = np.empty(nf)
     m = 0
     for c in range(links.shape[0]):
         want = c               # the owner's numbering: the planes, then the corners
         for i in range(x.shape[0]):
-            ok = True
-            for j in range(3):
-                if links[c, j] >= 0 and not near[i, links[c, j]]:
-                    ok = False
-            if not ok:
+            if not _near_chain(near, links, c, i):
                 continue
             gx, gy, gz = x[i, 0], x[i, 1], x[i, 2]
             for j in range(3):
